@@ -1,0 +1,12 @@
+//! workcell: coordinated, collision-free path planning for several industrial arms sharing one
+//! workcell (Chiddarwar & Babu), and the checks that prove a plan safe.
+//!
+//! Layers, bottom to top: [`geometry`] (SSV primitives and distances), [`robot`] (DH and URDF
+//! models, kinematics, link SSVs), [`scene`] (files to validated types, clearances),
+//! [`search`] (graph search). `commands` is the only layer that combines them.
+
+pub mod commands;
+pub mod geometry;
+pub mod robot;
+pub mod scene;
+pub mod search;
