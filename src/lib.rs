@@ -6,6 +6,7 @@
 //! [`search`] (graph search). `commands` is the only layer that combines them.
 
 pub mod commands;
+pub mod files;
 pub mod geometry;
 pub mod robot;
 pub mod scene;
