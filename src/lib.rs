@@ -5,9 +5,11 @@
 //! models, kinematics, link SSVs), [`scene`] (files to validated types, clearances),
 //! [`search`] (graph search). `commands` is the only layer that combines them.
 
+pub mod cli;
 pub mod commands;
 pub mod files;
 pub mod geometry;
+pub mod record;
 pub mod robot;
 pub mod scene;
 pub mod search;

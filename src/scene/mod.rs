@@ -1,1 +1,454 @@
-//! placeholder
+//! Scenes: the workcell file (arms, obstacles, safety margin, planning options) loaded once into
+//! validated types, and the clearances between arms, obstacles and each arm's own links.
+//! Downstream code trusts a `Scene`: every value in it is finite, in range and in SI units.
+
+mod clearance;
+mod file;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+use crate::files::{FileError, TomlSource};
+use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+use crate::robot::{Robot, RobotError};
+
+pub use clearance::{
+    ArmClearance, EndpointReport, PairClearance, PosedArm, Problem, endpoint_reports, nearest_pair,
+};
+pub use file::SceneFile;
+
+/// The scene `workcell` uses when none is given.
+pub const DEFAULT_SCENE: &str = "scenes/paper_workcell.toml";
+
+/// Defaults of the `[planning]` table.
+pub const DEFAULT_PLANNING_JOINTS: [usize; 3] = [0, 1, 2];
+pub const DEFAULT_RESOLUTION_DEG: f64 = 1.0;
+pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = 0.01;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("{}: arm `{arm}`: cannot load robot model", scene.display())]
+    Robot {
+        scene: PathBuf,
+        arm: String,
+        #[source]
+        source: RobotError,
+    },
+}
+
+/// Planning options of one arm, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Planning {
+    /// 0-based indices of the joints searched on the lattice, ascending.
+    pub joints: Vec<usize>,
+    pub resolution_rad: f64,
+    /// Dimensionless; see `robot::Singularity`.
+    pub singularity_threshold: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Arm {
+    pub name: String,
+    pub robot: Robot,
+    /// The robot file as written in the scene and as resolved.
+    pub robot_file: String,
+    pub robot_path: PathBuf,
+    pub world_from_base: Isometry3<f64>,
+    pub start_rad: Vec<f64>,
+    pub goal_rad: Vec<f64>,
+    pub planning: Planning,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObstacleKind {
+    Sphere,
+    Capsule,
+    Platform,
+    /// A box enclosed by a rectangle SSV over its two largest extents, swept by half the smallest
+    /// (the paper's blocks). `size_m` are the full edge lengths in the box frame.
+    Box {
+        world_from_box: Isometry3<f64>,
+        size_m: [f64; 3],
+    },
+}
+
+impl ObstacleKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ObstacleKind::Sphere => "sphere",
+            ObstacleKind::Capsule => "capsule",
+            ObstacleKind::Platform => "platform",
+            ObstacleKind::Box { .. } => "box",
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Obstacle {
+    pub name: String,
+    pub kind: ObstacleKind,
+    /// The volume used for every distance, in the world frame.
+    pub ssv: Ssv,
+}
+
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub name: String,
+    pub path: PathBuf,
+    /// The scene file's bytes, kept so plans can name the exact scene they belong to.
+    pub text: String,
+    pub safety_margin_m: f64,
+    pub arms: Vec<Arm>,
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Scene {
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let source = TomlSource::read(path)?;
+        Self::from_source(&source)
+    }
+
+    pub fn from_source(source: &TomlSource) -> Result<Scene, SceneError> {
+        let file: SceneFile = source.deserialize()?;
+        let v = Validator { source };
+        let name = v.name("name", &file.name)?;
+        let safety_margin_m =
+            mm(v.non_negative("safety_margin_mm", file.safety_margin_mm)?);
+        let defaults = v.planning("planning", &file.planning, None)?;
+        let dir = source.path.parent().unwrap_or_else(|| Path::new("."));
+
+        let mut names: Vec<(String, String)> = Vec::new();
+        let mut unique = |field: String, value: &str| -> Result<(), FileError> {
+            if let Some((first, _)) = names.iter().find(|(_, n)| n == value) {
+                return Err(source.invalid(
+                    &field,
+                    format!("\"{value}\""),
+                    format!("a name not used before (already used by `{first}`)"),
+                ));
+            }
+            names.push((field, value.to_string()));
+            Ok(())
+        };
+
+        if file.arm.is_empty() {
+            return Err(source
+                .invalid("arm", "none", "at least one [[arm]] table")
+                .into());
+        }
+        let mut arms = Vec::with_capacity(file.arm.len());
+        for (i, a) in file.arm.iter().enumerate() {
+            let f = |k: &str| format!("arm[{i}].{k}");
+            let name = v.name(&f("name"), &a.name)?;
+            unique(f("name"), &name)?;
+            if a.robot.trim().is_empty() {
+                return Err(source
+                    .invalid(&f("robot"), "\"\"", "a path to a .dh.toml or .urdf robot file")
+                    .into());
+            }
+            let robot_path = dir.join(&a.robot);
+            let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
+                scene: source.path.clone(),
+                arm: name.clone(),
+                source: e,
+            })?;
+            let xyz = v.finite3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
+            let rpy = v.finite3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
+            let world_from_base = pose(xyz, rpy);
+            let start_rad = v.joint_vector(&f("start_deg"), &a.start_deg, &robot)?;
+            let goal_rad = v.joint_vector(&f("goal_deg"), &a.goal_deg, &robot)?;
+            let planning = match &a.planning {
+                Some(p) => v.planning(&f("planning"), p, Some((&defaults, robot.dof())))?,
+                None => v.planning("planning", &file.planning, Some((&defaults, robot.dof())))?,
+            };
+            arms.push(Arm {
+                name,
+                robot,
+                robot_file: a.robot.clone(),
+                robot_path,
+                world_from_base,
+                start_rad,
+                goal_rad,
+                planning,
+            });
+        }
+
+        let mut obstacles = Vec::new();
+        for (i, s) in file.sphere.iter().enumerate() {
+            let f = |k: &str| format!("sphere[{i}].{k}");
+            let name = v.name(&f("name"), &s.name)?;
+            unique(f("name"), &name)?;
+            let c = v.finite3(&f("center_mm"), s.center_mm)?;
+            let radius = mm(v.positive(&f("radius_mm"), s.radius_mm)?);
+            obstacles.push(Obstacle {
+                name,
+                kind: ObstacleKind::Sphere,
+                ssv: Ssv::Point(PointSsv {
+                    center: point_mm(c),
+                    radius,
+                }),
+            });
+        }
+        for (i, c) in file.capsule.iter().enumerate() {
+            let f = |k: &str| format!("capsule[{i}].{k}");
+            let name = v.name(&f("name"), &c.name)?;
+            unique(f("name"), &name)?;
+            let a = v.finite3(&f("a_mm"), c.a_mm)?;
+            let b = v.finite3(&f("b_mm"), c.b_mm)?;
+            if a == b {
+                return Err(source
+                    .invalid(
+                        &f("b_mm"),
+                        format!("{b:?}"),
+                        "an end point different from a_mm (use a [[sphere]] for a ball)",
+                    )
+                    .into());
+            }
+            let radius = mm(v.positive(&f("radius_mm"), c.radius_mm)?);
+            obstacles.push(Obstacle {
+                name,
+                kind: ObstacleKind::Capsule,
+                ssv: Ssv::Line(LineSsv {
+                    a: point_mm(a),
+                    b: point_mm(b),
+                    radius,
+                }),
+            });
+        }
+        for (i, p) in file.platform.iter().enumerate() {
+            let f = |k: &str| format!("platform[{i}].{k}");
+            let name = v.name(&f("name"), &p.name)?;
+            unique(f("name"), &name)?;
+            let c = v.finite3(&f("center_mm"), p.center_mm)?;
+            let rpy = v.finite3(&f("rpy_deg"), p.rpy_deg.unwrap_or([0.0; 3]))?;
+            let hx = v.non_negative(&f("half_extents_mm[0]"), p.half_extents_mm[0])?;
+            let hy = v.non_negative(&f("half_extents_mm[1]"), p.half_extents_mm[1])?;
+            let radius = mm(v.positive(&f("radius_mm"), p.radius_mm)?);
+            let world_from_rect = pose(c, rpy);
+            obstacles.push(Obstacle {
+                name,
+                kind: ObstacleKind::Platform,
+                ssv: Ssv::Rect(RectSsv {
+                    center: Point3::origin(),
+                    axes: [Vector3::x(), Vector3::y()],
+                    half_extents: [mm(hx), mm(hy)],
+                    radius,
+                })
+                .transformed(&world_from_rect),
+            });
+        }
+        for (i, b) in file.boxes.iter().enumerate() {
+            let f = |k: &str| format!("box[{i}].{k}");
+            let name = v.name(&f("name"), &b.name)?;
+            unique(f("name"), &name)?;
+            let c = v.finite3(&f("center_mm"), b.center_mm)?;
+            let rpy = v.finite3(&f("rpy_deg"), b.rpy_deg.unwrap_or([0.0; 3]))?;
+            let mut size_m = [0.0; 3];
+            for (k, s) in b.size_mm.iter().enumerate() {
+                size_m[k] = mm(v.positive(&f(&format!("size_mm[{k}]")), *s)?);
+            }
+            let world_from_box = pose(c, rpy);
+            obstacles.push(Obstacle {
+                name,
+                kind: ObstacleKind::Box {
+                    world_from_box,
+                    size_m,
+                },
+                ssv: Ssv::Rect(box_rect(size_m)).transformed(&world_from_box),
+            });
+        }
+
+        Ok(Scene {
+            name,
+            path: source.path.clone(),
+            text: source.text.clone(),
+            safety_margin_m,
+            arms,
+            obstacles,
+        })
+    }
+}
+
+/// The rectangle SSV enclosing a box of full edge lengths `size_m`, in the box frame: the
+/// rectangle spans the two largest extents and the sweep radius is half the smallest. Faces
+/// perpendicular to the smallest extent are exact; the four side faces bulge outward by up to
+/// that radius (the SSV is conservative, never smaller than the box).
+pub fn box_rect(size_m: [f64; 3]) -> RectSsv {
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| size_m[b].total_cmp(&size_m[a]));
+    let axis = |k: usize| Vector3::ith(k, 1.0);
+    RectSsv {
+        center: Point3::origin(),
+        axes: [axis(order[0]), axis(order[1])],
+        half_extents: [size_m[order[0]] / 2.0, size_m[order[1]] / 2.0],
+        radius: size_m[order[2]] / 2.0,
+    }
+}
+
+/// `world_from_x` from a translation in millimetres and URDF roll-pitch-yaw in degrees.
+pub fn pose(xyz_mm: [f64; 3], rpy_deg: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(mm(xyz_mm[0]), mm(xyz_mm[1]), mm(xyz_mm[2])),
+        UnitQuaternion::from_euler_angles(
+            rpy_deg[0].to_radians(),
+            rpy_deg[1].to_radians(),
+            rpy_deg[2].to_radians(),
+        ),
+    )
+}
+
+fn mm(v: f64) -> f64 {
+    v * 1e-3
+}
+
+fn point_mm(p: [f64; 3]) -> Point3<f64> {
+    Point3::new(mm(p[0]), mm(p[1]), mm(p[2]))
+}
+
+struct Validator<'a> {
+    source: &'a TomlSource,
+}
+
+impl Validator<'_> {
+    fn name(&self, field: &str, value: &str) -> Result<String, FileError> {
+        let ok = !value.is_empty()
+            && value
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if ok {
+            Ok(value.to_string())
+        } else {
+            Err(self.source.invalid(
+                field,
+                format!("\"{value}\""),
+                "a non-empty name of ASCII letters, digits, '_' and '-'",
+            ))
+        }
+    }
+
+    fn finite(&self, field: &str, value: f64) -> Result<f64, FileError> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.source.invalid(field, value, "a finite number"))
+        }
+    }
+
+    fn finite3(&self, field: &str, value: [f64; 3]) -> Result<[f64; 3], FileError> {
+        for (k, x) in value.iter().enumerate() {
+            self.finite(&format!("{field}[{k}]"), *x)?;
+        }
+        Ok(value)
+    }
+
+    fn positive(&self, field: &str, value: f64) -> Result<f64, FileError> {
+        let value = self.finite(field, value)?;
+        if value > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.source.invalid(field, value, "a number greater than 0"))
+        }
+    }
+
+    fn non_negative(&self, field: &str, value: f64) -> Result<f64, FileError> {
+        let value = self.finite(field, value)?;
+        if value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(self.source.invalid(field, value, "a number of at least 0"))
+        }
+    }
+
+    /// A joint vector in degrees → radians, one value per joint, each within the joint's limits.
+    fn joint_vector(&self, field: &str, deg: &[f64], robot: &Robot) -> Result<Vec<f64>, FileError> {
+        if deg.len() != robot.dof() {
+            return Err(self.source.invalid(
+                field,
+                format!("{deg:?} ({} values)", deg.len()),
+                format!(
+                    "{} values, one per joint of `{}` ({})",
+                    robot.dof(),
+                    robot.name,
+                    robot.source.display()
+                ),
+            ));
+        }
+        let mut rad = Vec::with_capacity(deg.len());
+        for (k, (&d, joint)) in deg.iter().zip(&robot.joints).enumerate() {
+            let f = format!("{field}[{k}]");
+            let d = self.finite(&f, d)?;
+            let (lo, hi) = (joint.lower_rad.to_degrees(), joint.upper_rad.to_degrees());
+            // Degrees written with a few decimals round-trip through radians with ~1e-13 error.
+            if d < lo - 1e-9 || d > hi + 1e-9 {
+                return Err(self.source.invalid(
+                    &f,
+                    d,
+                    format!(
+                        "an angle within the limits of joint `{}`: [{lo:.6}, {hi:.6}] deg",
+                        joint.name
+                    ),
+                ));
+            }
+            rad.push(d.to_radians().clamp(joint.lower_rad, joint.upper_rad));
+        }
+        Ok(rad)
+    }
+
+    /// `defaults_and_dof` is `None` while reading the scene-wide table itself.
+    fn planning(
+        &self,
+        field: &str,
+        p: &file::PlanningFile,
+        defaults_and_dof: Option<(&Planning, usize)>,
+    ) -> Result<Planning, FileError> {
+        let base = match defaults_and_dof {
+            Some((d, _)) => d.clone(),
+            None => Planning {
+                joints: DEFAULT_PLANNING_JOINTS.to_vec(),
+                resolution_rad: DEFAULT_RESOLUTION_DEG.to_radians(),
+                singularity_threshold: DEFAULT_SINGULARITY_THRESHOLD,
+            },
+        };
+        let mut out = base;
+        if let Some(joints) = &p.joints {
+            let f = format!("{field}.joints");
+            if joints.is_empty() {
+                return Err(self.source.invalid(&f, "[]", "at least one 1-based joint number"));
+            }
+            let mut idx = Vec::with_capacity(joints.len());
+            for (k, &j) in joints.iter().enumerate() {
+                let dof = defaults_and_dof.map_or(usize::MAX, |(_, n)| n);
+                if j < 1 || j as u64 > dof as u64 || idx.contains(&((j - 1) as usize)) {
+                    let allowed = if dof == usize::MAX {
+                        "distinct 1-based joint numbers".to_string()
+                    } else {
+                        format!("distinct 1-based joint numbers from 1 to {dof}")
+                    };
+                    return Err(self.source.invalid(&format!("{f}[{k}]"), j, allowed));
+                }
+                idx.push((j - 1) as usize);
+            }
+            idx.sort_unstable();
+            out.joints = idx;
+        }
+        if let Some(r) = p.resolution_deg {
+            let f = format!("{field}.resolution_deg");
+            let r = self.positive(&f, r)?;
+            if r > 90.0 {
+                return Err(self.source.invalid(&f, r, "a step in (0, 90] degrees"));
+            }
+            out.resolution_rad = r.to_radians();
+        }
+        if let Some(t) = p.singularity_threshold {
+            let f = format!("{field}.singularity_threshold");
+            let t = self.non_negative(&f, t)?;
+            if t >= 1.0 {
+                return Err(self.source.invalid(&f, t, "a dimensionless threshold in [0, 1)"));
+            }
+            out.singularity_threshold = t;
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,162 @@
+//! `workcell check SCENE`: validate a scene and report what a planner would start from.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+
+use crate::cli::CheckArgs;
+use crate::record::json::check_json;
+use crate::scene::{DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene, endpoint_reports};
+
+use super::Outcome;
+
+pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
+    let path = args
+        .scene
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENE));
+    let scene = Scene::load(&path).context("cannot load the scene")?;
+    let (reports, problems) = endpoint_reports(&scene);
+    if args.json {
+        let doc = check_json(&scene, &reports, &problems);
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        print!("{}", render_check(&scene, &reports, &problems));
+    }
+    if problems.is_empty() {
+        Ok(Outcome::Success)
+    } else {
+        for p in &problems {
+            eprintln!("error: {p}");
+        }
+        Ok(Outcome::Unusable)
+    }
+}
+
+fn mm3(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{:.1}", x * 1e3)).collect();
+    format!("({})", parts.join(", "))
+}
+
+fn deg(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{:.2}", x.to_degrees())).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+fn pair_line(out: &mut String, label: &str, p: &PairClearance, margin_m: f64) {
+    let flag = if p.distance_m < margin_m { "  < margin" } else { "" };
+    let _ = writeln!(
+        out,
+        "    {label:<22} {:>9.1} mm  {} <-> {}{flag}",
+        p.distance_m * 1e3,
+        p.a,
+        p.b
+    );
+}
+
+/// The human-readable report. Pure, so tests can compare it.
+pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Problem]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "scene `{}` ({})", scene.name, scene.path.display());
+    let _ = writeln!(
+        out,
+        "safety margin {:.1} mm; {} arm(s), {} obstacle(s)",
+        scene.safety_margin_m * 1e3,
+        scene.arms.len(),
+        scene.obstacles.len()
+    );
+    for arm in &scene.arms {
+        let t = arm.world_from_base.translation.vector;
+        let (r, p, y) = arm.world_from_base.rotation.euler_angles();
+        let _ = writeln!(
+            out,
+            "\narm `{}`: robot `{}` ({}), {} DOF, base at {} mm, rpy {} deg",
+            arm.name,
+            arm.robot.name,
+            arm.robot_path.display(),
+            arm.robot.dof(),
+            mm3(&[t.x, t.y, t.z]),
+            deg(&[r, p, y]),
+        );
+        let _ = writeln!(out, "    joint      lower deg  upper deg  max deg/s");
+        for j in &arm.robot.joints {
+            let _ = writeln!(
+                out,
+                "    {:<8} {:>10.1} {:>10.1} {:>10.1}",
+                j.name,
+                j.lower_rad.to_degrees(),
+                j.upper_rad.to_degrees(),
+                j.velocity_rad_s.to_degrees()
+            );
+        }
+        let joints: Vec<String> = arm.planning.joints.iter().map(|j| (j + 1).to_string()).collect();
+        let _ = writeln!(
+            out,
+            "    planning joints {} at {:.3} deg; singularity threshold {}",
+            joints.join(","),
+            arm.planning.resolution_rad.to_degrees(),
+            arm.planning.singularity_threshold
+        );
+    }
+    let _ = writeln!(out, "\nobstacles:");
+    for o in &scene.obstacles {
+        let ssv = crate::record::json::SsvJson::new(&o.name, &o.ssv);
+        let pts: Vec<String> = ssv.points_m.iter().map(|p| mm3(p)).collect();
+        let _ = writeln!(
+            out,
+            "    {:<14} {:<9} {:<5} radius {:.1} mm, points {} mm",
+            o.name,
+            o.kind.as_str(),
+            o.ssv.kind(),
+            o.ssv.radius() * 1e3,
+            pts.join(" ")
+        );
+    }
+    for r in reports {
+        let arm = &scene.arms[r.arm];
+        let _ = writeln!(
+            out,
+            "\n{} {} {} deg, flange at {} mm",
+            arm.name,
+            r.endpoint.as_str(),
+            deg(&r.posed.q),
+            mm3(r.posed.kin.world_from_flange.translation.vector.as_slice()),
+        );
+        for c in &r.clearance.obstacles {
+            pair_line(&mut out, &format!("obstacle {}", c.b), c, scene.safety_margin_m);
+        }
+        for (c, other) in r
+            .clearance
+            .other_arms
+            .iter()
+            .zip(scene.arms.iter().enumerate().filter(|(j, _)| *j != r.arm))
+        {
+            let label = format!("arm {} ({})", other.1.name, r.endpoint.as_str());
+            pair_line(&mut out, &label, c, scene.safety_margin_m);
+        }
+        if let Some(c) = &r.clearance.self_collision {
+            pair_line(&mut out, "self", c, scene.safety_margin_m);
+        }
+        let s = &r.singularity;
+        let _ = writeln!(
+            out,
+            "    singularity: det J {:.4e}, manipulability {:.4e}, shoulder {:.3}, elbow {:.3}, wrist {:.3} -> {}",
+            s.det,
+            s.manipulability,
+            s.shoulder,
+            s.elbow,
+            s.wrist,
+            s.kind.map_or("non-singular".to_string(), |k| format!("{k} singular"))
+        );
+    }
+    if problems.is_empty() {
+        let _ = writeln!(out, "\nscene is usable");
+    } else {
+        let _ = writeln!(out, "\nscene is NOT usable:");
+        for p in problems {
+            let _ = writeln!(out, "    {p}");
+        }
+    }
+    out
+}

@@ -1,0 +1,355 @@
+//! The JSON documents of `check --json` and `inspect --json` (documented in README.md). Plain
+//! serde structs; all lengths in metres, angles in radians, matrices row-major. Field order is
+//! fixed by the struct order and every list is in model or scene order, so output is stable.
+
+use nalgebra::{Isometry3, Matrix6, Point3};
+use serde::Serialize;
+
+use crate::geometry::Ssv;
+use crate::robot::{Kinematics, Robot, Singularity};
+use crate::scene::{PairClearance, Scene};
+
+#[derive(Debug, Serialize)]
+pub struct SsvJson {
+    pub name: String,
+    /// `point`, `line` or `rect`.
+    pub kind: &'static str,
+    /// point: [center]; line: [a, b]; rect: its four corners, counter-clockwise about axes[0]×axes[1].
+    pub points_m: Vec<[f64; 3]>,
+    pub radius_m: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub center_m: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axes: Option<[[f64; 3]; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_extents_m: Option<[f64; 2]>,
+}
+
+pub fn p3(p: &Point3<f64>) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+impl SsvJson {
+    pub fn new(name: &str, ssv: &Ssv) -> SsvJson {
+        let mut out = SsvJson {
+            name: name.to_string(),
+            kind: ssv.kind(),
+            points_m: Vec::new(),
+            radius_m: ssv.radius(),
+            center_m: None,
+            axes: None,
+            half_extents_m: None,
+        };
+        match ssv {
+            Ssv::Point(p) => out.points_m.push(p3(&p.center)),
+            Ssv::Line(l) => out.points_m.extend([p3(&l.a), p3(&l.b)]),
+            Ssv::Rect(r) => {
+                let (u, v) = (r.axes[0] * r.half_extents[0], r.axes[1] * r.half_extents[1]);
+                for (su, sv) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
+                    out.points_m.push(p3(&(r.center + u * su + v * sv)));
+                }
+                out.center_m = Some(p3(&r.center));
+                out.axes = Some([
+                    [r.axes[0].x, r.axes[0].y, r.axes[0].z],
+                    [r.axes[1].x, r.axes[1].y, r.axes[1].z],
+                ]);
+                out.half_extents_m = Some(r.half_extents);
+            }
+        }
+        out
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct FrameJson {
+    pub name: String,
+    pub translation_m: [f64; 3],
+    /// Unit quaternion [x, y, z, w].
+    pub rotation_xyzw: [f64; 4],
+    /// The 4x4 homogeneous matrix `world_from_frame`, row-major.
+    pub matrix: [[f64; 4]; 4],
+}
+
+impl FrameJson {
+    pub fn new(name: impl Into<String>, world_from_frame: &Isometry3<f64>) -> FrameJson {
+        let t = world_from_frame.translation.vector;
+        let q = world_from_frame.rotation.coords;
+        let h = world_from_frame.to_homogeneous();
+        let mut matrix = [[0.0; 4]; 4];
+        for (r, row) in matrix.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = h[(r, c)];
+            }
+        }
+        FrameJson {
+            name: name.into(),
+            translation_m: [t.x, t.y, t.z],
+            rotation_xyzw: [q.x, q.y, q.z, q.w],
+            matrix,
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct ClearanceJson {
+    pub a: String,
+    pub b: String,
+    pub distance_m: f64,
+    pub witness_a_m: [f64; 3],
+    pub witness_b_m: [f64; 3],
+}
+
+impl From<&PairClearance> for ClearanceJson {
+    fn from(p: &PairClearance) -> Self {
+        ClearanceJson {
+            a: p.a.clone(),
+            b: p.b.clone(),
+            distance_m: p.distance_m,
+            witness_a_m: p3(&p.witness_a),
+            witness_b_m: p3(&p.witness_b),
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct SingularityJson {
+    pub det_j: f64,
+    pub manipulability: f64,
+    pub shoulder: f64,
+    pub elbow: f64,
+    pub wrist: f64,
+    pub threshold: f64,
+    /// `null` when non-singular, else `shoulder`, `elbow` or `wrist`.
+    pub kind: Option<String>,
+}
+
+impl SingularityJson {
+    pub fn new(s: &Singularity, threshold: f64) -> Self {
+        SingularityJson {
+            det_j: s.det,
+            manipulability: s.manipulability,
+            shoulder: s.shoulder,
+            elbow: s.elbow,
+            wrist: s.wrist,
+            threshold,
+            kind: s.kind.map(|k| k.to_string()),
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct PoseJson {
+    /// `link_frames[i]` is `world_from_link_i` (link 0 = base), the frames the link SSVs are
+    /// written in; `dh_frames[i]` is the paper's frame i (standard DH, frame 0 = base).
+    pub link_frames: Vec<FrameJson>,
+    pub dh_frames: Vec<FrameJson>,
+    pub flange: FrameJson,
+    pub ssvs: Vec<SsvJson>,
+}
+
+impl PoseJson {
+    pub fn new(robot: &Robot, kin: &Kinematics, ssvs: &[Ssv]) -> PoseJson {
+        PoseJson {
+            link_frames: robot
+                .links
+                .iter()
+                .zip(&kin.world_from_link)
+                .map(|(n, f)| FrameJson::new(n.clone(), f))
+                .collect(),
+            dh_frames: kin
+                .world_from_dh
+                .iter()
+                .enumerate()
+                .map(|(i, f)| FrameJson::new(format!("dh{i}"), f))
+                .collect(),
+            flange: FrameJson::new("flange", &kin.world_from_flange),
+            ssvs: robot
+                .shapes
+                .iter()
+                .zip(ssvs)
+                .map(|(s, v)| SsvJson::new(&s.name, v))
+                .collect(),
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct JointJson {
+    pub name: String,
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    pub velocity_rad_s: f64,
+}
+
+impl JointJson {
+    pub fn list(robot: &Robot) -> Vec<JointJson> {
+        robot
+            .joints
+            .iter()
+            .map(|j| JointJson {
+                name: j.name.clone(),
+                lower_rad: j.lower_rad,
+                upper_rad: j.upper_rad,
+                velocity_rad_s: j.velocity_rad_s,
+            })
+            .collect()
+    }
+}
+
+pub fn matrix6_rows(m: &Matrix6<f64>) -> Vec<[f64; 6]> {
+    (0..6)
+        .map(|r| {
+            let mut row = [0.0; 6];
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = m[(r, c)];
+            }
+            row
+        })
+        .collect()
+}
+
+/// `check --json`.
+#[derive(Debug, Serialize)]
+pub struct CheckJson {
+    pub scene: SceneJson,
+    pub arms: Vec<ArmJson>,
+    pub obstacles: Vec<ObstacleJson>,
+    pub endpoints: Vec<EndpointJson>,
+    pub usable: bool,
+    pub problems: Vec<String>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct SceneJson {
+    pub name: String,
+    pub path: String,
+    pub safety_margin_m: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ArmJson {
+    pub name: String,
+    pub robot: String,
+    pub robot_path: String,
+    pub dof: usize,
+    pub joints: Vec<JointJson>,
+    pub world_from_base: FrameJson,
+    pub start_rad: Vec<f64>,
+    pub goal_rad: Vec<f64>,
+    pub planning_joints: Vec<usize>,
+    pub resolution_rad: f64,
+    pub singularity_threshold: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ObstacleJson {
+    pub name: String,
+    /// `sphere`, `capsule`, `platform` or `box`.
+    pub kind: &'static str,
+    pub ssv: SsvJson,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub box_size_m: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world_from_box: Option<FrameJson>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct EndpointJson {
+    pub arm: String,
+    /// `start` or `goal`; other arms are at the same endpoint.
+    pub endpoint: &'static str,
+    pub joints_rad: Vec<f64>,
+    pub pose: PoseJson,
+    pub obstacle_clearances: Vec<ClearanceJson>,
+    pub arm_clearances: Vec<ClearanceJson>,
+    pub self_clearance: Option<ClearanceJson>,
+    pub singularity: SingularityJson,
+}
+
+pub fn check_json(
+    scene: &Scene,
+    reports: &[crate::scene::EndpointReport],
+    problems: &[crate::scene::Problem],
+) -> CheckJson {
+    use crate::scene::ObstacleKind;
+    CheckJson {
+        scene: SceneJson {
+            name: scene.name.clone(),
+            path: scene.path.display().to_string(),
+            safety_margin_m: scene.safety_margin_m,
+        },
+        arms: scene
+            .arms
+            .iter()
+            .map(|a| ArmJson {
+                name: a.name.clone(),
+                robot: a.robot.name.clone(),
+                robot_path: a.robot_path.display().to_string(),
+                dof: a.robot.dof(),
+                joints: JointJson::list(&a.robot),
+                world_from_base: FrameJson::new("base", &a.world_from_base),
+                start_rad: a.start_rad.clone(),
+                goal_rad: a.goal_rad.clone(),
+                planning_joints: a.planning.joints.iter().map(|j| j + 1).collect(),
+                resolution_rad: a.planning.resolution_rad,
+                singularity_threshold: a.planning.singularity_threshold,
+            })
+            .collect(),
+        obstacles: scene
+            .obstacles
+            .iter()
+            .map(|o| {
+                let (box_size_m, world_from_box) = match &o.kind {
+                    ObstacleKind::Box {
+                        world_from_box,
+                        size_m,
+                    } => (Some(*size_m), Some(FrameJson::new("box", world_from_box))),
+                    _ => (None, None),
+                };
+                ObstacleJson {
+                    name: o.name.clone(),
+                    kind: o.kind.as_str(),
+                    ssv: SsvJson::new(&o.name, &o.ssv),
+                    box_size_m,
+                    world_from_box,
+                }
+            })
+            .collect(),
+        endpoints: reports
+            .iter()
+            .map(|r| {
+                let arm = &scene.arms[r.arm];
+                EndpointJson {
+                    arm: arm.name.clone(),
+                    endpoint: r.endpoint.as_str(),
+                    joints_rad: r.posed.q.clone(),
+                    pose: PoseJson::new(&arm.robot, &r.posed.kin, &r.posed.ssvs),
+                    obstacle_clearances: r.clearance.obstacles.iter().map(Into::into).collect(),
+                    arm_clearances: r.clearance.other_arms.iter().map(Into::into).collect(),
+                    self_clearance: r.clearance.self_collision.as_ref().map(Into::into),
+                    singularity: SingularityJson::new(
+                        &r.singularity,
+                        arm.planning.singularity_threshold,
+                    ),
+                }
+            })
+            .collect(),
+        usable: problems.is_empty(),
+        problems: problems.iter().map(|p| p.to_string()).collect(),
+    }
+}
+
+/// `inspect --json`.
+#[derive(Debug, Serialize)]
+pub struct InspectJson {
+    pub robot: String,
+    pub path: String,
+    pub dof: usize,
+    pub joints: Vec<JointJson>,
+    pub joints_rad: Vec<f64>,
+    pub pose: PoseJson,
+    /// Geometric Jacobian at the flange origin in the world (= base) frame: rows vx, vy, vz (m/rad),
+    /// wx, wy, wz (rad/rad); one column per joint.
+    pub jacobian: Vec<[f64; 6]>,
+    pub singularity: SingularityJson,
+}

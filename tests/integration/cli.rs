@@ -1,0 +1,233 @@
+//! The real binary at the process boundary: exit codes, messages on bad input (file, field,
+//! line and column, value, what is allowed) and the JSON documents.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub struct Run {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+pub fn workcell(args: &[&str]) -> Run {
+    let out = Command::new(env!("CARGO_BIN_EXE_workcell"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the workcell binary runs");
+    Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+pub fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// Writes `text` as `name` in a fresh directory of this test's own and returns its path.
+pub fn scratch_file(test: &str, name: &str, text: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let path = dir.join(name);
+    std::fs::write(&path, text).expect("scratch file");
+    path
+}
+
+/// A valid one-arm scene; tests break one thing at a time with `str::replace`.
+pub fn base_scene() -> String {
+    let robot = repo("robots/kuka_kr.dh.toml");
+    format!(
+        r#"name = "t"
+safety_margin_mm = 20.0
+
+[[arm]]
+name = "R1"
+robot = "{}"
+start_deg = [0.0, -40.0, -120.0, 0.0, 60.0, 0.0]
+goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]
+
+[[sphere]]
+name = "ball"
+center_mm = [-1500.0, 0.0, 500.0]
+radius_mm = 100.0
+"#,
+        robot.display()
+    )
+}
+
+#[track_caller]
+pub fn assert_bad_input(run: &Run, needles: &[&str]) {
+    assert_eq!(run.code, 1, "expected exit 1\nstdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+    assert!(!run.stderr.contains("panicked"), "panicked:\n{}", run.stderr);
+    for n in needles {
+        assert!(run.stderr.contains(n), "stderr lacks {n:?}:\n{}", run.stderr);
+    }
+}
+
+fn check_text(test: &str, text: &str) -> (Run, String) {
+    let path = scratch_file(test, "scene.toml", text);
+    let p = path.display().to_string();
+    (workcell(&["check", &p]), p)
+}
+
+#[test]
+fn base_scene_is_usable() {
+    let (run, _) = check_text("base_scene_is_usable", &base_scene());
+    assert_eq!(run.code, 0, "stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+}
+
+#[test]
+fn missing_scene_file() {
+    let run = workcell(&["check", "scenes/does_not_exist.toml"]);
+    assert_bad_input(&run, &["cannot read", "scenes/does_not_exist.toml"]);
+}
+
+#[test]
+fn malformed_toml_names_line_and_column() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = [100.0");
+    let (run, p) = check_text("malformed_toml", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:")]);
+}
+
+#[test]
+fn unknown_key_is_named_with_its_line() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = 100.0\ncolour = \"red\"");
+    let (run, p) = check_text("unknown_key", &text);
+    assert_bad_input(&run, &[&format!("{p}:15:1"), "colour"]);
+}
+
+#[test]
+fn wrong_unit_in_key_name_is_rejected() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_cm = 10.0");
+    let (run, p) = check_text("wrong_unit", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:1"), "radius_cm", "radius_mm"]);
+}
+
+#[test]
+fn wrong_type_is_rejected() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = \"big\"");
+    let (run, p) = check_text("wrong_type", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:"), "string"]);
+}
+
+#[test]
+fn joint_outside_limits_names_field_and_limits() {
+    let text = base_scene().replace(
+        "start_deg = [0.0, -40.0,",
+        "start_deg = [0.0, -20.0,",
+    );
+    let (run, p) = check_text("joint_outside_limits", &text);
+    assert_bad_input(&run, &[&format!("{p}:7:"), "arm[0].start_deg[1]", "-20", "-55", "-30"]);
+}
+
+#[test]
+fn nan_is_rejected() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = nan");
+    let (run, p) = check_text("nan", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "NaN", "finite"]);
+}
+
+#[test]
+fn infinity_is_rejected() {
+    let text = base_scene().replace("[-1500.0, 0.0, 500.0]", "[-1500.0, inf, 500.0]");
+    let (run, p) = check_text("infinity", &text);
+    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].center_mm[1]", "inf", "finite"]);
+}
+
+#[test]
+fn negative_radius_is_rejected() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = -5.0");
+    let (run, p) = check_text("negative_radius", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "-5", "greater than 0"]);
+}
+
+#[test]
+fn zero_radius_is_rejected() {
+    let text = base_scene().replace("radius_mm = 100.0", "radius_mm = 0.0");
+    let (run, p) = check_text("zero_radius", &text);
+    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "greater than 0"]);
+}
+
+#[test]
+fn zero_length_capsule_is_rejected() {
+    let text = format!(
+        "{}\n[[capsule]]\nname = \"rod\"\na_mm = [0.0, 2000.0, 0.0]\nb_mm = [0.0, 2000.0, 0.0]\nradius_mm = 10.0\n",
+        base_scene()
+    );
+    let (run, p) = check_text("zero_length_capsule", &text);
+    assert_bad_input(&run, &[&format!("{p}:20:"), "capsule[0].b_mm", "different from a_mm"]);
+}
+
+#[test]
+fn too_few_joint_values_for_the_robot() {
+    let text = base_scene().replace(
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0]",
+    );
+    let (run, p) = check_text("too_few_joints", &text);
+    assert_bad_input(&run, &[&format!("{p}:8:"), "arm[0].goal_deg", "5 values", "6 values"]);
+}
+
+#[test]
+fn too_many_joint_values_for_the_robot() {
+    let text = base_scene().replace(
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0, 0.0]",
+    );
+    let (run, p) = check_text("too_many_joints", &text);
+    assert_bad_input(&run, &[&format!("{p}:8:"), "arm[0].goal_deg", "7 values", "6 values"]);
+}
+
+#[test]
+fn duplicate_names_are_rejected() {
+    let text = base_scene().replace("name = \"ball\"", "name = \"R1\"");
+    let (run, p) = check_text("duplicate_names", &text);
+    assert_bad_input(&run, &[&format!("{p}:12:"), "sphere[0].name", "already used"]);
+}
+
+#[test]
+fn missing_robot_file_names_the_arm_and_path() {
+    let text = base_scene().replace("kuka_kr.dh.toml", "nope.dh.toml");
+    let (run, _) = check_text("missing_robot", &text);
+    assert_bad_input(&run, &["R1", "nope.dh.toml", "cannot read"]);
+}
+
+#[test]
+fn start_in_collision_names_the_pair_and_distance() {
+    // Put a ball on R1's flange at its start configuration.
+    let base = base_scene();
+    let (run0, _) = check_text("start_in_collision_probe", &base);
+    assert_eq!(run0.code, 0, "{}", run0.stderr);
+    let doc: serde_json::Value = serde_json::from_str(
+        &workcell(&["check", "--json", &scratch_file("start_in_collision_probe", "scene.toml", &base).display().to_string()]).stdout,
+    )
+    .expect("json");
+    let flange = &doc["endpoints"][0]["pose"]["flange"]["translation_m"];
+    let c: Vec<f64> = (0..3).map(|k| flange[k].as_f64().expect("number") * 1e3).collect();
+    let text = base.replace(
+        "[-1500.0, 0.0, 500.0]",
+        &format!("[{:.3}, {:.3}, {:.3}]", c[0], c[1], c[2]),
+    );
+    let (run, _) = check_text("start_in_collision", &text);
+    assert_bad_input(&run, &["R1", "start", "ball", "mm apart", "safety margin"]);
+}
+
+#[test]
+fn usage_error_exits_2() {
+    let run = workcell(&["check", "--no-such-flag"]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+}
+
+#[test]
+fn inspect_rejects_wrong_joint_count_and_limits() {
+    let robot = repo("robots/kuka_kr.dh.toml").display().to_string();
+    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,-120"]);
+    assert_bad_input(&run, &["--joints-deg", "3 value(s)", "expected 6"]);
+    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,-300,0,30,0"]);
+    assert_bad_input(&run, &["--joints-deg", "-300", "limits"]);
+    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,abc,0,30,0"]);
+    assert_bad_input(&run, &["--joints-deg", "abc"]);
+}
