@@ -1,1 +1,316 @@
-//! placeholder
+//! Robot models: one serial chain of revolute joints with link SSVs, read from a DH table (TOML)
+//! or a URDF file; forward kinematics, the geometric Jacobian and singularity measures.
+//! Owns the link shapes in their link-body frames and which shape pairs need self-collision
+//! checks; it does not compute distances (that is `geometry`) nor know about scenes.
+
+mod chain;
+mod dh;
+mod singularity;
+mod urdf;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Unit, Vector3};
+
+use crate::files::{FileError, Location};
+use crate::geometry::Ssv;
+
+pub use chain::Kinematics;
+pub use singularity::{
+    DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,
+};
+
+/// A serial chain of `joints.len()` revolute joints, its link shapes and allowed pairs.
+///
+/// Frames (URDF-like, for both file kinds): link 0 is the base, placed by the caller's
+/// `world_from_base`. For joint `i` (1-based) `link_{i-1}_from_link_i =
+/// joints[i-1].parent_from_joint * Rot(joints[i-1].axis, q_i)`; the flange is
+/// `link_n_from_flange` after the last link. The paper's DH frame `i` is
+/// `link_i * parent_from_joint_{i+1}` (`i < n`) and `link_n * link_n_from_flange` (`i = n`).
+///
+/// The fields are public for reading; the loaders validated them and derived the spherical
+/// wrist from them, so do not edit them (build a new `Robot` from a file instead).
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub name: String,
+    /// The file this robot was read from.
+    pub source: PathBuf,
+    pub joints: Vec<Joint>,
+    /// `dof() + 1` body names; `[0]` is the base, `[i]` is moved by joint `i`.
+    pub links: Vec<String>,
+    /// Collision shapes, each in its link's body frame. Names are unique.
+    pub shapes: Vec<LinkShape>,
+    /// Link pairs whose shapes are never checked against each other.
+    pub allowed_pairs: Vec<AllowedPair>,
+    /// The flange (tool mounting) frame in the last link's body frame.
+    pub link_n_from_flange: Isometry3<f64>,
+    wrist: Option<SphericalWrist>,
+}
+
+/// One revolute joint. Limits apply to the joint variable `q` (for a DH file
+/// `θ = q + theta_offset`; the offset is folded into `parent_from_joint`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    /// The joint frame at `q = 0` in the parent link's body frame (URDF `<origin>`).
+    pub parent_from_joint: Isometry3<f64>,
+    /// The rotation axis in the joint frame (= the child link's body frame), unit length.
+    pub axis: Unit<Vector3<f64>>,
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    /// Largest joint speed (rad/s), > 0.
+    pub velocity_rad_s: f64,
+    /// Largest joint acceleration (rad/s²), > 0, when the file gives one.
+    pub acceleration_rad_s2: Option<f64>,
+    /// Largest joint torque (N·m), >= 0, when the file gives one.
+    pub effort_nm: Option<f64>,
+}
+
+/// One sphere-swept volume attached to a link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkShape {
+    /// Unique within the robot, e.g. `link2_capsule`.
+    pub name: String,
+    /// Index into [`Robot::links`].
+    pub link: usize,
+    /// The volume in that link's body frame (m).
+    pub ssv: Ssv,
+}
+
+/// Two links whose shapes are not checked against each other, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AllowedPair {
+    /// Link names, as in [`Robot::links`].
+    pub a: String,
+    pub b: String,
+    pub reason: String,
+}
+
+/// Why a robot file was rejected, or a call got the wrong number of joint values.
+///
+/// TOML (DH) files report through [`FileError`] (syntax, unknown keys, wrong types and bad
+/// values, each with line and column). URDF files report bad values as [`FileError::Invalid`]
+/// too (field paths like `joint[a2].limit.lower`, position of the element), and structural
+/// problems with the variants below.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    #[error(transparent)]
+    File(#[from] FileError),
+
+    #[error("unsupported robot file extension {extension:?} (allowed: .toml for a DH table, .urdf or .xml for URDF): {}", path.display())]
+    UnsupportedExtension { path: PathBuf, extension: String },
+
+    /// The URDF text is not well-formed XML.
+    #[error("{}: malformed xml: {message}", at(path, location))]
+    Xml {
+        path: PathBuf,
+        location: Option<Location>,
+        message: String,
+    },
+
+    /// Well-formed XML that urdf-rs does not accept as URDF (e.g. a missing required
+    /// attribute). urdf-rs reports no position; `location` is the `<robot>` element's.
+    #[error("{}: not a valid urdf: {message}", at(path, location))]
+    Urdf {
+        path: PathBuf,
+        location: Option<Location>,
+        message: String,
+    },
+
+    /// A joint names a parent or child link that no `<link>` defines.
+    #[error(
+        "{}: joint `{joint}` refers to undefined {role} link `{link}`",
+        at(path, location)
+    )]
+    MissingLink {
+        path: PathBuf,
+        location: Option<Location>,
+        joint: String,
+        role: &'static str,
+        link: String,
+    },
+
+    /// A movable joint other than `revolute` (only revolute joints with limits, and fixed
+    /// joints, are supported).
+    #[error(
+        "{}: joint `{joint}` has type `{joint_type}` (allowed: revolute, fixed)",
+        at(path, location)
+    )]
+    UnsupportedJoint {
+        path: PathBuf,
+        location: Option<Location>,
+        joint: String,
+        joint_type: String,
+    },
+
+    /// A revolute joint without `<limit>` or without one of its required attributes.
+    #[error(
+        "{}: joint `{joint}` has no {what} (a revolute joint needs <limit lower upper velocity>)",
+        at(path, location)
+    )]
+    MissingLimit {
+        path: PathBuf,
+        location: Option<Location>,
+        joint: String,
+        what: &'static str,
+    },
+
+    /// The links and joints do not form one serial chain from a single root to one tip.
+    #[error("{}: not a serial chain: {detail}", at(path, location))]
+    NotSerialChain {
+        path: PathBuf,
+        location: Option<Location>,
+        detail: String,
+    },
+
+    /// A collision geometry we cannot represent as an SSV.
+    #[error(
+        "{}: link `{link}` collision {index} is a {geometry} (allowed: sphere, capsule, box)",
+        at(path, location)
+    )]
+    UnsupportedGeometry {
+        path: PathBuf,
+        location: Option<Location>,
+        link: String,
+        index: usize,
+        geometry: &'static str,
+    },
+
+    /// Kinematics called with a joint vector of the wrong length.
+    #[error("expected {expected} joint values, got {got}")]
+    JointCount { expected: usize, got: usize },
+}
+
+fn at(path: &Path, location: &Option<Location>) -> String {
+    match location {
+        Some(l) => format!("{}:{}", path.display(), l),
+        None => path.display().to_string(),
+    }
+}
+
+impl RobotError {
+    /// The file the error is about, if any.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            RobotError::File(e) => Some(e.path()),
+            RobotError::UnsupportedExtension { path, .. }
+            | RobotError::Xml { path, .. }
+            | RobotError::Urdf { path, .. }
+            | RobotError::MissingLink { path, .. }
+            | RobotError::UnsupportedJoint { path, .. }
+            | RobotError::MissingLimit { path, .. }
+            | RobotError::NotSerialChain { path, .. }
+            | RobotError::UnsupportedGeometry { path, .. } => Some(path),
+            RobotError::JointCount { .. } => None,
+        }
+    }
+}
+
+impl Robot {
+    /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF.
+    pub fn from_file(path: &Path) -> Result<Robot, RobotError> {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        match extension.as_str() {
+            "toml" => dh::read(path),
+            "urdf" | "xml" => urdf::read(path),
+            _ => Err(RobotError::UnsupportedExtension {
+                path: path.to_path_buf(),
+                extension,
+            }),
+        }
+    }
+
+    /// Assembles a robot from validated parts and derives the spherical wrist.
+    fn assemble(
+        name: String,
+        source: PathBuf,
+        joints: Vec<Joint>,
+        links: Vec<String>,
+        shapes: Vec<LinkShape>,
+        allowed_pairs: Vec<AllowedPair>,
+        link_n_from_flange: Isometry3<f64>,
+    ) -> Robot {
+        let mut robot = Robot {
+            name,
+            source,
+            joints,
+            links,
+            shapes,
+            allowed_pairs,
+            link_n_from_flange,
+            wrist: None,
+        };
+        robot.wrist = SphericalWrist::detect(&robot);
+        robot
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The spherical wrist (axes 4, 5, 6 meeting in one point) of a 6-joint arm, if it has one.
+    pub fn spherical_wrist(&self) -> Option<&SphericalWrist> {
+        self.wrist.as_ref()
+    }
+
+    /// Index of the link called `name`.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l == name)
+    }
+
+    /// Writes the world-frame SSVs of all shapes, in [`Robot::shapes`] order, into `out`
+    /// (cleared first; no allocation once `out` has the capacity).
+    pub fn posed_shapes(&self, kin: &Kinematics, out: &mut Vec<Ssv>) {
+        out.clear();
+        out.extend(
+            self.shapes
+                .iter()
+                .map(|s| match kin.world_from_link.get(s.link) {
+                    Some(world_from_link) => s.ssv.transformed(world_from_link),
+                    None => s.ssv,
+                }),
+        );
+    }
+
+    /// Shape-index pairs `(i, j)`, `i < j`, that need a self-collision check: shapes on two
+    /// different, non-adjacent links (`|link_i - link_j| > 1`) that are not an allowed pair.
+    /// Sorted.
+    pub fn self_collision_pairs(&self) -> Vec<(usize, usize)> {
+        let allowed = |a: usize, b: usize| {
+            self.allowed_pairs.iter().any(|p| {
+                let (pa, pb) = (self.link_index(&p.a), self.link_index(&p.b));
+                (pa == Some(a) && pb == Some(b)) || (pa == Some(b) && pb == Some(a))
+            })
+        };
+        let mut pairs = Vec::new();
+        for (i, si) in self.shapes.iter().enumerate() {
+            for (j, sj) in self.shapes.iter().enumerate().skip(i + 1) {
+                if si.link.abs_diff(sj.link) > 1 && !allowed(si.link, sj.link) {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use std::path::PathBuf;
+
+    /// The shipped DH file.
+    pub fn kuka_toml() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.dh.toml")
+    }
+
+    /// The shipped URDF file.
+    pub fn kuka_urdf() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.urdf")
+    }
+}

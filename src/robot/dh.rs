@@ -1,0 +1,404 @@
+//! The DH robot file (TOML): one `[[joint]]` per row of a standard DH table (the paper's
+//! `A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`), link shapes and allowed pairs, in millimetres and
+//! degrees. Converted once into a [`Robot`]; every bad value is reported with its position.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+use crate::files::TomlSource;
+use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+
+use super::{AllowedPair, Joint, LinkShape, Robot, RobotError};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DhFile {
+    name: String,
+    /// Name of link 0.
+    base_link: String,
+    #[serde(rename = "joint")]
+    joints: Vec<DhJoint>,
+    #[serde(rename = "shape", default)]
+    shapes: Vec<ShapeEntry>,
+    #[serde(rename = "allowed_pair", default)]
+    allowed_pairs: Vec<AllowedPairEntry>,
+}
+
+/// One DH row `i` and the joint `i` that moves link `i`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DhJoint {
+    name: String,
+    /// Name of the link this joint moves.
+    link: String,
+    a_mm: f64,
+    alpha_deg: f64,
+    d_mm: f64,
+    /// `θ_i = q_i + theta_offset_deg`.
+    #[serde(default)]
+    theta_offset_deg: f64,
+    lower_deg: f64,
+    upper_deg: f64,
+    velocity_deg_s: f64,
+    acceleration_deg_s2: Option<f64>,
+    effort_nm: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShapeEntry {
+    name: String,
+    link: String,
+    /// `point`, `line` or `rect`.
+    kind: String,
+    radius_mm: f64,
+    /// `point` and `rect`.
+    center_mm: Option<[f64; 3]>,
+    /// `line`: the segment's two ends.
+    from_mm: Option<[f64; 3]>,
+    to_mm: Option<[f64; 3]>,
+    /// `rect`: two orthogonal in-plane directions (normalised on load) and half extents.
+    axis_u: Option<[f64; 3]>,
+    axis_v: Option<[f64; 3]>,
+    half_extents_mm: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AllowedPairEntry {
+    a: String,
+    b: String,
+    reason: String,
+}
+
+const MM: f64 = 1e-3;
+
+pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
+    let source = TomlSource::read(path)?;
+    from_source(&source)
+}
+
+pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
+    let file: DhFile = src.deserialize()?;
+    let finite = |field: String, v: f64| -> Result<f64, RobotError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(src.invalid(&field, v, "a finite number").into())
+        }
+    };
+
+    if file.joints.is_empty() {
+        return Err(src
+            .invalid("joint", "[]", "at least one [[joint]] (one per DH row)")
+            .into());
+    }
+    let mut links = vec![file.base_link.clone()];
+    let mut joint_names = BTreeSet::new();
+    let mut rows = Vec::with_capacity(file.joints.len());
+    let mut joints: Vec<Joint> = Vec::with_capacity(file.joints.len());
+    for (i, j) in file.joints.iter().enumerate() {
+        let f = |key: &str| format!("joint[{i}].{key}");
+        if !joint_names.insert(j.name.as_str()) {
+            return Err(src
+                .invalid(
+                    &f("name"),
+                    format!("{:?}", j.name),
+                    "a joint name not used before",
+                )
+                .into());
+        }
+        if links.contains(&j.link) {
+            return Err(src
+                .invalid(
+                    &f("link"),
+                    format!("{:?}", j.link),
+                    "a link name not used before (each joint moves its own link)",
+                )
+                .into());
+        }
+        links.push(j.link.clone());
+        let a = finite(f("a_mm"), j.a_mm)? * MM;
+        let alpha = finite(f("alpha_deg"), j.alpha_deg)?.to_radians();
+        let d = finite(f("d_mm"), j.d_mm)? * MM;
+        let offset = finite(f("theta_offset_deg"), j.theta_offset_deg)?.to_radians();
+        let lower = finite(f("lower_deg"), j.lower_deg)?;
+        let upper = finite(f("upper_deg"), j.upper_deg)?;
+        if lower > upper {
+            return Err(src
+                .invalid(
+                    &f("upper_deg"),
+                    upper,
+                    format!("at least lower_deg = {lower} (store ranges as [low, high])"),
+                )
+                .into());
+        }
+        let velocity = finite(f("velocity_deg_s"), j.velocity_deg_s)?;
+        if velocity <= 0.0 {
+            return Err(src
+                .invalid(&f("velocity_deg_s"), velocity, "a speed > 0")
+                .into());
+        }
+        let acceleration = match j.acceleration_deg_s2 {
+            Some(v) if !(v.is_finite() && v > 0.0) => {
+                return Err(src
+                    .invalid(&f("acceleration_deg_s2"), v, "a finite acceleration > 0")
+                    .into());
+            }
+            v => v.map(f64::to_radians),
+        };
+        let effort = match j.effort_nm {
+            Some(v) if !(v.is_finite() && v >= 0.0) => {
+                return Err(src
+                    .invalid(&f("effort_nm"), v, "a finite torque >= 0")
+                    .into());
+            }
+            v => v,
+        };
+        rows.push((a, alpha, d));
+        joints.push(Joint {
+            name: j.name.clone(),
+            // Filled below once the previous row is known.
+            parent_from_joint: rot_z(offset),
+            axis: Vector3::z_axis(),
+            lower_rad: lower.to_radians(),
+            upper_rad: upper.to_radians(),
+            velocity_rad_s: velocity.to_radians(),
+            acceleration_rad_s2: acceleration,
+            effort_nm: effort,
+        });
+    }
+    // origin_1 = Rz(offset_1); origin_{i+1} = Tz(d_i) Tx(a_i) Rx(α_i) Rz(offset_{i+1});
+    // flange = Tz(d_n) Tx(a_n) Rx(α_n).
+    for i in 1..joints.len() {
+        let (a, alpha, d) = rows[i - 1];
+        joints[i].parent_from_joint = dh_row(a, alpha, d) * joints[i].parent_from_joint;
+    }
+    let link_n_from_flange = match rows.last() {
+        Some(&(a, alpha, d)) => dh_row(a, alpha, d),
+        None => Isometry3::identity(),
+    };
+
+    let mut shapes = Vec::with_capacity(file.shapes.len());
+    let mut shape_names = BTreeSet::new();
+    for (k, s) in file.shapes.iter().enumerate() {
+        let f = |key: &str| format!("shape[{k}].{key}");
+        if !shape_names.insert(s.name.as_str()) {
+            return Err(src
+                .invalid(
+                    &f("name"),
+                    format!("{:?}", s.name),
+                    "a shape name not used before",
+                )
+                .into());
+        }
+        let Some(link) = links.iter().position(|l| *l == s.link) else {
+            return Err(src
+                .invalid(
+                    &f("link"),
+                    format!("{:?}", s.link),
+                    format!("one of the links {}", links.join(", ")),
+                )
+                .into());
+        };
+        let radius = finite(f("radius_mm"), s.radius_mm)?;
+        if radius <= 0.0 {
+            return Err(src.invalid(&f("radius_mm"), radius, "a radius > 0").into());
+        }
+        let radius = radius * MM;
+        let point = |key: &str, v: Option<[f64; 3]>| -> Result<Point3<f64>, RobotError> {
+            let Some(v) = v else {
+                return Err(src
+                    .invalid(
+                        &f("kind"),
+                        format!("{:?}", s.kind),
+                        format!("a {} shape also needs `{key}`", s.kind),
+                    )
+                    .into());
+            };
+            for (c, x) in v.iter().enumerate() {
+                finite(f(&format!("{key}[{c}]")), *x)?;
+            }
+            Ok(Point3::new(v[0], v[1], v[2]) * MM)
+        };
+        let unused = |keys: &[(&str, bool)]| -> Result<(), RobotError> {
+            match keys.iter().find(|(_, present)| *present) {
+                Some((key, _)) => Err(src
+                    .invalid(&f(key), "given", format!("not used by a {} shape", s.kind))
+                    .into()),
+                None => Ok(()),
+            }
+        };
+        let ssv = match s.kind.as_str() {
+            "point" => {
+                unused(&[
+                    ("from_mm", s.from_mm.is_some()),
+                    ("to_mm", s.to_mm.is_some()),
+                    ("axis_u", s.axis_u.is_some()),
+                    ("axis_v", s.axis_v.is_some()),
+                    ("half_extents_mm", s.half_extents_mm.is_some()),
+                ])?;
+                Ssv::Point(PointSsv {
+                    center: point("center_mm", s.center_mm)?,
+                    radius,
+                })
+            }
+            "line" => {
+                unused(&[
+                    ("center_mm", s.center_mm.is_some()),
+                    ("axis_u", s.axis_u.is_some()),
+                    ("axis_v", s.axis_v.is_some()),
+                    ("half_extents_mm", s.half_extents_mm.is_some()),
+                ])?;
+                let a = point("from_mm", s.from_mm)?;
+                let b = point("to_mm", s.to_mm)?;
+                if (b - a).norm() == 0.0 {
+                    return Err(src
+                        .invalid(
+                            &f("to_mm"),
+                            format!("{:?} (same as from_mm)", s.to_mm.unwrap_or_default()),
+                            "a point different from from_mm (use kind = \"point\" for a ball)",
+                        )
+                        .into());
+                }
+                Ssv::Line(LineSsv { a, b, radius })
+            }
+            "rect" => {
+                unused(&[
+                    ("from_mm", s.from_mm.is_some()),
+                    ("to_mm", s.to_mm.is_some()),
+                ])?;
+                let center = point("center_mm", s.center_mm)?;
+                let u = point("axis_u", s.axis_u)?.coords;
+                let v = point("axis_v", s.axis_v)?.coords;
+                if u.norm() == 0.0 {
+                    return Err(src
+                        .invalid(&f("axis_u"), "[0, 0, 0]", "a non-zero direction")
+                        .into());
+                }
+                if v.norm() == 0.0 {
+                    return Err(src
+                        .invalid(&f("axis_v"), "[0, 0, 0]", "a non-zero direction")
+                        .into());
+                }
+                let (u, v) = (u.normalize(), v.normalize());
+                if u.dot(&v).abs() > 1e-9 {
+                    return Err(src
+                        .invalid(
+                            &f("axis_v"),
+                            format!("{:?}", s.axis_v.unwrap_or_default()),
+                            "a direction orthogonal to axis_u",
+                        )
+                        .into());
+                }
+                let Some(h) = s.half_extents_mm else {
+                    return Err(src
+                        .invalid(
+                            &f("kind"),
+                            "\"rect\"",
+                            "a rect shape also needs `half_extents_mm`",
+                        )
+                        .into());
+                };
+                for (c, x) in h.iter().enumerate() {
+                    let x = finite(f(&format!("half_extents_mm[{c}]")), *x)?;
+                    if x < 0.0 {
+                        return Err(src
+                            .invalid(
+                                &f(&format!("half_extents_mm[{c}]")),
+                                x,
+                                "a half extent >= 0",
+                            )
+                            .into());
+                    }
+                }
+                Ssv::Rect(RectSsv {
+                    center,
+                    axes: [u, v],
+                    half_extents: [h[0] * MM, h[1] * MM],
+                    radius,
+                })
+            }
+            other => {
+                return Err(src
+                    .invalid(
+                        &f("kind"),
+                        format!("{other:?}"),
+                        "one of \"point\", \"line\", \"rect\"",
+                    )
+                    .into());
+            }
+        };
+        shapes.push(LinkShape {
+            name: s.name.clone(),
+            link,
+            ssv,
+        });
+    }
+
+    let mut allowed_pairs = Vec::with_capacity(file.allowed_pairs.len());
+    for (k, p) in file.allowed_pairs.iter().enumerate() {
+        for (key, name) in [("a", &p.a), ("b", &p.b)] {
+            if !links.contains(name) {
+                return Err(src
+                    .invalid(
+                        &format!("allowed_pair[{k}].{key}"),
+                        format!("{name:?}"),
+                        format!("one of the links {}", links.join(", ")),
+                    )
+                    .into());
+            }
+        }
+        if p.a == p.b {
+            return Err(src
+                .invalid(
+                    &format!("allowed_pair[{k}].b"),
+                    format!("{:?}", p.b),
+                    "a link other than `a`",
+                )
+                .into());
+        }
+        if p.reason.trim().is_empty() {
+            return Err(src
+                .invalid(
+                    &format!("allowed_pair[{k}].reason"),
+                    "\"\"",
+                    "a non-empty reason",
+                )
+                .into());
+        }
+        allowed_pairs.push(AllowedPair {
+            a: p.a.clone(),
+            b: p.b.clone(),
+            reason: p.reason.clone(),
+        });
+    }
+
+    Ok(Robot::assemble(
+        file.name,
+        src.path.clone(),
+        joints,
+        links,
+        shapes,
+        allowed_pairs,
+        link_n_from_flange,
+    ))
+}
+
+fn rot_z(angle: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
+    )
+}
+
+/// `Tz(d) Tx(a) Rx(α)`: translation `(a, 0, d)`, then roll `α`.
+fn dh_row(a: f64, alpha: f64, d: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(a, 0.0, d),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
+    )
+}

@@ -1,0 +1,353 @@
+//! Singularities of a 6R arm with a spherical wrist: the wrist-centre Jacobian, the
+//! determinant split `det J = det J_arm · det [z4 z5 z6]`, and three dimensionless measures
+//! that are zero exactly at the shoulder, elbow and wrist singularities.
+//!
+//! Why the split holds: taking the Jacobian at the wrist centre `c` (where axes 4–6 meet)
+//! makes the upper-right 3x3 block zero (`z_j × (c − p_j) = 0` for j = 4..6), so
+//! `det J_c = det J_arm · det [z4 z5 z6]`. Moving the reference point from `c` to the flange
+//! multiplies `J` by `[[I, −[p_flange − c]×], [0, I]]`, whose determinant is 1, so
+//! `det J_flange = det J_c`.
+
+use std::fmt;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+
+use super::{Kinematics, Robot};
+
+/// Suggested singularity threshold for every measure: `1e-2 ≈ sin 0.57°`.
+pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = 1e-2;
+
+/// The wrist centre of a 6R arm whose axes 4, 5 and 6 meet in one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphericalWrist {
+    /// The common point of axes 4–6 in the body frame of link 5 (fixed there for all q).
+    pub center_in_link5: Point3<f64>,
+    /// Characteristic length (m) that normalises the shoulder measure: the sum of the
+    /// distances joint 1 origin → joint 2 origin → … → joint 5 origin → wrist centre. It bounds
+    /// the wrist centre's distance from axis 1, so the shoulder measure is in [0, 1].
+    pub shoulder_length_m: f64,
+}
+
+/// Which singularity a configuration is closest to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SingularityKind {
+    Shoulder,
+    Elbow,
+    Wrist,
+}
+
+impl fmt::Display for SingularityKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SingularityKind::Shoulder => "shoulder",
+            SingularityKind::Elbow => "elbow",
+            SingularityKind::Wrist => "wrist",
+        })
+    }
+}
+
+/// Singularity measures of one configuration.
+///
+/// `shoulder`, `elbow` and `wrist` are in [0, 1] and each is 0 exactly at its singularity:
+/// - `shoulder`: distance of the wrist centre from axis 1, divided by
+///   [`SphericalWrist::shoulder_length_m`]. Zero when the wrist centre is on axis 1 (joint 1
+///   then cannot move it).
+/// - `elbow`: `|sin|` of the angle between the wrist-centre velocity columns of joints 2 and 3,
+///   `z2 × (c − p2)` and `z3 × (c − p3)` (0 when either column vanishes). With axes 2 and 3
+///   parallel (as on this arm) both columns lie in the arm plane and are parallel exactly
+///   when axis 2, axis 3 and the wrist centre are coplanar: elbow stretched or folded.
+/// - `wrist`: `|z4 · (z5 × z6)|` = `|det [z4 z5 z6]|`, 0 exactly when the three wrist axes are
+///   coplanar (for this arm: z4 ∥ z6, θ5 = 0 or ±180°).
+///
+/// `kind` is the smallest measure that is below the threshold (ties in the order shoulder,
+/// elbow, wrist), `None` when all are at or above it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Singularity {
+    /// `det J` of the 6x6 flange Jacobian (m³/rad⁶ scale: three linear rows).
+    pub det: f64,
+    /// Yoshikawa's `sqrt(det(J Jᵀ))`; equals `|det J|` for 6 joints.
+    pub manipulability: f64,
+    pub shoulder: f64,
+    pub elbow: f64,
+    pub wrist: f64,
+    pub kind: Option<SingularityKind>,
+}
+
+const AXIS_TOLERANCE_M: f64 = 1e-6;
+
+impl SphericalWrist {
+    /// Finds the common point of axes 4–6 at q = 0 (the relation is then fixed for all q), or
+    /// `None` when the chain does not have 6 joints or the axes do not meet.
+    pub(crate) fn detect(robot: &Robot) -> Option<SphericalWrist> {
+        if robot.dof() != 6 {
+            return None;
+        }
+        let kin = robot
+            .forward_kinematics(&Isometry3::identity(), &[0.0; 6])
+            .ok()?;
+        let (z4, p4) = robot.joint_axis(&kin, 3);
+        let (z5, p5) = robot.joint_axis(&kin, 4);
+        let (z6, p6) = robot.joint_axis(&kin, 5);
+        let center = closest_point_of_lines(p4, z4, p5, z5)?;
+        let on_all = [(p4, z4), (p5, z5), (p6, z6)]
+            .iter()
+            .all(|(p, z)| distance_point_line(center, *p, *z) <= AXIS_TOLERANCE_M);
+        if !on_all {
+            return None;
+        }
+        let mut origins: Vec<Vector3<f64>> = (0..5).map(|i| robot.joint_axis(&kin, i).1).collect();
+        origins.push(center);
+        let shoulder_length_m: f64 = origins.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        let center_in_link5 = kin.world_from_link[5].inverse() * Point3::from(center);
+        if shoulder_length_m.is_nan() || shoulder_length_m <= 0.0 {
+            return None;
+        }
+        Some(SphericalWrist {
+            center_in_link5,
+            shoulder_length_m,
+        })
+    }
+}
+
+/// Midpoint of the closest points of two lines, `None` when they are (nearly) parallel.
+fn closest_point_of_lines(
+    p1: Vector3<f64>,
+    d1: Vector3<f64>,
+    p2: Vector3<f64>,
+    d2: Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let r = p1 - p2;
+    let (a, b, e) = (d1.dot(&d1), d1.dot(&d2), d2.dot(&d2));
+    let (c, f) = (d1.dot(&r), d2.dot(&r));
+    let denom = a * e - b * b;
+    if denom <= 1e-12 * a * e {
+        return None;
+    }
+    let s = (b * f - c * e) / denom;
+    let t = (a * f - b * c) / denom;
+    Some(((p1 + d1 * s) + (p2 + d2 * t)) / 2.0)
+}
+
+fn distance_point_line(x: Vector3<f64>, p: Vector3<f64>, unit_dir: Vector3<f64>) -> f64 {
+    let v = x - p;
+    (v - unit_dir * unit_dir.dot(&v)).norm()
+}
+
+impl Robot {
+    /// World position of the wrist centre, if the arm has a spherical wrist.
+    pub fn wrist_center(&self, kin: &Kinematics) -> Option<Point3<f64>> {
+        let wrist = self.wrist.as_ref()?;
+        Some(kin.world_from_link.get(5)? * wrist.center_in_link5)
+    }
+
+    /// Positional Jacobian (m/rad) of the wrist centre `c` over joints 1–3, in the world
+    /// frame: column j is `z_j × (c − p_j)`. `None` without a spherical wrist.
+    pub fn wrist_center_jacobian(&self, kin: &Kinematics) -> Option<Matrix3<f64>> {
+        let c = self.wrist_center(kin)?.coords;
+        let mut jac = Matrix3::zeros();
+        for j in 0..3 {
+            let (z, p) = self.joint_axis(kin, j);
+            jac.set_column(j, &z.cross(&(c - p)));
+        }
+        Some(jac)
+    }
+
+    /// Determinant, manipulability and the three measures (see [`Singularity`]) at `kin`;
+    /// `kind` names the smallest measure below `threshold`. `None` without a spherical wrist.
+    pub fn singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
+        let wrist = self.wrist.as_ref()?;
+        let c = self.wrist_center(kin)?.coords;
+        let jac = self.jacobian(kin);
+        let det = jac.determinant();
+        let manipulability = (jac * jac.transpose()).determinant().max(0.0).sqrt();
+
+        let (z1, p1) = self.joint_axis(kin, 0);
+        let shoulder = (distance_point_line(c, p1, z1) / wrist.shoulder_length_m).clamp(0.0, 1.0);
+
+        let (z2, p2) = self.joint_axis(kin, 1);
+        let (z3, p3) = self.joint_axis(kin, 2);
+        let col2 = z2.cross(&(c - p2));
+        let col3 = z3.cross(&(c - p3));
+        let norms = col2.norm() * col3.norm();
+        let elbow = if norms > 1e-24 {
+            (col2.cross(&col3).norm() / norms).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+
+        let (z4, _) = self.joint_axis(kin, 3);
+        let (z5, _) = self.joint_axis(kin, 4);
+        let (z6, _) = self.joint_axis(kin, 5);
+        let wrist_measure = z4.dot(&z5.cross(&z6)).abs().clamp(0.0, 1.0);
+
+        let mut kind = None;
+        let mut smallest = threshold;
+        for (k, m) in [
+            (SingularityKind::Shoulder, shoulder),
+            (SingularityKind::Elbow, elbow),
+            (SingularityKind::Wrist, wrist_measure),
+        ] {
+            if m < smallest {
+                smallest = m;
+                kind = Some(k);
+            }
+        }
+        Some(Singularity {
+            det,
+            manipulability,
+            shoulder,
+            elbow,
+            wrist: wrist_measure,
+            kind,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    use nalgebra::{Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::super::test_support::{kuka_toml, kuka_urdf};
+    use super::*;
+
+    // Table 1 (m).
+    const A1: f64 = 0.280;
+    const A2: f64 = 0.615;
+    const D4: f64 = 0.540;
+
+    fn kuka() -> Robot {
+        Robot::from_file(&kuka_toml()).expect("kuka dh file")
+    }
+
+    fn base() -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(1.0, 0.5, 0.2),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7),
+        )
+    }
+
+    fn sing(robot: &Robot, q: &[f64]) -> Singularity {
+        let kin = robot.forward_kinematics(&base(), q).expect("fk");
+        robot
+            .singularity(&kin, DEFAULT_SINGULARITY_THRESHOLD)
+            .expect("kuka has a spherical wrist")
+    }
+
+    #[test]
+    fn kuka_wrist_centre_is_dh_frame_4_origin_in_both_files() {
+        for path in [kuka_toml(), kuka_urdf()] {
+            let robot = Robot::from_file(&path).expect("robot file");
+            let wrist = robot.spherical_wrist().expect("spherical wrist");
+            let q = [0.2, -0.7, -2.0, 0.5, -1.0, 0.3];
+            let kin = robot.forward_kinematics(&base(), &q).expect("fk");
+            let c = robot.wrist_center(&kin).expect("wrist centre");
+            assert!((c.coords - kin.world_from_dh[4].translation.vector).norm() < 1e-12);
+            // 0.768 (joint 1 -> 2) + 0.615 + 0 + 0.540 + 0.
+            let expected = (A1 * A1 + 0.715 * 0.715).sqrt() + A2 + D4;
+            assert!((wrist.shoulder_length_m - expected).abs() < 1e-12);
+        }
+    }
+
+    /// The split is what lets the planner name which part of the arm is singular.
+    #[test]
+    fn det_factors_into_arm_and_wrist_parts_and_matches_the_closed_form() {
+        let robot = kuka();
+        let seed = 0x5eed_0002;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for case in 0..500 {
+            // Full circle, not just the limits: singular regions outside them count too.
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-PI..PI)).collect();
+            let kin = robot.forward_kinematics(&base(), &q).expect("fk");
+            let det = robot.jacobian(&kin).determinant();
+            let arm = robot
+                .wrist_center_jacobian(&kin)
+                .expect("wrist jacobian")
+                .determinant();
+            let (z4, _) = robot.joint_axis(&kin, 3);
+            let (z5, _) = robot.joint_axis(&kin, 4);
+            let (z6, _) = robot.joint_axis(&kin, 5);
+            let wrist = Matrix3::from_columns(&[z4, z5, z6]).determinant();
+            assert!(
+                (det - arm * wrist).abs() <= 1e-12,
+                "seed {seed:#x} case {case}: det {det} vs {arm} * {wrist}"
+            );
+            // Closed form for Table 1: |det J| = r · a2 · d4 · |cos θ3| · |sin θ5| with r the
+            // wrist centre's distance from axis 1.
+            let r = A1 + A2 * q[1].cos() + D4 * (q[1] + q[2]).sin();
+            let closed = (r * A2 * D4 * q[2].cos() * q[4].sin()).abs();
+            assert!(
+                (det.abs() - closed).abs() <= 1e-12,
+                "seed {seed:#x} case {case}: |det| {} vs closed form {closed}",
+                det.abs()
+            );
+            let s = robot.singularity(&kin, 0.01).expect("singularity");
+            assert!(
+                (s.manipulability - det.abs()).abs() <= 1e-9 * (1.0 + det.abs()),
+                "seed {seed:#x} case {case}: manipulability {} vs |det| {}",
+                s.manipulability,
+                det.abs()
+            );
+        }
+    }
+
+    #[test]
+    fn wrist_singularity_when_theta5_aligns_axes_4_and_6() {
+        let robot = kuka();
+        for theta5 in [0.0, -PI] {
+            let s = sing(&robot, &[0.3, -0.7, -2.6, 0.4, theta5, 0.2]);
+            assert_eq!(s.kind, Some(SingularityKind::Wrist), "{s:?}");
+            assert!(s.wrist < 1e-12 && s.det.abs() < 1e-12, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn elbow_singularity_when_the_forearm_folds_onto_the_upper_arm() {
+        // cos θ3 = 0: θ3 = -90° (folded, inside the limits) and +90° (stretched, outside).
+        let robot = kuka();
+        for theta3 in [-FRAC_PI_2, FRAC_PI_2] {
+            let s = sing(&robot, &[0.3, -0.7, theta3, 0.4, -1.0, 0.2]);
+            assert_eq!(s.kind, Some(SingularityKind::Elbow), "{s:?}");
+            assert!(s.elbow < 1e-12 && s.det.abs() < 1e-12, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn shoulder_singularity_when_the_wrist_centre_is_on_axis_1() {
+        // r = a1 + a2 cos θ2 + d4 sin(θ2 + θ3) = 0; with θ2 = 90° (outside the limits: within
+        // them r >= 0.63 m, no shoulder singularity is reachable) sin(θ2 + θ3) = -a1/d4.
+        let robot = kuka();
+        let theta2 = FRAC_PI_2;
+        let theta3 = (-A1 / D4).asin() - theta2;
+        let s = sing(&robot, &[0.3, theta2, theta3, 0.4, -1.0, 0.2]);
+        assert_eq!(s.kind, Some(SingularityKind::Shoulder), "{s:?}");
+        assert!(s.shoulder < 1e-12 && s.det.abs() < 1e-12, "{s:?}");
+        assert_eq!(SingularityKind::Shoulder.to_string(), "shoulder");
+    }
+
+    #[test]
+    fn regular_configuration_has_no_kind() {
+        let robot = kuka();
+        let s = sing(&robot, &[0.3, -0.7, -2.6, 0.4, -1.0, 0.2]);
+        assert_eq!(s.kind, None, "{s:?}");
+        for m in [s.shoulder, s.elbow, s.wrist] {
+            assert!((DEFAULT_SINGULARITY_THRESHOLD..=1.0).contains(&m), "{s:?}");
+        }
+        // A threshold of 1 names the smallest measure.
+        let kin = robot
+            .forward_kinematics(&base(), &[0.3, -0.7, -2.6, 0.4, -1.0, 0.2])
+            .expect("fk");
+        let s1 = robot.singularity(&kin, 1.0).expect("singularity");
+        let smallest = s.shoulder.min(s.elbow).min(s.wrist);
+        let named = match s1.kind {
+            Some(SingularityKind::Shoulder) => s.shoulder,
+            Some(SingularityKind::Elbow) => s.elbow,
+            Some(SingularityKind::Wrist) => s.wrist,
+            None => f64::NAN,
+        };
+        assert_eq!(named, smallest);
+    }
+}
