@@ -1,7 +1,8 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
-//! - `robot`: DH and URDF models of the paper's arm agree with the paper's matrices.
+//! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod robot;
 mod shipped;
