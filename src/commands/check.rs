@@ -17,7 +17,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENE));
     let scene = Scene::load(&path).context("cannot load the scene")?;
-    let (reports, problems) = endpoint_reports(&scene);
+    let (reports, problems) = endpoint_reports(&scene)?;
     if args.json {
         let doc = check_json(&scene, &reports, &problems);
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -138,7 +138,10 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
         if let Some(c) = &r.clearance.self_collision {
             pair_line(&mut out, "self", c, scene.safety_margin_m);
         }
-        let s = &r.singularity;
+        let Some(s) = &r.singularity else {
+            let _ = writeln!(out, "    singularity: not available (no spherical wrist)");
+            continue;
+        };
         let _ = writeln!(
             out,
             "    singularity: det J {:.4e}, manipulability {:.4e}, shoulder {:.3}, elbow {:.3}, wrist {:.3} -> {}",

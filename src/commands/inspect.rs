@@ -48,7 +48,7 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
     if !(0.0..1.0).contains(&t) {
         bail!("--singularity-threshold {t}: expected a dimensionless threshold in [0, 1)");
     }
-    let kin = robot.forward_kinematics(&Isometry3::identity(), &q);
+    let kin = robot.forward_kinematics(&Isometry3::identity(), &q)?;
     let mut ssvs = Vec::new();
     robot.posed_shapes(&kin, &mut ssvs);
     let jacobian = robot.jacobian(&kin);
@@ -61,7 +61,7 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
         joints_rad: q,
         pose: PoseJson::new(&robot, &kin, &ssvs),
         jacobian: matrix6_rows(&jacobian),
-        singularity: SingularityJson::new(&singularity, t),
+        singularity: singularity.as_ref().map(|s| SingularityJson::new(s, t)),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -116,7 +116,10 @@ pub fn render_inspect(doc: &InspectJson) -> String {
         let cells: Vec<String> = row.iter().map(|x| format!("{x:>9.4}")).collect();
         let _ = writeln!(out, "    {}", cells.join(" "));
     }
-    let s = &doc.singularity;
+    let Some(s) = &doc.singularity else {
+        let _ = writeln!(out, "\nsingularity measures: not available (no spherical wrist)");
+        return out;
+    };
     let _ = writeln!(
         out,
         "\ndet J {:.6e}   manipulability {:.6e}\nshoulder {:.4}  elbow {:.4}  wrist {:.4}  (threshold {}) -> {}",

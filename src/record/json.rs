@@ -263,7 +263,8 @@ pub struct EndpointJson {
     pub obstacle_clearances: Vec<ClearanceJson>,
     pub arm_clearances: Vec<ClearanceJson>,
     pub self_clearance: Option<ClearanceJson>,
-    pub singularity: SingularityJson,
+    /// `null` when the robot has no spherical wrist.
+    pub singularity: Option<SingularityJson>,
 }
 
 pub fn check_json(
@@ -327,10 +328,10 @@ pub fn check_json(
                     obstacle_clearances: r.clearance.obstacles.iter().map(Into::into).collect(),
                     arm_clearances: r.clearance.other_arms.iter().map(Into::into).collect(),
                     self_clearance: r.clearance.self_collision.as_ref().map(Into::into),
-                    singularity: SingularityJson::new(
-                        &r.singularity,
-                        arm.planning.singularity_threshold,
-                    ),
+                    singularity: r
+                        .singularity
+                        .as_ref()
+                        .map(|s| SingularityJson::new(s, arm.planning.singularity_threshold)),
                 }
             })
             .collect(),
@@ -351,5 +352,6 @@ pub struct InspectJson {
     /// Geometric Jacobian at the flange origin in the world (= base) frame: rows vx, vy, vz (m/rad),
     /// wx, wy, wz (rad/rad); one column per joint.
     pub jacobian: Vec<[f64; 6]>,
-    pub singularity: SingularityJson,
+    /// `null` when the robot has no spherical wrist.
+    pub singularity: Option<SingularityJson>,
 }

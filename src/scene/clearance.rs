@@ -7,7 +7,7 @@ use std::fmt;
 use nalgebra::Point3;
 
 use crate::geometry::{Ssv, SsvDistance, distance_ssv_ssv};
-use crate::robot::{Kinematics, Singularity};
+use crate::robot::{Kinematics, RobotError, Singularity, SingularityKind};
 
 use super::{Arm, Scene};
 
@@ -21,15 +21,16 @@ pub struct PosedArm {
 }
 
 impl PosedArm {
-    pub fn new(arm: &Arm, q: &[f64]) -> PosedArm {
-        let kin = arm.robot.forward_kinematics(&arm.world_from_base, q);
+    /// Fails only when `q` does not have one value per joint.
+    pub fn new(arm: &Arm, q: &[f64]) -> Result<PosedArm, RobotError> {
+        let kin = arm.robot.forward_kinematics(&arm.world_from_base, q)?;
         let mut ssvs = Vec::with_capacity(arm.robot.shapes.len());
         arm.robot.posed_shapes(&kin, &mut ssvs);
-        PosedArm {
+        Ok(PosedArm {
             q: q.to_vec(),
             kin,
             ssvs,
-        }
+        })
     }
 }
 
@@ -173,7 +174,8 @@ pub struct EndpointReport {
     pub endpoint: Endpoint,
     pub posed: PosedArm,
     pub clearance: ArmClearance,
-    pub singularity: Singularity,
+    /// `None` when the robot has no spherical wrist (the measures are not defined).
+    pub singularity: Option<Singularity>,
 }
 
 /// A reason the scene cannot be planned.
@@ -224,9 +226,17 @@ impl fmt::Display for Problem {
     }
 }
 
+fn measure_of(s: &Singularity, kind: SingularityKind) -> f64 {
+    match kind {
+        SingularityKind::Shoulder => s.shoulder,
+        SingularityKind::Elbow => s.elbow,
+        SingularityKind::Wrist => s.wrist,
+    }
+}
+
 /// Start and goal of every arm, with the other arms at the same endpoint, and the problems that
 /// make the scene unusable (sorted by arm, then endpoint, then distance).
-pub fn endpoint_reports(scene: &Scene) -> (Vec<EndpointReport>, Vec<Problem>) {
+pub fn endpoint_reports(scene: &Scene) -> Result<(Vec<EndpointReport>, Vec<Problem>), RobotError> {
     let mut reports = Vec::new();
     let mut problems = Vec::new();
     for endpoint in [Endpoint::Start, Endpoint::Goal] {
@@ -240,7 +250,7 @@ pub fn endpoint_reports(scene: &Scene) -> (Vec<EndpointReport>, Vec<Problem>) {
                 };
                 PosedArm::new(a, q)
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
         for (i, arm) in scene.arms.iter().enumerate() {
             let clearance = ArmClearance::compute(scene, &posed, i);
             for pair in clearance.violations(scene.safety_margin_m) {
@@ -254,12 +264,12 @@ pub fn endpoint_reports(scene: &Scene) -> (Vec<EndpointReport>, Vec<Problem>) {
             let singularity = arm
                 .robot
                 .singularity(&posed[i].kin, arm.planning.singularity_threshold);
-            if let Some(kind) = singularity.kind {
+            if let Some((kind, measure)) = singularity.and_then(|s| s.kind.map(|k| (k, measure_of(&s, k)))) {
                 problems.push(Problem::Singular {
                     arm: arm.name.clone(),
                     endpoint: endpoint.as_str(),
                     kind: kind.to_string(),
-                    measure: singularity.measure(kind),
+                    measure,
                     threshold: arm.planning.singularity_threshold,
                 });
             }
@@ -273,5 +283,5 @@ pub fn endpoint_reports(scene: &Scene) -> (Vec<EndpointReport>, Vec<Problem>) {
         }
     }
     reports.sort_by_key(|r| (r.arm, r.endpoint as u8));
-    (reports, problems)
+    Ok((reports, problems))
 }

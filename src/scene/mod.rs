@@ -24,7 +24,7 @@ pub const DEFAULT_SCENE: &str = "scenes/paper_workcell.toml";
 /// Defaults of the `[planning]` table.
 pub const DEFAULT_PLANNING_JOINTS: [usize; 3] = [0, 1, 2];
 pub const DEFAULT_RESOLUTION_DEG: f64 = 1.0;
-pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = 0.01;
+pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = crate::robot::DEFAULT_SINGULARITY_THRESHOLD;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {

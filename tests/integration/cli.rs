@@ -46,8 +46,8 @@ safety_margin_mm = 20.0
 [[arm]]
 name = "R1"
 robot = "{}"
-start_deg = [0.0, -40.0, -120.0, 0.0, 60.0, 0.0]
-goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]
+start_deg = [0.0, -40.0, -120.0, 0.0, 30.0, 0.0]
+goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]
 
 [[sphere]]
 name = "ball"
@@ -89,28 +89,28 @@ fn missing_scene_file() {
 fn malformed_toml_names_line_and_column() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = [100.0");
     let (run, p) = check_text("malformed_toml", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:")]);
+    assert_bad_input(&run, &[&format!("{p}:13:")]);
 }
 
 #[test]
 fn unknown_key_is_named_with_its_line() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = 100.0\ncolour = \"red\"");
     let (run, p) = check_text("unknown_key", &text);
-    assert_bad_input(&run, &[&format!("{p}:15:1"), "colour"]);
+    assert_bad_input(&run, &[&format!("{p}:14:1"), "colour"]);
 }
 
 #[test]
 fn wrong_unit_in_key_name_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_cm = 10.0");
     let (run, p) = check_text("wrong_unit", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:1"), "radius_cm", "radius_mm"]);
+    assert_bad_input(&run, &[&format!("{p}:13:1"), "radius_cm", "radius_mm"]);
 }
 
 #[test]
 fn wrong_type_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = \"big\"");
     let (run, p) = check_text("wrong_type", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:"), "string"]);
+    assert_bad_input(&run, &[&format!("{p}:13:"), "string"]);
 }
 
 #[test]
@@ -127,28 +127,28 @@ fn joint_outside_limits_names_field_and_limits() {
 fn nan_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = nan");
     let (run, p) = check_text("nan", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "NaN", "finite"]);
+    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "NaN", "finite"]);
 }
 
 #[test]
 fn infinity_is_rejected() {
     let text = base_scene().replace("[-1500.0, 0.0, 500.0]", "[-1500.0, inf, 500.0]");
     let (run, p) = check_text("infinity", &text);
-    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].center_mm[1]", "inf", "finite"]);
+    assert_bad_input(&run, &[&format!("{p}:12:"), "sphere[0].center_mm[1]", "inf", "finite"]);
 }
 
 #[test]
 fn negative_radius_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = -5.0");
     let (run, p) = check_text("negative_radius", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "-5", "greater than 0"]);
+    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "-5", "greater than 0"]);
 }
 
 #[test]
 fn zero_radius_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = 0.0");
     let (run, p) = check_text("zero_radius", &text);
-    assert_bad_input(&run, &[&format!("{p}:14:"), "sphere[0].radius_mm", "greater than 0"]);
+    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "greater than 0"]);
 }
 
 #[test]
@@ -158,14 +158,14 @@ fn zero_length_capsule_is_rejected() {
         base_scene()
     );
     let (run, p) = check_text("zero_length_capsule", &text);
-    assert_bad_input(&run, &[&format!("{p}:20:"), "capsule[0].b_mm", "different from a_mm"]);
+    assert_bad_input(&run, &[&format!("{p}:18:"), "capsule[0].b_mm", "different from a_mm"]);
 }
 
 #[test]
 fn too_few_joint_values_for_the_robot() {
     let text = base_scene().replace(
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]",
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0]",
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0]",
     );
     let (run, p) = check_text("too_few_joints", &text);
     assert_bad_input(&run, &[&format!("{p}:8:"), "arm[0].goal_deg", "5 values", "6 values"]);
@@ -174,7 +174,7 @@ fn too_few_joint_values_for_the_robot() {
 #[test]
 fn too_many_joint_values_for_the_robot() {
     let text = base_scene().replace(
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]",
         "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0, 0.0]",
     );
     let (run, p) = check_text("too_many_joints", &text);
@@ -185,7 +185,7 @@ fn too_many_joint_values_for_the_robot() {
 fn duplicate_names_are_rejected() {
     let text = base_scene().replace("name = \"ball\"", "name = \"R1\"");
     let (run, p) = check_text("duplicate_names", &text);
-    assert_bad_input(&run, &[&format!("{p}:12:"), "sphere[0].name", "already used"]);
+    assert_bad_input(&run, &[&format!("{p}:11:"), "sphere[0].name", "already used"]);
 }
 
 #[test]

@@ -37,7 +37,7 @@ fn every_scene_parses_and_is_usable() {
     assert!(!files.is_empty());
     for f in files {
         let scene = Scene::load(&f).unwrap_or_else(|e| panic!("{}: {:#}", f.display(), anyhow::Error::from(e)));
-        let (_, problems) = endpoint_reports(&scene);
+        let (_, problems) = endpoint_reports(&scene).expect("joint counts were validated");
         assert!(problems.is_empty(), "{}: {problems:#?}", f.display());
     }
 }
