@@ -125,6 +125,17 @@ fn parry_round_rect(r: &RectSsv) -> (Pose, RoundCuboid) {
     (Pose::from_parts(v32(&r.center.coords), rotation), shape)
 }
 
+/// Range `(min, max)` of `parry - workcell` over the pairs that are separated (parry reports 0
+/// on overlap), printed so a wrong conversion of the peer's inputs shows up.
+fn excess_range(ours: impl Iterator<Item = f64>, parry: impl Iterator<Item = f64>) -> (f64, f64) {
+    ours.zip(parry)
+        .filter(|(o, _)| *o > 1e-3)
+        .map(|(o, p)| p - o)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        })
+}
+
 /// Benchmarks `f` on the pairs, one pair per call, cycling.
 fn bench_cycle<T>(c: &mut Criterion, name: &str, items: &[T], f: impl Fn(&T) -> f64) {
     c.bench_function(name, |b| {
@@ -192,6 +203,29 @@ fn geometry(c: &mut Criterion) {
         .iter()
         .map(|(a, b)| (parry_round_rect(a), parry_round_rect(b)))
         .collect();
+    let gjk =
+        |p1: &Pose, s1: &dyn parry3d::shape::Shape, p2: &Pose, s2: &dyn parry3d::shape::Shape| {
+            parry3d::query::distance(p1, s1, p2, s2).map_or(f64::NAN, |d| f64::from(d.distance))
+        };
+    eprintln!(
+        "parry minus workcell over separated pairs, (min, max) m: line_line {:?}, line_rect {:?}, rect_rect {:?}",
+        excess_range(
+            ll.iter().map(|(a, b)| distance_line_line(a, b).distance),
+            ll_parry
+                .iter()
+                .map(|(a, b)| gjk(&Pose::IDENTITY, a, &Pose::IDENTITY, b)),
+        ),
+        excess_range(
+            lr.iter().map(|(a, b)| distance_line_rect(a, b).distance),
+            lr_parry
+                .iter()
+                .map(|(a, (p, b))| gjk(&Pose::IDENTITY, a, p, b)),
+        ),
+        excess_range(
+            rr.iter().map(|(a, b)| distance_rect_rect(a, b).distance),
+            rr_parry.iter().map(|((pa, a), (pb, b))| gjk(pa, a, pb, b)),
+        ),
+    );
     bench_cycle(
         c,
         "rect_rect/parry3d_gjk",

@@ -217,7 +217,50 @@ fn keep_closer(best: &mut (f64, Point3<f64>, Point3<f64>), x: Point3<f64>, y: Po
     }
 }
 
-/// Closest points `(on segment, on rectangle)` of segment `p + t·d` and the rectangle core.
+/// `v` in the rectangle's frame: components along `axes[0]`, `axes[1]` and the normal `n`.
+#[inline(always)]
+fn in_rect_frame(v: &Vector3<f64>, rect: &RectSsv, n: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v.dot(&rect.axes[0]), v.dot(&rect.axes[1]), v.dot(n))
+}
+
+/// Segment `p + s·d` against one rectangle edge, all in the rectangle's frame: the edge runs
+/// along coordinate `ALONG` over `[-h, h]`, at coordinate `across_value` on the other in-plane
+/// axis and 0 on the normal. Returns `s` and the edge point. This is the segment–segment
+/// closed form specialised to an axis-aligned edge: the unconstrained `s` minimises the two
+/// components perpendicular to the edge; if the matching edge point falls outside `[-h, h]`,
+/// the edge end is taken and `s` recomputed for it.
+#[inline(always)]
+fn closest_segment_rect_edge<const ALONG: usize>(
+    p: &Vector3<f64>,
+    d: &Vector3<f64>,
+    h: f64,
+    across_value: f64,
+) -> (f64, Vector3<f64>) {
+    let along = ALONG;
+    let across = 1 - ALONG;
+    let (py, pz) = (p[across] - across_value, p.z);
+    let (dy, dz) = (d[across], d.z);
+    let perp = dy * dy + dz * dz;
+    let dd = perp + d[along] * d[along];
+    let mut s = if perp > PARALLEL_SIN_SQUARED * dd {
+        clamp01(-(py * dy + pz * dz) / perp)
+    } else {
+        0.0
+    };
+    let x = p[along] + s * d[along];
+    let xc = clamp_sym(x, h);
+    let mut q = Vector3::zeros();
+    q[along] = xc;
+    q[across] = across_value;
+    if xc != x {
+        s = closest_param_point_segment(&Point3::from(q), &Point3::from(*p), d);
+    }
+    (s, q)
+}
+
+/// Closest points `(on segment, on rectangle)` of segment `p + t·d` and the rectangle core:
+/// the crossing point if the segment crosses the rectangle, else the best of the two
+/// endpoint–face and four segment–edge candidates (computed in the rectangle's frame).
 #[inline(always)]
 fn closest_points_segment_rect(
     p: &Point3<f64>,
@@ -225,23 +268,46 @@ fn closest_points_segment_rect(
     rect: &RectSsv,
 ) -> (Point3<f64>, Point3<f64>) {
     let n = rect.axes[0].cross(&rect.axes[1]);
-    let hp = (p - rect.center).dot(&n);
-    let hq = hp + d.dot(&n);
-    if let Some(x) = segment_crossing_rect(p, d, hp, hq, rect) {
-        return (x, x);
+    let pl = in_rect_frame(&(p - rect.center), rect, &n);
+    let dl = in_rect_frame(d, rect, &n);
+    let [h0, h1] = rect.half_extents;
+
+    let (hp, hq) = (pl.z, pl.z + dl.z);
+    if hp * hq <= 0.0 && hp != hq {
+        let t = hp / (hp - hq);
+        let x = pl + dl * t;
+        if x.x.abs() <= h0 && x.y.abs() <= h1 {
+            let x = p + d * t;
+            return (x, x);
+        }
     }
-    let q = p + d;
-    let y = closest_point_rect(p, rect);
-    let mut best = ((y - p).norm_squared(), *p, y);
-    keep_closer(&mut best, q, closest_point_rect(&q, rect));
-    let (corners, [e0, e1]) = rect_corners(rect);
-    // Edge k runs from corner k to corner k+1.
-    let edges = [e0, e1, -e0, -e1];
-    for (corner, edge) in corners.iter().zip(&edges) {
-        let (x, y) = closest_points_segment_segment(p, d, corner, edge);
-        keep_closer(&mut best, x, y);
+
+    let on_face = |q: &Vector3<f64>| Vector3::new(clamp_sym(q.x, h0), clamp_sym(q.y, h1), 0.0);
+    let q0 = on_face(&pl);
+    let mut best = ((pl - q0).norm_squared(), 0.0, q0);
+    let pl1 = pl + dl;
+    let q1 = on_face(&pl1);
+    let d2 = (pl1 - q1).norm_squared();
+    if d2 < best.0 {
+        best = (d2, 1.0, q1);
     }
-    (best.1, best.2)
+    let edges = [
+        closest_segment_rect_edge::<0>(&pl, &dl, h0, -h1),
+        closest_segment_rect_edge::<0>(&pl, &dl, h0, h1),
+        closest_segment_rect_edge::<1>(&pl, &dl, h1, -h0),
+        closest_segment_rect_edge::<1>(&pl, &dl, h1, h0),
+    ];
+    for (s, q) in edges {
+        let d2 = (pl + dl * s - q).norm_squared();
+        if d2 < best.0 {
+            best = (d2, s, q);
+        }
+    }
+    let (_, s, q) = best;
+    (
+        p + d * s,
+        rect.center + rect.axes[0] * q.x + rect.axes[1] * q.y,
+    )
 }
 
 /// Distance between two balls. Exact in all cases (see the module docs).
@@ -298,24 +364,21 @@ pub fn distance_rect_rect(a: &RectSsv, b: &RectSsv) -> SsvDistance {
 }
 
 /// Closest points `(on a, on b)` of two rectangle cores: a crossing point if an edge of one
-/// crosses the other, else the best of the 16 edge–edge and 8 vertex–face candidates.
+/// crosses the other, else the best of the 16 edge–edge and 8 vertex–face candidates. `b`'s
+/// edges are taken one by one against `a` with the segment–rectangle routine (crossings,
+/// `b`'s vertices on `a`'s face, all edge pairs); `a`'s crossings and vertices are added.
 #[inline(always)]
 fn closest_points_rect_rect(a: &RectSsv, b: &RectSsv) -> (Point3<f64>, Point3<f64>) {
-    let (ca, ea) = rect_corners(a);
-    let (cb, eb) = rect_corners(b);
+    let (ca, [ea0, ea1]) = rect_corners(a);
+    let (cb, [eb0, eb1]) = rect_corners(b);
     // Edge k runs from corner k to corner k+1.
-    let edges_a = [ea[0], ea[1], -ea[0], -ea[1]];
-    let edges_b = [eb[0], eb[1], -eb[0], -eb[1]];
+    let edges_a = [ea0, ea1, -ea0, -ea1];
+    let edges_b = [eb0, eb1, -eb0, -eb1];
 
-    let na = a.axes[0].cross(&a.axes[1]);
     let nb = b.axes[0].cross(&b.axes[1]);
     let ha: [f64; 4] = core::array::from_fn(|k| (ca[k] - b.center).dot(&nb));
-    let hb: [f64; 4] = core::array::from_fn(|k| (cb[k] - a.center).dot(&na));
     for k in 0..4 {
         if let Some(x) = segment_crossing_rect(&ca[k], &edges_a[k], ha[k], ha[(k + 1) % 4], b) {
-            return (x, x);
-        }
-        if let Some(x) = segment_crossing_rect(&cb[k], &edges_b[k], hb[k], hb[(k + 1) % 4], a) {
             return (x, x);
         }
     }
@@ -325,14 +388,9 @@ fn closest_points_rect_rect(a: &RectSsv, b: &RectSsv) -> (Point3<f64>, Point3<f6
     for corner in &ca[1..] {
         keep_closer(&mut best, *corner, closest_point_rect(corner, b));
     }
-    for corner in &cb {
-        keep_closer(&mut best, closest_point_rect(corner, a), *corner);
-    }
-    for i in 0..4 {
-        for j in 0..4 {
-            let (x, y) = closest_points_segment_segment(&ca[i], &edges_a[i], &cb[j], &edges_b[j]);
-            keep_closer(&mut best, x, y);
-        }
+    for (corner, edge) in cb.iter().zip(&edges_b) {
+        let (y, x) = closest_points_segment_rect(corner, edge, a);
+        keep_closer(&mut best, x, y);
     }
     (best.1, best.2)
 }
