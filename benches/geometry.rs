@@ -7,19 +7,21 @@
 //!
 //! Run: `cargo bench --bench geometry -- --warm-up-time 1 --measurement-time 3`.
 //!
-//! Results (median ns per call; 2-core VM shared with other builds, load ~4; rustc 1.95):
+//! Results (criterion median ns per call; 2-core VM shared with other builds, load ~4.3, so
+//! expect ±30 %; rustc 1.95; commit "segment-rectangle in the rectangle's frame"):
 //!
 //! | pair         | workcell (f64) | parry3d 0.31 GJK (f32) | parry / workcell |
 //! |--------------|---------------:|-----------------------:|-----------------:|
-//! | point–point  |            2.1 |                        |                  |
-//! | point–line   |           13.0 |                        |                  |
-//! | point–rect   |           14.9 |                        |                  |
-//! | line–line    |           30.6 |                   1995 |              65x |
-//! | line–rect    |           90.2 |                   1304 |              14x |
-//! | rect–rect    |            371 |                    667 |             1.8x |
-//! | line–line via `distance_ssv_ssv` | 34.9 |            |                  |
+//! | point–point  |            3.0 |                        |                  |
+//! | point–line   |            9.9 |                        |                  |
+//! | point–rect   |           11.5 |                        |                  |
+//! | line–line    |           23.3 |                   1363 |              58x |
+//! | line–rect    |           55.5 |                   1216 |              22x |
+//! | rect–rect    |            230 |                    861 |             3.7x |
+//! | line–line via `distance_ssv_ssv` | 22.3 |            |                  |
 //!
-//! (Initial version, commit "geometry: benchmark".)
+//! On these pairs parry's distance was never below ours by more than 6e-8 m (its f32) and above
+//! it by up to 5.9 mm (GJK over-estimates clearance; see FACTS.md).
 
 use std::hint::black_box;
 

@@ -310,13 +310,14 @@ fn closest_points_segment_rect(
     )
 }
 
-/// Distance between two balls. Exact in all cases (see the module docs).
+/// Signed distance (m) between two balls in one frame; negative = overlap. Exact in all cases.
 #[inline]
 pub fn distance_point_point(a: &PointSsv, b: &PointSsv) -> SsvDistance {
     from_core_points(a.center, b.center, a.radius, b.radius)
 }
 
-/// Distance between a ball and a capsule. Exact in all cases (see the module docs).
+/// Signed distance (m) between a ball and a capsule in one frame; negative = overlap. Exact in
+/// all cases, including a zero-length segment.
 #[inline]
 pub fn distance_point_line(a: &PointSsv, b: &LineSsv) -> SsvDistance {
     let d = b.b - b.a;
@@ -324,7 +325,8 @@ pub fn distance_point_line(a: &PointSsv, b: &LineSsv) -> SsvDistance {
     from_core_points(a.center, b.a + d * t, a.radius, b.radius)
 }
 
-/// Distance between a ball and a rounded rectangle. Exact in all cases (see the module docs).
+/// Signed distance (m) between a ball and a rounded rectangle in one frame; negative = overlap.
+/// Exact in all cases, including zero half extents.
 #[inline]
 pub fn distance_point_rect(a: &PointSsv, b: &RectSsv) -> SsvDistance {
     from_core_points(
@@ -335,8 +337,8 @@ pub fn distance_point_rect(a: &PointSsv, b: &RectSsv) -> SsvDistance {
     )
 }
 
-/// Distance between two capsules. Exact in all cases, including zero-length, parallel, nearly
-/// parallel and collinear segments (see the module docs).
+/// Signed distance (m) between two capsules in one frame; negative = overlap. Exact in all
+/// cases, including zero-length, parallel, nearly parallel and collinear segments.
 #[inline]
 pub fn distance_line_line(a: &LineSsv, b: &LineSsv) -> SsvDistance {
     let da = a.b - a.a;
@@ -345,9 +347,9 @@ pub fn distance_line_line(a: &LineSsv, b: &LineSsv) -> SsvDistance {
     from_core_points(x, y, a.radius, b.radius)
 }
 
-/// Distance between a capsule and a rounded rectangle. Core distance exact; when the segment
-/// crosses the rectangle the value `-(r1 + r2)` under-states the penetration depth (see the
-/// module docs).
+/// Signed distance (m) between a capsule and a rounded rectangle in one frame; negative =
+/// overlap. Exact while the cores are apart; when the segment crosses the rectangle the value is
+/// `-(r1 + r2)`, which under-states the penetration depth (see the module docs).
 #[inline]
 pub fn distance_line_rect(a: &LineSsv, b: &RectSsv) -> SsvDistance {
     let d = a.b - a.a;
@@ -355,8 +357,9 @@ pub fn distance_line_rect(a: &LineSsv, b: &RectSsv) -> SsvDistance {
     from_core_points(x, y, a.radius, b.radius)
 }
 
-/// Distance between two rounded rectangles. Core distance exact; when the rectangles intersect
-/// the value `-(r1 + r2)` under-states the penetration depth (see the module docs).
+/// Signed distance (m) between two rounded rectangles in one frame; negative = overlap. Exact
+/// while the cores are apart; when the rectangles intersect the value is `-(r1 + r2)`, which
+/// under-states the penetration depth (see the module docs).
 #[inline]
 pub fn distance_rect_rect(a: &RectSsv, b: &RectSsv) -> SsvDistance {
     let (x, y) = closest_points_rect_rect(a, b);
