@@ -1,0 +1,349 @@
+//! Lifelong Planning A* (Koenig & Likhachev): A* that repairs its previous search when nodes
+//! become blocked, instead of starting again.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+use super::lattice::Lattice;
+use super::outcome::{Path, SearchOutcome, SearchStats, path_cost};
+use super::store::InfVec;
+
+/// Priority-queue entry. Order: smallest key `[k1; k2]` lexicographically, then smallest node.
+#[derive(Clone, Copy)]
+struct QueueEntry {
+    k1: f64,
+    k2: f64,
+    node: u32,
+    /// Entry is live only while it equals `LpaStar::version[node]` (lazy deletion).
+    version: u32,
+}
+
+impl QueueEntry {
+    fn key_cmp(&self, k1: f64, k2: f64) -> Ordering {
+        self.k1.total_cmp(&k1).then_with(|| self.k2.total_cmp(&k2))
+    }
+}
+
+impl Ord for QueueEntry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Max-heap: reverse so the smallest key is on top.
+        other
+            .key_cmp(self.k1, self.k2)
+            .then_with(|| other.node.cmp(&self.node))
+    }
+}
+
+impl PartialOrd for QueueEntry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for QueueEntry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for QueueEntry {}
+
+/// Incremental A* (LPA*) from a fixed `start` to a fixed `goal` on a lattice whose nodes can
+/// become blocked between searches.
+///
+/// Keeps g (cost-so-far estimate) and rhs (one-step lookahead, `rhs(s) = min over free
+/// neighbours s' of g(s') + cost(s', s)`, `rhs(start) = 0`) for every node, and a priority
+/// queue U of locally inconsistent nodes (g ≠ rhs) keyed by
+/// `[min(g, rhs) + h(s); min(g, rhs)]`. [`remove_nodes`](Self::remove_nodes) updates only
+/// the vertices next to the blocked ones; the next
+/// [`compute_shortest_path`](Self::compute_shortest_path) reuses every other g.
+///
+/// Closure contracts: `cost(a, b)` is finite, positive and symmetric for adjacent free nodes
+/// (the lattice is undirected); `heuristic(n)` estimates the cost from `n` to `goal` and must be
+/// consistent, `h(goal) = 0` and `h(a) <= cost(a, b) + h(b)`: LPA*'s optimality proof needs it.
+/// Euclidean end-effector distance is consistent for Euclidean end-effector edge costs by the
+/// triangle inequality. Both closures must return the same value for the same arguments for
+/// the lifetime of the struct.
+pub struct LpaStar<C, H, const D: usize = 3> {
+    lattice: Lattice<D>,
+    start: u32,
+    goal: u32,
+    cost: C,
+    heuristic: H,
+    g: InfVec,
+    rhs: InfVec,
+    /// Bumped whenever a node leaves U or is reinserted; see [`QueueEntry::version`].
+    version: Vec<u32>,
+    queue: BinaryHeap<QueueEntry>,
+    /// Queue insertions made by `remove_nodes`, reported by the next search.
+    pending_generated: u64,
+    /// False between `remove_nodes` and the next `compute_shortest_path`.
+    up_to_date: bool,
+    /// Reused buffer for the neighbours touched by one expansion (no allocation per expansion).
+    scratch: Vec<(u32, f64)>,
+}
+
+impl<C, H, const D: usize> LpaStar<C, H, D>
+where
+    C: Fn(u32, u32) -> f64,
+    H: Fn(u32) -> f64,
+{
+    /// Prepares a search on `lattice` (taken over: blocking goes through
+    /// [`remove_nodes`](Self::remove_nodes)). Does no search yet. Out-of-range or blocked
+    /// endpoints are accepted and make every search return `NoPath`.
+    pub fn new(lattice: Lattice<D>, start: u32, goal: u32, cost: C, heuristic: H) -> Self {
+        let n = lattice.len();
+        let mut search = Self {
+            lattice,
+            start,
+            goal,
+            cost,
+            heuristic,
+            g: InfVec::new(n),
+            rhs: InfVec::new(n),
+            version: vec![0; n],
+            queue: BinaryHeap::new(),
+            pending_generated: 0,
+            up_to_date: false,
+            scratch: Vec::new(),
+        };
+        if search.lattice.contains(start) {
+            search.rhs.set(start, 0.0);
+            search.update_queue(start);
+        }
+        search
+    }
+
+    /// The lattice with every removal applied so far.
+    pub fn lattice(&self) -> &Lattice<D> {
+        &self.lattice
+    }
+
+    pub fn start(&self) -> u32 {
+        self.start
+    }
+
+    pub fn goal(&self) -> u32 {
+        self.goal
+    }
+
+    /// Current g of `node` (+infinity when unknown or out of range).
+    pub fn g(&self, node: u32) -> f64 {
+        if self.lattice.contains(node) {
+            self.g.get(node)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Current rhs of `node` (+infinity when unknown or out of range).
+    pub fn rhs(&self, node: u32) -> f64 {
+        if self.lattice.contains(node) {
+            self.rhs.get(node)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn key(&self, node: u32) -> (f64, f64) {
+        let m = self.g.get(node).min(self.rhs.get(node));
+        (m + (self.heuristic)(node), m)
+    }
+
+    /// The queue half of UpdateVertex: remove `node` from U, reinsert it if inconsistent.
+    fn update_queue(&mut self, node: u32) -> u64 {
+        let version = self.version[node as usize].wrapping_add(1);
+        self.version[node as usize] = version;
+        if self.g.get(node) != self.rhs.get(node) {
+            let (k1, k2) = self.key(node);
+            self.queue.push(QueueEntry {
+                k1,
+                k2,
+                node,
+                version,
+            });
+            1
+        } else {
+            0
+        }
+    }
+
+    /// rhs(node) from scratch: min over free neighbours s' of g(s') + cost(s', node).
+    fn recompute_rhs(&self, node: u32) -> f64 {
+        let mut best = f64::INFINITY;
+        self.lattice.for_each_free_neighbour(node, |pred| {
+            let candidate = self.g.get(pred) + (self.cost)(pred, node);
+            if candidate < best {
+                best = candidate;
+            }
+        });
+        best
+    }
+
+    /// Drops stale entries from the top of the queue.
+    fn clean_top(&mut self) {
+        while let Some(top) = self.queue.peek() {
+            if top.version == self.version[top.node as usize] {
+                break;
+            }
+            self.queue.pop();
+        }
+    }
+
+    /// Runs LPA*'s ComputeShortestPath until the goal is locally consistent and no queued key is
+    /// smaller than the goal's, then extracts the path.
+    ///
+    /// The first call is an A*-like search; later calls only repair what
+    /// [`remove_nodes`](Self::remove_nodes) changed. `nodes_expanded` counts vertex expansions
+    /// (both kinds) in this call.
+    pub fn compute_shortest_path(&mut self) -> SearchOutcome {
+        let started = Instant::now();
+        let mut stats = SearchStats {
+            nodes_generated: std::mem::take(&mut self.pending_generated),
+            ..SearchStats::default()
+        };
+        if !self.lattice.is_free(self.start) || !self.lattice.is_free(self.goal) {
+            self.up_to_date = true;
+            stats.elapsed = started.elapsed();
+            return SearchOutcome::NoPath { stats };
+        }
+        let goal = self.goal;
+        loop {
+            self.clean_top();
+            let Some(&top) = self.queue.peek() else {
+                break;
+            };
+            let (goal_k1, goal_k2) = self.key(goal);
+            let top_is_smaller = top.key_cmp(goal_k1, goal_k2) == Ordering::Less;
+            if !top_is_smaller && self.rhs.get(goal) == self.g.get(goal) {
+                break;
+            }
+            self.queue.pop();
+            let u = top.node;
+            // u leaves U.
+            self.version[u as usize] = self.version[u as usize].wrapping_add(1);
+            stats.nodes_expanded += 1;
+            let g_u = self.g.get(u);
+            let rhs_u = self.rhs.get(u);
+            if g_u > rhs_u {
+                // Overconsistent: settle g and relax successors.
+                self.g.set(u, rhs_u);
+                let mut improved = std::mem::take(&mut self.scratch);
+                self.lattice.for_each_free_neighbour(u, |s| {
+                    if s != self.start {
+                        let candidate = rhs_u + (self.cost)(u, s);
+                        if candidate < self.rhs.get(s) {
+                            improved.push((s, candidate));
+                        }
+                    }
+                });
+                for &(s, candidate) in &improved {
+                    self.rhs.set(s, candidate);
+                    stats.nodes_generated += self.update_queue(s);
+                }
+                improved.clear();
+                self.scratch = improved;
+            } else {
+                // Underconsistent: raise g to infinity and repair everything that used it.
+                self.g.set(u, f64::INFINITY);
+                let mut dependent = std::mem::take(&mut self.scratch);
+                self.lattice.for_each_free_neighbour(u, |s| {
+                    // rhs(s) was built as g(u) + cost(u, s) with the same operands when u was its
+                    // best predecessor, so the float comparison is exact.
+                    if s != self.start && self.rhs.get(s) == g_u + (self.cost)(u, s) {
+                        dependent.push((s, 0.0));
+                    }
+                });
+                for &(s, _) in &dependent {
+                    let rhs_s = self.recompute_rhs(s);
+                    self.rhs.set(s, rhs_s);
+                    stats.nodes_generated += self.update_queue(s);
+                }
+                dependent.clear();
+                self.scratch = dependent;
+                stats.nodes_generated += self.update_queue(u);
+            }
+        }
+        self.up_to_date = true;
+        let path = self.path();
+        stats.elapsed = started.elapsed();
+        match path {
+            Some(path) => SearchOutcome::Found { path, stats },
+            None => SearchOutcome::NoPath { stats },
+        }
+    }
+
+    /// Blocks `nodes` (already-blocked and out-of-range ones are ignored) and updates the
+    /// affected vertices as LPA* prescribes for edge-cost increases: each removed node loses
+    /// all its edges, so its rhs becomes infinite, and every free neighbour's rhs is recomputed.
+    /// The search itself waits for the next [`compute_shortest_path`](Self::compute_shortest_path).
+    pub fn remove_nodes(&mut self, nodes: &[u32]) {
+        let mut removed = Vec::with_capacity(nodes.len());
+        for &v in nodes {
+            if self.lattice.is_free(v) {
+                self.lattice.set_free(v, false);
+                removed.push(v);
+            }
+        }
+        if removed.is_empty() {
+            return;
+        }
+        self.up_to_date = false;
+        let mut affected = Vec::new();
+        for &v in &removed {
+            affected.push(v);
+            self.lattice
+                .for_each_free_neighbour(v, |s| affected.push(s));
+        }
+        affected.sort_unstable();
+        affected.dedup();
+        for s in affected {
+            if s == self.start {
+                continue;
+            }
+            let rhs_s = if self.lattice.is_free(s) {
+                self.recompute_rhs(s)
+            } else {
+                f64::INFINITY
+            };
+            self.rhs.set(s, rhs_s);
+            self.pending_generated += self.update_queue(s);
+        }
+    }
+
+    /// The current shortest path, traced from the goal by always stepping to the free neighbour
+    /// s' minimising g(s') + cost(s', s) (ties to the smaller index). `None` when the goal is
+    /// unreachable, or when nodes were removed since the last
+    /// [`compute_shortest_path`](Self::compute_shortest_path).
+    pub fn path(&self) -> Option<Path> {
+        if !self.up_to_date
+            || !self.lattice.is_free(self.start)
+            || !self.lattice.is_free(self.goal)
+            || self.g.get(self.goal) == f64::INFINITY
+        {
+            return None;
+        }
+        let mut nodes = vec![self.goal];
+        let mut u = self.goal;
+        while u != self.start {
+            if nodes.len() > self.lattice.len() {
+                return None;
+            }
+            let mut best = (f64::INFINITY, u);
+            self.lattice.for_each_free_neighbour(u, |pred| {
+                let candidate = self.g.get(pred) + (self.cost)(pred, u);
+                if candidate < best.0 {
+                    best = (candidate, pred);
+                }
+            });
+            if best.0 == f64::INFINITY {
+                return None;
+            }
+            u = best.1;
+            nodes.push(u);
+        }
+        nodes.reverse();
+        let cost = path_cost(&nodes, &self.cost);
+        Some(Path::new(nodes, cost))
+    }
+}
