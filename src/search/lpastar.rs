@@ -10,7 +10,7 @@ use super::outcome::{Path, SearchOutcome, SearchStats, path_cost};
 use super::store::InfVec;
 
 /// Priority-queue entry. Order: smallest key `[k1; k2]` lexicographically, then smallest node.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct QueueEntry {
     k1: f64,
     k2: f64,
@@ -64,6 +64,7 @@ impl Eq for QueueEntry {}
 /// Euclidean end-effector distance is consistent for Euclidean end-effector edge costs by the
 /// triangle inequality. Both closures must return the same value for the same arguments for
 /// the lifetime of the struct.
+#[derive(Clone)]
 pub struct LpaStar<C, H, const D: usize = 3> {
     lattice: Lattice<D>,
     start: u32,

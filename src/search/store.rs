@@ -5,6 +5,7 @@
 /// Stored as `bits ^ INF_BITS`, so the all-zero allocation (lazily zeroed pages from the OS)
 /// means "infinity everywhere": creating one for 1.3 M nodes costs nothing until a page is used.
 /// The encoding is exact for every f64.
+#[derive(Clone)]
 pub(crate) struct InfVec {
     bits: Vec<u64>,
 }
