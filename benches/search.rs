@@ -9,17 +9,21 @@
 //! (exact below 2^53). Both count an expansion per node whose successors are examined, plus
 //! the goal pop.
 //!
-//! Results (2-core dev machine, rustc 1.95, `cargo bench --bench search`, medians):
+//! Results (2-core dev machine, rustc 1.95, medians, 10 samples). Both runs were taken while
+//! other worktrees were compiling (load average 4-5 on 2 cores), so absolute times are noisy
+//! to about a factor of 2; compare within a run only. Expansions are deterministic.
 //!
-//! | bench (first cut) | median   | expansions | ns / expansion |
-//! |----------------------------|----------|------------|----------------|
-//! | astar/ours                 | 1.08 s   | 754 067    | 1 435          |
-//! | astar/pathfinding 4.14     | 1.88 s   | 754 067    | 2 489          |
-//! | lpastar/initial (with new) | 2.40 s   | 754 223    | 3 189          |
-//! | lpastar/repair (50 removed)| 97.5 ms  | 45 168     | 2 158          |
+//! | bench                       | expansions | run 1  | ns/exp | run 2  | ns/exp |
+//! |-----------------------------|------------|--------|--------|--------|--------|
+//! | astar/ours                  | 754 067    | 1.08 s | 1 435  | 1.71 s | 2 265  |
+//! | astar/ours_coords_cost      | 754 067    | -      | -      | 1.09 s | 1 452  |
+//! | astar/pathfinding 4.14      | 754 067    | 1.88 s | 2 489  | 1.69 s | 2 246  |
+//! | lpastar/initial (with new)  | 754 223    | 2.40 s | 3 189  | 1.70 s | 2 252  |
+//! | lpastar/repair (50 removed) | 45 168     | 97 ms  | 2 158  | 59 ms  | 1 309  |
 //!
 //! The Euclidean heuristic is weak on a 26-connected lattice (optimal 435.3 vs straight line
-//! 371.2), so A* expands ~68 % of the free cells here; the ~30 MB point table then dominates.
+//! 371.2), so A* expands ~68 % of the free cells; A* from scratch after the removal expands
+//! 753 575, so the repair does 6 % of that work.
 //!
 //! Run: `cargo bench --bench search`.
 
@@ -167,6 +171,42 @@ fn bench_search(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(4));
     group.bench_function("astar/ours", |b| {
         b.iter(|| astar(&world.lattice, world.start, world.goal, cost, heuristic))
+    });
+    // Same numbers, but points computed from coordinates instead of read from the 30 MB table:
+    // separates the search's own cost from the cost closure's memory traffic.
+    let point_of = |n: u32| {
+        let c = world.lattice.coords(n).unwrap_or([0; 3]);
+        [
+            c[0] as f64 * SCALE[0],
+            c[1] as f64 * SCALE[1],
+            c[2] as f64 * SCALE[2],
+        ]
+    };
+    let goal_point = point_of(world.goal);
+    let cost_coords = |a: u32, b: u32| (distance(point_of(a), point_of(b)) * 1e6).ceil();
+    let heuristic_coords = |n: u32| (distance(point_of(n), goal_point) * 1e6).floor();
+    let check = astar(
+        &world.lattice,
+        world.start,
+        world.goal,
+        cost_coords,
+        heuristic_coords,
+    );
+    assert_eq!(
+        check.path(),
+        ours.path(),
+        "coordinate costs are the same numbers"
+    );
+    group.bench_function("astar/ours_coords_cost", |b| {
+        b.iter(|| {
+            astar(
+                &world.lattice,
+                world.start,
+                world.goal,
+                cost_coords,
+                heuristic_coords,
+            )
+        })
     });
     group.bench_function("astar/pathfinding", |b| {
         b.iter(|| world.pathfinding_astar(black_box(&Cell::new(0))))
