@@ -77,34 +77,34 @@
   </link>
   <link name="link3">
     <inertial>
-      <origin xyz="0 -0.1 0" rpy="1.5707963267948966 0 0"/>
+      <origin xyz="0 -0.125 0" rpy="1.5707963267948966 0 0"/>
       <mass value="5"/>
-      <inertia ixx="0.0317917" ixy="0" ixz="0" iyy="0.0317917" iyz="0" izz="0.03025"/>
+      <inertia ixx="0.0411667" ixy="0" ixz="0" iyy="0.0411667" iyz="0" izz="0.03025"/>
     </inertial>
     <visual name="link3_elbow">
-      <origin xyz="0 -0.1 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><capsule radius="0.11" length="0.2"/></geometry>
+      <origin xyz="0 -0.125 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><capsule radius="0.11" length="0.25"/></geometry>
       <material name="kuka_orange"/>
     </visual>
     <collision name="link3_elbow">
-      <origin xyz="0 -0.1 0" rpy="1.5707963267948966 0 0"/>
-      <geometry><capsule radius="0.11" length="0.2"/></geometry>
+      <origin xyz="0 -0.125 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><capsule radius="0.11" length="0.25"/></geometry>
     </collision>
   </link>
   <link name="link4">
     <inertial>
-      <origin xyz="0 0 0.37" rpy="0 0 0"/>
+      <origin xyz="0 0 0.395" rpy="0 0 0"/>
       <mass value="5"/>
-      <inertia ixx="0.0582917" ixy="0" ixz="0" iyy="0.0582917" iyz="0" izz="0.02025"/>
+      <inertia ixx="0.0451667" ixy="0" ixz="0" iyy="0.0451667" iyz="0" izz="0.02025"/>
     </inertial>
     <visual name="link4_forearm">
-      <origin xyz="0 0 0.37" rpy="0 0 0"/>
-      <geometry><capsule radius="0.09" length="0.34"/></geometry>
+      <origin xyz="0 0 0.395" rpy="0 0 0"/>
+      <geometry><capsule radius="0.09" length="0.29"/></geometry>
       <material name="kuka_orange"/>
     </visual>
     <collision name="link4_forearm">
-      <origin xyz="0 0 0.37" rpy="0 0 0"/>
-      <geometry><capsule radius="0.09" length="0.34"/></geometry>
+      <origin xyz="0 0 0.395" rpy="0 0 0"/>
+      <geometry><capsule radius="0.09" length="0.29"/></geometry>
     </collision>
   </link>
   <link name="link5">
@@ -188,5 +188,5 @@
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
   <disable_collisions link1="base" link2="link2" reason="never within limits: with joint 2 in [-55, -30] deg the upper arm leaves the shoulder downwards and outwards; the closest approach to the base column is at axis 2, about 70 mm clear"/>
-  <disable_collisions link1="link1" link2="link3" reason="never within limits: the elbow stays at least 615 mm from axis 2, the elbow housing reaches 200 mm back; over 150 mm clear of the carousel"/>
+  <disable_collisions link1="link1" link2="link3" reason="never within limits: the elbow stays at least 615 mm from axis 2, the elbow housing reaches 250 mm back; over 100 mm clear of the carousel"/>
 </robot>

@@ -402,3 +402,232 @@ fn dh_row(a: f64, alpha: f64, d: f64) -> Isometry3<f64> {
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    //! Each case breaks the shipped file in one place and checks that the error names the
+    //! file, the field, its line and the bad value: a user must be able to fix the file from
+    //! the message alone.
+
+    use super::super::test_support::kuka_toml;
+    use super::*;
+    use crate::files::FileError;
+
+    fn shipped() -> String {
+        std::fs::read_to_string(kuka_toml()).expect("shipped dh file")
+    }
+
+    fn load(text: &str) -> Result<Robot, RobotError> {
+        from_source(&TomlSource::from_text(Path::new("bad.toml"), text))
+    }
+
+    /// `text` with the `nth` (0-based) occurrence of `from` replaced by `to`.
+    fn edit(from: &str, to: &str, nth: usize) -> String {
+        let text = shipped();
+        let (i, _) = text
+            .match_indices(from)
+            .nth(nth)
+            .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
+        format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
+    }
+
+    fn line_of(text: &str, needle: &str, nth: usize) -> usize {
+        let (i, _) = text.match_indices(needle).nth(nth).expect("needle in text");
+        text[..i].matches('\n').count() + 1
+    }
+
+    /// Asserts an `Invalid` error at `field` on the line of the `nth` `needle`, whose message
+    /// shows `value`.
+    fn assert_invalid(text: &str, field: &str, needle: &str, nth: usize, value: &str) {
+        let err = load(text).expect_err("must be rejected");
+        let msg = err.to_string();
+        match &err {
+            RobotError::File(FileError::Invalid {
+                field: f, location, ..
+            }) => {
+                assert_eq!(f, field, "{msg}");
+                assert_eq!(
+                    location.map(|l| l.line),
+                    Some(line_of(text, needle, nth)),
+                    "{msg}"
+                );
+            }
+            other => panic!("expected Invalid at {field}, got {other:?}"),
+        }
+        let prefix = format!("bad.toml:{}:", line_of(text, needle, nth));
+        assert!(msg.starts_with(&prefix), "{msg}");
+        assert!(msg.contains(field) && msg.contains(value), "{msg}");
+    }
+
+    #[test]
+    fn syntax_errors_unknown_keys_and_wrong_types_have_positions() {
+        for (text, line_needle, what) in [
+            (
+                edit("a_mm = 280.0", "a_mm = [280.0", 0),
+                "a_mm = [280.0",
+                "syntax",
+            ),
+            (edit("a_mm = 280.0", "a_cm = 28.0", 0), "a_cm", "a_cm"),
+            (
+                edit("a_mm = 280.0", "a_mm = \"280\"", 0),
+                "a_mm = \"280\"",
+                "string",
+            ),
+        ] {
+            let err = load(&text).expect_err(what);
+            let RobotError::File(FileError::Syntax { location, .. }) = &err else {
+                panic!("{what}: expected a syntax error, got {err:?}");
+            };
+            let line = location.map(|l| l.line).expect("a position");
+            // toml may point at the value or at the next token; it must be this line or the next.
+            let want = line_of(&text, line_needle, 0);
+            assert!(line == want || line == want + 1, "{what}: {err}");
+            assert!(err.to_string().starts_with("bad.toml:"), "{err}");
+        }
+    }
+
+    #[test]
+    fn nan_and_infinite_numbers_are_rejected() {
+        let text = edit("a_mm = 280.0", "a_mm = nan", 0);
+        assert_invalid(&text, "joint[0].a_mm", "a_mm = nan", 0, "NaN");
+        let text = edit("d_mm = 540.0", "d_mm = inf", 0);
+        assert_invalid(&text, "joint[3].d_mm", "d_mm = inf", 0, "inf");
+    }
+
+    #[test]
+    fn limits_must_be_ordered_and_speeds_positive() {
+        // Joint 2 written high to low, as Table 1 prints it.
+        let text = edit("lower_deg = -55.0", "lower_deg = -30.0", 0);
+        let text = text.replacen("upper_deg = -30.0", "upper_deg = -55.0", 1);
+        let err = load(&text).expect_err("reversed range");
+        assert!(err.to_string().contains("joint[1].upper_deg"), "{err}");
+        assert!(err.to_string().contains("-55"), "{err}");
+        let text = edit("velocity_deg_s = 156.0", "velocity_deg_s = 0.0", 1);
+        assert_invalid(
+            &text,
+            "joint[1].velocity_deg_s",
+            "velocity_deg_s = 0.0",
+            0,
+            "0",
+        );
+        let text = edit(
+            "acceleration_deg_s2 = 390.0",
+            "acceleration_deg_s2 = -1.0",
+            0,
+        );
+        assert_invalid(
+            &text,
+            "joint[0].acceleration_deg_s2",
+            "acceleration_deg_s2 = -1.0",
+            0,
+            "-1",
+        );
+    }
+
+    #[test]
+    fn shape_errors_name_the_shape_field() {
+        let text = edit("radius_mm = 160.0", "radius_mm = 0.0", 0);
+        assert_invalid(&text, "shape[0].radius_mm", "radius_mm = 0.0", 0, "0");
+        let text = edit(
+            "to_mm = [280.0, 0.0, 715.0]",
+            "to_mm = [0.0, 0.0, 715.0]",
+            0,
+        );
+        assert_invalid(
+            &text,
+            "shape[1].to_mm",
+            "to_mm = [0.0, 0.0, 715.0]",
+            0,
+            "same as from_mm",
+        );
+        let text = edit("link = \"link2\"\nkind", "link = \"link9\"\nkind", 0);
+        assert_invalid(&text, "shape[2].link", "link = \"link9\"", 0, "link9");
+        let text = edit("kind = \"point\"", "kind = \"ball\"", 0);
+        assert_invalid(&text, "shape[5].kind", "kind = \"ball\"", 0, "ball");
+        let text = edit("name = \"link6_tool\"", "name = \"link5_wrist\"", 0);
+        assert_invalid(
+            &text,
+            "shape[6].name",
+            "name = \"link5_wrist\"",
+            1,
+            "link5_wrist",
+        );
+        let text = edit("to_mm = [0.0, 0.0, 540.0]\n", "", 0);
+        assert_invalid(&text, "shape[4].kind", "kind = \"line\"", 4, "to_mm");
+        let text = edit(
+            "center_mm = [0.0, 0.0, 200.0]",
+            "center_mm = [0.0, 0.0, 200.0]\nto_mm = [1.0, 2.0, 3.0]",
+            0,
+        );
+        assert_invalid(
+            &text,
+            "shape[6].to_mm",
+            "to_mm = [1.0, 2.0, 3.0]",
+            0,
+            "not used by a point shape",
+        );
+    }
+
+    #[test]
+    fn rect_shapes_load_with_normalised_axes_and_need_orthogonal_axes() {
+        let rect = "[[shape]]\nname = \"plate\"\nlink = \"link6\"\nkind = \"rect\"\ncenter_mm = [0.0, 0.0, 10.0]\naxis_u = [2.0, 0.0, 0.0]\naxis_v = [0.0, 3.0, 0.0]\nhalf_extents_mm = [50.0, 20.0]\nradius_mm = 5.0\n\n[[allowed_pair]]";
+        let text = edit("[[allowed_pair]]", rect, 0);
+        let robot = load(&text).expect("rect shape");
+        let Some(Ssv::Rect(r)) = robot.shapes.last().map(|s| s.ssv) else {
+            panic!("last shape is the rect");
+        };
+        assert_eq!(r.axes[0], Vector3::x());
+        assert_eq!(r.axes[1], Vector3::y());
+        assert_eq!(r.half_extents, [0.05, 0.02]);
+        let text = text.replace("axis_v = [0.0, 3.0, 0.0]", "axis_v = [1.0, 3.0, 0.0]");
+        assert_invalid(
+            &text,
+            "shape[7].axis_v",
+            "axis_v = [1.0, 3.0, 0.0]",
+            0,
+            "1.0, 3.0",
+        );
+    }
+
+    #[test]
+    fn allowed_pairs_must_name_known_links_and_give_a_reason() {
+        let text = edit("a = \"base\"", "a = \"bse\"", 0);
+        assert_invalid(&text, "allowed_pair[0].a", "a = \"bse\"", 0, "bse");
+        let text = edit("b = \"link3\"", "b = \"link1\"", 0);
+        assert_invalid(&text, "allowed_pair[1].b", "b = \"link1\"", 0, "link1");
+        let text = edit(
+            "reason = \"never within limits: with",
+            "reason = \" \"\nx = \"",
+            0,
+        );
+        // An unknown key is a syntax-level error with its own position.
+        assert!(matches!(
+            load(&text),
+            Err(RobotError::File(FileError::Syntax { .. }))
+        ));
+    }
+
+    #[test]
+    fn unsupported_extension_names_the_allowed_ones_and_the_path() {
+        let err = Robot::from_file(Path::new("robots/arm.stl")).expect_err("stl");
+        assert!(
+            matches!(err, RobotError::UnsupportedExtension { .. }),
+            "{err:?}"
+        );
+        let msg = err.to_string();
+        assert!(
+            msg.contains(".toml") && msg.contains(".urdf") && msg.ends_with("robots/arm.stl"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn missing_file_is_a_read_error_with_the_path() {
+        let err = Robot::from_file(Path::new("robots/none.dh.toml")).expect_err("missing");
+        assert!(
+            matches!(err, RobotError::File(FileError::Read { .. })),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("robots/none.dh.toml"), "{err}");
+    }
+}

@@ -216,6 +216,7 @@ impl<'t> Index<'t> {
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     let index = Index::scan(path, text)?;
     let robot_element = index.elements.first();
+    check_limits_present(&index)?;
     let model = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
         path: path.to_path_buf(),
         location: index.at(robot_element),
@@ -391,27 +392,8 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         }
         let limit = index.inside(("joint", &joint.name), "limit", 0);
         let Some(limit_element) = limit else {
-            return Err(RobotError::MissingLimit {
-                path: path.to_path_buf(),
-                location: index.at(at),
-                joint: joint.name.clone(),
-                what: "<limit>",
-            });
+            return Err(missing_limit(&index, at, &joint.name, "<limit>"));
         };
-        for (attr, what) in [
-            ("lower", "lower limit"),
-            ("upper", "upper limit"),
-            ("velocity", "velocity limit"),
-        ] {
-            if limit_element.attr(attr).is_none() {
-                return Err(RobotError::MissingLimit {
-                    path: path.to_path_buf(),
-                    location: index.at(limit),
-                    joint: joint.name.clone(),
-                    what,
-                });
-            }
-        }
         let field = |attr: &str| format!("joint[{}].limit.{attr}", joint.name);
         let l = &joint.limit;
         for (attr, v) in [
@@ -609,6 +591,45 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     ))
 }
 
+fn missing_limit(
+    index: &Index<'_>,
+    at: Option<&Element>,
+    joint: &str,
+    what: &'static str,
+) -> RobotError {
+    RobotError::MissingLimit {
+        path: index.path.to_path_buf(),
+        location: index.at(at),
+        joint: joint.to_string(),
+        what,
+    }
+}
+
+/// Revolute joints need `<limit lower upper velocity>`. Checked on the text before urdf-rs
+/// sees it, because urdf-rs reports a missing `velocity` without saying where.
+fn check_limits_present(index: &Index<'_>) -> Result<(), RobotError> {
+    let revolute = index
+        .elements
+        .iter()
+        .filter(|e| e.depth == 1 && e.tag == "joint" && e.attr("type") == Some("revolute"));
+    for joint in revolute {
+        let name = joint.attr("name").unwrap_or("");
+        let Some(limit) = index.inside(("joint", name), "limit", 0) else {
+            return Err(missing_limit(index, Some(joint), name, "<limit>"));
+        };
+        for (attr, what) in [
+            ("lower", "lower limit"),
+            ("upper", "upper limit"),
+            ("velocity", "velocity limit"),
+        ] {
+            if limit.attr(attr).is_none() {
+                return Err(missing_limit(index, Some(limit), name, what));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The `<origin xyz rpy>` as an isometry (`R = Rz(yaw) Ry(pitch) Rx(roll)`).
 fn pose(
     index: &Index<'_>,
@@ -648,4 +669,360 @@ fn box_to_rect(size: [f64; 3]) -> Ssv {
         half_extents: [size[order[0]] / 2.0, size[order[1]] / 2.0],
         radius: size[order[2]] / 2.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    //! Each case breaks the shipped URDF in one place and checks the variant, and that the
+    //! message names the file, the line and the joint, link or field.
+
+    use super::super::test_support::kuka_urdf;
+    use super::*;
+
+    fn shipped() -> String {
+        std::fs::read_to_string(kuka_urdf()).expect("shipped urdf")
+    }
+
+    fn load(text: &str) -> Result<Robot, RobotError> {
+        from_text(Path::new("bad.urdf"), text)
+    }
+
+    fn edit(from: &str, to: &str, nth: usize) -> String {
+        let text = shipped();
+        let (i, _) = text
+            .match_indices(from)
+            .nth(nth)
+            .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
+        format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
+    }
+
+    fn line_of(text: &str, needle: &str) -> usize {
+        let i = text.find(needle).expect("needle in text");
+        text[..i].matches('\n').count() + 1
+    }
+
+    /// The error's message starts with `bad.urdf:<line of needle>:` and contains `words`.
+    fn assert_message(err: &RobotError, text: &str, needle: &str, words: &[&str]) {
+        let msg = err.to_string();
+        let prefix = format!("bad.urdf:{}:", line_of(text, needle));
+        assert!(msg.starts_with(&prefix), "want prefix {prefix}: {msg}");
+        for w in words {
+            assert!(msg.contains(w), "want `{w}` in: {msg}");
+        }
+    }
+
+    const JOINT_A3: &str = "<joint name=\"a3\" type=\"revolute\">";
+
+    #[test]
+    fn malformed_xml_is_located() {
+        // An unclosed <axis>: the next </joint> closes the wrong element.
+        let text = edit("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 1\">", 2);
+        let err = load(&text).expect_err("mismatched tags");
+        assert!(matches!(err, RobotError::Xml { .. }), "{err:?}");
+        let after_axis = &text[text.find(JOINT_A3).expect("a3")..];
+        let line = line_of(&text, JOINT_A3)
+            + after_axis[..after_axis.find("</joint>").expect("end")]
+                .matches('\n')
+                .count();
+        assert!(
+            err.to_string().starts_with(&format!("bad.urdf:{line}:")),
+            "{err}"
+        );
+        assert!(err.to_string().contains("</joint>"), "{err}");
+        // An unquoted attribute value.
+        let text = edit("<axis xyz=\"0 0 1\"/>", "<axis xyz=1/>", 0);
+        let err = load(&text).expect_err("bad attribute");
+        assert!(matches!(err, RobotError::Xml { .. }), "{err:?}");
+        assert_message(&err, &text, "<axis xyz=1/>", &["malformed xml"]);
+        // Truncated document.
+        let text = shipped().replace("</robot>", "");
+        let err = load(&text).expect_err("unclosed robot");
+        assert_message(&err, &text, "<robot name", &["<robot> is never closed"]);
+    }
+
+    #[test]
+    fn urdf_rs_rejections_carry_the_file() {
+        let text = edit(
+            "<joint name=\"a1\" type=\"revolute\">",
+            "<joint name=\"a1\">",
+            0,
+        );
+        let err = load(&text).expect_err("no joint type");
+        assert!(matches!(err, RobotError::Urdf { .. }), "{err:?}");
+        assert!(err.to_string().starts_with("bad.urdf:"), "{err}");
+    }
+
+    #[test]
+    fn a_joint_naming_an_undefined_link_is_reported() {
+        let text = edit("<child link=\"link3\"/>", "<child link=\"link9\"/>", 0);
+        let err = load(&text).expect_err("undefined link");
+        assert!(
+            matches!(err, RobotError::MissingLink { role: "child", .. }),
+            "{err:?}"
+        );
+        assert_message(&err, &text, JOINT_A3, &["`a3`", "`link9`"]);
+    }
+
+    #[test]
+    fn prismatic_and_continuous_joints_are_rejected() {
+        for kind in ["prismatic", "continuous"] {
+            let text = edit(JOINT_A3, &format!("<joint name=\"a3\" type=\"{kind}\">"), 0);
+            let err = load(&text).expect_err(kind);
+            assert!(
+                matches!(err, RobotError::UnsupportedJoint { .. }),
+                "{err:?}"
+            );
+            assert_message(
+                &err,
+                &text,
+                "<joint name=\"a3\"",
+                &[kind, "allowed: revolute, fixed"],
+            );
+        }
+    }
+
+    #[test]
+    fn branches_and_cycles_are_not_a_serial_chain() {
+        let branch = "<link name=\"extra\"/>\n  <joint name=\"x\" type=\"fixed\"><parent link=\"link2\"/><child link=\"extra\"/></joint>\n</robot>";
+        let text = shipped().replace("</robot>", branch);
+        let err = load(&text).expect_err("branch");
+        assert!(matches!(err, RobotError::NotSerialChain { .. }), "{err:?}");
+        assert_message(
+            &err,
+            &text,
+            "<link name=\"link2\"",
+            &["`link2`", "branches"],
+        );
+
+        let cycle = "<joint name=\"x\" type=\"fixed\"><parent link=\"flange\"/><child link=\"base\"/></joint>\n</robot>";
+        let text = shipped().replace("</robot>", cycle);
+        let err = load(&text).expect_err("cycle");
+        assert!(matches!(err, RobotError::NotSerialChain { .. }), "{err:?}");
+        assert!(err.to_string().contains("cycle"), "{err}");
+
+        let two_parents = "<joint name=\"x\" type=\"fixed\"><parent link=\"base\"/><child link=\"link2\"/></joint>\n</robot>";
+        let text = shipped().replace("</robot>", two_parents);
+        let err = load(&text).expect_err("two parents");
+        assert!(matches!(err, RobotError::NotSerialChain { .. }), "{err:?}");
+        assert!(err.to_string().contains("child of both"), "{err}");
+    }
+
+    #[test]
+    fn missing_limits_are_reported() {
+        let shipped = shipped();
+        let start = shipped.find("<limit").expect("limit");
+        let end = start + shipped[start..].find("/>").expect("end") + 2;
+        let text = format!("{}{}", &shipped[..start], &shipped[end..]);
+        let err = load(&text).expect_err("no limit");
+        assert!(
+            matches!(
+                err,
+                RobotError::MissingLimit {
+                    what: "<limit>",
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert_message(&err, &text, "<joint name=\"a1\"", &["`a1`"]);
+
+        let text = edit(" velocity=\"2.722713633111154\"", "", 0);
+        let err = load(&text).expect_err("no velocity");
+        assert!(
+            matches!(
+                err,
+                RobotError::MissingLimit {
+                    what: "velocity limit",
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert_message(&err, &text, "<limit", &["`a1`", "velocity"]);
+    }
+
+    #[test]
+    fn bad_limit_values_are_invalid_fields() {
+        for (from, to, field, value) in [
+            (
+                "lower=\"-3.141592653589793\"",
+                "lower=\"nan\"",
+                "joint[a1].limit.lower",
+                "NaN",
+            ),
+            (
+                "upper=\"2.6179938779914944\"",
+                "upper=\"inf\"",
+                "joint[a1].limit.upper",
+                "inf",
+            ),
+            (
+                "upper=\"2.6179938779914944\"",
+                "upper=\"-4\"",
+                "joint[a1].limit.upper",
+                "-4",
+            ),
+            (
+                "velocity=\"2.722713633111154\"",
+                "velocity=\"0\"",
+                "joint[a1].limit.velocity",
+                "0",
+            ),
+            (
+                "acceleration=\"6.806784082777885\"",
+                "acceleration=\"fast\"",
+                "joint[a1].limit.acceleration",
+                "fast",
+            ),
+        ] {
+            let text = edit(from, to, 0);
+            let err = load(&text).expect_err(field);
+            assert!(
+                matches!(&err, RobotError::File(FileError::Invalid { field: f, .. }) if f == field),
+                "{err:?}"
+            );
+            assert_message(&err, &text, "<limit", &[field, value]);
+        }
+        let text = edit("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 0);
+        let err = load(&text).expect_err("zero axis");
+        assert_message(
+            &err,
+            &text,
+            "<axis xyz=\"0 0 0\"/>",
+            &["joint[a1].axis.xyz"],
+        );
+    }
+
+    #[test]
+    fn unsupported_geometry_is_rejected_with_what_is_allowed() {
+        let collision_line = "<collision name=\"link2_upper_arm\">";
+        for (to, geometry) in [
+            ("<cylinder radius=\"0.12\" length=\"0.615\"/>", "cylinder"),
+            ("<mesh filename=\"package://kuka/upper_arm.stl\"/>", "mesh"),
+        ] {
+            let text = edit("<capsule radius=\"0.12\" length=\"0.615\"/>", to, 1);
+            let err = load(&text).expect_err(geometry);
+            assert!(
+                matches!(err, RobotError::UnsupportedGeometry { .. }),
+                "{err:?}"
+            );
+            assert_message(
+                &err,
+                &text,
+                collision_line,
+                &["`link2`", geometry, "sphere, capsule, box"],
+            );
+        }
+    }
+
+    #[test]
+    fn bad_shape_sizes_are_invalid_fields() {
+        for (from, to, nth, needle, field) in [
+            (
+                "<sphere radius=\"0.1\"/>",
+                "<sphere radius=\"0\"/>",
+                1,
+                "<collision name=\"link5_wrist\">",
+                "link[link5].collision[0].geometry.sphere.radius",
+            ),
+            (
+                "<capsule radius=\"0.12\" length=\"0.615\"/>",
+                "<capsule radius=\"0.12\" length=\"0\"/>",
+                1,
+                "<collision name=\"link2_upper_arm\">",
+                "link[link2].collision[0].geometry.capsule.length",
+            ),
+            (
+                "<capsule radius=\"0.12\" length=\"0.615\"/>",
+                "<capsule radius=\"-0.1\" length=\"0.615\"/>",
+                1,
+                "<collision name=\"link2_upper_arm\">",
+                "link[link2].collision[0].geometry.capsule.radius",
+            ),
+            (
+                "<capsule radius=\"0.12\" length=\"0.615\"/>",
+                "<capsule radius=\"nan\" length=\"0.615\"/>",
+                1,
+                "<collision name=\"link2_upper_arm\">",
+                "link[link2].collision[0].geometry.capsule.radius",
+            ),
+        ] {
+            let text = edit(from, to, nth);
+            let err = load(&text).expect_err(field);
+            assert!(
+                matches!(&err, RobotError::File(FileError::Invalid { field: f, .. }) if f == field),
+                "{err:?}"
+            );
+            assert_message(&err, &text, needle, &[field]);
+        }
+    }
+
+    #[test]
+    fn allowed_pairs_must_name_known_links() {
+        let text = edit("link1=\"base\"", "link1=\"bse\"", 0);
+        let err = load(&text).expect_err("unknown link");
+        assert_message(
+            &err,
+            &text,
+            "<disable_collisions link1=\"bse\"",
+            &["disable_collisions[0].link1", "bse"],
+        );
+        let text = edit("reason=\"never", "reason=\"\" x=\"", 0);
+        let err = load(&text).expect_err("empty reason");
+        assert_message(
+            &err,
+            &text,
+            "<disable_collisions link1=\"base\"",
+            &["disable_collisions[0].reason"],
+        );
+    }
+
+    /// Fixed joints are merged: a world link above the base shifts everything by its origin,
+    /// and names of merged links map to their body.
+    #[test]
+    fn fixed_joints_merge_into_their_parent_body() {
+        let world = "<robot name=\"kuka_kr\">\n  <link name=\"world\"/>\n  <joint name=\"mount\" type=\"fixed\"><parent link=\"world\"/><child link=\"base\"/><origin xyz=\"0 0 0.1\"/></joint>";
+        let text = shipped().replace("<robot name=\"kuka_kr\">", world);
+        let mounted = load(&text).expect("mounted");
+        let plain = load(&shipped()).expect("plain");
+        assert_eq!(mounted.links[0], "world");
+        assert_eq!(mounted.allowed_pairs[0].a, "world");
+        let q = [0.1, -0.6, -2.0, 0.3, -1.0, 0.5];
+        let km = mounted
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        let base = Isometry3::translation(0.0, 0.0, 0.1);
+        let kp = plain.forward_kinematics(&base, &q).expect("fk");
+        for i in 1..=6 {
+            let d = km.world_from_link[i].inverse() * kp.world_from_link[i];
+            assert!(d.translation.vector.norm() < 1e-12 && d.rotation.angle() < 1e-12);
+        }
+        let (mut sm, mut sp) = (Vec::new(), Vec::new());
+        mounted.posed_shapes(&km, &mut sm);
+        plain.posed_shapes(&kp, &mut sp);
+        assert_eq!(sm.len(), sp.len());
+        for (a, b) in sm.iter().zip(&sp) {
+            let (Ssv::Line(a), Ssv::Line(b)) = (a, b) else {
+                continue;
+            };
+            assert!((a.a - b.a).norm() < 1e-12 && (a.b - b.b).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_box_becomes_a_rect_that_covers_it() {
+        let text = edit(
+            "<sphere radius=\"0.06\"/>",
+            "<box size=\"0.1 0.02 0.3\"/>",
+            1,
+        );
+        let robot = load(&text).expect("box");
+        let Some(Ssv::Rect(r)) = robot.shapes.last().map(|s| s.ssv) else {
+            panic!("tool is a rect now");
+        };
+        assert_eq!(r.center, Point3::new(0.0, 0.0, 0.2));
+        assert_eq!(r.axes, [Vector3::z(), Vector3::x()]);
+        assert_eq!(r.half_extents, [0.15, 0.05]);
+        assert_eq!(r.radius, 0.01);
+    }
 }

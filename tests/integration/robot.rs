@@ -213,3 +213,188 @@ fn every_file_in_robots_parses() {
     }
     assert!(loaded >= 2, "expected at least the DH and URDF files");
 }
+
+/// Closest distance between segments `p1–q1` and `p2–q2` (either may be a point), after
+/// Ericson, *Real-Time Collision Detection*, 5.1.9. Test-only: the crate's SSV distances live
+/// in `geometry`.
+fn segment_distance(
+    p1: nalgebra::Point3<f64>,
+    q1: nalgebra::Point3<f64>,
+    p2: nalgebra::Point3<f64>,
+    q2: nalgebra::Point3<f64>,
+) -> f64 {
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
+    let eps = 1e-18;
+    let (s, t) = if a <= eps && e <= eps {
+        (0.0, 0.0)
+    } else if a <= eps {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= eps {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > eps {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
+}
+
+/// Clearance (m, negative = overlap) between two point/line SSVs.
+fn clearance(a: &Ssv, b: &Ssv) -> f64 {
+    let ends = |s: &Ssv| match s {
+        Ssv::Point(p) => (p.center, p.center),
+        Ssv::Line(l) => (l.a, l.b),
+        Ssv::Rect(_) => panic!("the KUKA model has no rect shapes"),
+    };
+    let ((p1, q1), (p2, q2)) = (ends(a), ends(b));
+    segment_distance(p1, q1, p2, q2) - a.radius() - b.radius()
+}
+
+#[test]
+fn segment_distance_reference_cases() {
+    use nalgebra::Point3;
+    let o = Point3::origin();
+    let x = Point3::new(1.0, 0.0, 0.0);
+    // Crossing skew segments 1 apart.
+    let d = segment_distance(
+        o,
+        x,
+        Point3::new(0.5, -1.0, 1.0),
+        Point3::new(0.5, 1.0, 1.0),
+    );
+    assert!((d - 1.0).abs() < 1e-15);
+    // Parallel, overlapping in x.
+    let d = segment_distance(o, x, Point3::new(0.5, 0.3, 0.0), Point3::new(2.0, 0.3, 0.0));
+    assert!((d - 0.3).abs() < 1e-15);
+    // Point to segment end.
+    let d = segment_distance(o, x, Point3::new(2.0, 1.0, 0.0), Point3::new(2.0, 1.0, 0.0));
+    assert!((d - 2f64.sqrt()).abs() < 1e-15);
+}
+
+fn random_in_limits(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    robot
+        .joints
+        .iter()
+        .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+        .collect()
+}
+
+/// The allowed pairs of the shipped files claim "never within limits"; this is the check.
+#[test]
+fn allowed_pairs_stay_clear_everywhere_inside_the_limits() {
+    let robot = Robot::from_file(&robots_dir().join("kuka_kr.dh.toml")).expect("dh file");
+    let seed: u64 = 0xa110_0ed0;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut posed = Vec::new();
+    let mut worst = vec![f64::INFINITY; robot.allowed_pairs.len()];
+    for _ in 0..20_000 {
+        let q = random_in_limits(&robot, &mut rng);
+        let kin = robot
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        robot.posed_shapes(&kin, &mut posed);
+        for (k, pair) in robot.allowed_pairs.iter().enumerate() {
+            let (la, lb) = (robot.link_index(&pair.a), robot.link_index(&pair.b));
+            for (i, si) in robot.shapes.iter().enumerate() {
+                for (j, sj) in robot.shapes.iter().enumerate() {
+                    if Some(si.link) == la && Some(sj.link) == lb {
+                        worst[k] = worst[k].min(clearance(&posed[i], &posed[j]));
+                    }
+                }
+            }
+        }
+    }
+    for (pair, w) in robot.allowed_pairs.iter().zip(&worst) {
+        println!(
+            "allowed pair {}–{}: smallest clearance {:.1} mm",
+            pair.a,
+            pair.b,
+            w * 1e3
+        );
+        assert!(
+            *w > 0.02,
+            "seed {seed:#x}: allowed pair {}–{} comes within {w} m",
+            pair.a,
+            pair.b
+        );
+    }
+}
+
+/// Radii that are too fat would make every configuration self-colliding and the planner's
+/// free space empty. Prints which pairs collide and how often, for scene design.
+#[test]
+fn the_arm_is_not_permanently_self_colliding() {
+    let robot = Robot::from_file(&robots_dir().join("kuka_kr.dh.toml")).expect("dh file");
+    let pairs = robot.self_collision_pairs();
+    let check = |q: &[f64], hits: &mut Vec<usize>, posed: &mut Vec<Ssv>| -> bool {
+        let kin = robot
+            .forward_kinematics(&Isometry3::identity(), q)
+            .expect("fk");
+        robot.posed_shapes(&kin, posed);
+        let mut free = true;
+        for (k, &(i, j)) in pairs.iter().enumerate() {
+            if clearance(&posed[i], &posed[j]) < 0.0 {
+                hits[k] += 1;
+                free = false;
+            }
+        }
+        free
+    };
+    let mut hits = vec![0; pairs.len()];
+    let mut posed = Vec::new();
+    // A named, comfortable pose: elbow at a right angle, wrist bent, tool pointing out.
+    let home = [
+        0.0,
+        -40f64.to_radians(),
+        -180f64.to_radians(),
+        0.0,
+        -90f64.to_radians(),
+        0.0,
+    ];
+    let home_free = check(&home, &mut hits, &mut posed);
+    let home_hits: Vec<String> = pairs
+        .iter()
+        .zip(&hits)
+        .filter(|(_, h)| **h > 0)
+        .map(|(&(i, j), _)| format!("{} – {}", robot.shapes[i].name, robot.shapes[j].name))
+        .collect();
+    assert!(home_free, "home pose self-collides: {home_hits:?}");
+    let seed: u64 = 0x5e1f_c011;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut hits = vec![0; pairs.len()];
+    let n = 20_000;
+    let mut free = 0;
+    for _ in 0..n {
+        let q = random_in_limits(&robot, &mut rng);
+        if check(&q, &mut hits, &mut posed) {
+            free += 1;
+        }
+    }
+    println!("self-collision free: {free} of {n} random in-limit configurations");
+    for (&(i, j), h) in pairs.iter().zip(&hits) {
+        if *h > 0 {
+            println!("  {} – {}: {h}", robot.shapes[i].name, robot.shapes[j].name);
+        }
+    }
+    assert!(
+        free * 5 > n,
+        "seed {seed:#x}: only {free} of {n} configurations are self-collision free"
+    );
+}
