@@ -1,7 +1,7 @@
 //! Forward kinematics and the geometric Jacobian of the serial chain. Pure functions of the
 //! joint vector; no allocation on the `_into` path.
 
-use nalgebra::{Isometry3, Matrix6, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix6, Quaternion, UnitQuaternion, Vector3};
 
 use super::{Robot, RobotError};
 
@@ -70,10 +70,24 @@ impl Robot {
         for (i, (joint, &qi)) in self.joints.iter().zip(q).enumerate() {
             let world_from_joint = world_from_link * joint.parent_from_joint;
             kin.world_from_dh[i] = world_from_joint;
-            let rotation = UnitQuaternion::from_axis_angle(&joint.axis, qi);
+            // Rot(axis, q) as a unit quaternion; the axis is unit length by construction.
+            let (s, c) = (0.5 * qi).sin_cos();
+            let a = joint.axis.as_ref();
+            let r = world_from_joint.rotation.as_ref();
+            let rotation = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
+                // Every DH joint: r ⊗ (c, 0, 0, s) written out, half the multiplications.
+                Quaternion::new(
+                    r.w * c - r.k * s,
+                    r.i * c + r.j * s,
+                    r.j * c - r.i * s,
+                    r.k * c + r.w * s,
+                )
+            } else {
+                r * Quaternion::new(c, a.x * s, a.y * s, a.z * s)
+            };
             world_from_link = Isometry3::from_parts(
                 world_from_joint.translation,
-                world_from_joint.rotation * rotation,
+                UnitQuaternion::new_unchecked(rotation),
             );
             kin.world_from_link[i + 1] = world_from_link;
         }

@@ -65,7 +65,7 @@ impl fmt::Display for SingularityKind {
 pub struct Singularity {
     /// `det J` of the 6x6 flange Jacobian (m³/rad⁶ scale: three linear rows).
     pub det: f64,
-    /// Yoshikawa's `sqrt(det(J Jᵀ))`; equals `|det J|` for 6 joints.
+    /// Yoshikawa's `sqrt(det(J Jᵀ))`, which is `|det J|` for 6 joints (computed that way).
     pub manipulability: f64,
     pub shoulder: f64,
     pub elbow: f64,
@@ -157,9 +157,9 @@ impl Robot {
     pub fn singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
         let wrist = self.wrist.as_ref()?;
         let c = self.wrist_center(kin)?.coords;
-        let jac = self.jacobian(kin);
-        let det = jac.determinant();
-        let manipulability = (jac * jac.transpose()).determinant().max(0.0).sqrt();
+        // det J = det J_arm · det [z4 z5 z6] (module doc); for a square J,
+        // sqrt(det(J Jᵀ)) = |det J|. Both are exact identities and ~5x cheaper than a 6x6 LU.
+        let arm = self.wrist_center_jacobian(kin)?;
 
         let (z1, p1) = self.joint_axis(kin, 0);
         let shoulder = (distance_point_line(c, p1, z1) / wrist.shoulder_length_m).clamp(0.0, 1.0);
@@ -178,7 +178,10 @@ impl Robot {
         let (z4, _) = self.joint_axis(kin, 3);
         let (z5, _) = self.joint_axis(kin, 4);
         let (z6, _) = self.joint_axis(kin, 5);
-        let wrist_measure = z4.dot(&z5.cross(&z6)).abs().clamp(0.0, 1.0);
+        let triple = z4.dot(&z5.cross(&z6));
+        let wrist_measure = triple.abs().clamp(0.0, 1.0);
+        let det = arm.determinant() * triple;
+        let manipulability = det.abs();
 
         let mut kind = None;
         let mut smallest = threshold;
@@ -285,9 +288,17 @@ mod tests {
                 det.abs()
             );
             let s = robot.singularity(&kin, 0.01).expect("singularity");
+            let jac = robot.jacobian(&kin);
+            let yoshikawa = (jac * jac.transpose()).determinant().max(0.0).sqrt();
             assert!(
-                (s.manipulability - det.abs()).abs() <= 1e-9 * (1.0 + det.abs()),
-                "seed {seed:#x} case {case}: manipulability {} vs |det| {}",
+                (s.det - det).abs() <= 1e-12,
+                "seed {seed:#x} case {case}: det {} vs LU {det}",
+                s.det
+            );
+            assert!(
+                (s.manipulability - yoshikawa).abs() <= 1e-9
+                    && (yoshikawa - det.abs()).abs() <= 1e-9,
+                "seed {seed:#x} case {case}: manipulability {} vs sqrt(det(J Jt)) {yoshikawa} vs |det| {}",
                 s.manipulability,
                 det.abs()
             );
