@@ -71,7 +71,7 @@ impl Robot {
             let world_from_joint = world_from_link * joint.parent_from_joint;
             kin.world_from_dh[i] = world_from_joint;
             // Rot(axis, q) as a unit quaternion; the axis is unit length by construction.
-            let (s, c) = (0.5 * qi).sin_cos();
+            let (s, c) = (0.5 * (qi + joint.offset_rad)).sin_cos();
             let a = joint.axis.as_ref();
             let r = world_from_joint.rotation.as_ref();
             let rotation = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {

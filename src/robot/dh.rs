@@ -162,8 +162,9 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
         joints.push(Joint {
             name: j.name.clone(),
             // Filled below once the previous row is known.
-            parent_from_joint: rot_z(offset),
+            parent_from_joint: Isometry3::identity(),
             axis: Vector3::z_axis(),
+            offset_rad: offset,
             lower_rad: lower.to_radians(),
             upper_rad: upper.to_radians(),
             velocity_rad_s: velocity.to_radians(),
@@ -171,11 +172,10 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
             effort_nm: effort,
         });
     }
-    // origin_1 = Rz(offset_1); origin_{i+1} = Tz(d_i) Tx(a_i) Rx(α_i) Rz(offset_{i+1});
-    // flange = Tz(d_n) Tx(a_n) Rx(α_n).
+    // origin_1 = identity; origin_{i+1} = Tz(d_i) Tx(a_i) Rx(α_i); flange = Tz(d_n) Tx(a_n) Rx(α_n).
     for i in 1..joints.len() {
         let (a, alpha, d) = rows[i - 1];
-        joints[i].parent_from_joint = dh_row(a, alpha, d) * joints[i].parent_from_joint;
+        joints[i].parent_from_joint = dh_row(a, alpha, d);
     }
     let link_n_from_flange = match rows.last() {
         Some(&(a, alpha, d)) => dh_row(a, alpha, d),
@@ -388,13 +388,6 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
     ))
 }
 
-fn rot_z(angle: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::identity(),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
-    )
-}
-
 /// `Tz(d) Tx(a) Rx(α)`: translation `(a, 0, d)`, then roll `α`.
 fn dh_row(a: f64, alpha: f64, d: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
@@ -605,6 +598,41 @@ mod tests {
             load(&text),
             Err(RobotError::File(FileError::Syntax { .. }))
         ));
+    }
+
+    #[test]
+    fn an_empty_reason_is_rejected() {
+        let shipped = shipped();
+        let start = shipped
+            .find("reason = \"never within limits: with")
+            .expect("reason");
+        let end = start + shipped[start..].find('\n').expect("end of line");
+        let text = format!("{}reason = \"  \"{}", &shipped[..start], &shipped[end..]);
+        assert_invalid(
+            &text,
+            "allowed_pair[0].reason",
+            "reason = \"  \"",
+            0,
+            "non-empty",
+        );
+    }
+
+    /// `θ = q + theta_offset`: an offset must act exactly like shifting q.
+    #[test]
+    fn theta_offset_shifts_the_joint_variable() {
+        let plain = load(&shipped()).expect("plain");
+        let text = edit("d_mm = 540.0", "d_mm = 540.0\ntheta_offset_deg = 10.0", 0);
+        let shifted = load(&text).expect("offset");
+        let q = [0.1, -0.6, -2.0, 0.3, -1.0, 0.5];
+        let mut q_plus = q;
+        q_plus[3] += 10f64.to_radians();
+        let base = Isometry3::identity();
+        let a = shifted.forward_kinematics(&base, &q).expect("fk");
+        let b = plain.forward_kinematics(&base, &q_plus).expect("fk");
+        for (x, y) in a.world_from_dh.iter().zip(&b.world_from_dh) {
+            let d = x.inverse() * y;
+            assert!(d.translation.vector.norm() < 1e-12 && d.rotation.angle() < 1e-12);
+        }
     }
 
     #[test]

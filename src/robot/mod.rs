@@ -47,8 +47,8 @@ pub struct Robot {
     wrist: Option<SphericalWrist>,
 }
 
-/// One revolute joint. Limits apply to the joint variable `q` (for a DH file
-/// `θ = q + theta_offset`; the offset is folded into `parent_from_joint`).
+/// One revolute joint. Limits apply to the joint variable `q`; the joint turns by
+/// `q + offset_rad` (the DH `θ = q + theta_offset`; 0 for URDF).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
     pub name: String,
@@ -56,6 +56,8 @@ pub struct Joint {
     pub parent_from_joint: Isometry3<f64>,
     /// The rotation axis in the joint frame (= the child link's body frame), unit length.
     pub axis: Unit<Vector3<f64>>,
+    /// Added to `q` before rotating (rad).
+    pub offset_rad: f64,
     pub lower_rad: f64,
     pub upper_rad: f64,
     /// Largest joint speed (rad/s), > 0.

@@ -446,6 +446,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             name: joint.name.clone(),
             parent_from_joint: body_from_current * origin,
             axis: Unit::new_normalize(axis),
+            offset_rad: 0.0,
             lower_rad: l.lower,
             upper_rad: l.upper,
             velocity_rad_s: l.velocity,
