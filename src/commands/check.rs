@@ -7,7 +7,9 @@ use anyhow::Context as _;
 
 use crate::cli::CheckArgs;
 use crate::record::json::check_json;
-use crate::scene::{DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene, endpoint_reports};
+use crate::scene::{
+    DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene, endpoint_reports,
+};
 
 use super::Outcome;
 
@@ -45,7 +47,11 @@ fn deg(v: &[f64]) -> String {
 }
 
 fn pair_line(out: &mut String, label: &str, p: &PairClearance, margin_m: f64) {
-    let flag = if p.distance_m < margin_m { "  < margin" } else { "" };
+    let flag = if p.distance_m < margin_m {
+        "  < margin"
+    } else {
+        ""
+    };
     let _ = writeln!(
         out,
         "    {label:<22} {:>9.1} mm  {} <-> {}{flag}",
@@ -90,7 +96,12 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
                 j.velocity_rad_s.to_degrees()
             );
         }
-        let joints: Vec<String> = arm.planning.joints.iter().map(|j| (j + 1).to_string()).collect();
+        let joints: Vec<String> = arm
+            .planning
+            .joints
+            .iter()
+            .map(|j| (j + 1).to_string())
+            .collect();
         let _ = writeln!(
             out,
             "    planning joints {} at {:.3} deg; singularity threshold {}",
@@ -124,7 +135,12 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
             mm3(r.posed.kin.world_from_flange.translation.vector.as_slice()),
         );
         for c in &r.clearance.obstacles {
-            pair_line(&mut out, &format!("obstacle {}", c.b), c, scene.safety_margin_m);
+            pair_line(
+                &mut out,
+                &format!("obstacle {}", c.b),
+                c,
+                scene.safety_margin_m,
+            );
         }
         for (c, other) in r
             .clearance
@@ -150,7 +166,8 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
             s.shoulder,
             s.elbow,
             s.wrist,
-            s.kind.map_or("non-singular".to_string(), |k| format!("{k} singular"))
+            s.kind
+                .map_or("non-singular".to_string(), |k| format!("{k} singular"))
         );
     }
     if problems.is_empty() {

@@ -25,9 +25,16 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
     }
     let mut q = Vec::with_capacity(parts.len());
     for (k, (p, joint)) in parts.iter().zip(&robot.joints).enumerate() {
-        let d: f64 = p.parse().ok().filter(|d: &f64| d.is_finite()).with_context(|| {
-            format!("--joints-deg value {} `{p}`: expected a finite number of degrees", k + 1)
-        })?;
+        let d: f64 = p
+            .parse()
+            .ok()
+            .filter(|d: &f64| d.is_finite())
+            .with_context(|| {
+                format!(
+                    "--joints-deg value {} `{p}`: expected a finite number of degrees",
+                    k + 1
+                )
+            })?;
         let (lo, hi) = (joint.lower_rad.to_degrees(), joint.upper_rad.to_degrees());
         if d < lo - 1e-9 || d > hi + 1e-9 {
             bail!(
@@ -72,15 +79,27 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
 }
 
 fn v3(v: &[f64; 3]) -> String {
-    format!("({:>9.2}, {:>9.2}, {:>9.2})", v[0] * 1e3, v[1] * 1e3, v[2] * 1e3)
+    format!(
+        "({:>9.2}, {:>9.2}, {:>9.2})",
+        v[0] * 1e3,
+        v[1] * 1e3,
+        v[2] * 1e3
+    )
 }
 
 pub fn render_inspect(doc: &InspectJson) -> String {
     let mut out = String::new();
-    let deg: Vec<String> = doc.joints_rad.iter().map(|q| format!("{:.3}", q.to_degrees())).collect();
+    let deg: Vec<String> = doc
+        .joints_rad
+        .iter()
+        .map(|q| format!("{:.3}", q.to_degrees()))
+        .collect();
     let _ = writeln!(out, "robot `{}` ({}), {} DOF", doc.robot, doc.path, doc.dof);
     let _ = writeln!(out, "joints [{}] deg\n", deg.join(", "));
-    let _ = writeln!(out, "link frames (world_from_link, mm; rotation as quaternion xyzw):");
+    let _ = writeln!(
+        out,
+        "link frames (world_from_link, mm; rotation as quaternion xyzw):"
+    );
     for f in &doc.pose.link_frames {
         let r = f.rotation_xyzw;
         let _ = writeln!(
@@ -98,7 +117,11 @@ pub fn render_inspect(doc: &InspectJson) -> String {
     for f in &doc.pose.dh_frames {
         let _ = writeln!(out, "    {:<10} {}", f.name, v3(&f.translation_m));
     }
-    let _ = writeln!(out, "flange          {}", v3(&doc.pose.flange.translation_m));
+    let _ = writeln!(
+        out,
+        "flange          {}",
+        v3(&doc.pose.flange.translation_m)
+    );
     let _ = writeln!(out, "\nlink SSVs in world (mm):");
     for s in &doc.pose.ssvs {
         let pts: Vec<String> = s.points_m.iter().map(v3).collect();
@@ -111,13 +134,19 @@ pub fn render_inspect(doc: &InspectJson) -> String {
             pts.join(" ")
         );
     }
-    let _ = writeln!(out, "\nJacobian at the flange (rows vx vy vz [m/rad], wx wy wz):");
+    let _ = writeln!(
+        out,
+        "\nJacobian at the flange (rows vx vy vz [m/rad], wx wy wz):"
+    );
     for row in &doc.jacobian {
         let cells: Vec<String> = row.iter().map(|x| format!("{x:>9.4}")).collect();
         let _ = writeln!(out, "    {}", cells.join(" "));
     }
     let Some(s) = &doc.singularity else {
-        let _ = writeln!(out, "\nsingularity measures: not available (no spherical wrist)");
+        let _ = writeln!(
+            out,
+            "\nsingularity measures: not available (no spherical wrist)"
+        );
         return out;
     };
     let _ = writeln!(
@@ -129,7 +158,9 @@ pub fn render_inspect(doc: &InspectJson) -> String {
         s.elbow,
         s.wrist,
         s.threshold,
-        s.kind.as_deref().map_or("non-singular".to_string(), |k| format!("{k} singular"))
+        s.kind
+            .as_deref()
+            .map_or("non-singular".to_string(), |k| format!("{k} singular"))
     );
     out
 }

@@ -55,7 +55,10 @@ pub fn nearest_pair(
     let mut best: Option<(usize, usize, SsvDistance)> = None;
     for (i, j) in pairs {
         let d = distance_ssv_ssv(&a[i], &b[j]);
-        if best.as_ref().is_none_or(|(_, _, bd)| d.distance < bd.distance) {
+        if best
+            .as_ref()
+            .is_none_or(|(_, _, bd)| d.distance < bd.distance)
+        {
             best = Some((i, j, d));
         }
     }
@@ -119,18 +122,14 @@ impl ArmClearance {
                 })
             })
             .collect();
-        let self_collision = nearest_pair(
-            &me.ssvs,
-            &me.ssvs,
-            arm.robot.self_collision_pairs(),
-        )
-        .map(|(i, k, d)| PairClearance {
-            a: shape(i),
-            b: shape(k),
-            distance_m: d.distance,
-            witness_a: d.witness_a,
-            witness_b: d.witness_b,
-        });
+        let self_collision = nearest_pair(&me.ssvs, &me.ssvs, arm.robot.self_collision_pairs())
+            .map(|(i, k, d)| PairClearance {
+                a: shape(i),
+                b: shape(k),
+                distance_m: d.distance,
+                witness_a: d.witness_a,
+                witness_b: d.witness_b,
+            });
         ArmClearance {
             obstacles,
             other_arms,
@@ -264,7 +263,9 @@ pub fn endpoint_reports(scene: &Scene) -> Result<(Vec<EndpointReport>, Vec<Probl
             let singularity = arm
                 .robot
                 .singularity(&posed[i].kin, arm.planning.singularity_threshold);
-            if let Some((kind, measure)) = singularity.and_then(|s| s.kind.map(|k| (k, measure_of(&s, k)))) {
+            if let Some((kind, measure)) =
+                singularity.and_then(|s| s.kind.map(|k| (k, measure_of(&s, k))))
+            {
                 problems.push(Problem::Singular {
                     arm: arm.name.clone(),
                     endpoint: endpoint.as_str(),

@@ -35,7 +35,7 @@ pub enum SceneError {
         scene: PathBuf,
         arm: String,
         #[source]
-        source: RobotError,
+        source: Box<RobotError>,
     },
 }
 
@@ -115,8 +115,7 @@ impl Scene {
         let file: SceneFile = source.deserialize()?;
         let v = Validator { source };
         let name = v.name("name", &file.name)?;
-        let safety_margin_m =
-            mm(v.non_negative("safety_margin_mm", file.safety_margin_mm)?);
+        let safety_margin_m = mm(v.non_negative("safety_margin_mm", file.safety_margin_mm)?);
         let defaults = v.planning("planning", &file.planning, None)?;
         let dir = source.path.parent().unwrap_or_else(|| Path::new("."));
 
@@ -145,14 +144,18 @@ impl Scene {
             unique(f("name"), &name)?;
             if a.robot.trim().is_empty() {
                 return Err(source
-                    .invalid(&f("robot"), "\"\"", "a path to a .dh.toml or .urdf robot file")
+                    .invalid(
+                        &f("robot"),
+                        "\"\"",
+                        "a path to a .dh.toml or .urdf robot file",
+                    )
                     .into());
             }
             let robot_path = dir.join(&a.robot);
             let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
                 scene: source.path.clone(),
                 arm: name.clone(),
-                source: e,
+                source: Box::new(e),
             })?;
             let xyz = v.finite3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
             let rpy = v.finite3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
@@ -415,7 +418,9 @@ impl Validator<'_> {
         if let Some(joints) = &p.joints {
             let f = format!("{field}.joints");
             if joints.is_empty() {
-                return Err(self.source.invalid(&f, "[]", "at least one 1-based joint number"));
+                return Err(self
+                    .source
+                    .invalid(&f, "[]", "at least one 1-based joint number"));
             }
             let mut idx = Vec::with_capacity(joints.len());
             for (k, &j) in joints.iter().enumerate() {
@@ -445,7 +450,9 @@ impl Validator<'_> {
             let f = format!("{field}.singularity_threshold");
             let t = self.non_negative(&f, t)?;
             if t >= 1.0 {
-                return Err(self.source.invalid(&f, t, "a dimensionless threshold in [0, 1)"));
+                return Err(self
+                    .source
+                    .invalid(&f, t, "a dimensionless threshold in [0, 1)"));
             }
             out.singularity_threshold = t;
         }

@@ -46,8 +46,8 @@ safety_margin_mm = 20.0
 [[arm]]
 name = "R1"
 robot = "{}"
-start_deg = [0.0, -40.0, -120.0, 0.0, 30.0, 0.0]
-goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]
+start_deg = [0.0, -40.0, -180.0, 0.0, -135.0, 0.0]
+goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0]
 
 [[sphere]]
 name = "ball"
@@ -60,10 +60,22 @@ radius_mm = 100.0
 
 #[track_caller]
 pub fn assert_bad_input(run: &Run, needles: &[&str]) {
-    assert_eq!(run.code, 1, "expected exit 1\nstdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
-    assert!(!run.stderr.contains("panicked"), "panicked:\n{}", run.stderr);
+    assert_eq!(
+        run.code, 1,
+        "expected exit 1\nstdout:\n{}\nstderr:\n{}",
+        run.stdout, run.stderr
+    );
+    assert!(
+        !run.stderr.contains("panicked"),
+        "panicked:\n{}",
+        run.stderr
+    );
     for n in needles {
-        assert!(run.stderr.contains(n), "stderr lacks {n:?}:\n{}", run.stderr);
+        assert!(
+            run.stderr.contains(n),
+            "stderr lacks {n:?}:\n{}",
+            run.stderr
+        );
     }
 }
 
@@ -76,7 +88,11 @@ fn check_text(test: &str, text: &str) -> (Run, String) {
 #[test]
 fn base_scene_is_usable() {
     let (run, _) = check_text("base_scene_is_usable", &base_scene());
-    assert_eq!(run.code, 0, "stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+    assert_eq!(
+        run.code, 0,
+        "stdout:\n{}\nstderr:\n{}",
+        run.stdout, run.stderr
+    );
 }
 
 #[test]
@@ -115,40 +131,68 @@ fn wrong_type_is_rejected() {
 
 #[test]
 fn joint_outside_limits_names_field_and_limits() {
-    let text = base_scene().replace(
-        "start_deg = [0.0, -40.0,",
-        "start_deg = [0.0, -20.0,",
-    );
+    let text = base_scene().replace("start_deg = [0.0, -40.0,", "start_deg = [0.0, -20.0,");
     let (run, p) = check_text("joint_outside_limits", &text);
-    assert_bad_input(&run, &[&format!("{p}:7:"), "arm[0].start_deg[1]", "-20", "-55", "-30"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:7:"),
+            "arm[0].start_deg[1]",
+            "-20",
+            "-55",
+            "-30",
+        ],
+    );
 }
 
 #[test]
 fn nan_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = nan");
     let (run, p) = check_text("nan", &text);
-    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "NaN", "finite"]);
+    assert_bad_input(
+        &run,
+        &[&format!("{p}:13:"), "sphere[0].radius_mm", "NaN", "finite"],
+    );
 }
 
 #[test]
 fn infinity_is_rejected() {
     let text = base_scene().replace("[-1500.0, 0.0, 500.0]", "[-1500.0, inf, 500.0]");
     let (run, p) = check_text("infinity", &text);
-    assert_bad_input(&run, &[&format!("{p}:12:"), "sphere[0].center_mm[1]", "inf", "finite"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:12:"),
+            "sphere[0].center_mm[1]",
+            "inf",
+            "finite",
+        ],
+    );
 }
 
 #[test]
 fn negative_radius_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = -5.0");
     let (run, p) = check_text("negative_radius", &text);
-    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "-5", "greater than 0"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:13:"),
+            "sphere[0].radius_mm",
+            "-5",
+            "greater than 0",
+        ],
+    );
 }
 
 #[test]
 fn zero_radius_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = 0.0");
     let (run, p) = check_text("zero_radius", &text);
-    assert_bad_input(&run, &[&format!("{p}:13:"), "sphere[0].radius_mm", "greater than 0"]);
+    assert_bad_input(
+        &run,
+        &[&format!("{p}:13:"), "sphere[0].radius_mm", "greater than 0"],
+    );
 }
 
 #[test]
@@ -158,34 +202,60 @@ fn zero_length_capsule_is_rejected() {
         base_scene()
     );
     let (run, p) = check_text("zero_length_capsule", &text);
-    assert_bad_input(&run, &[&format!("{p}:18:"), "capsule[0].b_mm", "different from a_mm"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:18:"),
+            "capsule[0].b_mm",
+            "different from a_mm",
+        ],
+    );
 }
 
 #[test]
 fn too_few_joint_values_for_the_robot() {
     let text = base_scene().replace(
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]",
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0]",
+        "goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0]",
     );
     let (run, p) = check_text("too_few_joints", &text);
-    assert_bad_input(&run, &[&format!("{p}:8:"), "arm[0].goal_deg", "5 values", "6 values"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:8:"),
+            "arm[0].goal_deg",
+            "5 values",
+            "6 values",
+        ],
+    );
 }
 
 #[test]
 fn too_many_joint_values_for_the_robot() {
     let text = base_scene().replace(
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 30.0, 0.0]",
-        "goal_deg = [60.0, -40.0, -120.0, 0.0, 60.0, 0.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0]",
+        "goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0, 0.0]",
     );
     let (run, p) = check_text("too_many_joints", &text);
-    assert_bad_input(&run, &[&format!("{p}:8:"), "arm[0].goal_deg", "7 values", "6 values"]);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:8:"),
+            "arm[0].goal_deg",
+            "7 values",
+            "6 values",
+        ],
+    );
 }
 
 #[test]
 fn duplicate_names_are_rejected() {
     let text = base_scene().replace("name = \"ball\"", "name = \"R1\"");
     let (run, p) = check_text("duplicate_names", &text);
-    assert_bad_input(&run, &[&format!("{p}:11:"), "sphere[0].name", "already used"]);
+    assert_bad_input(
+        &run,
+        &[&format!("{p}:11:"), "sphere[0].name", "already used"],
+    );
 }
 
 #[test]
@@ -202,11 +272,20 @@ fn start_in_collision_names_the_pair_and_distance() {
     let (run0, _) = check_text("start_in_collision_probe", &base);
     assert_eq!(run0.code, 0, "{}", run0.stderr);
     let doc: serde_json::Value = serde_json::from_str(
-        &workcell(&["check", "--json", &scratch_file("start_in_collision_probe", "scene.toml", &base).display().to_string()]).stdout,
+        &workcell(&[
+            "check",
+            "--json",
+            &scratch_file("start_in_collision_probe", "scene.toml", &base)
+                .display()
+                .to_string(),
+        ])
+        .stdout,
     )
     .expect("json");
     let flange = &doc["endpoints"][0]["pose"]["flange"]["translation_m"];
-    let c: Vec<f64> = (0..3).map(|k| flange[k].as_f64().expect("number") * 1e3).collect();
+    let c: Vec<f64> = (0..3)
+        .map(|k| flange[k].as_f64().expect("number") * 1e3)
+        .collect();
     let text = base.replace(
         "[-1500.0, 0.0, 500.0]",
         &format!("[{:.3}, {:.3}, {:.3}]", c[0], c[1], c[2]),
@@ -226,8 +305,8 @@ fn inspect_rejects_wrong_joint_count_and_limits() {
     let robot = repo("robots/kuka_kr.dh.toml").display().to_string();
     let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,-120"]);
     assert_bad_input(&run, &["--joints-deg", "3 value(s)", "expected 6"]);
-    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,-300,0,30,0"]);
+    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,-300,0,-135,0"]);
     assert_bad_input(&run, &["--joints-deg", "-300", "limits"]);
-    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,abc,0,30,0"]);
+    let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,abc,0,-135,0"]);
     assert_bad_input(&run, &["--joints-deg", "abc"]);
 }

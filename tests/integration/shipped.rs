@@ -24,7 +24,10 @@ fn every_robot_file_parses() {
             n.ends_with(".dh.toml") || n.ends_with(".urdf")
         })
         .collect();
-    assert!(files.len() >= 2, "expected the DH and URDF models, got {files:?}");
+    assert!(
+        files.len() >= 2,
+        "expected the DH and URDF models, got {files:?}"
+    );
     for f in files {
         let robot = Robot::from_file(&f).unwrap_or_else(|e| panic!("{}: {e:#}", f.display()));
         assert!(robot.dof() > 0, "{}", f.display());
@@ -36,7 +39,8 @@ fn every_scene_parses_and_is_usable() {
     let files = files_in("scenes");
     assert!(!files.is_empty());
     for f in files {
-        let scene = Scene::load(&f).unwrap_or_else(|e| panic!("{}: {:#}", f.display(), anyhow::Error::from(e)));
+        let scene = Scene::load(&f)
+            .unwrap_or_else(|e| panic!("{}: {:#}", f.display(), anyhow::Error::from(e)));
         let (_, problems) = endpoint_reports(&scene).expect("joint counts were validated");
         assert!(problems.is_empty(), "{}: {problems:#?}", f.display());
     }
