@@ -166,6 +166,9 @@ impl Scene {
                 Some(p) => v.planning(&f("planning"), p, Some((&defaults, robot.dof())))?,
                 None => v.planning("planning", &file.planning, Some((&defaults, robot.dof())))?,
             };
+            for (key, q) in [("start_deg", &start_rad), ("goal_deg", &goal_rad)] {
+                v.on_lattice(&f(key), q, &robot, &planning)?;
+            }
             arms.push(Arm {
                 name,
                 robot,
@@ -397,6 +400,38 @@ impl Validator<'_> {
             rad.push(d.to_radians().clamp(joint.lower_rad, joint.upper_rad));
         }
         Ok(rad)
+    }
+
+    /// Planning joints of start and goal must be lattice values `lower + k·step`: the planner
+    /// searches the lattice and its paths begin and end exactly at the scene's configurations.
+    fn on_lattice(
+        &self,
+        field: &str,
+        q: &[f64],
+        robot: &Robot,
+        planning: &Planning,
+    ) -> Result<(), FileError> {
+        let step = planning.resolution_rad;
+        for &j in &planning.joints {
+            let lower = robot.joints[j].lower_rad;
+            let k = ((q[j] - lower) / step).round();
+            if (lower + k * step - q[j]).abs() > 1e-9 {
+                let below = lower + ((q[j] - lower) / step).floor() * step;
+                return Err(self.source.invalid(
+                    &format!("{field}[{j}]"),
+                    q[j].to_degrees(),
+                    format!(
+                        "a value on the planning lattice of joint `{}` (lower limit {:.6} deg plus a multiple of {:.6} deg, e.g. {:.6} or {:.6})",
+                        robot.joints[j].name,
+                        lower.to_degrees(),
+                        step.to_degrees(),
+                        below.to_degrees(),
+                        (below + step).to_degrees()
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// `defaults_and_dof` is `None` while reading the scene-wide table itself.

@@ -146,6 +146,23 @@ fn joint_outside_limits_names_field_and_limits() {
 }
 
 #[test]
+fn start_off_the_planning_lattice_is_rejected() {
+    let text = base_scene().replace("start_deg = [0.0, -40.0,", "start_deg = [0.0, -40.5,");
+    let (run, p) = check_text("off_lattice", &text);
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{p}:7:"),
+            "arm[0].start_deg[1]",
+            "-40.5",
+            "lattice",
+            "-41",
+            "-40",
+        ],
+    );
+}
+
+#[test]
 fn nan_is_rejected() {
     let text = base_scene().replace("radius_mm = 100.0", "radius_mm = nan");
     let (run, p) = check_text("nan", &text);
