@@ -327,3 +327,249 @@ fn inspect_rejects_wrong_joint_count_and_limits() {
     let run = workcell(&["inspect", &robot, "--joints-deg", "0,-40,abc,0,-135,0"]);
     assert_bad_input(&run, &["--joints-deg", "abc"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Bad robot files referenced by a scene, bad `inspect` arguments, and `check --json` on an
+// unusable scene.
+
+/// `base_scene()` with its robot replaced by `robot`.
+fn scene_with_robot(robot: &Path) -> String {
+    base_scene().replace(
+        &repo("robots/kuka_kr.dh.toml").display().to_string(),
+        &robot.display().to_string(),
+    )
+}
+
+fn shipped(rel: &str) -> String {
+    std::fs::read_to_string(repo(rel)).expect("shipped robot file")
+}
+
+/// 1-based line of the first line containing `needle` at or after line `from`.
+fn line_of(text: &str, needle: &str, from: usize) -> usize {
+    text.lines()
+        .enumerate()
+        .skip(from.saturating_sub(1))
+        .find(|(_, l)| l.contains(needle))
+        .map(|(i, _)| i + 1)
+        .unwrap_or_else(|| panic!("{needle:?} not in the text"))
+}
+
+/// Replaces the only occurrence of `from` in `text`.
+fn edit_once(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(text.matches(from).count(), 1, "{from:?} must occur once");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn malformed_urdf_names_the_urdf_with_line_and_column() {
+    // An unclosed <child> tag: the XML reader fails at the `</joint>` that closes a3.
+    let text = edit_once(
+        &shipped("robots/kuka_kr.urdf"),
+        r#"<child link="link3"/>"#,
+        r#"<child link="link3">"#,
+    );
+    let broken = line_of(&text, r#"<child link="link3">"#, 1);
+    let line = line_of(&text, "</joint>", broken);
+    let urdf = scratch_file("malformed_urdf", "bad.urdf", &text);
+    let (run, scene) = check_text("malformed_urdf", &scene_with_robot(&urdf));
+    assert_bad_input(
+        &run,
+        &[
+            &scene,
+            "R1",
+            &format!("{}:{line}:", urdf.display()),
+            "malformed xml",
+        ],
+    );
+}
+
+#[test]
+fn urdf_joint_with_an_undefined_child_link_is_named() {
+    let text = edit_once(
+        &shipped("robots/kuka_kr.urdf"),
+        r#"<child link="link3"/>"#,
+        r#"<child link="link3_missing"/>"#,
+    );
+    let line = line_of(&text, r#"<joint name="a3""#, 1);
+    let urdf = scratch_file("urdf_missing_link", "bad.urdf", &text);
+    let (run, _) = check_text("urdf_missing_link", &scene_with_robot(&urdf));
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{}:{line}:", urdf.display()),
+            "joint `a3`",
+            "child link `link3_missing`",
+        ],
+    );
+}
+
+/// Without joint a6 (and link6, the flange re-parented to link5) the URDF is a valid 5-joint
+/// chain; the scene's 6 joint values are then the error, named by field and counts.
+#[test]
+fn urdf_with_a_joint_removed_makes_the_scene_joint_count_wrong() {
+    let text = shipped("robots/kuka_kr.urdf");
+    let cut = |text: &str, open: &str, close: &str| {
+        let start = text.find(open).expect("element");
+        let end = start + text[start..].find(close).expect("end") + close.len() + 1;
+        format!("{}{}", &text[..start], &text[end..])
+    };
+    let text = cut(&text, r#"  <joint name="a6""#, "</joint>");
+    let text = cut(&text, r#"  <link name="link6">"#, "</link>");
+    let text = edit_once(
+        &text,
+        r#"<parent link="link6"/>"#,
+        r#"<parent link="link5"/>"#,
+    );
+    let urdf = scratch_file("urdf_five_joints", "five.urdf", &text);
+    let (run, scene) = check_text("urdf_five_joints", &scene_with_robot(&urdf));
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{scene}:7:"),
+            "arm[0].start_deg",
+            "6 values",
+            "5 values",
+            &urdf.display().to_string(),
+        ],
+    );
+}
+
+#[test]
+fn dh_file_with_a_negative_shape_radius_is_located() {
+    let text = edit_once(
+        &shipped("robots/kuka_kr.dh.toml"),
+        "radius_mm = 110.0",
+        "radius_mm = -110.0",
+    );
+    let line = line_of(&text, "radius_mm = -110.0", 1);
+    let robot = scratch_file("dh_negative_radius", "bad.dh.toml", &text);
+    let (run, _) = check_text("dh_negative_radius", &scene_with_robot(&robot));
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{}:{line}:13", robot.display()),
+            "shape[3].radius_mm",
+            "-110",
+            "> 0",
+        ],
+    );
+}
+
+#[test]
+fn dh_file_with_lower_above_upper_is_located() {
+    let text = edit_once(
+        &shipped("robots/kuka_kr.dh.toml"),
+        "lower_deg = -270.0",
+        "lower_deg = 100.0",
+    );
+    let line = line_of(
+        &text,
+        "upper_deg = 90.0",
+        line_of(&text, "lower_deg = 100.0", 1),
+    );
+    let robot = scratch_file("dh_lower_above_upper", "bad.dh.toml", &text);
+    let (run, _) = check_text("dh_lower_above_upper", &scene_with_robot(&robot));
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{}:{line}:", robot.display()),
+            "joint[3].upper_deg",
+            "90",
+            "lower_deg = 100",
+        ],
+    );
+}
+
+#[test]
+fn dh_file_with_an_unknown_key_is_located() {
+    let text = edit_once(
+        &shipped("robots/kuka_kr.dh.toml"),
+        "d_mm = 540.0",
+        "d_mm = 540.0\nlength_mm = 3.0",
+    );
+    let line = line_of(&text, "length_mm = 3.0", 1);
+    let robot = scratch_file("dh_unknown_key", "bad.dh.toml", &text);
+    let (run, _) = check_text("dh_unknown_key", &scene_with_robot(&robot));
+    assert_bad_input(
+        &run,
+        &[
+            &format!("{}:{line}:1", robot.display()),
+            "length_mm",
+            "d_mm",
+        ],
+    );
+    // `inspect` of the same file reports the same position.
+    let p = robot.display().to_string();
+    let run = workcell(&["inspect", &p, "--joints-deg", "0,-40,-180,0,-135,0"]);
+    assert_bad_input(&run, &[&format!("{p}:{line}:1"), "length_mm"]);
+}
+
+#[test]
+fn inspect_of_a_missing_robot_file_names_it() {
+    let run = workcell(&[
+        "inspect",
+        "robots/no_such_robot.dh.toml",
+        "--joints-deg",
+        "0,-40,-180,0,-135,0",
+    ]);
+    assert_bad_input(&run, &["cannot read", "robots/no_such_robot.dh.toml"]);
+}
+
+#[test]
+fn inspect_rejects_nan_joint_values() {
+    let robot = repo("robots/kuka_kr.dh.toml").display().to_string();
+    for (arg, index) in [
+        ("nan,-40,-180,0,-135,0", "value 1"),
+        ("0,-40,-180,0,NaN,0", "value 5"),
+    ] {
+        let run = workcell(&["inspect", &robot, "--joints-deg", arg, "--json"]);
+        assert_bad_input(&run, &["--joints-deg", index, "finite"]);
+        assert!(
+            run.stdout.is_empty(),
+            "no JSON on bad input: {}",
+            run.stdout
+        );
+    }
+}
+
+/// An unusable scene is still reported in full: one JSON document on stdout, the reasons on
+/// stderr, exit 1.
+#[test]
+fn check_json_of_an_unusable_scene_prints_one_document_and_exits_1() {
+    // The ball sits inside R1's base column.
+    let text = base_scene().replace("[-1500.0, 0.0, 500.0]", "[0.0, 0.0, 300.0]");
+    let path = scratch_file("unusable_json", "scene.toml", &text);
+    let p = path.display().to_string();
+    let run = workcell(&["check", &p, "--json"]);
+    assert_bad_input(&run, &["R1", "ball", "safety margin"]);
+    let docs: Vec<serde_json::Value> = serde_json::Deserializer::from_str(&run.stdout)
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("stdout is not JSON: {e}\n{}", run.stdout));
+    assert_eq!(docs.len(), 1, "exactly one document:\n{}", run.stdout);
+    let doc = &docs[0];
+    assert_eq!(doc["usable"], serde_json::Value::Bool(false));
+    let problems = doc["problems"].as_array().expect("problems");
+    assert!(!problems.is_empty());
+    // Start and goal both put the base column into the ball.
+    for endpoint in ["start", "goal"] {
+        assert!(
+            problems.iter().any(|p| {
+                let p = p.as_str().expect("string");
+                p.contains(&format!("at its {endpoint}"))
+                    && p.contains("R1/base_column")
+                    && p.contains("ball")
+            }),
+            "no {endpoint} problem for the base column: {problems:?}"
+        );
+    }
+    // Each problem is also on stderr, and stdout holds nothing but the document.
+    for p in problems {
+        assert!(
+            run.stderr.contains(p.as_str().expect("string")),
+            "{}",
+            run.stderr
+        );
+    }
+    assert!(!run.stdout.contains("NOT usable"), "{}", run.stdout);
+}

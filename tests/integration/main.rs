@@ -1,8 +1,11 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
+//!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod independent;
 mod robot;
 mod shipped;
