@@ -3,10 +3,12 @@
 //!
 //! Layers, bottom to top: [`geometry`] (SSV primitives and distances), [`robot`] (DH and URDF
 //! models, kinematics, link SSVs), [`scene`] (files to validated types, clearances),
-//! [`search`] (graph search). `commands` is the only layer that combines them.
+//! [`search`] (graph search), [`cspace`] (one arm's free lattice and TCPs). `commands` is the
+//! only layer that combines them.
 
 pub mod cli;
 pub mod commands;
+pub mod cspace;
 pub mod files;
 pub mod geometry;
 pub mod record;

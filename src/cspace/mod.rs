@@ -1,0 +1,300 @@
+//! The paper's configuration space of one arm (section 3.1.2): the lattice of its planning
+//! joints, which nodes are free (clear of static obstacles and of itself by the safety margin,
+//! and not singular), and each node's flange (TCP) position in the world, the Cartesian C-space.
+//! Owns the rule that gives every node a full joint vector; it does not search (that is
+//! `search`) and knows nothing of the other arms (dynamic obstacles come later).
+//!
+//! # The rule for the non-planning joints
+//!
+//! A node fixes only the planning joints `q_p`. Its full configuration is defined node-locally:
+//! with `p_s`, `p_g` the planning-joint parts of the scene's start and goal,
+//! `s(q_p) = clamp(((q_p − p_s)·(p_g − p_s)) / |p_g − p_s|², 0, 1)` (`s = 0` when
+//! `p_g == p_s`), and every non-planning joint is `(1 − s)·start + s·goal`, the same as
+//! `start + s·(goal − start)` but exact at both ends. The start node therefore carries exactly
+//! the scene's start and the goal node exactly its goal (`s` is exactly 0 and 1 there), and every
+//! configuration a path can visit is a lattice node whose full configuration was checked.
+//!
+//! # Free nodes
+//!
+//! A node is free iff every shape of the arm is at least `safety_margin_m` from every static
+//! obstacle, every pair of [`Robot::self_collision_pairs`](crate::robot::Robot) is at least
+//! that far apart (signed SSV distances, `>=` is clear), and
+//! [`Robot::singularity`](crate::robot::Robot) reports no `kind` at the arm's
+//! `singularity_threshold`. A robot without a spherical wrist has no singularity measures: its
+//! nodes are never blocked as singular and [`BuildStats::singularity_checked`] is false. A
+//! blocked node is counted once, under the first failing check in that order.
+
+mod build;
+mod ply;
+#[cfg(test)]
+mod tests;
+
+use std::path::Path;
+use std::time::Duration;
+
+use nalgebra::Point3;
+
+use crate::scene::Scene;
+use crate::search::{Lattice, LatticeError};
+
+pub use build::default_threads;
+
+/// Joint values within this distance (rad) of a lattice value are on the lattice.
+pub const LATTICE_TOLERANCE_RAD: f64 = 1e-9;
+
+/// The heuristic is the straight-line TCP distance to the goal scaled by this factor, a relative
+/// 1e-12 below 1, so that consistency survives floating-point rounding (see
+/// [`CSpace::heuristic`]).
+const HEURISTIC_SCALE: f64 = 1.0 - 1e-12;
+
+/// One lattice axis: planning joint `joint` (0-based) at `lower_rad + k·step_rad`,
+/// `k = 0..count`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub joint: usize,
+    pub lower_rad: f64,
+    pub step_rad: f64,
+    pub count: usize,
+}
+
+/// Options of [`CSpace::build`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// Worker threads (0 is treated as 1). The result does not depend on it.
+    pub threads: usize,
+    /// Draw a progress bar on stderr once the build has run for more than a second. Callers
+    /// pass false for `--quiet` or when stderr is not a terminal.
+    pub progress: bool,
+}
+
+impl Default for BuildOptions {
+    /// [`default_threads`] threads, no progress bar.
+    fn default() -> Self {
+        BuildOptions {
+            threads: default_threads(),
+            progress: false,
+        }
+    }
+}
+
+/// What a build did. Every count is deterministic; `elapsed` is not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildStats {
+    pub nodes: usize,
+    pub free: usize,
+    /// Closer than the margin to a static obstacle.
+    pub blocked_obstacle: usize,
+    /// Clear of obstacles, but two of the arm's own shapes are closer than the margin.
+    pub blocked_self: usize,
+    /// Clear of everything, but singular.
+    pub blocked_singular: usize,
+    /// False when the robot has no spherical wrist (no node can be blocked as singular).
+    pub singularity_checked: bool,
+    pub elapsed: Duration,
+    pub threads: usize,
+}
+
+/// Why a C-space could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum CSpaceError {
+    #[error("arm index {arm} out of range (the scene has {arms} arms)")]
+    NoSuchArm { arm: usize, arms: usize },
+    #[error("arm `{arm}`: {count} planning joints (supported: 1 to 3)")]
+    PlanningJoints { arm: String, count: usize },
+    #[error(
+        "arm `{arm}`: {endpoint} value {value_rad} rad of joint {joint} is not on the lattice \
+         {lower_rad} + k·{step_rad} rad, k = 0..{count}"
+    )]
+    NotOnLattice {
+        arm: String,
+        endpoint: &'static str,
+        /// 1-based joint number.
+        joint: usize,
+        value_rad: f64,
+        lower_rad: f64,
+        step_rad: f64,
+        count: usize,
+    },
+    /// Start and goal round to the same lattice value of a joint but differ: one node cannot
+    /// carry both exactly.
+    #[error(
+        "arm `{arm}`: start {start_rad} rad and goal {goal_rad} rad of joint {joint} share one \
+         lattice value but differ"
+    )]
+    EndpointsShareValue {
+        arm: String,
+        joint: usize,
+        start_rad: f64,
+        goal_rad: f64,
+    },
+    /// Start and goal are the same node but differ in a non-planning joint.
+    #[error(
+        "arm `{arm}`: start and goal are the same lattice node but differ in joint {joint}, \
+         which is not a planning joint"
+    )]
+    EndpointsShareNode { arm: String, joint: usize },
+    #[error(transparent)]
+    Lattice(#[from] LatticeError),
+}
+
+/// The configuration space of one arm. See the module documentation for the rule and what
+/// makes a node free.
+#[derive(Debug, Clone)]
+pub struct CSpace {
+    /// The arm's index in the scene.
+    pub arm: usize,
+    /// Nodes and free mask. Lattice axis `i` is `axes[i]`; axes beyond `axes.len()` have size 1.
+    pub lattice: Lattice<3>,
+    /// One per planning joint, in the arm's (ascending) planning-joint order.
+    pub axes: Vec<Axis>,
+    pub start: u32,
+    pub goal: u32,
+    pub stats: BuildStats,
+    rule: Rule,
+    /// Flange origin in the world frame (m), one per node (blocked ones too).
+    tcp_m: Vec<[f32; 3]>,
+}
+
+/// The joint vector of every node: lattice values per axis and the rule for the rest.
+#[derive(Debug, Clone)]
+struct Rule {
+    dof: usize,
+    /// Planning joint of each axis.
+    joints: Vec<usize>,
+    /// `values[axis][k]`: the joint value of coordinate `k`; `lower + k·step`, except that the
+    /// start's and the goal's coordinates carry the scene's values exactly.
+    values: Vec<Vec<f64>>,
+    start_rad: Vec<f64>,
+    goal_rad: Vec<f64>,
+    /// `p_g − p_s` per axis and its squared length.
+    direction: Vec<f64>,
+    direction_sq: f64,
+    /// Joints that are not planning joints, ascending.
+    others: Vec<usize>,
+}
+
+impl Rule {
+    /// The rule's `s` at planning values `q_p` (one per axis).
+    fn s(&self, q_p: impl Iterator<Item = f64>) -> f64 {
+        if self.direction_sq == 0.0 {
+            return 0.0;
+        }
+        let mut dot = 0.0;
+        for ((q, &j), d) in q_p.zip(&self.joints).zip(&self.direction) {
+            dot += (q - self.start_rad[j]) * d;
+        }
+        (dot / self.direction_sq).clamp(0.0, 1.0)
+    }
+
+    /// Writes the full joint vector of lattice coordinates `coords` into `q` (`dof` values).
+    fn configuration_into(&self, coords: [usize; 3], q: &mut [f64]) {
+        for (axis, &j) in self.joints.iter().enumerate() {
+            q[j] = self.values[axis][coords[axis]];
+        }
+        let s = self.s(self.joints.iter().map(|&j| q[j]));
+        for &j in &self.others {
+            q[j] = (1.0 - s) * self.start_rad[j] + s * self.goal_rad[j];
+        }
+    }
+}
+
+impl CSpace {
+    /// Builds the C-space of `scene.arms[arm]`: checks every node, records its TCP. Output is
+    /// identical for every thread count.
+    pub fn build(scene: &Scene, arm: usize, options: &BuildOptions) -> Result<CSpace, CSpaceError> {
+        build::build(scene, arm, options)
+    }
+
+    /// The full joint vector (rad) of `node` into `q` (`q.len()` = the robot's dof). Nodes out
+    /// of range leave `q` unchanged.
+    pub fn configuration_into(&self, node: u32, q: &mut [f64]) {
+        if let Some(coords) = self.lattice.coords(node) {
+            self.rule.configuration_into(coords, q);
+        }
+    }
+
+    /// The full joint vector (rad) of `node`; empty when `node` is out of range.
+    pub fn configuration(&self, node: u32) -> Vec<f64> {
+        if !self.lattice.contains(node) {
+            return Vec::new();
+        }
+        let mut q = vec![0.0; self.rule.dof];
+        self.configuration_into(node, &mut q);
+        q
+    }
+
+    /// The rule's `s` of `node` (0 at the start, 1 at the goal); `None` out of range.
+    pub fn interpolation(&self, node: u32) -> Option<f64> {
+        let coords = self.lattice.coords(node)?;
+        Some(
+            self.rule
+                .s((0..self.axes.len()).map(|a| self.rule.values[a][coords[a]])),
+        )
+    }
+
+    /// Flange origin of `node` in the world frame (m), stored as f32 (about 0.1 µm at workcell
+    /// scale). Blocked nodes have one too. NaN out of range.
+    pub fn tcp(&self, node: u32) -> Point3<f64> {
+        match self.tcp_m.get(node as usize) {
+            Some(p) => Point3::new(p[0] as f64, p[1] as f64, p[2] as f64),
+            None => Point3::new(f64::NAN, f64::NAN, f64::NAN),
+        }
+    }
+
+    /// Cost of the edge `a`–`b`: the Euclidean distance between their TCPs (m). Symmetric.
+    pub fn edge_cost(&self, a: u32, b: u32) -> f64 {
+        (self.tcp(a) - self.tcp(b)).norm()
+    }
+
+    /// Straight-line TCP distance from `node` to the goal (m), scaled by `1 − 1e-12`.
+    /// Admissible and consistent: every edge costs the straight-line distance between its TCPs,
+    /// so by the triangle inequality `h(a) <= edge_cost(a, b) + h(b)` and `h` never exceeds the
+    /// cost of any path to the goal; the factor absorbs the rounding of the three distances.
+    pub fn heuristic(&self, node: u32) -> f64 {
+        HEURISTIC_SCALE * (self.tcp(node) - self.tcp(self.goal)).norm()
+    }
+
+    /// The node whose full configuration is `q` (rad, one value per joint): planning joints on
+    /// the lattice and the other joints as the rule gives them, each to within
+    /// [`LATTICE_TOLERANCE_RAD`]. `None` otherwise.
+    pub fn node_of(&self, q: &[f64]) -> Option<u32> {
+        if q.len() != self.rule.dof {
+            return None;
+        }
+        let mut coords = [0usize; 3];
+        for (a, axis) in self.axes.iter().enumerate() {
+            coords[a] = lattice_coordinate(axis, q[axis.joint])?;
+        }
+        let node = self.lattice.index(coords)?;
+        let mut own = vec![0.0; self.rule.dof];
+        self.rule.configuration_into(coords, &mut own);
+        let matches = own
+            .iter()
+            .zip(q)
+            .all(|(a, b)| (a - b).abs() <= LATTICE_TOLERANCE_RAD);
+        matches.then_some(node)
+    }
+
+    /// Writes the free nodes, in node order, as a binary little-endian PLY point cloud: `x y z`
+    /// (flange origin, m, world frame, float), `node` (uint) and `q1..qn` (joint values, rad,
+    /// float). Through a temporary file and a rename. Deterministic.
+    pub fn write_ply(&self, path: &Path) -> std::io::Result<()> {
+        crate::record::write_atomically(path, &self.ply_bytes())
+    }
+
+    /// The bytes [`CSpace::write_ply`] writes.
+    pub fn ply_bytes(&self) -> Vec<u8> {
+        ply::encode(self)
+    }
+}
+
+/// Coordinate `k` of `value` on `axis`, if within [`LATTICE_TOLERANCE_RAD`] of
+/// `lower + k·step` for some `k` in range.
+fn lattice_coordinate(axis: &Axis, value: f64) -> Option<usize> {
+    let k = ((value - axis.lower_rad) / axis.step_rad).round();
+    if !(k >= 0.0 && k < axis.count as f64) {
+        return None;
+    }
+    let on = (axis.lower_rad + k * axis.step_rad - value).abs() <= LATTICE_TOLERANCE_RAD;
+    on.then_some(k as usize)
+}

@@ -1,0 +1,332 @@
+//! The fast builder against a straightforward per-node reference (full forward kinematics and
+//! every distance through `scene::PosedArm` / `nearest_pair`), the rule at its ends,
+//! determinism across thread counts, the PLY output and the cost/heuristic contracts.
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::build::Verdict;
+use super::*;
+use crate::geometry::Ssv;
+use crate::scene::{PosedArm, nearest_pair};
+
+fn paper_scene() -> Scene {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+    Scene::load(&path).expect("paper scene loads")
+}
+
+/// The paper scene with every arm's lattice step changed to `deg`.
+fn paper_scene_at(deg: f64) -> Scene {
+    let mut scene = paper_scene();
+    for arm in &mut scene.arms {
+        arm.planning.resolution_rad = deg.to_radians();
+    }
+    scene
+}
+
+/// One C-space per arm of the paper scene at 1°, built once for all tests (2 threads).
+fn paper_cspaces() -> &'static (Scene, Vec<CSpace>) {
+    static CELL: OnceLock<(Scene, Vec<CSpace>)> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let scene = paper_scene();
+        let options = BuildOptions {
+            threads: 2,
+            progress: false,
+        };
+        let spaces = (0..scene.arms.len())
+            .map(|a| CSpace::build(&scene, a, &options).expect("paper cspace builds"))
+            .collect();
+        (scene, spaces)
+    })
+}
+
+/// The straightforward check of one configuration: verdict (first failing check) and TCP.
+fn reference(scene: &Scene, arm: usize, q: &[f64]) -> (Verdict, [f64; 3]) {
+    let arm = &scene.arms[arm];
+    let posed = PosedArm::new(arm, q).expect("one value per joint");
+    let tcp = posed.kin.world_from_flange.translation.vector;
+    let tcp = [tcp.x, tcp.y, tcp.z];
+    let margin = scene.safety_margin_m;
+    let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
+    let all = (0..posed.ssvs.len()).flat_map(|i| (0..obstacles.len()).map(move |j| (i, j)));
+    if nearest_pair(&posed.ssvs, &obstacles, all).is_some_and(|(_, _, d)| d.distance < margin) {
+        return (Verdict::Obstacle, tcp);
+    }
+    let pairs = arm.robot.self_collision_pairs();
+    if nearest_pair(&posed.ssvs, &posed.ssvs, pairs).is_some_and(|(_, _, d)| d.distance < margin) {
+        return (Verdict::SelfCollision, tcp);
+    }
+    let singular = arm
+        .robot
+        .singularity(&posed.kin, arm.planning.singularity_threshold)
+        .is_some_and(|s| s.kind.is_some());
+    if singular {
+        return (Verdict::Singular, tcp);
+    }
+    (Verdict::Free, tcp)
+}
+
+/// Compares `nodes` of `cspace` with the reference; returns the reference's blocked counts
+/// (obstacle, self, singular) over them.
+fn compare(
+    scene: &Scene,
+    cspace: &CSpace,
+    nodes: impl Iterator<Item = u32>,
+    what: &str,
+) -> [usize; 3] {
+    let mut counts = [0usize; 3];
+    let mut q = vec![0.0; scene.arms[cspace.arm].robot.dof()];
+    for node in nodes {
+        cspace.configuration_into(node, &mut q);
+        let (verdict, tcp) = reference(scene, cspace.arm, &q);
+        assert_eq!(
+            cspace.lattice.is_free(node),
+            verdict == Verdict::Free,
+            "{what}: node {node} (q = {q:?}): fast free = {}, reference {verdict:?}",
+            cspace.lattice.is_free(node)
+        );
+        let got = cspace.tcp(node);
+        let err = (got - nalgebra::Point3::from(tcp)).norm();
+        assert!(err <= 1e-6, "{what}: node {node}: tcp {got} vs {tcp:?}");
+        match verdict {
+            Verdict::Free => {}
+            Verdict::Obstacle => counts[0] += 1,
+            Verdict::SelfCollision => counts[1] += 1,
+            Verdict::Singular => counts[2] += 1,
+        }
+    }
+    counts
+}
+
+/// Guards the incremental builder (cached frames, kept verdicts, bounding-ball culling): on a
+/// 5° lattice every node must get the reference's verdict, and the per-reason counts must match.
+#[test]
+fn fast_builder_equals_reference_on_full_5_degree_lattice() {
+    let scene = paper_scene_at(5.0);
+    for arm in 0..scene.arms.len() {
+        let cspace = CSpace::build(&scene, arm, &BuildOptions::default()).expect("builds");
+        let what = format!("5° arm {}", scene.arms[arm].name);
+        let counts = compare(&scene, &cspace, 0..cspace.lattice.len() as u32, &what);
+        let s = &cspace.stats;
+        assert_eq!(
+            counts,
+            [s.blocked_obstacle, s.blocked_self, s.blocked_singular],
+            "{what}"
+        );
+        assert_eq!(s.free + counts.iter().sum::<usize>(), s.nodes);
+    }
+}
+
+/// The same on the paper's 1° lattice, on a seeded sample plus every node next to the start
+/// and the goal.
+#[test]
+fn fast_builder_equals_reference_on_paper_lattice_sample() {
+    let (scene, spaces) = paper_cspaces();
+    let seed = 0x0c5a_ce01;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for cspace in spaces {
+        let n = cspace.lattice.len() as u32;
+        let mut nodes: Vec<u32> = (0..150_000).map(|_| rng.random_range(0..n)).collect();
+        for end in [cspace.start, cspace.goal] {
+            nodes.push(end);
+            nodes.extend(cspace.lattice.neighbours(end));
+        }
+        let what = format!("1° arm {} (seed {seed:#x})", scene.arms[cspace.arm].name);
+        compare(scene, cspace, nodes.into_iter(), &what);
+    }
+}
+
+#[test]
+fn start_and_goal_are_free_and_carry_the_scene_configurations() {
+    let (scene, spaces) = paper_cspaces();
+    for cspace in spaces {
+        let arm = &scene.arms[cspace.arm];
+        assert!(cspace.lattice.is_free(cspace.start), "{}", arm.name);
+        assert!(cspace.lattice.is_free(cspace.goal), "{}", arm.name);
+        assert_eq!(cspace.configuration(cspace.start), arm.start_rad);
+        assert_eq!(cspace.configuration(cspace.goal), arm.goal_rad);
+        assert_eq!(cspace.interpolation(cspace.start), Some(0.0));
+        assert_eq!(cspace.interpolation(cspace.goal), Some(1.0));
+        assert_eq!(cspace.node_of(&arm.start_rad), Some(cspace.start));
+        assert_eq!(cspace.node_of(&arm.goal_rad), Some(cspace.goal));
+        assert_eq!(cspace.heuristic(cspace.goal), 0.0);
+    }
+}
+
+/// The rule clamps s to [0, 1] and gives every node a configuration that `node_of` maps back.
+#[test]
+fn rule_is_clamped_and_node_of_inverts_configuration() {
+    let (_, spaces) = paper_cspaces();
+    let seed = 0x0c5a_ce02;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for cspace in spaces {
+        let n = cspace.lattice.len() as u32;
+        for _ in 0..2_000 {
+            let node = rng.random_range(0..n);
+            let s = cspace.interpolation(node).expect("in range");
+            assert!(
+                (0.0..=1.0).contains(&s),
+                "seed {seed:#x} node {node}: s = {s}"
+            );
+            let q = cspace.configuration(node);
+            assert_eq!(cspace.node_of(&q), Some(node), "seed {seed:#x} node {node}");
+        }
+        let mut q = cspace.configuration(cspace.start);
+        q[3] += 1e-3;
+        assert_eq!(cspace.node_of(&q), None, "a wrist joint off the rule");
+    }
+}
+
+/// Guards determinism: work units are claimed dynamically, so a result that depended on the
+/// claiming order would differ between 1 and 2 threads.
+#[test]
+fn one_and_two_threads_give_identical_masks_and_ply_bytes() {
+    let (scene, spaces) = paper_cspaces();
+    let options = BuildOptions {
+        threads: 1,
+        progress: false,
+    };
+    for two in spaces {
+        let one = CSpace::build(scene, two.arm, &options).expect("builds");
+        assert_eq!(one.stats.threads, 1);
+        assert_eq!(two.stats.threads, 2);
+        assert!(one.lattice.free_mask() == two.lattice.free_mask());
+        assert!(one.ply_bytes() == two.ply_bytes());
+        assert_eq!(one.tcp_m, two.tcp_m);
+    }
+}
+
+#[test]
+fn ply_parses_back() {
+    let (_, spaces) = paper_cspaces();
+    let cspace = &spaces[0];
+    let dir = std::env::temp_dir().join(format!("workcell-cspace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("r1.ply");
+    cspace.write_ply(&path).expect("writes");
+    let bytes = std::fs::read(&path).expect("reads");
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let end = b"end_header\n";
+    let at = bytes
+        .windows(end.len())
+        .position(|w| w == end)
+        .expect("header end")
+        + end.len();
+    let header = std::str::from_utf8(&bytes[..at]).expect("ascii header");
+    let mut lines = header.lines();
+    assert_eq!(lines.next(), Some("ply"));
+    assert_eq!(lines.next(), Some("format binary_little_endian 1.0"));
+    let vertices: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .expect("vertex count")
+        .parse()
+        .expect("a number");
+    let properties: Vec<&str> = header
+        .lines()
+        .filter_map(|l| l.strip_prefix("property "))
+        .collect();
+    assert_eq!(vertices, cspace.stats.free);
+    assert_eq!(properties.len(), 3 + 1 + 6);
+    let stride = 4 * properties.len();
+    assert_eq!(bytes.len() - at, vertices * stride);
+
+    // The first vertex is the first free node.
+    let first = cspace
+        .lattice
+        .free_mask()
+        .iter()
+        .position(|&f| f)
+        .expect("a free node") as u32;
+    let f32_at =
+        |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
+    let node = u32::from_le_bytes(bytes[at + 12..at + 16].try_into().unwrap());
+    assert_eq!(node, first);
+    let tcp = cspace.tcp(first);
+    assert_eq!(
+        [f32_at(0), f32_at(1), f32_at(2)],
+        [tcp.x as f32, tcp.y as f32, tcp.z as f32]
+    );
+    let q = cspace.configuration(first);
+    for (j, v) in q.iter().enumerate() {
+        assert_eq!(f32_at(4 + j), *v as f32);
+    }
+}
+
+#[test]
+fn edge_cost_is_symmetric_and_heuristic_consistent() {
+    let (_, spaces) = paper_cspaces();
+    let seed = 0x0c5a_ce03;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for cspace in spaces {
+        let n = cspace.lattice.len() as u32;
+        let mut checked = 0;
+        while checked < 20_000 {
+            let a = rng.random_range(0..n);
+            if !cspace.lattice.is_free(a) {
+                continue;
+            }
+            cspace.lattice.for_each_free_neighbour(a, |b| {
+                let (ab, ba) = (cspace.edge_cost(a, b), cspace.edge_cost(b, a));
+                assert_eq!(ab, ba, "seed {seed:#x}: edge {a}-{b}");
+                assert!(ab > 0.0, "seed {seed:#x}: edge {a}-{b} has zero cost");
+                let (ha, hb) = (cspace.heuristic(a), cspace.heuristic(b));
+                assert!(
+                    ha <= ab + hb,
+                    "seed {seed:#x}: h({a}) = {ha} > {ab} + h({b}) = {hb}"
+                );
+            });
+            checked += 1;
+        }
+    }
+}
+
+#[test]
+fn start_off_the_lattice_is_an_error() {
+    let mut scene = paper_scene();
+    scene.arms[0].start_rad[1] += 0.3f64.to_radians();
+    let err = CSpace::build(&scene, 0, &BuildOptions::default()).expect_err("off lattice");
+    assert!(
+        matches!(
+            err,
+            CSpaceError::NotOnLattice {
+                endpoint: "start",
+                joint: 2,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let err = CSpace::build(&scene, 7, &BuildOptions::default()).expect_err("no arm 7");
+    assert!(matches!(err, CSpaceError::NoSuchArm { arm: 7, arms: 2 }));
+}
+
+/// Reports the paper scene's counts (run with `--nocapture` to see them).
+#[test]
+fn paper_scene_counts() {
+    let (scene, spaces) = paper_cspaces();
+    for cspace in spaces {
+        let s = &cspace.stats;
+        println!(
+            "arm {}: {} nodes, {} free, blocked: {} obstacle, {} self, {} singular ({} threads, {:?})",
+            scene.arms[cspace.arm].name,
+            s.nodes,
+            s.free,
+            s.blocked_obstacle,
+            s.blocked_self,
+            s.blocked_singular,
+            s.threads,
+            s.elapsed
+        );
+        assert_eq!(s.nodes, 331 * 26 * 151);
+        assert!(s.singularity_checked);
+        assert_eq!(
+            s.free + s.blocked_obstacle + s.blocked_self + s.blocked_singular,
+            s.nodes
+        );
+    }
+}
