@@ -24,6 +24,68 @@ pub enum Command {
     /// Forward kinematics, world-frame link SSVs, Jacobian and singularity measures of one robot
     /// model at one configuration (base at the world origin).
     Inspect(InspectArgs),
+    /// Plan coordinated, certified paths for every arm of a scene (the paper's two-step
+    /// strategy) and write them as a JSON plan. Exit 3 when no path is found.
+    Plan(PlanArgs),
+    /// Run BFS, A* and LPA* on the same scene and print the paper's Table 2.
+    Compare(CompareArgs),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AlgorithmArg {
+    Bfs,
+    Astar,
+    Lpastar,
+}
+
+impl From<AlgorithmArg> for crate::coordination::Algorithm {
+    fn from(a: AlgorithmArg) -> Self {
+        match a {
+            AlgorithmArg::Bfs => crate::coordination::Algorithm::Bfs,
+            AlgorithmArg::Astar => crate::coordination::Algorithm::AStar,
+            AlgorithmArg::Lpastar => crate::coordination::Algorithm::LpaStar,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PlanningArgs {
+    /// Replanning rounds before giving up (each round lets every arm replan once).
+    #[arg(long, default_value_t = 200)]
+    pub max_rounds: usize,
+    /// Threads for building each C-space (default: up to 2).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bars on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
+    pub scene: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "lpastar")]
+    pub algorithm: AlgorithmArg,
+    /// Where to write the plan. Default: plan.json.
+    #[arg(long, default_value = "plan.json")]
+    pub out: PathBuf,
+    /// Also export each arm's Cartesian C-space as a PLY point cloud into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub cspace_out: Option<PathBuf>,
+    #[command(flatten)]
+    pub planning: PlanningArgs,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
+    pub scene: Option<PathBuf>,
+    /// Print one JSON document on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub planning: PlanningArgs,
 }
 
 #[derive(Debug, clap::Args)]

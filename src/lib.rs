@@ -8,6 +8,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod coordination;
 pub mod cspace;
 pub mod files;
 pub mod geometry;

@@ -23,7 +23,9 @@ use crate::robot::{Kinematics, Robot};
 use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
 
-use super::{Axis, BuildOptions, BuildStats, CSpace, CSpaceError, Rule, lattice_coordinate};
+use super::{
+    Axis, BuildOptions, BuildStats, CSpace, CSpaceError, Margins, Rule, lattice_coordinate,
+};
 
 /// Extra gap (m) a bounding-sphere test needs before it may skip an exact distance.
 const CULL_SLACK_M: f64 = 1e-6;
@@ -63,7 +65,9 @@ pub(super) fn build(
     let nodes = lattice.len();
     let threads = options.threads.max(1);
 
-    let setup = Setup::new(scene, arm, &rule);
+    let steps: Vec<f64> = axes.iter().map(|a| a.step_rad).collect();
+    let margins = Margins::new(scene, arm_index, &rule, &steps);
+    let setup = Setup::new(scene, arm, &rule, &margins);
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
     let mut blocks: Vec<Block> = Vec::with_capacity(dims[0]);
@@ -143,6 +147,7 @@ pub(super) fn build(
         start,
         goal,
         stats,
+        margins,
         rule,
         tcp_m,
     };
@@ -278,7 +283,10 @@ fn surely_clear(a: &Ball, b: &Ball, margin: f64) -> bool {
 struct Setup<'a> {
     robot: &'a Robot,
     world_from_base: Isometry3<f64>,
-    margin: f64,
+    /// Clearance each shape needs from every obstacle.
+    obstacle_margins: Vec<f64>,
+    /// Clearance each self pair needs, in `pairs` order.
+    pair_margins: Vec<f64>,
     threshold: f64,
     obstacles: Vec<Ssv>,
     obstacle_balls: Vec<Ball>,
@@ -290,7 +298,7 @@ struct Setup<'a> {
 }
 
 impl<'a> Setup<'a> {
-    fn new(scene: &'a Scene, arm: &'a Arm, rule: &Rule) -> Setup<'a> {
+    fn new(scene: &'a Scene, arm: &'a Arm, rule: &Rule, margins: &Margins) -> Setup<'a> {
         let robot = &arm.robot;
         let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
         let mut axis_of = vec![None; robot.dof()];
@@ -308,7 +316,8 @@ impl<'a> Setup<'a> {
         Setup {
             robot,
             world_from_base: arm.world_from_base,
-            margin: scene.safety_margin_m,
+            obstacle_margins: margins.obstacle_m.clone(),
+            pair_margins: margins.pairs_m.clone(),
             threshold: arm.planning.singularity_threshold,
             obstacle_balls: obstacles.iter().map(bounding_ball).collect(),
             obstacles,
@@ -414,8 +423,6 @@ impl<'s, 'a> Checker<'s, 'a> {
         if first < n {
             self.move_from(first);
         }
-        let margin = self.setup.margin;
-
         for i in 0..self.shapes.len() {
             if self.shape_known[i] == Known::Unknown {
                 self.shape_known[i] = if self.shape_clear(i) {
@@ -430,6 +437,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
         for (p, &(i, j)) in self.setup.pairs.iter().enumerate() {
             if self.pair_known[p] == Known::Unknown {
+                let margin = self.setup.pair_margins[p];
                 let clear = surely_clear(&self.balls[i], &self.balls[j], margin)
                     || distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance >= margin;
                 self.pair_known[p] = if clear { Known::Clear } else { Known::Blocked };
@@ -452,7 +460,7 @@ impl<'s, 'a> Checker<'s, 'a> {
 
     /// True when shape `i` is at least the margin from every obstacle.
     fn shape_clear(&self, i: usize) -> bool {
-        let margin = self.setup.margin;
+        let margin = self.setup.obstacle_margins[i];
         let (shape, ball) = (&self.shapes[i], &self.balls[i]);
         self.setup
             .obstacles

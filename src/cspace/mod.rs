@@ -150,9 +150,43 @@ pub struct CSpace {
     pub start: u32,
     pub goal: u32,
     pub stats: BuildStats,
+    /// The clearances a node needed to be free.
+    pub margins: Margins,
     rule: Rule,
     /// Flange origin in the world frame (m), one per node (blocked ones too).
     tcp_m: Vec<[f32; 3]>,
+}
+
+/// The clearances a node needs to be free. The safety margin plus half the motion bound of one
+/// lattice step ([`crate::robot::motion`]): then every step between two free nodes is
+/// certified, `(d0 + d1 − δ)/2 >= margin`, without subdivision. Obstacles are fixed, so the
+/// arm's whole displacement counts; a self pair only moves through the joints between its links.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Margins {
+    /// One per robot shape: its clearance needed from every obstacle.
+    pub obstacle_m: Vec<f64>,
+    /// One per `Robot::self_collision_pairs()` entry.
+    pub pairs_m: Vec<f64>,
+}
+
+impl Margins {
+    fn new(scene: &Scene, arm: usize, rule: &Rule, steps: &[f64]) -> Margins {
+        let robot = &scene.arms[arm].robot;
+        let bound = crate::robot::motion::MotionBound::new(robot);
+        let zero = vec![0.0; robot.dof()];
+        let delta = rule.largest_step(steps);
+        let margin = scene.safety_margin_m;
+        Margins {
+            obstacle_m: (0..robot.shapes.len())
+                .map(|i| margin + 0.5 * bound.shape_displacement(i, &zero, &delta))
+                .collect(),
+            pairs_m: robot
+                .self_collision_pairs()
+                .iter()
+                .map(|&(i, k)| margin + 0.5 * bound.relative_displacement(i, k, &zero, &delta))
+                .collect(),
+        }
+    }
 }
 
 /// The joint vector of every node: lattice values per axis and the rule for the rest.
@@ -174,6 +208,29 @@ struct Rule {
 }
 
 impl Rule {
+    /// The largest joint change of any single lattice step (26-neighbourhood): one step on
+    /// every planning joint, and on the others the most the rule can move them in that step.
+    /// `|Δs| <= Σ_a step_a·|d_a| / |d|²` (Cauchy-Schwarz on the projection), so a rule joint
+    /// moves at most `|Δs|·|goal − start|`.
+    fn largest_step(&self, steps: &[f64]) -> Vec<f64> {
+        let mut delta = vec![0.0; self.dof];
+        for (&j, &step) in self.joints.iter().zip(steps) {
+            delta[j] = step;
+        }
+        if self.direction_sq > 0.0 {
+            let ds: f64 = steps
+                .iter()
+                .zip(&self.direction)
+                .map(|(st, d)| st * d.abs())
+                .sum::<f64>()
+                / self.direction_sq;
+            for &j in &self.others {
+                delta[j] = ds.min(1.0) * (self.goal_rad[j] - self.start_rad[j]).abs();
+            }
+        }
+        delta
+    }
+
     /// The rule's `s` at planning values `q_p` (one per axis).
     fn s(&self, q_p: impl Iterator<Item = f64>) -> f64 {
         if self.direction_sq == 0.0 {

@@ -44,20 +44,28 @@ fn paper_cspaces() -> &'static (Scene, Vec<CSpace>) {
 }
 
 /// The straightforward check of one configuration: verdict (first failing check) and TCP.
-fn reference(scene: &Scene, arm: usize, q: &[f64]) -> (Verdict, [f64; 3]) {
+/// Each shape must clear every obstacle by its margin and each self pair by its own.
+fn reference(scene: &Scene, arm: usize, margins: &Margins, q: &[f64]) -> (Verdict, [f64; 3]) {
     let arm = &scene.arms[arm];
     let posed = PosedArm::new(arm, q).expect("one value per joint");
     let tcp = posed.kin.world_from_flange.translation.vector;
     let tcp = [tcp.x, tcp.y, tcp.z];
-    let margin = scene.safety_margin_m;
     let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
-    let all = (0..posed.ssvs.len()).flat_map(|i| (0..obstacles.len()).map(move |j| (i, j)));
-    if nearest_pair(&posed.ssvs, &obstacles, all).is_some_and(|(_, _, d)| d.distance < margin) {
-        return (Verdict::Obstacle, tcp);
+    for (i, shape) in posed.ssvs.iter().enumerate() {
+        let one = std::slice::from_ref(shape);
+        let all = (0..obstacles.len()).map(|j| (0, j));
+        if nearest_pair(one, &obstacles, all)
+            .is_some_and(|(_, _, d)| d.distance < margins.obstacle_m[i])
+        {
+            return (Verdict::Obstacle, tcp);
+        }
     }
     let pairs = arm.robot.self_collision_pairs();
-    if nearest_pair(&posed.ssvs, &posed.ssvs, pairs).is_some_and(|(_, _, d)| d.distance < margin) {
-        return (Verdict::SelfCollision, tcp);
+    for (p, &(i, k)) in pairs.iter().enumerate() {
+        let d = crate::geometry::distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance;
+        if d < margins.pairs_m[p] {
+            return (Verdict::SelfCollision, tcp);
+        }
     }
     let singular = arm
         .robot
@@ -81,7 +89,7 @@ fn compare(
     let mut q = vec![0.0; scene.arms[cspace.arm].robot.dof()];
     for node in nodes {
         cspace.configuration_into(node, &mut q);
-        let (verdict, tcp) = reference(scene, cspace.arm, &q);
+        let (verdict, tcp) = reference(scene, cspace.arm, &cspace.margins, &q);
         assert_eq!(
             cspace.lattice.is_free(node),
             verdict == Verdict::Free,

@@ -2,6 +2,7 @@
 //! plans, reports and MCAP traces). Owns the output formats, not the computations behind them.
 
 pub mod json;
+pub mod plan;
 mod write;
 
 pub use write::write_atomically;

@@ -5,6 +5,7 @@
 
 mod chain;
 mod dh;
+pub mod motion;
 mod singularity;
 mod urdf;
 

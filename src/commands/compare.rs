@@ -1,0 +1,128 @@
+//! `workcell compare SCENE`: BFS, A* and LPA* on the same scene and C-spaces, as the paper's
+//! Table 2 plus path length, steps and wall time.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::cli::CompareArgs;
+use crate::coordination::{self, Algorithm, Options, Outcome as Coordination, Report};
+use crate::scene::Scene;
+
+use super::{Outcome, build_cspaces, load_usable_scene};
+
+#[derive(Debug, Serialize)]
+pub struct CompareJson {
+    pub scene: String,
+    pub rows: Vec<CompareRow>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct CompareRow {
+    /// `bfs`, `astar` or `lpastar`.
+    pub algorithm: String,
+    pub robot: String,
+    /// `planned`, `no_path` or `unresolved`.
+    pub outcome: String,
+    pub nodes_searched_initial: u64,
+    pub nodes_searched_final: u64,
+    pub replanning_cycles: u32,
+    pub nodes_searched_step2_total: u64,
+    pub initial_steps: usize,
+    pub initial_length_m: f64,
+    pub final_steps: usize,
+    pub final_length_m: f64,
+    /// Wall time of this algorithm's whole coordination (both arms), not reproducible.
+    pub wall_time_s: f64,
+}
+
+fn outcome_name(o: &Coordination) -> &'static str {
+    match o {
+        Coordination::Planned { .. } => "planned",
+        Coordination::NoPath { .. } => "no_path",
+        Coordination::Unresolved { .. } => "unresolved",
+    }
+}
+
+pub fn rows(scene: &Scene, reports: &[Report]) -> Vec<CompareRow> {
+    let mut rows = Vec::new();
+    for r in reports {
+        for (arm, s) in scene.arms.iter().zip(&r.stats) {
+            rows.push(CompareRow {
+                algorithm: r.algorithm.as_str().to_string(),
+                robot: arm.name.clone(),
+                outcome: outcome_name(&r.outcome).to_string(),
+                nodes_searched_initial: s.initial_nodes_expanded,
+                nodes_searched_final: s.final_nodes_expanded,
+                replanning_cycles: s.replanning_cycles,
+                nodes_searched_step2_total: s.step2_nodes_expanded,
+                initial_steps: s.initial_steps,
+                initial_length_m: s.initial_length_m,
+                final_steps: s.final_steps,
+                final_length_m: s.final_length_m,
+                wall_time_s: r.elapsed.as_secs_f64(),
+            });
+        }
+    }
+    rows
+}
+
+pub fn render_table(rows: &[CompareRow]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "| algorithm | robot | outcome | nodes searched, initial path (step 1) | nodes searched, final path (step 2) | replanning cycles | step-2 nodes in all | steps initial/final | length initial/final (m) | wall time (s) |"
+    );
+    let _ = writeln!(out, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {:.3}/{:.3} | {:.2} |",
+            r.algorithm,
+            r.robot,
+            r.outcome,
+            r.nodes_searched_initial,
+            r.nodes_searched_final,
+            r.replanning_cycles,
+            r.nodes_searched_step2_total,
+            r.initial_steps,
+            r.final_steps,
+            r.initial_length_m,
+            r.final_length_m,
+            r.wall_time_s
+        );
+    }
+    out
+}
+
+pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
+    let scene = load_usable_scene(args.scene.as_deref())?;
+    let cspaces = build_cspaces(&scene, &args.planning)?;
+    let options = Options {
+        max_rounds: args.planning.max_rounds,
+        ..Options::default()
+    };
+    let reports: Vec<Report> = Algorithm::ALL
+        .iter()
+        .map(|&a| coordination::coordinate(&scene, &cspaces, a, &options))
+        .collect();
+    let rows = rows(&scene, &reports);
+    if args.json {
+        let doc = CompareJson {
+            scene: scene.path.display().to_string(),
+            rows,
+        };
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("Table 2 for scene `{}`:\n", scene.name);
+        print!("{}", render_table(&rows));
+    }
+    let all_planned = reports
+        .iter()
+        .all(|r| matches!(r.outcome, Coordination::Planned { .. }));
+    Ok(if all_planned {
+        Outcome::Success
+    } else {
+        Outcome::NoPath
+    })
+}

@@ -1,0 +1,174 @@
+//! `workcell plan SCENE`: both steps of the coordination strategy, the plan file and a summary.
+
+use std::fmt::Write as _;
+
+use anyhow::Context as _;
+
+use crate::cli::PlanArgs;
+use crate::coordination::{self, Algorithm, Options, Outcome as Coordination, Report};
+use crate::cspace::CSpace;
+use crate::record::plan::plan_file;
+use crate::record::write_atomically;
+use crate::scene::Scene;
+
+use super::{Outcome, build_cspaces, load_usable_scene};
+
+pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
+    let scene = load_usable_scene(args.scene.as_deref())?;
+    let cspaces = build_cspaces(&scene, &args.planning)?;
+    if let Some(dir) = &args.cspace_out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        for (arm, cs) in scene.arms.iter().zip(&cspaces) {
+            let path = dir.join(format!("{}.ply", arm.name));
+            cs.write_ply(&path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+    }
+    let algorithm = Algorithm::from(args.algorithm);
+    let options = Options {
+        max_rounds: args.planning.max_rounds,
+        ..Options::default()
+    };
+    let report = coordination::coordinate(&scene, &cspaces, algorithm, &options);
+    print!("{}", render_plan(&scene, &cspaces, &report));
+    match &report.outcome {
+        Coordination::Planned {
+            paths,
+            initial_conflicts,
+            rounds,
+            ..
+        } => {
+            let file = plan_file(
+                &scene,
+                algorithm.as_str(),
+                paths,
+                &report.stats,
+                *rounds,
+                initial_conflicts,
+            );
+            let mut text = serde_json::to_string_pretty(&file)?;
+            text.push('\n');
+            write_atomically(&args.out, text.as_bytes())
+                .with_context(|| format!("cannot write the plan to {}", args.out.display()))?;
+            println!("plan written to {}", args.out.display());
+            Ok(Outcome::Success)
+        }
+        Coordination::NoPath { .. } | Coordination::Unresolved { .. } => {
+            eprintln!("no path found: see the summary above; no plan was written");
+            Ok(Outcome::NoPath)
+        }
+    }
+}
+
+/// The readable summary of one coordination run. Pure.
+pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "scene `{}`: {} arm(s), algorithm {}",
+        scene.name,
+        scene.arms.len(),
+        report.algorithm.title()
+    );
+    for (arm, cs) in scene.arms.iter().zip(cspaces) {
+        let s = &cs.stats;
+        let _ = writeln!(
+            out,
+            "  C-space {}: {} of {} configurations free ({} blocked by obstacles, {} by itself, {} singular), built in {:.0} ms; free means {:.1}..{:.1} mm from obstacles and {:.1}..{:.1} mm between own links, per shape (margin plus half the motion bound of one lattice step)",
+            arm.name,
+            s.free,
+            s.nodes,
+            s.blocked_obstacle,
+            s.blocked_self,
+            s.blocked_singular,
+            s.elapsed.as_secs_f64() * 1e3,
+            cs.margins
+                .obstacle_m
+                .iter()
+                .copied()
+                .fold(f64::NAN, f64::min)
+                * 1e3,
+            cs.margins
+                .obstacle_m
+                .iter()
+                .copied()
+                .fold(f64::NAN, f64::max)
+                * 1e3,
+            cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::min) * 1e3,
+            cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::max) * 1e3
+        );
+    }
+    for (arm, st) in scene.arms.iter().zip(&report.stats) {
+        let _ = writeln!(
+            out,
+            "  {}: step 1 {} steps, {:.3} m, {} nodes expanded; step 2 {} replanning cycle(s), final {} steps, {:.3} m, {} nodes expanded in the last search ({} in all); {} configurations removed for other arms, {} for uncertified steps",
+            arm.name,
+            st.initial_steps,
+            st.initial_length_m,
+            st.initial_nodes_expanded,
+            st.replanning_cycles,
+            st.final_steps,
+            st.final_length_m,
+            st.final_nodes_expanded,
+            st.step2_nodes_expanded,
+            st.removed_dynamic,
+            st.removed_static
+        );
+    }
+    match &report.outcome {
+        Coordination::Planned {
+            initial_conflicts,
+            rounds,
+            ..
+        } => {
+            let _ = writeln!(
+                out,
+                "  step-1 paths conflict at {} tick(s){}; coordinated after {} round(s): every tick clear by the {:.1} mm margin and every step certified",
+                initial_conflicts.len(),
+                initial_conflicts
+                    .first()
+                    .map_or(String::new(), |c| format!(" (first: {c})")),
+                rounds,
+                scene.safety_margin_m * 1e3
+            );
+        }
+        Coordination::NoPath {
+            arm,
+            step,
+            remaining,
+            ..
+        } => {
+            let _ = writeln!(
+                out,
+                "  NO PATH: arm `{}` has no path in step {step}{}",
+                scene.arms[*arm].name,
+                if remaining.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {} conflict(s) were left", remaining.len())
+                }
+            );
+            for c in remaining.iter().take(10) {
+                let _ = writeln!(out, "    {c}");
+            }
+        }
+        Coordination::Unresolved {
+            remaining, rounds, ..
+        } => {
+            let _ = writeln!(
+                out,
+                "  NO PATH: {} conflict(s) remain after {rounds} round(s):",
+                remaining.len()
+            );
+            for c in remaining.iter().take(10) {
+                let _ = writeln!(out, "    {c}");
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        "  planning took {:.0} ms",
+        report.elapsed.as_secs_f64() * 1e3
+    );
+    out
+}

@@ -1,0 +1,220 @@
+//! Certifying motion between two configurations instead of assuming it: a bound on how far any
+//! point of an arm's SSV cores can move while the joints move linearly from `q0` to `q1`, and
+//! the clearance test built on it.
+//!
+//! Bound: a core point `p` on link `k` moves by at most `Σ_{j<=k} |Δq_j| · ρ_{j,shape}`, where
+//! `ρ_{j,shape}` bounds `|p − o_j|` (o_j a point on axis j) over *all* configurations: the chain
+//! from joint j's frame to the shape is a sum of fixed offsets, so `|p − o_j|` is at most the sum
+//! of their lengths plus the farthest core point in the link frame. Each rotation moves `p` along
+//! an arc no longer than `ρ·|Δq|`, and along the straight joint-space segment the motion after a
+//! fraction `s` is at most `s` times the bound (and `1 − s` times it from the other end).
+//!
+//! Hence, with clearances `d0`, `d1` at the ends and `δ` the sum of the bounds of both bodies,
+//! the clearance anywhere on the step is at least `(d0 + d1 − δ) / 2`. Moving the whole SSV
+//! rigidly moves its surface no more than its core, so the bound holds for the volumes.
+
+use crate::geometry::Ssv;
+
+use super::Robot;
+
+/// Per shape, per joint: `ρ_{j,shape}` in metres (0 for joints that do not move the shape).
+#[derive(Debug, Clone)]
+pub struct MotionBound {
+    rho: Vec<Vec<f64>>,
+    /// Link index of each shape.
+    links: Vec<usize>,
+}
+
+fn core_reach(ssv: &Ssv) -> f64 {
+    match ssv {
+        Ssv::Point(p) => p.center.coords.norm(),
+        Ssv::Line(l) => l.a.coords.norm().max(l.b.coords.norm()),
+        Ssv::Rect(r) => {
+            let (u, v) = (r.axes[0] * r.half_extents[0], r.axes[1] * r.half_extents[1]);
+            [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+                .iter()
+                .map(|(a, b)| (r.center.coords + u * *a + v * *b).norm())
+                .fold(0.0, f64::max)
+        }
+    }
+}
+
+impl MotionBound {
+    pub fn new(robot: &Robot) -> MotionBound {
+        let n = robot.dof();
+        let rho = robot
+            .shapes
+            .iter()
+            .map(|shape| {
+                // Joint j (0-based) rotates link j+1 and everything after it; its axis passes
+                // through the origin of link j+1's body frame.
+                (0..n)
+                    .map(|j| {
+                        if shape.link < j + 1 {
+                            return 0.0;
+                        }
+                        let offsets: f64 = (j + 1..shape.link)
+                            .map(|i| robot.joints[i].parent_from_joint.translation.vector.norm())
+                            .sum();
+                        offsets + core_reach(&shape.ssv)
+                    })
+                    .collect()
+            })
+            .collect();
+        MotionBound {
+            rho,
+            links: robot.shapes.iter().map(|s| s.link).collect(),
+        }
+    }
+
+    /// Bound on how much the distance between shapes `i` and `k` of the same arm can change
+    /// over the step: joints up to the proximal shape's link move both rigidly and change
+    /// nothing; only the joints between the two links move the distal shape relative to the
+    /// proximal one.
+    pub fn relative_displacement(&self, i: usize, k: usize, q0: &[f64], q1: &[f64]) -> f64 {
+        let (near, far) = if self.links[i] <= self.links[k] {
+            (i, k)
+        } else {
+            (k, i)
+        };
+        let from = self.links[near];
+        self.rho[far]
+            .iter()
+            .zip(q0.iter().zip(q1))
+            .enumerate()
+            .filter(|(j, _)| *j >= from)
+            .map(|(_, (rho, (a, b)))| rho * (b - a).abs())
+            .sum()
+    }
+
+    /// The largest displacement (m) of any core point of shape `i` for the joint-space step
+    /// `q0 → q1`.
+    pub fn shape_displacement(&self, i: usize, q0: &[f64], q1: &[f64]) -> f64 {
+        self.rho[i]
+            .iter()
+            .zip(q0.iter().zip(q1))
+            .map(|(rho, (a, b))| rho * (b - a).abs())
+            .sum()
+    }
+
+    /// The largest displacement (m) of any core point of any shape for the step `q0 → q1`.
+    pub fn displacement(&self, q0: &[f64], q1: &[f64]) -> f64 {
+        (0..self.rho.len())
+            .map(|i| self.shape_displacement(i, q0, q1))
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Linear interpolation in joint space.
+pub fn lerp(q0: &[f64], q1: &[f64], s: f64) -> Vec<f64> {
+    q0.iter().zip(q1).map(|(a, b)| a + (b - a) * s).collect()
+}
+
+/// Whether the clearance over the whole step is provably at least `margin_m`, given clearances
+/// `d0`, `d1` at its ends and the summed displacement bound `delta` of the bodies involved.
+pub fn certified(d0: f64, d1: f64, delta: f64, margin_m: f64) -> bool {
+    d0 >= margin_m && d1 >= margin_m && 0.5 * (d0 + d1 - delta) >= margin_m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Isometry3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The bound must never be exceeded by the real motion: sample many steps of random size
+    /// and measure the largest displacement of every core point by dense interpolation.
+    #[test]
+    fn displacement_bound_holds_for_sampled_motion() {
+        let robot = Robot::from_file(&crate::robot::test_support::kuka_toml()).expect("robot");
+        let bound = MotionBound::new(&robot);
+        let seed = 7u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for case in 0..300 {
+            let q0: Vec<f64> = robot
+                .joints
+                .iter()
+                .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+                .collect();
+            let scale = if case % 2 == 0 { 0.02 } else { 0.5 };
+            let q1: Vec<f64> = q0
+                .iter()
+                .map(|q| q + rng.random_range(-scale..=scale))
+                .collect();
+            let delta = bound.displacement(&q0, &q1);
+            let pose = |q: &[f64]| {
+                let kin = robot
+                    .forward_kinematics(&Isometry3::identity(), q)
+                    .expect("fk");
+                let mut v = Vec::new();
+                robot.posed_shapes(&kin, &mut v);
+                v
+            };
+            let start = pose(&q0);
+            let mut worst: f64 = 0.0;
+            for k in 1..=64 {
+                let s = k as f64 / 64.0;
+                for (a, b) in start.iter().zip(pose(&lerp(&q0, &q1, s))) {
+                    let d = match (a, b) {
+                        (Ssv::Point(a), Ssv::Point(b)) => (a.center - b.center).norm(),
+                        (Ssv::Line(a), Ssv::Line(b)) => (a.a - b.a).norm().max((a.b - b.b).norm()),
+                        _ => 0.0,
+                    };
+                    worst = worst.max(d);
+                }
+            }
+            assert!(
+                worst <= delta * (1.0 + 1e-9) + 1e-12,
+                "seed {seed} case {case}: moved {worst} > bound {delta}"
+            );
+        }
+    }
+
+    /// The relative bound must cover the real change of distance between two shapes of one arm.
+    #[test]
+    fn relative_bound_covers_self_distance_changes() {
+        let robot = Robot::from_file(&crate::robot::test_support::kuka_toml()).expect("robot");
+        let bound = MotionBound::new(&robot);
+        let pairs = robot.self_collision_pairs();
+        let seed = 11u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let pose = |q: &[f64]| {
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), q)
+                .expect("fk");
+            let mut v = Vec::new();
+            robot.posed_shapes(&kin, &mut v);
+            v
+        };
+        for case in 0..300 {
+            let q0: Vec<f64> = robot
+                .joints
+                .iter()
+                .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+                .collect();
+            let q1: Vec<f64> = q0
+                .iter()
+                .map(|q| q + rng.random_range(-0.1..=0.1))
+                .collect();
+            let (s0, s1) = (pose(&q0), pose(&q1));
+            for &(i, k) in &pairs {
+                let d0 = crate::geometry::distance_ssv_ssv(&s0[i], &s0[k]).distance;
+                let d1 = crate::geometry::distance_ssv_ssv(&s1[i], &s1[k]).distance;
+                let delta = bound.relative_displacement(i, k, &q0, &q1);
+                assert!(
+                    (d1 - d0).abs() <= delta + 1e-12,
+                    "seed {seed} case {case} pair ({i},{k}): changed {} > bound {delta}",
+                    (d1 - d0).abs()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn certification_needs_both_ends_and_the_bound() {
+        assert!(certified(0.10, 0.10, 0.05, 0.02));
+        assert!(!certified(0.03, 0.03, 0.05, 0.02));
+        assert!(!certified(0.01, 0.5, 0.0, 0.02));
+    }
+}
