@@ -342,6 +342,9 @@ struct Checker<'s, 'a> {
     shape_known: Vec<Known>,
     pair_known: Vec<Known>,
     moved: Vec<bool>,
+    /// The shape and the self-collision pair that blocked the latest blocked node.
+    last_blocking_shape: usize,
+    last_blocking_pair: usize,
 }
 
 impl<'s, 'a> Checker<'s, 'a> {
@@ -370,6 +373,8 @@ impl<'s, 'a> Checker<'s, 'a> {
             shape_known: vec![Known::Unknown; shapes.len()],
             pair_known: vec![Known::Unknown; setup.pairs.len()],
             moved: vec![true; shapes.len()],
+            last_blocking_shape: 0,
+            last_blocking_pair: 0,
             shapes,
         }
     }
@@ -414,29 +419,14 @@ impl<'s, 'a> Checker<'s, 'a> {
         if first < n {
             self.move_from(first);
         }
-        let margin = self.setup.margin;
-
-        for i in 0..self.shapes.len() {
-            if self.shape_known[i] == Known::Unknown {
-                self.shape_known[i] = if self.shape_clear(i) {
-                    Known::Clear
-                } else {
-                    Known::Blocked
-                };
-            }
-            if self.shape_known[i] == Known::Blocked {
-                return Verdict::Obstacle;
-            }
+        // The order of checks within one category never changes the verdict, so the shape
+        // and the pair that blocked the previous node are tried first: neighbours are usually
+        // blocked by the same one.
+        if self.obstacle_blocked() {
+            return Verdict::Obstacle;
         }
-        for (p, &(i, j)) in self.setup.pairs.iter().enumerate() {
-            if self.pair_known[p] == Known::Unknown {
-                let clear = surely_clear(&self.balls[i], &self.balls[j], margin)
-                    || distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance >= margin;
-                self.pair_known[p] = if clear { Known::Clear } else { Known::Blocked };
-            }
-            if self.pair_known[p] == Known::Blocked {
-                return Verdict::SelfCollision;
-            }
+        if self.self_blocked() {
+            return Verdict::SelfCollision;
         }
         let singular = self
             .setup
@@ -448,6 +438,52 @@ impl<'s, 'a> Checker<'s, 'a> {
         } else {
             Verdict::Free
         }
+    }
+
+    /// True when some shape is closer than the margin to an obstacle.
+    fn obstacle_blocked(&mut self) -> bool {
+        let n = self.shapes.len();
+        if n == 0 {
+            return false;
+        }
+        let last = self.last_blocking_shape;
+        for i in std::iter::once(last).chain((0..n).filter(|&i| i != last)) {
+            if self.shape_known[i] == Known::Unknown {
+                self.shape_known[i] = if self.shape_clear(i) {
+                    Known::Clear
+                } else {
+                    Known::Blocked
+                };
+            }
+            if self.shape_known[i] == Known::Blocked {
+                self.last_blocking_shape = i;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// True when some self-collision pair is closer than the margin.
+    fn self_blocked(&mut self) -> bool {
+        let margin = self.setup.margin;
+        let n = self.setup.pairs.len();
+        if n == 0 {
+            return false;
+        }
+        let last = self.last_blocking_pair;
+        for p in std::iter::once(last).chain((0..n).filter(|&p| p != last)) {
+            if self.pair_known[p] == Known::Unknown {
+                let (i, j) = self.setup.pairs[p];
+                let clear = surely_clear(&self.balls[i], &self.balls[j], margin)
+                    || distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance >= margin;
+                self.pair_known[p] = if clear { Known::Clear } else { Known::Blocked };
+            }
+            if self.pair_known[p] == Known::Blocked {
+                self.last_blocking_pair = p;
+                return true;
+            }
+        }
+        false
     }
 
     /// True when shape `i` is at least the margin from every obstacle.
