@@ -1,0 +1,48 @@
+//! C-space build of one arm of the paper scene (`scenes/paper_workcell.toml`, arm R1) at 1°:
+//! 331 × 26 × 151 = 1 299 506 nodes, each checked against 3 obstacles, 13 self-collision pairs
+//! and the singularity measures.
+//!
+//! Results (2-core dev machine, rustc 1.95, medians of 10 samples; other worktrees may have been
+//! compiling, so compare within a run):
+//!
+//! | bench              | median | ns/node |
+//! |--------------------|--------|---------|
+//! | cspace/threads_1   | -      | -       |
+//! | cspace/threads_2   | -      | -       |
+//!
+//! Run: `cargo bench --bench cspace`.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use workcell::cspace::{BuildOptions, CSpace};
+use workcell::scene::Scene;
+
+fn bench_build(c: &mut Criterion) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+    let scene = Scene::load(&path).expect("paper scene");
+    let mut group = c.benchmark_group("cspace");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8));
+    for threads in [1, 2] {
+        let options = BuildOptions {
+            threads,
+            progress: false,
+        };
+        let nodes = CSpace::build(&scene, 0, &options)
+            .expect("builds")
+            .stats
+            .nodes;
+        eprintln!("cspace/threads_{threads}: {nodes} nodes");
+        group.bench_function(format!("threads_{threads}"), |b| {
+            b.iter(|| black_box(CSpace::build(&scene, 0, &options).expect("builds")))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_build);
+criterion_main!(benches);
