@@ -2,13 +2,16 @@
 //! 331 × 26 × 151 = 1 299 506 nodes, each checked against 3 obstacles, 13 self-collision pairs
 //! and the singularity measures.
 //!
-//! Results (2-core dev machine, rustc 1.95, medians of 10 samples; other worktrees may have been
-//! compiling, so compare within a run):
+//! Results (2-core dev machine, rustc 1.95, medians of 10 samples). Other worktrees were
+//! running builds and plans at the same time (load average 2.4-3.6 on 2 cores), so the numbers
+//! are noisy, the 2-thread one most; compare within a run.
 //!
-//! | bench              | median | ns/node |
-//! |--------------------|--------|---------|
-//! | cspace/threads_1   | -      | -       |
-//! | cspace/threads_2   | -      | -       |
+//! | version                                | threads | median | ns/node |
+//! |----------------------------------------|---------|--------|---------|
+//! | incremental FK + ball culling          | 1       | 417 ms | 321     |
+//! | incremental FK + ball culling          | 2       | 435 ms | 335     |
+//! | + last blocking shape/pair tried first | 1       | 368 ms | 283     |
+//! | + last blocking shape/pair tried first | 2       | 267 ms | 205     |
 //!
 //! Run: `cargo bench --bench cspace`.
 

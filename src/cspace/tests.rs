@@ -88,9 +88,10 @@ fn compare(
             "{what}: node {node} (q = {q:?}): fast free = {}, reference {verdict:?}",
             cspace.lattice.is_free(node)
         );
-        let got = cspace.tcp(node);
-        let err = (got - nalgebra::Point3::from(tcp)).norm();
-        assert!(err <= 1e-6, "{what}: node {node}: tcp {got} vs {tcp:?}");
+        // The incremental frames are bit-identical to full forward kinematics.
+        let got = cspace.tcp_m[node as usize];
+        let want = tcp.map(|v| v as f32);
+        assert_eq!(got, want, "{what}: node {node}: tcp");
         match verdict {
             Verdict::Free => {}
             Verdict::Obstacle => counts[0] += 1,
@@ -105,11 +106,28 @@ fn compare(
 /// 5° lattice every node must get the reference's verdict, and the per-reason counts must match.
 #[test]
 fn fast_builder_equals_reference_on_full_5_degree_lattice() {
-    let scene = paper_scene_at(5.0);
+    check_full_lattice(&paper_scene_at(5.0));
+}
+
+/// The paper scene has no singular node at its threshold of 0.01; at 0.6 many nodes are, which
+/// exercises the singularity check of the builder.
+#[test]
+fn fast_builder_equals_reference_with_singular_nodes() {
+    let mut scene = paper_scene_at(5.0);
+    for arm in &mut scene.arms {
+        arm.planning.singularity_threshold = 0.6;
+    }
+    let singular = check_full_lattice(&scene);
+    assert!(singular > 0, "no singular node at threshold 0.6");
+}
+
+/// Compares every node of every arm with the reference; returns the singular count.
+fn check_full_lattice(scene: &Scene) -> usize {
+    let mut singular = 0;
     for arm in 0..scene.arms.len() {
-        let cspace = CSpace::build(&scene, arm, &BuildOptions::default()).expect("builds");
+        let cspace = CSpace::build(scene, arm, &BuildOptions::default()).expect("builds");
         let what = format!("5° arm {}", scene.arms[arm].name);
-        let counts = compare(&scene, &cspace, 0..cspace.lattice.len() as u32, &what);
+        let counts = compare(scene, &cspace, 0..cspace.lattice.len() as u32, &what);
         let s = &cspace.stats;
         assert_eq!(
             counts,
@@ -117,7 +135,9 @@ fn fast_builder_equals_reference_on_full_5_degree_lattice() {
             "{what}"
         );
         assert_eq!(s.free + counts.iter().sum::<usize>(), s.nodes);
+        singular += s.blocked_singular;
     }
+    singular
 }
 
 /// The same on the paper's 1° lattice, on a seeded sample plus every node next to the start
