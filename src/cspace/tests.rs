@@ -118,15 +118,22 @@ fn fast_builder_equals_reference_on_full_5_degree_lattice() {
 }
 
 /// The paper scene has no singular node at its threshold of 0.01; at 0.8 many nodes are, which
-/// exercises the singularity check of the builder.
+/// exercises the singularity check of the builder. (At 5° the step's motion allowance blocks
+/// every node before the singularity check, so this uses 1° and a seeded sample.)
 #[test]
 fn fast_builder_equals_reference_with_singular_nodes() {
-    let mut scene = paper_scene_at(5.0);
+    let mut scene = paper_scene();
     for arm in &mut scene.arms {
         arm.planning.singularity_threshold = 0.8;
     }
-    let singular = check_full_lattice(&scene);
-    assert!(singular > 0, "no singular node at threshold 0.8");
+    let seed = 0x5106_0001;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
+    let n = cspace.lattice.len() as u32;
+    let nodes: Vec<u32> = (0..50_000).map(|_| rng.random_range(0..n)).collect();
+    let counts = compare(&scene, &cspace, nodes.into_iter(), &format!("1° R1 (seed {seed:#x})"));
+    assert!(counts[2] > 0, "no singular node at threshold 0.8");
+    assert!(cspace.stats.blocked_singular > 0);
 }
 
 /// Compares every node of every arm with the reference; returns the singular count.
