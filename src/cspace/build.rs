@@ -138,8 +138,15 @@ pub(super) fn build(
             lattice.set_free(node as u32, false);
         }
     }
-    let index = |c: [usize; 3]| lattice.index(c).expect("endpoint coordinates are in range");
-    let (start, goal) = (index(start_coords), index(goal_coords));
+    let index = |c: [usize; 3], endpoint: &'static str| {
+        lattice
+            .index(c)
+            .ok_or_else(|| CSpaceError::EndpointOutside {
+                arm: arm.name.clone(),
+                endpoint,
+            })
+    };
+    let (start, goal) = (index(start_coords, "start")?, index(goal_coords, "goal")?);
     let mut cspace = CSpace {
         arm: arm_index,
         lattice,

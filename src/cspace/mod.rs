@@ -133,6 +133,8 @@ pub enum CSpaceError {
          which is not a planning joint"
     )]
     EndpointsShareNode { arm: String, joint: usize },
+    #[error("arm `{arm}`: the {endpoint} lies outside its lattice")]
+    EndpointOutside { arm: String, endpoint: &'static str },
     #[error(transparent)]
     Lattice(#[from] LatticeError),
 }

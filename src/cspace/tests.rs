@@ -131,7 +131,12 @@ fn fast_builder_equals_reference_with_singular_nodes() {
     let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
     let n = cspace.lattice.len() as u32;
     let nodes: Vec<u32> = (0..50_000).map(|_| rng.random_range(0..n)).collect();
-    let counts = compare(&scene, &cspace, nodes.into_iter(), &format!("1° R1 (seed {seed:#x})"));
+    let counts = compare(
+        &scene,
+        &cspace,
+        nodes.into_iter(),
+        &format!("1° R1 (seed {seed:#x})"),
+    );
     assert!(counts[2] > 0, "no singular node at threshold 0.8");
     assert!(cspace.stats.blocked_singular > 0);
 }
@@ -363,5 +368,36 @@ fn paper_scene_counts() {
             s.free + s.blocked_obstacle + s.blocked_self + s.blocked_singular,
             s.nodes
         );
+    }
+}
+
+/// The free criterion relies on `largest_step` bounding the joint change of every lattice step
+/// (planning joints and rule joints alike); if it did not, an edge between free nodes could be
+/// uncertified.
+#[test]
+fn largest_step_bounds_every_lattice_step() {
+    let (_, spaces) = paper_cspaces();
+    let seed = 0x57e9_0001;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for cspace in spaces {
+        let steps: Vec<f64> = cspace.axes.iter().map(|a| a.step_rad).collect();
+        let bound = cspace.rule.largest_step(&steps);
+        let n = cspace.lattice.len() as u32;
+        for _ in 0..20_000 {
+            let a = rng.random_range(0..n);
+            let qa = cspace.configuration(a);
+            for b in cspace.lattice.neighbours(a) {
+                let qb = cspace.configuration(b);
+                for (j, (x, y)) in qa.iter().zip(&qb).enumerate() {
+                    assert!(
+                        (y - x).abs() <= bound[j] + 1e-12,
+                        "seed {seed:#x}: step {a}->{b} moves joint {} by {} > {}",
+                        j + 1,
+                        (y - x).abs(),
+                        bound[j]
+                    );
+                }
+            }
+        }
     }
 }
