@@ -224,3 +224,37 @@ fn unsolvable_scene_exits_3() {
     assert!(run.stdout.contains("NO PATH"), "{}", run.stdout);
     assert!(run.stderr.contains("no path found"), "{}", run.stderr);
 }
+
+#[test]
+fn cspace_export_writes_one_point_cloud_per_arm() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cspace_export");
+    let _ = std::fs::remove_dir_all(&dir);
+    let plan = dir.join("plan.json");
+    let run = workcell(&[
+        "plan",
+        "--quiet",
+        "--algorithm",
+        "astar",
+        "--out",
+        &plan.display().to_string(),
+        "--cspace-out",
+        &dir.display().to_string(),
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let scene = paper();
+    for (arm, cs) in scene.arms.iter().zip(cspaces(&scene)) {
+        let bytes = std::fs::read(dir.join(format!("{}.ply", arm.name))).expect("ply written");
+        let header_end = bytes
+            .windows(11)
+            .position(|w| w == b"end_header\n")
+            .expect("a PLY header");
+        let header = String::from_utf8_lossy(&bytes[..header_end]);
+        assert!(header.starts_with("ply\n"), "{header}");
+        let count: usize = header
+            .lines()
+            .find_map(|l| l.strip_prefix("element vertex "))
+            .and_then(|n| n.trim().parse().ok())
+            .expect("vertex count");
+        assert_eq!(count, cs.stats.free, "{}", arm.name);
+    }
+}
