@@ -86,7 +86,13 @@ fn paper_scene_step1_paths_collide_and_every_algorithm_coordinates_them() {
     let mut final_lengths = Vec::new();
     for alg in Algorithm::ALL {
         let report = coordinate(&scene, &cs, alg, &Options::default());
-        final_lengths.push(report.stats.iter().map(|s| s.final_length_m).collect::<Vec<_>>());
+        final_lengths.push(
+            report
+                .stats
+                .iter()
+                .map(|s| s.final_length_m)
+                .collect::<Vec<_>>(),
+        );
         let Outcome::Planned {
             initial,
             paths,
