@@ -2,12 +2,19 @@
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
+//! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
+//!   code: hash, limits, endpoints, lattice steps, velocities, singularities and clearances at
+//!   and between ticks; a corrupted plan must be caught.
 //! - `planner`: C-space, two-step coordination, plan files, Table 2, no-path exit code.
+//! - `reference`: the independent Table 1 kinematics, Jacobian, determinant, SSV shapes, scene
+//!   reading and distances that `independent` and `plan_independent` use (no crate code).
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
 mod independent;
+mod plan_independent;
 mod planner;
+mod reference;
 mod robot;
 mod shipped;
