@@ -242,11 +242,22 @@ fn flood(
     cap: usize,
     mut conflicting: impl FnMut(u32) -> bool,
 ) -> Vec<u32> {
-    let mut seen: std::collections::HashSet<u32> = std::collections::HashSet::new();
+    // A bitmap over the lattice: for ~10^4-node regions it is several times faster than a
+    // hash set, and one allocation per region is cheap next to the checks.
+    let mut seen = vec![false; search.free.len()];
     let mut queue = std::collections::VecDeque::new();
     let mut out = Vec::new();
+    let mut next = Vec::with_capacity(26);
+    let visit = |n: u32, seen: &mut Vec<bool>| -> bool {
+        let i = n as usize;
+        if seen[i] {
+            return false;
+        }
+        seen[i] = true;
+        true
+    };
     for &s in seeds {
-        if search.free.is_free(s) && seen.insert(s) && conflicting(s) {
+        if search.free.is_free(s) && visit(s, &mut seen) && conflicting(s) {
             queue.push_back(s);
         }
     }
@@ -255,10 +266,10 @@ fn flood(
         if out.len() >= cap {
             break;
         }
-        let mut next = Vec::new();
+        next.clear();
         search.free.for_each_free_neighbour(n, |m| next.push(m));
-        for m in next {
-            if seen.insert(m) && conflicting(m) {
+        for &m in &next {
+            if visit(m, &mut seen) && conflicting(m) {
                 queue.push_back(m);
             }
         }
@@ -269,8 +280,6 @@ fn flood(
 
 /// Largest region a single conflict may remove.
 const FLOOD_CAP: usize = 50_000;
-
-const DYNAMIC_INFLATION: f64 = 0.0;
 
 fn add(stats: &mut SearchStats, s: &SearchStats) {
     stats.nodes_expanded += s.nodes_expanded;
@@ -729,12 +738,10 @@ pub fn coordinate(
             let mut kin = Kinematics::new(scene.arms[a].robot.dof());
             let (mut q, mut ssvs) = (vec![0.0; kin.dof()], Vec::new());
             for b in (0..n).filter(|&b| b != a) {
-                // Configurations of `a` closer than this to `b`'s pose at a tick conflict: below
-                // it a step next to that pose may not be certifiable without subdivision.
-                let threshold = scene.safety_margin_m
-                    + DYNAMIC_INFLATION
-                        * (models[a].max_step_displacement(&paths[a])
-                            + models[b].max_step_displacement(&paths[b]));
+                // Configurations of `a` closer than the margin to `b`'s pose at a conflicting tick
+                // are the conflicting ones; steps near the region's edge are certified (or
+                // subdivided) when the new path is checked.
+                let threshold = scene.safety_margin_m;
                 for c in conflicts(&models, &paths, &posed, a, b, depth) {
                     let last = paths[a].nodes.len() - 1;
                     let k = c.tick.min(last);
