@@ -12,6 +12,19 @@
 //! | incremental FK + ball culling          | 2       | 435 ms | 335     |
 //! | + last blocking shape/pair tried first | 1       | 368 ms | 283     |
 //! | + last blocking shape/pair tried first | 2       | 267 ms | 205     |
+//! | + sweeps, step bounds, lazy posing     | 1       | 182 ms | 140     |
+//! | + sweeps, step bounds, lazy posing     | 2       | 184 ms | 142     |
+//!
+//! The last two rows (load average 3.4-3.8): `cargo bench` medians. In the same session,
+//! single builds of the old and the new builder run alternately (12 each, 1 thread) gave
+//! medians of 390 ms (old) and 182 ms (new), 2.1x; with 2 threads 388 ms and 210 ms. Steps
+//! of that comparison (1 thread, medians): sweeps with exact per-step bounds, shapes posed on
+//! demand, the rule from tables, sequential merge 240 ms; + precomputed step bounds,
+//! serpentine order 195 ms; + cheaper FK (kept joint frame, flange origin only) and
+//! vectorisable "all clear" scans 182 ms. Reusing a verdict for as many steps as every
+//! deciding sweep provably holds was slower (218 ms): the horizons were mostly 0 or 1 steps.
+//! Callgrind: 3620 instructions per node before, 1930 after (of which forward kinematics
+//! ~600 and `sin_cos` of the rule joints ~120).
 //!
 //! Run: `cargo bench --bench cspace`.
 

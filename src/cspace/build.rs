@@ -1,24 +1,63 @@
 //! The builder: validates the lattice, then checks every node with an incremental checker.
 //!
-//! Speed comes from two exact shortcuts, so the free mask equals the straightforward per-node
-//! check bit for bit (the tests compare them):
-//! - Work unit = one value of lattice axis 0; inside it axis 1, then axis 2 (the highest
-//!   planning joint) varies fastest. Between consecutive nodes only the joints from the first
-//!   changed one on are recomputed, with the very same floating-point operations as
-//!   `Robot::forward_kinematics_into`, so the frames, posed shapes, distances and singularity
-//!   measures are bit-identical to a full evaluation; shapes on unchanged links keep their
-//!   obstacle verdicts.
-//! - A shape pair whose bounding spheres are more than `margin + CULL_SLACK_M` apart is clear
-//!   without the exact distance (the exact distance is at least the bounding-sphere gap; the
-//!   slack dwarfs its rounding).
+//! Speed comes from shortcuts that are all exact, so the free mask equals the straightforward
+//! per-node check bit for bit (the tests compare them):
+//! - Work unit = one value of lattice axis 0; inside it axis 1 varies, then axis 2 (the
+//!   highest planning joint) fastest, back and forth (serpentine), so every node after the
+//!   unit's first is one lattice step from the one before. Between consecutive nodes only the
+//!   joints from the first changed one on are recomputed, with the very same floating-point
+//!   operations as `Robot::forward_kinematics_into`, so the frames, posed shapes, distances,
+//!   singularity measures and the flange origin are bit-identical to a full evaluation. The
+//!   frame of the first changed joint (its parent link did not move) is kept, and of the
+//!   flange only the origin is computed. Shapes are posed only when a distance needs them.
+//! - A verdict only needs its first failing category (obstacle → self → singular) and, within
+//!   one, any failing shape or pair; the checks stop there (and try the shape and pair that
+//!   blocked the previous node first).
+//! - A shape pair whose bounding balls are more than `margin + CULL_SLACK_M` apart is clear
+//!   without the exact distance (the exact distance is at least the ball gap; the slack
+//!   dwarfs its rounding); the gap then serves as the clearance below.
+//! - Sweeps. `MotionBound` bounds how far a shape's core points can move for a joint change
+//!   `Δq`: `Σ_j ρ_j·|Δq_j|` (the relative motion of a self pair's far shape uses only the
+//!   joints between their links). A clearance `d` computed at one node is therefore at least
+//!   `d − Σ(bounds of the steps since)` at a later node, and at most `d + Σ`. Each shape (for
+//!   its obstacles, per obstacle) and each self pair keeps such a sum, `moved`, and the limits
+//!   "clear while `moved <= m0 + d − margin − SWEEP_SLACK`" and "blocked while
+//!   `moved < m0 + margin − SWEEP_SLACK − d`"; only when a limit has run out is the distance
+//!   computed again. The slack (1e-6 m) dwarfs the rounding of the distances (< 1e-9 m) and
+//!   of the sums, so a kept verdict is the verdict the exact distance would give. The
+//!   geometry's one inexact distance (line–rect and rect–rect with crossing cores) is
+//!   `−(r_a + r_b)`, an upper bound on the signed distance; a pair is swept only when
+//!   `−(r_a + r_b) < margin − SWEEP_SLACK`, so that value is surely "blocked" and a "clear"
+//!   distance is exact.
+//! - Step bounds. A step along axis 1 or 2 whose joint changes stay within precomputed caps
+//!   (the lattice step on its planning joint, `step·|d_a|/|d|²·|goal − start|` on each rule
+//!   joint, plus a little) adds precomputed bounds (`Σ_{j >= first} ρ_j·cap_j`) to the sums;
+//!   any other step adds the exact `Σ ρ_j·|Δq_j|`. The caps only choose between the two; the
+//!   check `|Δq_j| <= cap_j` is what makes the precomputed bounds valid.
+//! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
+//!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
+//!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
+//!   unchanged; joint 5 turns z6 by `|Δq5|`, so the measure changes by at most `Σ|Δq5|`.
+//!   Shoulder (the wrist centre `c`'s distance from axis 1, over `L`): joint 1 turns `c` about
+//!   axis 1; joints 2–5 move `c` by at most `Σ ρ_c,j·|Δq_j|` (`ρ_c,j` as in `MotionBound`),
+//!   so the measure changes by at most that over `L`. Elbow (`|sin|` of the angle between
+//!   `u = z2×(c − p2)` and `v = z3×(c − p3)`): in link 2's frame `z2, p2, z3, p3` are fixed
+//!   and only `c` moves (joints 3–5, by at most `a = Σ ρ_c,j·|Δq_j|`), so each of `u`, `v`
+//!   moves by at most `a` and turns by at most `asin(a/|u|) <= (π/2)·a/|u|`; the measure
+//!   changes by at most `(π/2)·a·(1/|u| + 1/|v|)` while `a <= min(|u|, |v|)/2` (which also
+//!   keeps `|u|·|v|` far above the measure's `1e-24` cut-off). While all three measures
+//!   provably stay at or above the threshold plus `SWEEP_SLACK`, `Robot::singularity` is not
+//!   called.
+//! - The per-unit blocks are gathered into node order with sequential writes.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::geometry::{Ssv, distance_ssv_ssv};
+use crate::robot::motion::MotionBound;
 use crate::robot::{Kinematics, Robot};
 use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
@@ -29,6 +68,10 @@ use super::{
 
 /// Extra gap (m) a bounding-sphere test needs before it may skip an exact distance.
 const CULL_SLACK_M: f64 = 1e-6;
+
+/// Slack (m for clearances, dimensionless for singularity measures) every sweep limit keeps:
+/// it dwarfs the rounding of the distances, measures and summed bounds.
+const SWEEP_SLACK: f64 = 1e-6;
 
 /// `available_parallelism`, capped at 2 (the machines we target have two cores).
 pub fn default_threads() -> usize {
@@ -61,13 +104,12 @@ pub(super) fn build(
         *d = axis.count;
     }
     // Validates the size before any work.
-    let mut lattice = Lattice::new(dims)?;
-    let nodes = lattice.len();
+    let nodes = Lattice::new(dims)?.len();
     let threads = options.threads.max(1);
 
     let steps: Vec<f64> = axes.iter().map(|a| a.step_rad).collect();
     let margins = Margins::new(scene, arm_index, &rule, &steps);
-    let setup = Setup::new(scene, arm, &rule, &margins);
+    let setup = Setup::new(scene, arm, &rule, &axes, &margins);
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
     let mut blocks: Vec<Block> = Vec::with_capacity(dims[0]);
@@ -109,35 +151,37 @@ pub(super) fn build(
         bar.finish(nodes);
     });
 
-    let mut verdicts = vec![Verdict::Free; nodes];
-    let mut tcp_m = vec![[f32::NAN; 3]; nodes];
-    for block in &blocks {
-        let mut b = 0;
+    // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
+    // each block is read at one offset per (c1, c2), a few cache lines per block at a time).
+    blocks.sort_unstable_by_key(|b| b.unit);
+    let mut free = Vec::with_capacity(nodes);
+    let mut tcp_m = Vec::with_capacity(nodes);
+    for c2 in 0..dims[2] {
         for c1 in 0..dims[1] {
-            for c2 in 0..dims[2] {
-                let node = block.unit + dims[0] * (c1 + dims[1] * c2);
-                verdicts[node] = block.verdicts[b];
-                tcp_m[node] = block.tcp_m[b];
-                b += 1;
+            let b = c1 * dims[2] + c2;
+            for block in &blocks {
+                free.push(block.verdicts[b] == Verdict::Free);
+                tcp_m.push(block.tcp_m[b]);
             }
         }
     }
-    let count = |v: Verdict| verdicts.iter().filter(|&&x| x == v).count();
+    let mut counts = [0usize; 4];
+    for block in &blocks {
+        for (c, n) in counts.iter_mut().zip(block.counts) {
+            *c += n;
+        }
+    }
     let stats = BuildStats {
         nodes,
-        free: count(Verdict::Free),
-        blocked_obstacle: count(Verdict::Obstacle),
-        blocked_self: count(Verdict::SelfCollision),
-        blocked_singular: count(Verdict::Singular),
+        free: counts[Verdict::Free as usize],
+        blocked_obstacle: counts[Verdict::Obstacle as usize],
+        blocked_self: counts[Verdict::SelfCollision as usize],
+        blocked_singular: counts[Verdict::Singular as usize],
         singularity_checked: arm.robot.spherical_wrist().is_some(),
         elapsed: Duration::ZERO,
         threads,
     };
-    for (node, v) in verdicts.iter().enumerate() {
-        if *v != Verdict::Free {
-            lattice.set_free(node as u32, false);
-        }
-    }
+    let lattice = Lattice::with_free(dims, free)?;
     let index = |c: [usize; 3], endpoint: &'static str| {
         lattice
             .index(c)
@@ -252,6 +296,8 @@ struct Block {
     unit: usize,
     verdicts: Vec<Verdict>,
     tcp_m: Vec<[f32; 3]>,
+    /// Nodes per verdict (`Verdict as usize`).
+    counts: [usize; 4],
 }
 
 /// A ball enclosing a volume: centre and radius (m).
@@ -278,15 +324,20 @@ fn bounding_ball(ssv: &Ssv) -> Ball {
     }
 }
 
-/// True when the balls are far enough apart that the volumes inside are surely clear by
-/// `margin`.
+/// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).
 #[inline]
-fn surely_clear(a: &Ball, b: &Ball, margin: f64) -> bool {
-    let reach = a.radius + b.radius + margin + CULL_SLACK_M;
-    (a.center - b.center).norm_squared() >= reach * reach
+fn still_clear(moved: f64, until: f64) -> bool {
+    moved <= until
 }
 
-/// Everything the workers share: the arm, its obstacles and the half-angle tables.
+/// The gap between two balls (m), a lower bound on the distance of the volumes inside.
+#[inline]
+fn ball_gap(a: &Ball, b: &Ball) -> f64 {
+    (a.center - b.center).norm() - a.radius - b.radius
+}
+
+/// Everything the workers share: the arm, its obstacles, the half-angle tables and the motion
+/// bounds of the sweeps.
 struct Setup<'a> {
     robot: &'a Robot,
     world_from_base: Isometry3<f64>,
@@ -302,14 +353,61 @@ struct Setup<'a> {
     axis_of: Vec<Option<usize>>,
     /// `half[axis][k]`: `(0.5 · (q + offset)).sin_cos()` of the axis value `k`.
     half: Vec<Vec<(f64, f64)>>,
+    /// `terms[axis][k]`: `(values[axis][k] − start) · direction[axis]`, the summands of the
+    /// rule's dot product, computed with the rule's operations.
+    terms: Vec<Vec<f64>>,
+    /// Link of each shape.
+    shape_link: Vec<usize>,
+    /// Per shape and obstacle (`k · obstacles + o`), then per pair: whether the sweeps may be
+    /// used (`−(r_a + r_b) < margin − SWEEP_SLACK`, module docs).
+    sweepable: Vec<bool>,
+    /// Number of sweeps: one per shape (its clearance from the obstacles), one per pair, and
+    /// with a spherical wrist three more (shoulder, elbow and wrist measure).
+    sweeps: usize,
+    /// `rho[s · dof + j]`: how much one radian of joint `j` can change the quantity of sweep
+    /// `s` (metres of motion of a shape, of a pair's far shape relative to the near one, of
+    /// the wrist centre; or, for the shoulder and wrist measure, of the measure itself).
+    rho: Vec<f64>,
+    /// `caps[t][j]`: the largest change of joint `j` a step of type `t` (0: along axis 1, 1:
+    /// along axis 2) is expected to make; a step that stays within them advances the sweeps by
+    /// `delta[t][first · sweeps + s]`, `Σ_{j >= first} rho[s][j] · caps[t][j]`.
+    caps: [Vec<f64>; 2],
+    delta: [Vec<f64>; 2],
+    /// Per joint: its axis is `z` (the common case, with a cheaper rotation).
+    axis_is_z: Vec<bool>,
+    /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
+    wrist: bool,
 }
 
+impl Setup<'_> {
+    /// The sweep of self pair `p`.
+    fn pair_sweep(&self, p: usize) -> usize {
+        self.shape_link.len() + p
+    }
+    /// The sweep of singularity measure `m` (`SHOULDER`, `ELBOW` or `WRIST`).
+    fn measure_sweep(&self, m: usize) -> usize {
+        self.shape_link.len() + self.pairs.len() + m
+    }
+}
+
+const SHOULDER: usize = 0;
+const ELBOW: usize = 1;
+const WRIST: usize = 2;
+
 impl<'a> Setup<'a> {
-    fn new(scene: &'a Scene, arm: &'a Arm, rule: &Rule, margins: &Margins) -> Setup<'a> {
+    fn new(
+        scene: &'a Scene,
+        arm: &'a Arm,
+        rule: &Rule,
+        axes: &[Axis],
+        margins: &Margins,
+    ) -> Setup<'a> {
         let robot = &arm.robot;
+        let n = robot.dof();
         let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
-        let mut axis_of = vec![None; robot.dof()];
+        let mut axis_of = vec![None; n];
         let mut half = Vec::new();
+        let mut terms = Vec::new();
         for (a, &j) in rule.joints.iter().enumerate() {
             axis_of[j] = Some(a);
             let offset = robot.joints[j].offset_rad;
@@ -319,6 +417,104 @@ impl<'a> Setup<'a> {
                     .map(|&q| (0.5 * (q + offset)).sin_cos())
                     .collect(),
             );
+            let (start, d) = (rule.start_rad[j], rule.direction[a]);
+            terms.push(rule.values[a].iter().map(|&q| (q - start) * d).collect());
+        }
+        let shape_link: Vec<usize> = robot.shapes.iter().map(|s| s.link).collect();
+        let pairs = robot.self_collision_pairs();
+
+        // Motion bounds per sweep, from `MotionBound` (unit steps of one joint).
+        let bound = MotionBound::new(robot);
+        let zero = vec![0.0; n];
+        let unit = |j: usize| {
+            let mut u = zero.clone();
+            u[j] = 1.0;
+            u
+        };
+        let mut rho = Vec::new();
+        for k in 0..shape_link.len() {
+            rho.extend((0..n).map(|j| bound.shape_displacement(k, &zero, &unit(j))));
+        }
+        for &(i, k) in &pairs {
+            rho.extend((0..n).map(|j| bound.relative_displacement(i, k, &zero, &unit(j))));
+        }
+        let wrist = robot.spherical_wrist();
+        if let Some(w) = wrist {
+            // How far one radian of joint `j` can move the wrist centre: the link offsets from
+            // joint `j`'s axis to link 5 plus the centre's offset there (as in `MotionBound`).
+            let reach = w.center_in_link5.coords.norm();
+            let rho_c: Vec<f64> = (0..n)
+                .map(|j| {
+                    let offsets: f64 = (j + 1..5.min(n))
+                        .map(|i| robot.joints[i].parent_from_joint.translation.vector.norm())
+                        .sum();
+                    offsets + reach
+                })
+                .collect();
+            // Shoulder: joints 2..5 move the centre, joint 1 turns it about axis 1.
+            rho.extend((0..n).map(|j| {
+                if (1..5).contains(&j) {
+                    rho_c[j] / w.shoulder_length_m
+                } else {
+                    0.0
+                }
+            }));
+            // Elbow: the centre's motion relative to link 2 (joints 3..5).
+            rho.extend((0..n).map(|j| if (2..5).contains(&j) { rho_c[j] } else { 0.0 }));
+            // Wrist: only joint 5 turns axis 6 relative to axes 4 and 5.
+            rho.extend((0..n).map(|j| if j == 4 { 1.0 } else { 0.0 }));
+        }
+        let sweeps = rho.len() / n.max(1);
+
+        // Expected joint changes of a step along axis 1 and axis 2 (generous: a step beyond
+        // them only takes the exact path).
+        let caps: [Vec<f64>; 2] = std::array::from_fn(|t| {
+            let a = t + 1;
+            let mut cap = vec![0.0; n];
+            let Some(axis) = axes.get(a) else {
+                return cap;
+            };
+            cap[axis.joint] = axis.step_rad * (1.0 + 1e-9);
+            let ds = if rule.direction_sq > 0.0 {
+                axis.step_rad * rule.direction[a].abs() / rule.direction_sq
+            } else {
+                0.0
+            };
+            for &j in &rule.others {
+                cap[j] = ds * (rule.goal_rad[j] - rule.start_rad[j]).abs() * (1.0 + 1e-9) + 1e-12;
+            }
+            cap
+        });
+        let delta: [Vec<f64>; 2] = std::array::from_fn(|t| {
+            let mut d = vec![0.0; n * sweeps];
+            for first in 0..n {
+                for s in 0..sweeps {
+                    d[first * sweeps + s] = (first..n).map(|j| rho[s * n + j] * caps[t][j]).sum();
+                }
+            }
+            d
+        });
+
+        let axis_is_z = robot
+            .joints
+            .iter()
+            .map(|joint| {
+                let a = joint.axis.as_ref();
+                a.x == 0.0 && a.y == 0.0 && a.z == 1.0
+            })
+            .collect();
+
+        let sweepable_radii = |a: f64, b: f64, margin: f64| -(a + b) < margin - SWEEP_SLACK;
+        let mut sweepable = Vec::new();
+        for (k, shape) in robot.shapes.iter().enumerate() {
+            for o in &obstacles {
+                let margin = margins.obstacle_m[k];
+                sweepable.push(sweepable_radii(shape.ssv.radius(), o.radius(), margin));
+            }
+        }
+        for (&(i, k), &margin) in pairs.iter().zip(&margins.pairs_m) {
+            let (a, b) = (&robot.shapes[i].ssv, &robot.shapes[k].ssv);
+            sweepable.push(sweepable_radii(a.radius(), b.radius(), margin));
         }
         Setup {
             robot,
@@ -328,39 +524,68 @@ impl<'a> Setup<'a> {
             threshold: arm.planning.singularity_threshold,
             obstacle_balls: obstacles.iter().map(bounding_ball).collect(),
             obstacles,
-            pairs: robot.self_collision_pairs(),
+            pairs,
             axis_of,
             half,
+            terms,
+            shape_link,
+            sweepable,
+            sweeps,
+            rho,
+            caps,
+            delta,
+            axis_is_z,
+            wrist: wrist.is_some(),
         }
     }
 }
 
-/// Verdict of one shape or pair, kept while its links do not move.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Known {
-    Unknown,
-    Clear,
-    Blocked,
-}
-
 /// The incremental per-node check (one per worker).
+///
+/// Sweep bookkeeping (module docs): `moved[s]` sums, over the steps of the current unit, a
+/// bound on how much sweep `s`'s quantity changed. A clearance `d` computed when the sum was
+/// `m0` is still at least `d − (m − m0)`, so "clear while `m <= m0 + d − margin − slack`" and
+/// "blocked while `m < m0 + margin − slack − d`" are stored as `clear_until` and
+/// `blocked_until`.
 struct Checker<'s, 'a> {
     setup: &'s Setup<'a>,
     kin: Kinematics,
     q: Vec<f64>,
-    /// False before the first node of a unit: everything is recomputed then.
-    valid: bool,
+    next: Vec<f64>,
+    /// `|next − q|` per joint for the current step.
+    dq: Vec<f64>,
     coords: [usize; 3],
     /// Last `(q bits, sin, cos)` of the half angle of each joint.
     half_cache: Vec<(u64, f64, f64)>,
     shapes: Vec<Ssv>,
     balls: Vec<Ball>,
-    shape_known: Vec<Known>,
-    pair_known: Vec<Known>,
-    moved: Vec<bool>,
+    /// Whether `shapes[k]` and `balls[k]` are posed at the current node.
+    posed: Vec<bool>,
+    moved: Vec<f64>,
+    /// Per sweep: a shape clears every obstacle, a pair clears itself, a measure clears the
+    /// threshold, while `moved[s] <= clear_until[s]`.
+    clear_until: Vec<f64>,
+    /// The same per shape and obstacle, `k · obstacles + o`.
+    obstacle_until: Vec<f64>,
+    /// Per shape and pair sweep: closer than its margin while `moved[s] < blocked_until[s]`.
+    blocked_until: Vec<f64>,
     /// The shape and the self-collision pair that blocked the latest blocked node.
     last_blocking_shape: usize,
     last_blocking_pair: usize,
+    /// The verdict of the previous node.
+    verdict: Verdict,
+    /// Flange origin in the world frame at the current node.
+    tcp: Vector3<f64>,
+}
+
+/// How the chain got to the current node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Step {
+    /// First node of a unit: everything is computed.
+    Jump,
+    /// One lattice step along axis 1 or along axis 2.
+    Axis1,
+    Axis2,
 }
 
 impl<'s, 'a> Checker<'s, 'a> {
@@ -369,7 +594,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         let n = robot.dof();
         let mut kin = Kinematics::new(n);
         kin.world_from_link[0] = setup.world_from_base;
-        // Shapes on the base never move; the others are posed by the first `move_from(0)`.
+        // Shapes on the base never move; the others are posed when first needed.
         let shapes: Vec<Ssv> = robot
             .shapes
             .iter()
@@ -378,81 +603,163 @@ impl<'s, 'a> Checker<'s, 'a> {
                 None => s.ssv,
             })
             .collect();
+        let ns = shapes.len();
+        let np = setup.pairs.len();
         Checker {
             setup,
             kin,
             q: vec![0.0; n],
-            valid: false,
+            next: vec![0.0; n],
+            dq: vec![0.0; n],
             coords: [0; 3],
             half_cache: vec![(f64::NAN.to_bits(), 0.0, 1.0); n],
             balls: shapes.iter().map(bounding_ball).collect(),
-            shape_known: vec![Known::Unknown; shapes.len()],
-            pair_known: vec![Known::Unknown; setup.pairs.len()],
-            moved: vec![true; shapes.len()],
+            posed: setup.shape_link.iter().map(|&l| l == 0).collect(),
+            moved: vec![0.0; setup.sweeps],
+            clear_until: vec![f64::NEG_INFINITY; setup.sweeps],
+            obstacle_until: vec![f64::NEG_INFINITY; ns * setup.obstacles.len()],
+            blocked_until: vec![f64::NEG_INFINITY; ns + np],
             last_blocking_shape: 0,
             last_blocking_pair: 0,
+            verdict: Verdict::Free,
+            tcp: Vector3::zeros(),
             shapes,
         }
     }
 
-    /// Checks every node with axis-0 coordinate `unit`.
+    /// Checks every node with axis-0 coordinate `unit`. Axis 2 runs back and forth (up in
+    /// even rows of axis 1, down in odd ones), so every node after the first is one lattice
+    /// step from the one before.
     fn unit(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
         let len = dims[1] * dims[2];
-        let mut verdicts = Vec::with_capacity(len);
-        let mut tcp_m = Vec::with_capacity(len);
-        let mut next = vec![0.0; self.q.len()];
-        self.valid = false;
+        let mut verdicts = vec![Verdict::Free; len];
+        let mut tcp_m = vec![[0.0f32; 3]; len];
+        let mut counts = [0usize; 4];
+        let axes = rule.joints.len();
+        let mut step = Step::Jump;
         for c1 in 0..dims[1] {
-            for c2 in 0..dims[2] {
+            for i in 0..dims[2] {
+                let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
                 self.coords = [unit, c1, c2];
-                rule.configuration_into(self.coords, &mut next);
-                let verdict = self.check(&next);
-                let p = self.kin.world_from_flange.translation.vector;
-                verdicts.push(verdict);
-                tcp_m.push([p.x as f32, p.y as f32, p.z as f32]);
+                self.configuration(rule, axes);
+                let verdict = self.check(step);
+                step = Step::Axis2;
+                let p = self.tcp;
+                counts[verdict as usize] += 1;
+                let b = c1 * dims[2] + c2;
+                verdicts[b] = verdict;
+                tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
             }
+            step = Step::Axis1;
         }
         Block {
             unit,
             verdicts,
             tcp_m,
+            counts,
         }
     }
 
-    /// Moves the chain to `next` (recomputing only from the first changed joint) and returns
-    /// the node's verdict.
-    fn check(&mut self, next: &[f64]) -> Verdict {
-        let n = self.q.len();
-        let first = if self.valid {
-            (0..n)
-                .find(|&i| self.q[i].to_bits() != next[i].to_bits())
-                .unwrap_or(n)
+    /// `Rule::configuration_into` of `self.coords` into `self.next`, with the very same
+    /// operations but the rule's summands from the table.
+    fn configuration(&mut self, rule: &Rule, axes: usize) {
+        let setup = self.setup;
+        let mut dot = 0.0;
+        for a in 0..axes {
+            let k = self.coords[a];
+            self.next[rule.joints[a]] = rule.values[a][k];
+            dot += setup.terms[a][k];
+        }
+        let s = if rule.direction_sq == 0.0 {
+            0.0
         } else {
-            0
+            (dot / rule.direction_sq).clamp(0.0, 1.0)
         };
-        self.valid = true;
-        self.q.copy_from_slice(next);
-        if first < n {
-            self.move_from(first);
+        for &j in &rule.others {
+            self.next[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
+        }
+    }
+
+    /// Moves the chain to `self.next` (recomputing only from the first changed joint) and
+    /// returns the node's verdict.
+    fn check(&mut self, step: Step) -> Verdict {
+        let n = self.q.len();
+        if step == Step::Jump {
+            self.moved.fill(0.0);
+            self.clear_until.fill(f64::NEG_INFINITY);
+            self.obstacle_until.fill(f64::NEG_INFINITY);
+            self.blocked_until.fill(f64::NEG_INFINITY);
+            self.q.copy_from_slice(&self.next);
+            self.move_from(0, false);
+        } else {
+            let first = (0..n)
+                .find(|&i| self.q[i].to_bits() != self.next[i].to_bits())
+                .unwrap_or(n);
+            if first == n {
+                // The same configuration as the previous node.
+                return self.verdict;
+            }
+            self.advance(step, first);
+            self.q.copy_from_slice(&self.next);
+            self.move_from(first, true);
         }
         // The order of checks within one category never changes the verdict, so the shape
         // and the pair that blocked the previous node are tried first: neighbours are usually
         // blocked by the same one.
-        if self.obstacle_blocked() {
-            return Verdict::Obstacle;
-        }
-        if self.self_blocked() {
-            return Verdict::SelfCollision;
-        }
-        let singular = self
-            .setup
-            .robot
-            .singularity(&self.kin, self.setup.threshold)
-            .is_some_and(|s| s.kind.is_some());
-        if singular {
+        let verdict = if self.obstacle_blocked() {
+            Verdict::Obstacle
+        } else if self.self_blocked() {
+            Verdict::SelfCollision
+        } else if self.singular() {
             Verdict::Singular
         } else {
             Verdict::Free
+        };
+        self.verdict = verdict;
+        verdict
+    }
+
+    /// Adds the motion bounds of the step from `self.q` to `self.next` (joints from `first` on)
+    /// to the sweeps: the precomputed ones when every joint stays within its cap, else the
+    /// exact sums.
+    fn advance(&mut self, step: Step, first: usize) {
+        let setup = self.setup;
+        let n = self.q.len();
+        let t = if step == Step::Axis1 { 0 } else { 1 };
+        let mut within = true;
+        for ((d, (a, b)), cap) in self
+            .dq
+            .iter_mut()
+            .zip(self.next.iter().zip(&self.q))
+            .zip(&setup.caps[t])
+        {
+            *d = (a - b).abs();
+            within &= *d <= *cap;
+        }
+        if within {
+            let delta = &setup.delta[t][first * setup.sweeps..(first + 1) * setup.sweeps];
+            for (m, d) in self.moved.iter_mut().zip(delta) {
+                *m += d;
+            }
+        } else {
+            for (m, rho) in self.moved.iter_mut().zip(setup.rho.chunks_exact(n)) {
+                let sum: f64 = (first..n).map(|j| rho[j] * self.dq[j]).sum();
+                *m += sum;
+            }
+        }
+    }
+
+    /// Poses shape `k` at the current node if it is not yet.
+    #[inline]
+    fn pose(&mut self, k: usize) {
+        if !self.posed[k] {
+            let shape = &self.setup.robot.shapes[k];
+            self.shapes[k] = match self.kin.world_from_link.get(shape.link) {
+                Some(world_from_link) => shape.ssv.transformed(world_from_link),
+                None => shape.ssv,
+            };
+            self.balls[k] = bounding_ball(&self.shapes[k]);
+            self.posed[k] = true;
         }
     }
 
@@ -463,71 +770,190 @@ impl<'s, 'a> Checker<'s, 'a> {
             return false;
         }
         let last = self.last_blocking_shape;
-        for i in std::iter::once(last).chain((0..n).filter(|&i| i != last)) {
-            if self.shape_known[i] == Known::Unknown {
-                self.shape_known[i] = if self.shape_clear(i) {
-                    Known::Clear
-                } else {
-                    Known::Blocked
-                };
+        if self.moved[last] < self.blocked_until[last] {
+            return true;
+        }
+        let all_clear = self.moved[..n]
+            .iter()
+            .zip(&self.clear_until[..n])
+            .fold(true, |all, (m, until)| all & (m <= until));
+        if all_clear {
+            return false;
+        }
+        for k in std::iter::once(last).chain((0..n).filter(|&k| k != last)) {
+            let m = self.moved[k];
+            if m <= self.clear_until[k] {
+                continue;
             }
-            if self.shape_known[i] == Known::Blocked {
-                self.last_blocking_shape = i;
+            if m < self.blocked_until[k] || !self.shape_clear(k) {
+                self.last_blocking_shape = k;
                 return true;
             }
         }
         false
+    }
+
+    /// True when shape `k` is at least its margin from every obstacle; refreshes the expired
+    /// sweep limits of its obstacles.
+    fn shape_clear(&mut self, k: usize) -> bool {
+        self.pose(k);
+        let setup = self.setup;
+        let margin = setup.obstacle_margins[k];
+        let m = self.moved[k];
+        let no = setup.obstacles.len();
+        let mut until = f64::INFINITY;
+        for o in 0..no {
+            let idx = k * no + o;
+            if !still_clear(m, self.obstacle_until[idx]) {
+                let gap = ball_gap(&self.balls[k], &setup.obstacle_balls[o]);
+                let d = if gap >= margin + CULL_SLACK_M {
+                    gap
+                } else {
+                    distance_ssv_ssv(&self.shapes[k], &setup.obstacles[o]).distance
+                };
+                let sweep = setup.sweepable[idx];
+                if d < margin {
+                    self.blocked_until[k] = if sweep {
+                        m + (margin - SWEEP_SLACK - d)
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                    return false;
+                }
+                self.obstacle_until[idx] = if sweep {
+                    m + (d - margin - SWEEP_SLACK)
+                } else {
+                    f64::NEG_INFINITY
+                };
+            }
+            until = until.min(self.obstacle_until[idx]);
+        }
+        self.clear_until[k] = until;
+        true
     }
 
     /// True when some self-collision pair is closer than the margin.
     fn self_blocked(&mut self) -> bool {
-        let n = self.setup.pairs.len();
-        if n == 0 {
+        let setup = self.setup;
+        let np = setup.pairs.len();
+        if np == 0 {
             return false;
         }
         let last = self.last_blocking_pair;
-        for p in std::iter::once(last).chain((0..n).filter(|&p| p != last)) {
-            if self.pair_known[p] == Known::Unknown {
-                let (i, j) = self.setup.pairs[p];
-                let margin = self.setup.pair_margins[p];
-                let clear = surely_clear(&self.balls[i], &self.balls[j], margin)
-                    || distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance >= margin;
-                self.pair_known[p] = if clear { Known::Clear } else { Known::Blocked };
+        let (from, to) = (setup.pair_sweep(0), setup.pair_sweep(np));
+        let s = setup.pair_sweep(last);
+        if self.moved[s] < self.blocked_until[s] {
+            return true;
+        }
+        let all_clear = self.moved[from..to]
+            .iter()
+            .zip(&self.clear_until[from..to])
+            .fold(true, |all, (m, until)| all & (m <= until));
+        if all_clear {
+            return false;
+        }
+        for p in std::iter::once(last).chain((0..np).filter(|&p| p != last)) {
+            let s = setup.pair_sweep(p);
+            let m = self.moved[s];
+            if m <= self.clear_until[s] {
+                continue;
             }
-            if self.pair_known[p] == Known::Blocked {
+            if m < self.blocked_until[s] {
                 self.last_blocking_pair = p;
                 return true;
             }
+            let (i, j) = setup.pairs[p];
+            self.pose(i);
+            self.pose(j);
+            let margin = setup.pair_margins[p];
+            let gap = ball_gap(&self.balls[i], &self.balls[j]);
+            let d = if gap >= margin + CULL_SLACK_M {
+                gap
+            } else {
+                distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance
+            };
+            let sweep = setup.sweepable[setup.obstacles.len() * self.shapes.len() + p];
+            if d < margin {
+                self.blocked_until[s] = if sweep {
+                    m + (margin - SWEEP_SLACK - d)
+                } else {
+                    f64::NEG_INFINITY
+                };
+                self.last_blocking_pair = p;
+                return true;
+            }
+            self.clear_until[s] = if sweep {
+                m + (d - margin - SWEEP_SLACK)
+            } else {
+                f64::NEG_INFINITY
+            };
         }
         false
     }
 
-    /// True when shape `i` is at least the margin from every obstacle.
-    fn shape_clear(&self, i: usize) -> bool {
-        let margin = self.setup.obstacle_margins[i];
-        let (shape, ball) = (&self.shapes[i], &self.balls[i]);
-        self.setup
-            .obstacles
-            .iter()
-            .zip(&self.setup.obstacle_balls)
-            .all(|(o, ob)| {
-                surely_clear(ball, ob, margin) || distance_ssv_ssv(shape, o).distance >= margin
-            })
+    /// True when the node is singular: `Robot::singularity` names a kind. Skipped while the
+    /// sweeps prove every measure still at or above the threshold.
+    fn singular(&mut self) -> bool {
+        let setup = self.setup;
+        if !setup.wrist {
+            return false;
+        }
+        let [sh, el, wr] = [SHOULDER, ELBOW, WRIST].map(|m| setup.measure_sweep(m));
+        if self.moved[sh] <= self.clear_until[sh]
+            && self.moved[el] <= self.clear_until[el]
+            && self.moved[wr] <= self.clear_until[wr]
+        {
+            return false;
+        }
+        let robot = setup.robot;
+        let threshold = setup.threshold;
+        let Some(s) = robot.singularity(&self.kin, threshold) else {
+            return false;
+        };
+        // Each limit is above `moved` only when the measure clears the threshold by more
+        // than the slack. Shoulder and wrist: `rho` bounds the measure's change directly.
+        // Elbow: `rho` bounds the wrist centre's motion `a` relative to link 2, which turns
+        // each column by at most `asin(a / |column|) <= (π/2)·a / |column|`.
+        self.clear_until[sh] = self.moved[sh] + (s.shoulder - threshold - SWEEP_SLACK);
+        self.clear_until[wr] = self.moved[wr] + (s.wrist - threshold - SWEEP_SLACK);
+        self.clear_until[el] = f64::NEG_INFINITY;
+        if let Some(c) = robot.wrist_center(&self.kin) {
+            let (z2, p2) = robot.joint_axis(&self.kin, 1);
+            let (z3, p3) = robot.joint_axis(&self.kin, 2);
+            // A relative 1e-9 below the computed norms absorbs their rounding.
+            let u = z2.cross(&(c.coords - p2)).norm() * (1.0 - 1e-9);
+            let v = z3.cross(&(c.coords - p3)).norm() * (1.0 - 1e-9);
+            let room = s.elbow - threshold - SWEEP_SLACK;
+            if u > 1e-9 && v > 1e-9 && room > 0.0 {
+                let allowed = room / (std::f64::consts::FRAC_PI_2 * (1.0 / u + 1.0 / v));
+                self.clear_until[el] = self.moved[el] + allowed.min(0.5 * u.min(v));
+            }
+        }
+        s.kind.is_some()
     }
 
-    /// Recomputes the frames of joints `first..` and everything attached to them, with the
-    /// operations of `Robot::forward_kinematics_into` in the same order (bit-identical).
-    fn move_from(&mut self, first: usize) {
-        let robot = self.setup.robot;
+    /// Recomputes the frames of joints `first..` and the flange origin, with the operations
+    /// of `Robot::forward_kinematics_into` in the same order (bit-identical). `reuse`: the frame
+    /// of joint `first` (`world_from_dh[first]`, fixed to the unchanged link before it) is
+    /// still valid. Only `world_from_link` and `world_from_dh[..n]` of `self.kin` are kept
+    /// (all `Robot::singularity` reads); the flange origin goes to `self.tcp`.
+    fn move_from(&mut self, first: usize, reuse: bool) {
+        let setup = self.setup;
+        let robot = setup.robot;
         let n = robot.dof();
         let mut world_from_link = self.kin.world_from_link[first];
         for i in first..n {
             let joint = &robot.joints[i];
             let qi = self.q[i];
-            let world_from_joint = world_from_link * joint.parent_from_joint;
-            self.kin.world_from_dh[i] = world_from_joint;
-            let (s, c) = match self.setup.axis_of[i] {
-                Some(a) => self.setup.half[a][self.coords[a]],
+            let world_from_joint = if reuse && i == first {
+                self.kin.world_from_dh[i]
+            } else {
+                let frame = world_from_link * joint.parent_from_joint;
+                self.kin.world_from_dh[i] = frame;
+                frame
+            };
+            let (s, c) = match setup.axis_of[i] {
+                Some(a) => setup.half[a][self.coords[a]],
                 None => {
                     let cached = &mut self.half_cache[i];
                     if cached.0 != qi.to_bits() {
@@ -537,9 +963,8 @@ impl<'s, 'a> Checker<'s, 'a> {
                     (cached.1, cached.2)
                 }
             };
-            let a = joint.axis.as_ref();
             let r = world_from_joint.rotation.as_ref();
-            let rotation = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
+            let rotation = if setup.axis_is_z[i] {
                 Quaternion::new(
                     r.w * c - r.k * s,
                     r.i * c + r.j * s,
@@ -547,6 +972,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                     r.k * c + r.w * s,
                 )
             } else {
+                let a = joint.axis.as_ref();
                 r * Quaternion::new(c, a.x * s, a.y * s, a.z * s)
             };
             world_from_link = Isometry3::from_parts(
@@ -555,28 +981,18 @@ impl<'s, 'a> Checker<'s, 'a> {
             );
             self.kin.world_from_link[i + 1] = world_from_link;
         }
-        let world_from_flange = world_from_link * robot.link_n_from_flange;
-        self.kin.world_from_dh[n] = world_from_flange;
-        self.kin.world_from_flange = world_from_flange;
-
         // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.
-        for (k, shape) in robot.shapes.iter().enumerate() {
-            let moved = shape.link > first;
-            self.moved[k] = moved;
-            if moved {
-                self.shapes[k] = match self.kin.world_from_link.get(shape.link) {
-                    Some(world_from_link) => shape.ssv.transformed(world_from_link),
-                    None => shape.ssv,
-                };
-                self.balls[k] = bounding_ball(&self.shapes[k]);
-                self.shape_known[k] = Known::Unknown;
+        for (posed, &link) in self.posed.iter_mut().zip(&setup.shape_link) {
+            if link > first {
+                *posed = false;
             }
         }
-        for (p, &(i, j)) in self.setup.pairs.iter().enumerate() {
-            if self.moved[i] || self.moved[j] {
-                self.pair_known[p] = Known::Unknown;
-            }
-        }
+        // The translation part of `world_from_link * link_n_from_flange`, as nalgebra
+        // computes it.
+        let shift = world_from_link
+            .rotation
+            .transform_vector(&robot.link_n_from_flange.translation.vector);
+        self.tcp = world_from_link.translation.vector + shift;
     }
 }
 
