@@ -29,6 +29,71 @@ pub enum Command {
     Plan(PlanArgs),
     /// Run BFS, A* and LPA* on the same scene and print the paper's Table 2.
     Compare(CompareArgs),
+    /// Replay a plan in Rapier (f64) and prove it contact-free: zero contacts and every SSV
+    /// clearance at least the margin. Exit 0 pass, 4 failed (the first contact or violation is
+    /// named), 1 when the plan does not belong to the scene.
+    Verify(VerifyArgs),
+    /// Plan (LPA*, writes the plan) and then verify it.
+    Run(RunArgs),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// Kinematic multibody joints follow the plan exactly.
+    Kinematic,
+    /// Dynamic multibodies under gravity, driven by position motors.
+    Servo,
+}
+
+impl From<ModeArg> for crate::sim::Mode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Kinematic => crate::sim::Mode::Kinematic,
+            ModeArg::Servo => crate::sim::Mode::Servo,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    #[arg(long, value_enum, default_value = "kinematic")]
+    pub mode: ModeArg,
+    /// Required clearance (mm) instead of the scene's safety margin.
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
+    pub min_clearance_mm: Option<f64>,
+    /// Physics step (s).
+    #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S)]
+    pub dt: f64,
+    /// Also write the full result as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    /// Scene file (TOML) the plan was made for.
+    pub scene: PathBuf,
+    /// Plan file written by `workcell plan`.
+    #[arg(long, value_name = "PLAN.json")]
+    pub plan: PathBuf,
+    #[command(flatten)]
+    pub replay: ReplayArgs,
+    /// Print only the verdict line.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
+    pub scene: Option<PathBuf>,
+    /// Where to write the plan. Default: plan.json.
+    #[arg(long, default_value = "plan.json")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub replay: ReplayArgs,
+    #[command(flatten)]
+    pub planning: PlanningArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

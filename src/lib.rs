@@ -16,3 +16,4 @@ pub mod record;
 pub mod robot;
 pub mod scene;
 pub mod search;
+pub mod sim;

@@ -5,6 +5,8 @@ pub mod check;
 pub mod compare;
 pub mod inspect;
 pub mod plan;
+pub mod run;
+pub mod verify;
 
 /// What a command concluded. Errors (bad input, I/O) are `anyhow::Error`s, not outcomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +36,8 @@ pub fn run(cli: crate::cli::Cli) -> anyhow::Result<Outcome> {
         crate::cli::Command::Inspect(args) => inspect::run(&args),
         crate::cli::Command::Plan(args) => plan::run(&args),
         crate::cli::Command::Compare(args) => compare::run(&args),
+        crate::cli::Command::Verify(args) => verify::run(&args),
+        crate::cli::Command::Run(args) => run::run(&args),
     }
 }
 

@@ -1,0 +1,25 @@
+//! `workcell run [SCENE]`: `plan` with LPA* (writes the plan) and then `verify` on it.
+
+use crate::cli::{AlgorithmArg, PlanArgs, RunArgs};
+
+use super::{Outcome, load_usable_scene};
+
+pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
+    let plan_args = PlanArgs {
+        scene: args.scene.clone(),
+        algorithm: AlgorithmArg::Lpastar,
+        out: args.out.clone(),
+        cspace_out: None,
+        planning: crate::cli::PlanningArgs {
+            max_rounds: args.planning.max_rounds,
+            threads: args.planning.threads,
+            quiet: args.planning.quiet,
+        },
+    };
+    let planned = super::plan::run(&plan_args)?;
+    if planned != Outcome::Success {
+        return Ok(planned);
+    }
+    let scene = load_usable_scene(args.scene.as_deref())?;
+    super::verify::verify(&scene, &args.out, &args.replay, args.planning.quiet)
+}

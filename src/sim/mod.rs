@@ -1,0 +1,65 @@
+//! Simulation co-verification: replays a plan in Rapier (f64) with the same joint frames and SSV
+//! shapes as our models, and proves it contact-free. `world` builds the Rapier scene,
+//! `trajectory` turns plan ticks into a timed joint-space path, `replay` steps the world and
+//! `monitor` judges every physics step. Planning and plan files live elsewhere.
+
+mod monitor;
+mod replay;
+mod trajectory;
+mod world;
+
+pub use monitor::{
+    ArmSummary, Clearance, ContactEvent, FirstFailure, Monitor, PairClass, StepClearances, Summary,
+    TimedClearance,
+};
+pub use replay::{Mode, ReplayOptions, VerifyReport, replay, validate_plan};
+pub use trajectory::{Sample, Trajectory};
+pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
+
+/// Kinematic-mode residual between Rapier's link poses and our forward kinematics above which
+/// the replay reports a model mismatch (m).
+pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
+
+/// Default physics step (s): 240 Hz.
+pub const DEFAULT_DT_S: f64 = 1.0 / 240.0;
+
+/// Why a plan cannot be replayed against a scene. Every variant names the plan field.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A plan field disagrees with the scene (hash, arm names, joint counts, tick counts).
+    #[error("plan field `{field}` is {found}, but the scene has {expected}")]
+    PlanMismatch {
+        field: String,
+        found: String,
+        expected: String,
+    },
+    /// A planned joint value is outside its limits.
+    #[error(
+        "plan field `{field}` is {value_deg:.4}° but joint `{joint}` of arm `{arm}` allows [{lower_deg:.4}°, {upper_deg:.4}°]"
+    )]
+    JointOutOfLimits {
+        field: String,
+        arm: String,
+        joint: String,
+        value_deg: f64,
+        lower_deg: f64,
+        upper_deg: f64,
+    },
+    /// A plan value that is not a finite number or not positive where it must be.
+    #[error("plan field `{field}` is {value}, expected {expected}")]
+    InvalidValue {
+        field: String,
+        value: String,
+        expected: &'static str,
+    },
+    /// A replay option out of range.
+    #[error("option `{option}` is {value}, expected {expected}")]
+    InvalidOption {
+        option: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    /// Rapier refused a multibody joint (it would close a loop).
+    #[error("rapier refused joint {joint} of arm `{arm}`")]
+    JointRejected { arm: String, joint: usize },
+}

@@ -1,0 +1,509 @@
+//! The contact monitor: judges every physics sample from (a) Rapier's touching contacts, (b) our
+//! exact SSV distances on the link poses Rapier reports and (c) the planner's SSV clearance of
+//! the planned configuration at the same time, and keeps minima, events and the first failure.
+//! It owns no physics; the replay hands it poses and contacts that describe one sample.
+
+use nalgebra::{Isometry3, Point3};
+
+use crate::geometry::Ssv;
+use crate::scene::{Scene, nearest_pair};
+
+use super::world::{ColliderOwner, RapierContact};
+
+/// Which kind of pair a clearance or contact is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum PairClass {
+    ArmArm,
+    ArmObstacle,
+    ArmSelf,
+}
+
+impl PairClass {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PairClass::ArmArm => "arm-arm",
+            PairClass::ArmObstacle => "arm-obstacle",
+            PairClass::ArmSelf => "arm-self",
+        }
+    }
+}
+
+/// What a channel compares: one arm pair, one arm against one obstacle, or one arm with itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Channel {
+    Arms(usize, usize),
+    Obstacle(usize, usize),
+    Own(usize),
+}
+
+/// The nearest pair of one channel at one sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clearance {
+    pub class: PairClass,
+    /// The arm of `a`, and the arm of `b` (`None` for an obstacle).
+    pub arm_a: usize,
+    pub arm_b: Option<usize>,
+    /// `arm/shape` (the planner's naming) or the obstacle name.
+    pub a: String,
+    pub b: String,
+    /// The link names of `a` and `b` (the obstacle name for an obstacle).
+    pub link_a: String,
+    pub link_b: String,
+    /// Signed surface distance (m); negative = overlap.
+    pub distance_m: f64,
+    pub witness_a: Point3<f64>,
+    pub witness_b: Point3<f64>,
+}
+
+/// A clearance together with when it happened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimedClearance {
+    pub time_s: f64,
+    pub tick: f64,
+    pub clearance: Clearance,
+}
+
+/// The start of a touching interval of one collider pair, as Rapier reported it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactEvent {
+    pub time_s: f64,
+    pub tick: f64,
+    pub class: PairClass,
+    pub a: String,
+    pub b: String,
+    pub link_a: String,
+    pub link_b: String,
+    pub depth_m: f64,
+    pub point_in_world: Point3<f64>,
+}
+
+/// The earliest reason the replay fails.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FirstFailure {
+    /// Rapier reported a touching pair.
+    Contact(ContactEvent),
+    /// An SSV clearance on Rapier's poses below the required minimum (negative = overlap).
+    Clearance { at: TimedClearance, required_m: f64 },
+    /// Kinematic replay: Rapier's poses are not our model's (residual above tolerance).
+    ModelMismatch {
+        time_s: f64,
+        tick: f64,
+        residual_m: f64,
+    },
+    /// Servo replay: tracking outside tolerance.
+    Tracking {
+        time_s: f64,
+        tick: f64,
+        arm: String,
+        joint_error_rad: f64,
+        tool_error_m: f64,
+    },
+}
+
+impl FirstFailure {
+    pub fn time_s(&self) -> f64 {
+        match self {
+            FirstFailure::Contact(c) => c.time_s,
+            FirstFailure::Clearance { at, .. } => at.time_s,
+            FirstFailure::ModelMismatch { time_s, .. } | FirstFailure::Tracking { time_s, .. } => {
+                *time_s
+            }
+        }
+    }
+}
+
+/// The clearances of one sample, one per channel, in channel order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepClearances {
+    pub channels: Vec<Clearance>,
+}
+
+impl StepClearances {
+    /// The smallest distance (m), infinity when there is no channel.
+    pub fn min_distance_m(&self) -> f64 {
+        self.channels
+            .iter()
+            .map(|c| c.distance_m)
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Per-arm minima over the whole replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSummary {
+    pub name: String,
+    pub min_arm: Option<TimedClearance>,
+    pub min_obstacle: Option<TimedClearance>,
+    pub min_self: Option<TimedClearance>,
+    /// Contact events that involve this arm.
+    pub contacts: usize,
+    /// Servo mode: worst joint tracking error (rad) and tool (flange) deviation (m).
+    pub max_joint_error_rad: f64,
+    pub max_tool_error_m: f64,
+}
+
+/// Everything the monitor concluded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub samples: usize,
+    pub arms: Vec<ArmSummary>,
+    /// Contact events (start of each touching interval per pair), by time then names.
+    pub contacts: Vec<ContactEvent>,
+    /// Samples at which at least one pair touched in Rapier.
+    pub contact_samples: usize,
+    /// Largest |(b) − (c)| over channels and samples (m).
+    pub max_clearance_residual_m: f64,
+    /// Largest link-origin distance between Rapier's poses and our FK of the plan (m).
+    pub max_pose_residual_m: f64,
+    pub min_clearance: Option<TimedClearance>,
+    pub first_failure: Option<FirstFailure>,
+}
+
+/// Accumulates the judgement over samples.
+pub struct Monitor<'a> {
+    scene: &'a Scene,
+    channels: Vec<Channel>,
+    self_pairs: Vec<Vec<(usize, usize)>>,
+    required_m: f64,
+    mismatch_tolerance_m: Option<f64>,
+    touching: Vec<(ColliderOwner, ColliderOwner)>,
+    summary: Summary,
+    posed: Vec<Vec<Ssv>>,
+    planned: Vec<Vec<Ssv>>,
+}
+
+fn all_pairs(n: usize, m: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..n).flat_map(move |i| (0..m).map(move |j| (i, j)))
+}
+
+impl<'a> Monitor<'a> {
+    /// `required_m`: the smallest acceptable SSV clearance. `mismatch_tolerance_m`: the largest
+    /// acceptable model residual (kinematic mode), `None` to skip that check (servo mode).
+    pub fn new(
+        scene: &'a Scene,
+        required_m: f64,
+        mismatch_tolerance_m: Option<f64>,
+    ) -> Monitor<'a> {
+        let n = scene.arms.len();
+        let mut channels = Vec::new();
+        for a in 0..n {
+            for b in a + 1..n {
+                channels.push(Channel::Arms(a, b));
+            }
+        }
+        for a in 0..n {
+            for o in 0..scene.obstacles.len() {
+                channels.push(Channel::Obstacle(a, o));
+            }
+            if !scene.arms[a].robot.self_collision_pairs().is_empty() {
+                channels.push(Channel::Own(a));
+            }
+        }
+        Monitor {
+            scene,
+            channels,
+            self_pairs: scene
+                .arms
+                .iter()
+                .map(|a| a.robot.self_collision_pairs())
+                .collect(),
+            required_m,
+            mismatch_tolerance_m,
+            touching: Vec::new(),
+            summary: Summary {
+                samples: 0,
+                arms: scene
+                    .arms
+                    .iter()
+                    .map(|a| ArmSummary {
+                        name: a.name.clone(),
+                        min_arm: None,
+                        min_obstacle: None,
+                        min_self: None,
+                        contacts: 0,
+                        max_joint_error_rad: 0.0,
+                        max_tool_error_m: 0.0,
+                    })
+                    .collect(),
+                contacts: Vec::new(),
+                contact_samples: 0,
+                max_clearance_residual_m: 0.0,
+                max_pose_residual_m: 0.0,
+                min_clearance: None,
+                first_failure: None,
+            },
+            posed: vec![Vec::new(); n],
+            planned: vec![Vec::new(); n],
+        }
+    }
+
+    fn owner_names(&self, o: ColliderOwner) -> (String, String) {
+        match o {
+            ColliderOwner::Arm { arm, shape } => {
+                let a = &self.scene.arms[arm];
+                let s = &a.robot.shapes[shape];
+                (
+                    format!("{}/{}", a.name, s.name),
+                    format!("{}/{}", a.name, a.robot.links[s.link]),
+                )
+            }
+            ColliderOwner::Obstacle { index } => {
+                let name = self.scene.obstacles[index].name.clone();
+                (name.clone(), name)
+            }
+        }
+    }
+
+    fn shape_names(&self, arm: usize, shape: usize) -> (String, String) {
+        self.owner_names(ColliderOwner::Arm { arm, shape })
+    }
+
+    /// The clearance of every channel for world-frame shapes `ssvs[arm]`.
+    pub fn clearances(&self, ssvs: &[Vec<Ssv>]) -> StepClearances {
+        let mut out = Vec::with_capacity(self.channels.len());
+        for ch in &self.channels {
+            let c = match *ch {
+                Channel::Arms(a, b) => {
+                    nearest_pair(&ssvs[a], &ssvs[b], all_pairs(ssvs[a].len(), ssvs[b].len())).map(
+                        |(i, j, d)| {
+                            let (na, la) = self.shape_names(a, i);
+                            let (nb, lb) = self.shape_names(b, j);
+                            (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
+                        },
+                    )
+                }
+                Channel::Obstacle(a, o) => {
+                    let one = std::slice::from_ref(&self.scene.obstacles[o].ssv);
+                    nearest_pair(&ssvs[a], one, all_pairs(ssvs[a].len(), 1)).map(|(i, _, d)| {
+                        let (na, la) = self.shape_names(a, i);
+                        let name = self.scene.obstacles[o].name.clone();
+                        (
+                            PairClass::ArmObstacle,
+                            (a, None),
+                            na,
+                            name.clone(),
+                            la,
+                            name,
+                            d,
+                        )
+                    })
+                }
+                Channel::Own(a) => {
+                    nearest_pair(&ssvs[a], &ssvs[a], self.self_pairs[a].iter().copied()).map(
+                        |(i, j, d)| {
+                            let (na, la) = self.shape_names(a, i);
+                            let (nb, lb) = self.shape_names(a, j);
+                            (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
+                        },
+                    )
+                }
+            };
+            if let Some((class, (arm_a, arm_b), a, b, link_a, link_b, d)) = c {
+                out.push(Clearance {
+                    class,
+                    arm_a,
+                    arm_b,
+                    a,
+                    b,
+                    link_a,
+                    link_b,
+                    distance_m: d.distance,
+                    witness_a: d.witness_a,
+                    witness_b: d.witness_b,
+                });
+            }
+        }
+        StepClearances { channels: out }
+    }
+
+    /// Keeps the earliest failure; at the same sample a Rapier contact wins over the others.
+    fn fail(&mut self, f: FirstFailure) {
+        let is_contact = |x: &FirstFailure| matches!(x, FirstFailure::Contact(_));
+        if self.summary.first_failure.as_ref().is_none_or(|g| {
+            f.time_s() < g.time_s()
+                || (f.time_s() == g.time_s() && is_contact(&f) && !is_contact(g))
+        }) {
+            self.summary.first_failure = Some(f);
+        }
+    }
+
+    /// Judges one sample. `rapier_links[arm]` are the link poses Rapier holds for the sample and
+    /// `here` their clearances (from [`Monitor::measure`]), `planned_links[arm]` our FK of the
+    /// planned configuration at the same time, `contacts` the narrow-phase pairs touching at
+    /// those poses.
+    pub fn observe(
+        &mut self,
+        time_s: f64,
+        tick: f64,
+        rapier_links: &[Vec<Isometry3<f64>>],
+        planned_links: &[Vec<Isometry3<f64>>],
+        here: &StepClearances,
+        contacts: &[RapierContact],
+    ) {
+        self.summary.samples += 1;
+        let scene = self.scene;
+        for (a, arm) in scene.arms.iter().enumerate() {
+            pose_shapes(arm, &planned_links[a], &mut self.planned[a]);
+        }
+        let plan = self.clearances(&self.planned);
+
+        // (c) residuals.
+        let mut residual: f64 = 0.0;
+        for (x, y) in here.channels.iter().zip(&plan.channels) {
+            residual = residual.max((x.distance_m - y.distance_m).abs());
+        }
+        let mut pose_residual: f64 = 0.0;
+        for (r, p) in rapier_links.iter().zip(planned_links) {
+            for (x, y) in r.iter().zip(p) {
+                pose_residual =
+                    pose_residual.max((x.translation.vector - y.translation.vector).norm());
+            }
+        }
+        self.summary.max_clearance_residual_m = self.summary.max_clearance_residual_m.max(residual);
+        self.summary.max_pose_residual_m = self.summary.max_pose_residual_m.max(pose_residual);
+        if let Some(tol) = self.mismatch_tolerance_m {
+            let worst = residual.max(pose_residual);
+            if worst > tol {
+                self.fail(FirstFailure::ModelMismatch {
+                    time_s,
+                    tick,
+                    residual_m: worst,
+                });
+            }
+        }
+
+        // (b) minima and violations.
+        for c in &here.channels {
+            let timed = || TimedClearance {
+                time_s,
+                tick,
+                clearance: c.clone(),
+            };
+            let mut arms = vec![c.arm_a];
+            arms.extend(c.arm_b.filter(|b| *b != c.arm_a));
+            for a in arms {
+                let s = &mut self.summary.arms[a];
+                let slot = match c.class {
+                    PairClass::ArmArm => &mut s.min_arm,
+                    PairClass::ArmObstacle => &mut s.min_obstacle,
+                    PairClass::ArmSelf => &mut s.min_self,
+                };
+                if slot
+                    .as_ref()
+                    .is_none_or(|m| c.distance_m < m.clearance.distance_m)
+                {
+                    *slot = Some(timed());
+                }
+            }
+            if self
+                .summary
+                .min_clearance
+                .as_ref()
+                .is_none_or(|m| c.distance_m < m.clearance.distance_m)
+            {
+                self.summary.min_clearance = Some(timed());
+            }
+            if c.distance_m < self.required_m {
+                self.fail(FirstFailure::Clearance {
+                    at: timed(),
+                    required_m: self.required_m,
+                });
+            }
+        }
+
+        // (a) Rapier contacts: one event when a pair starts touching.
+        if !contacts.is_empty() {
+            self.summary.contact_samples += 1;
+        }
+        let mut now: Vec<(ColliderOwner, ColliderOwner)> = Vec::with_capacity(contacts.len());
+        for c in contacts {
+            now.push((c.a, c.b));
+            if self.touching.contains(&(c.a, c.b)) {
+                continue;
+            }
+            let class = match (c.a, c.b) {
+                (ColliderOwner::Arm { arm: x, .. }, ColliderOwner::Arm { arm: y, .. })
+                    if x == y =>
+                {
+                    PairClass::ArmSelf
+                }
+                (ColliderOwner::Arm { .. }, ColliderOwner::Arm { .. }) => PairClass::ArmArm,
+                _ => PairClass::ArmObstacle,
+            };
+            let (a, link_a) = self.owner_names(c.a);
+            let (b, link_b) = self.owner_names(c.b);
+            let event = ContactEvent {
+                time_s,
+                tick,
+                class,
+                a,
+                b,
+                link_a,
+                link_b,
+                depth_m: c.depth_m,
+                point_in_world: c.point_in_world,
+            };
+            for owner in [c.a, c.b] {
+                if let ColliderOwner::Arm { arm, .. } = owner {
+                    self.summary.arms[arm].contacts += 1;
+                }
+            }
+            self.fail(FirstFailure::Contact(event.clone()));
+            self.summary.contacts.push(event);
+        }
+        self.touching = now;
+    }
+
+    /// (b): the clearances of every channel on the link poses Rapier reports.
+    pub fn measure(&mut self, rapier_links: &[Vec<Isometry3<f64>>]) -> StepClearances {
+        for (a, arm) in self.scene.arms.iter().enumerate() {
+            pose_shapes(arm, &rapier_links[a], &mut self.posed[a]);
+        }
+        self.clearances(&self.posed)
+    }
+
+    /// Servo mode: records the tracking error of `arm` at one sample and fails beyond the
+    /// tolerances.
+    pub fn observe_tracking(
+        &mut self,
+        time_s: f64,
+        tick: f64,
+        arm: usize,
+        joint_error_rad: f64,
+        tool_error_m: f64,
+        tolerance: (f64, f64),
+    ) {
+        let s = &mut self.summary.arms[arm];
+        s.max_joint_error_rad = s.max_joint_error_rad.max(joint_error_rad);
+        s.max_tool_error_m = s.max_tool_error_m.max(tool_error_m);
+        if joint_error_rad > tolerance.0 || tool_error_m > tolerance.1 {
+            let name = s.name.clone();
+            self.fail(FirstFailure::Tracking {
+                time_s,
+                tick,
+                arm: name,
+                joint_error_rad,
+                tool_error_m,
+            });
+        }
+    }
+
+    pub fn finish(mut self) -> Summary {
+        self.summary.contacts.sort_by(|x, y| {
+            x.time_s
+                .total_cmp(&y.time_s)
+                .then_with(|| x.a.cmp(&y.a))
+                .then_with(|| x.b.cmp(&y.b))
+        });
+        self.summary
+    }
+}
+
+/// World-frame SSVs of `arm` for the given link poses (shape order).
+fn pose_shapes(arm: &crate::scene::Arm, links: &[Isometry3<f64>], out: &mut Vec<Ssv>) {
+    out.clear();
+    out.extend(arm.robot.shapes.iter().map(|s| match links.get(s.link) {
+        Some(world_from_link) => s.ssv.transformed(world_from_link),
+        None => s.ssv,
+    }));
+}

@@ -1,0 +1,354 @@
+//! Replaying a plan: checks the plan against the scene, builds the world, steps it along the
+//! timed trajectory (kinematic joints by default, position servos on request) and feeds every
+//! sample to the monitor. Owns the stepping order; rendering and exit codes are `commands`.
+//!
+//! Order of one iteration, and why: Rapier's narrow phase runs at the start of `step()`, so the
+//! contacts read after a step describe the poses *before* it. Each iteration therefore reads the
+//! link poses of sample `k`, measures their SSV clearances, sets the drive towards sample `k+1`,
+//! steps, and only then reads the contacts, which belong to sample `k`. One last zero-velocity
+//! step after the end judges the final sample.
+
+use nalgebra::Isometry3;
+
+use crate::record::plan::{PLAN_FORMAT, PlanFile, sha256_hex};
+use crate::robot::motion::MotionBound;
+use crate::scene::Scene;
+
+use super::monitor::{Monitor, Summary};
+use super::trajectory::{Sample, Trajectory};
+use super::world::{Drive, ServoGains, SimWorld};
+use super::{DEFAULT_DT_S, MODEL_MISMATCH_TOLERANCE_M, SimError};
+
+/// How the joints follow the plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Kinematic multibody joints driven by generalized velocities: exact replay.
+    Kinematic,
+    /// Dynamic multibodies under gravity with position motors.
+    Servo,
+}
+
+impl Mode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Kinematic => "kinematic",
+            Mode::Servo => "servo",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayOptions {
+    pub mode: Mode,
+    /// Physics step (s).
+    pub dt_s: f64,
+    /// Required SSV clearance (m); `None` uses the scene's safety margin.
+    pub min_clearance_m: Option<f64>,
+    /// Most pieces one physics step is split into when the motion bound exceeds the clearance.
+    pub max_substeps: usize,
+    pub servo: ServoGains,
+    /// Servo pass criterion: largest joint error (rad) and tool (flange) deviation (m).
+    pub tracking_tolerance: (f64, f64),
+}
+
+impl Default for ReplayOptions {
+    fn default() -> Self {
+        ReplayOptions {
+            mode: Mode::Kinematic,
+            dt_s: DEFAULT_DT_S,
+            min_clearance_m: None,
+            max_substeps: 64,
+            servo: ServoGains::default(),
+            tracking_tolerance: (0.01, 0.01),
+        }
+    }
+}
+
+/// The outcome of one replay: timing, counts and the monitor's summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifyReport {
+    pub mode: Mode,
+    pub dt_s: f64,
+    /// Replay duration (s) of the time-scaled plan.
+    pub duration_s: f64,
+    pub plan_ticks: usize,
+    pub plan_tick_duration_s: f64,
+    /// Lattice steps of each arm's path, from the plan.
+    pub arm_steps: Vec<usize>,
+    pub physics_steps: usize,
+    /// Physics steps that were split because the motion bound exceeded the clearance.
+    pub subdivided_steps: usize,
+    pub required_clearance_m: f64,
+    pub rapier_self_contacts: bool,
+    pub summary: Summary,
+}
+
+impl VerifyReport {
+    /// Zero contacts, every clearance at least the required one, no mismatch or tracking error.
+    pub fn passed(&self) -> bool {
+        self.summary.first_failure.is_none()
+    }
+}
+
+fn mismatch(field: String, found: impl ToString, expected: impl ToString) -> SimError {
+    SimError::PlanMismatch {
+        field,
+        found: found.to_string(),
+        expected: expected.to_string(),
+    }
+}
+
+/// Rejects a plan that does not belong to `scene`: format, scene hash, arm names, tick and joint
+/// counts, non-finite values, joints outside their limits. Errors name the plan field.
+pub fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
+    if plan.format != PLAN_FORMAT {
+        return Err(mismatch(
+            "format".into(),
+            format!("\"{}\"", plan.format),
+            format!("\"{PLAN_FORMAT}\" (this build)"),
+        ));
+    }
+    let hash = sha256_hex(scene.text.as_bytes());
+    if plan.scene.sha256 != hash {
+        return Err(mismatch(
+            "scene.sha256".into(),
+            &plan.scene.sha256,
+            format!(
+                "{hash} ({}); the plan was made for another scene file",
+                scene.path.display()
+            ),
+        ));
+    }
+    if !(plan.tick_duration_s.is_finite() && plan.tick_duration_s >= 0.0) {
+        return Err(SimError::InvalidValue {
+            field: "tick_duration_s".into(),
+            value: plan.tick_duration_s.to_string(),
+            expected: "a finite number >= 0",
+        });
+    }
+    if plan.ticks == 0 {
+        return Err(SimError::InvalidValue {
+            field: "ticks".into(),
+            value: "0".into(),
+            expected: "at least 1",
+        });
+    }
+    if plan.arms.len() != scene.arms.len() {
+        return Err(mismatch(
+            "arms".into(),
+            format!("{} arm(s)", plan.arms.len()),
+            format!("{} arm(s)", scene.arms.len()),
+        ));
+    }
+    for (i, (p, arm)) in plan.arms.iter().zip(&scene.arms).enumerate() {
+        if p.name != arm.name {
+            return Err(mismatch(
+                format!("arms[{i}].name"),
+                format!("`{}`", p.name),
+                format!("`{}`", arm.name),
+            ));
+        }
+        if p.joints_rad.len() != plan.ticks {
+            return Err(mismatch(
+                format!("arms[{i}].joints_rad"),
+                format!("{} rows", p.joints_rad.len()),
+                format!("`ticks` = {} rows", plan.ticks),
+            ));
+        }
+        let dof = arm.robot.dof();
+        for (t, q) in p.joints_rad.iter().enumerate() {
+            if q.len() != dof {
+                return Err(mismatch(
+                    format!("arms[{i}].joints_rad[{t}]"),
+                    format!("{} values", q.len()),
+                    format!("{dof} joints for arm `{}`", arm.name),
+                ));
+            }
+            for (j, (v, joint)) in q.iter().zip(&arm.robot.joints).enumerate() {
+                let field = format!("arms[{i}].joints_rad[{t}][{j}]");
+                if !v.is_finite() {
+                    return Err(SimError::InvalidValue {
+                        field,
+                        value: v.to_string(),
+                        expected: "a finite angle in radians",
+                    });
+                }
+                let tol = 1e-9;
+                if *v < joint.lower_rad - tol || *v > joint.upper_rad + tol {
+                    return Err(SimError::JointOutOfLimits {
+                        field,
+                        arm: arm.name.clone(),
+                        joint: joint.name.clone(),
+                        value_deg: v.to_degrees(),
+                        lower_deg: joint.lower_rad.to_degrees(),
+                        upper_deg: joint.upper_rad.to_degrees(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn planned_links(scene: &Scene, sample: &Sample, out: &mut [Vec<Isometry3<f64>>]) {
+    for ((arm, q), links) in scene.arms.iter().zip(&sample.q).zip(out.iter_mut()) {
+        links.clear();
+        if let Ok(kin) = arm.robot.forward_kinematics(&arm.world_from_base, q) {
+            links.extend(kin.world_from_link);
+        }
+    }
+}
+
+/// Replays `plan` (validated here) in Rapier and judges every physics sample.
+pub fn replay(
+    scene: &Scene,
+    plan: &PlanFile,
+    options: &ReplayOptions,
+) -> Result<VerifyReport, SimError> {
+    validate_plan(scene, plan)?;
+    if !(options.dt_s.is_finite() && options.dt_s > 0.0 && options.dt_s <= 0.1) {
+        return Err(SimError::InvalidOption {
+            option: "dt",
+            value: options.dt_s.to_string(),
+            expected: "a step in (0, 0.1] s",
+        });
+    }
+    let required_m = options.min_clearance_m.unwrap_or(scene.safety_margin_m);
+    if !required_m.is_finite() {
+        return Err(SimError::InvalidOption {
+            option: "min-clearance-mm",
+            value: (required_m * 1e3).to_string(),
+            expected: "a finite number",
+        });
+    }
+    let trajectory = Trajectory::new(scene, plan);
+    let drive = match options.mode {
+        Mode::Kinematic => Drive::Kinematic,
+        Mode::Servo => Drive::Servo(options.servo),
+    };
+    let mut current = trajectory.sample(0.0);
+    let mut world = SimWorld::new(scene, &current.q, drive, options.dt_s)?;
+    let bounds: Vec<MotionBound> = scene
+        .arms
+        .iter()
+        .map(|a| MotionBound::new(&a.robot))
+        .collect();
+    let mut monitor = Monitor::new(
+        scene,
+        required_m,
+        (options.mode == Mode::Kinematic).then_some(MODEL_MISMATCH_TOLERANCE_M),
+    );
+    let n = scene.arms.len();
+    let mut rapier: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    let mut planned: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    let duration = trajectory.duration_s();
+    let (mut physics_steps, mut subdivided_steps) = (0usize, 0usize);
+    loop {
+        for (a, links) in rapier.iter_mut().enumerate() {
+            world.link_poses(a, links);
+        }
+        planned_links(scene, &current, &mut planned);
+        let here = monitor.measure(&rapier);
+        let clearance = here.min_distance_m();
+        if options.mode == Mode::Servo {
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let q = world.joint_positions(a);
+                let joint_error = q
+                    .iter()
+                    .zip(&current.q[a])
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                let flange = |links: &[Isometry3<f64>]| {
+                    links
+                        .last()
+                        .map(|l| (l * arm.robot.link_n_from_flange).translation.vector)
+                };
+                let tool_error = match (flange(&rapier[a]), flange(&planned[a])) {
+                    (Some(x), Some(y)) => (x - y).norm(),
+                    _ => f64::INFINITY,
+                };
+                monitor.observe_tracking(
+                    current.time_s,
+                    current.tick,
+                    a,
+                    joint_error,
+                    tool_error,
+                    options.tracking_tolerance,
+                );
+            }
+        }
+        let done = current.time_s >= duration;
+        let (next, h) = if done {
+            (None, options.dt_s)
+        } else {
+            let mut next_t = (current.time_s + options.dt_s).min(duration);
+            let mut next = trajectory.sample(next_t);
+            let delta: f64 = bounds
+                .iter()
+                .enumerate()
+                .map(|(a, b)| b.displacement(&current.q[a], &next.q[a]))
+                .sum();
+            if clearance > 0.0 && delta > clearance {
+                let pieces =
+                    ((delta / clearance).ceil() as usize).clamp(2, options.max_substeps.max(2));
+                next_t = current.time_s + (next_t - current.time_s) / pieces as f64;
+                next = trajectory.sample(next_t);
+                subdivided_steps += 1;
+            }
+            let h = next_t - current.time_s;
+            (Some(next), h)
+        };
+        for a in 0..n {
+            match (options.mode, &next) {
+                (Mode::Kinematic, Some(next)) => {
+                    let now = world.joint_positions(a);
+                    let v: Vec<f64> = next.q[a]
+                        .iter()
+                        .zip(&now)
+                        .map(|(x, y)| (x - y) / h)
+                        .collect();
+                    world.set_joint_velocities(a, &v);
+                }
+                (Mode::Kinematic, None) => {
+                    let zero = vec![0.0; scene.arms[a].robot.dof()];
+                    world.set_joint_velocities(a, &zero);
+                }
+                (Mode::Servo, Some(next)) => {
+                    world.set_motor_targets(a, &next.q[a], &next.qdot[a], &options.servo);
+                }
+                (Mode::Servo, None) => {
+                    let zero = vec![0.0; scene.arms[a].robot.dof()];
+                    world.set_motor_targets(a, &current.q[a], &zero, &options.servo);
+                }
+            }
+        }
+        world.step(h);
+        physics_steps += 1;
+        let contacts = world.touching_contacts();
+        monitor.observe(
+            current.time_s,
+            current.tick,
+            &rapier,
+            &planned,
+            &here,
+            &contacts,
+        );
+        match next {
+            Some(next) => current = next,
+            None => break,
+        }
+    }
+    Ok(VerifyReport {
+        mode: options.mode,
+        dt_s: options.dt_s,
+        duration_s: duration,
+        plan_ticks: plan.ticks,
+        plan_tick_duration_s: plan.tick_duration_s,
+        arm_steps: plan.arms.iter().map(|a| a.steps).collect(),
+        physics_steps,
+        subdivided_steps,
+        required_clearance_m: required_m,
+        rapier_self_contacts: world.rapier_self_contacts,
+        summary: monitor.finish(),
+    })
+}

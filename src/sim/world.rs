@@ -1,0 +1,663 @@
+//! The Rapier (f64) world of one scene: each arm a multibody with a fixed root at
+//! `world_from_base` and one revolute joint per joint, built so that Rapier's link poses are our
+//! forward kinematics; link and obstacle colliders are the same SSVs. Owns the Rapier handles and
+//! the conversions to and from nalgebra; it does not judge contacts (that is `monitor`).
+//!
+//! Joint frames: Rapier turns a revolute multibody joint about the local X axis, as
+//! `parent_from_child = frame1 · Rx(θ) · frame2⁻¹`. Our joint is
+//! `parent_from_child = parent_from_joint · Rot(axis, q + offset)`. With `F` any rotation taking X
+//! to `axis`, `Rot(axis, φ) = F · Rx(φ) · F⁻¹`, so `frame1 = parent_from_joint · F`,
+//! `frame2 = F` and the Rapier coordinate is `θ = q + offset`.
+//!
+//! Contacts: all colliders are monitor-only (`solver_groups(none)`: contacts are computed,
+//! no impulses). Adjacent links never touch in Rapier (`contacts_enabled(false)` on every
+//! joint). Self-contacts are on in Rapier only for the link pairs our model checks
+//! (non-adjacent, not an allowed pair), selected with one collision-group bit per link; the
+//! overlapping pairs our model allows would otherwise report contacts all the time. When the
+//! scene has more links than the 31 group bits can name, Rapier self-contacts are off and self
+//! clearance is judged by the SSV monitor alone.
+
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use rapier3d_f64::dynamics::{
+    GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, RigidBodyBuilder, RigidBodyHandle,
+};
+use rapier3d_f64::geometry::{
+    ActiveCollisionTypes, ColliderBuilder, Group, InteractionGroups, InteractionTestMode,
+    PairContacts,
+};
+use rapier3d_f64::math::{Pose, Rotation, Vector};
+use rapier3d_f64::pipeline::PhysicsWorld;
+
+use crate::geometry::Ssv;
+use crate::scene::Scene;
+
+use super::SimError;
+
+/// Group bit of the obstacles; arms use bits 0.. for their links.
+const OBSTACLE_BIT: u32 = 1 << 31;
+
+/// Collider density (kg/m³): the SSV envelopes of a cast arm are mostly air, so less than
+/// aluminium. Only servo mode feels masses.
+pub const LINK_DENSITY_KG_M3: f64 = 500.0;
+
+/// How the joints are driven.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drive {
+    /// Kinematic multibody joints: the replay sets each joint's generalized velocity so that the
+    /// coordinates land exactly on the planned ones at the end of every step.
+    Kinematic,
+    /// Dynamic multibody under gravity with one position motor per joint.
+    Servo(ServoGains),
+}
+
+/// Position-motor gains of servo mode (Rapier acceleration-based motor model, so the gains do
+/// not depend on link inertia): torque-like command `stiffness·(q* − q) + damping·(q̇* − q̇)`,
+/// clamped to `max_force` per joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoGains {
+    pub stiffness: f64,
+    pub damping: f64,
+    /// Per-joint motor limit; `None` uses the joint's `effort_nm` scaled by `effort_scale`.
+    pub max_force: Option<f64>,
+    pub effort_scale: f64,
+}
+
+impl Default for ServoGains {
+    fn default() -> Self {
+        // Measured (FACTS.md): k 1e6, c 2e3 tracked about 1.7 mrad / 1.4 mm at 240 Hz.
+        ServoGains {
+            stiffness: 1e6,
+            damping: 2e3,
+            max_force: None,
+            effort_scale: 1e3,
+        }
+    }
+}
+
+/// Who a collider stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ColliderOwner {
+    /// `scene.arms[arm].robot.shapes[shape]`.
+    Arm { arm: usize, shape: usize },
+    /// `scene.obstacles[index]`.
+    Obstacle { index: usize },
+}
+
+impl ColliderOwner {
+    fn encode(self) -> u128 {
+        match self {
+            ColliderOwner::Arm { arm, shape } => (1 << 96) | ((arm as u128) << 32) | shape as u128,
+            ColliderOwner::Obstacle { index } => (2 << 96) | index as u128,
+        }
+    }
+
+    fn decode(data: u128) -> Option<ColliderOwner> {
+        let low = (data & 0xffff_ffff) as usize;
+        match data >> 96 {
+            1 => Some(ColliderOwner::Arm {
+                arm: ((data >> 32) & 0xffff_ffff) as usize,
+                shape: low,
+            }),
+            2 => Some(ColliderOwner::Obstacle { index: low }),
+            _ => None,
+        }
+    }
+}
+
+/// One touching collider pair from Rapier's narrow phase: a manifold point with `dist <= 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RapierContact {
+    /// Ordered so that `a <= b`.
+    pub a: ColliderOwner,
+    pub b: ColliderOwner,
+    /// Deepest penetration among the pair's points (m, >= 0).
+    pub depth_m: f64,
+    /// The deepest point on `a`, in the world frame.
+    pub point_in_world: Point3<f64>,
+}
+
+struct SimArm {
+    /// `dof + 1` link bodies; `[0]` is the fixed root.
+    bodies: Vec<RigidBodyHandle>,
+    offsets_rad: Vec<f64>,
+}
+
+/// A scene in Rapier. Field `physics` is public for benches and tests that reach into Rapier.
+pub struct SimWorld {
+    pub physics: PhysicsWorld,
+    arms: Vec<SimArm>,
+    /// Whether Rapier computes the self-contacts of our checked pairs (see the module doc).
+    pub rapier_self_contacts: bool,
+}
+
+pub fn pose_from_isometry(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.as_ref();
+    Pose::from_parts(
+        Vector::new(t.x, t.y, t.z),
+        Rotation::from_xyzw(q.i, q.j, q.k, q.w),
+    )
+}
+
+pub fn isometry_from_pose(pose: &Pose) -> Isometry3<f64> {
+    let (t, r) = (pose.translation, pose.rotation);
+    Isometry3::from_parts(
+        Translation3::new(t.x, t.y, t.z),
+        UnitQuaternion::new_normalize(Quaternion::new(r.w, r.x, r.y, r.z)),
+    )
+}
+
+fn vector(p: &Point3<f64>) -> Vector {
+    Vector::new(p.x, p.y, p.z)
+}
+
+/// A rotation taking the X axis to `axis` (unit).
+fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // Antiparallel: half a turn about Z.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+/// The collider of one SSV given in some frame `f` (its pose in the body / world is `f`).
+fn collider(ssv: &Ssv) -> ColliderBuilder {
+    match ssv {
+        Ssv::Point(p) => {
+            ColliderBuilder::ball(p.radius).position(Pose::from_translation(vector(&p.center)))
+        }
+        Ssv::Line(l) if (l.b - l.a).norm() < 1e-12 => {
+            ColliderBuilder::ball(l.radius).position(Pose::from_translation(vector(&l.a)))
+        }
+        Ssv::Line(l) => {
+            ColliderBuilder::capsule_from_endpoints(vector(&l.a), vector(&l.b), l.radius)
+        }
+        Ssv::Rect(r) => {
+            let n = r.axes[0].cross(&r.axes[1]);
+            let m = nalgebra::Matrix3::from_columns(&[r.axes[0], r.axes[1], n]);
+            let rotation = UnitQuaternion::from_matrix(&m);
+            let iso = Isometry3::from_parts(Translation3::from(r.center.coords), rotation);
+            ColliderBuilder::round_cuboid(r.half_extents[0], r.half_extents[1], 0.0, r.radius)
+                .position(pose_from_isometry(&iso))
+        }
+    }
+}
+
+fn common(
+    builder: ColliderBuilder,
+    owner: ColliderOwner,
+    groups: InteractionGroups,
+) -> ColliderBuilder {
+    builder
+        .user_data(owner.encode())
+        .collision_groups(groups)
+        .solver_groups(InteractionGroups::none())
+        .active_collision_types(ActiveCollisionTypes::all())
+        .density(LINK_DENSITY_KG_M3)
+}
+
+impl SimWorld {
+    /// Builds the world with every arm at `configurations[arm]` (rad) and the physics step `dt_s`.
+    pub fn new(
+        scene: &Scene,
+        configurations: &[Vec<f64>],
+        drive: Drive,
+        dt_s: f64,
+    ) -> Result<SimWorld, SimError> {
+        let mut physics = PhysicsWorld {
+            gravity: match drive {
+                Drive::Kinematic => Vector::ZERO,
+                Drive::Servo(_) => Vector::new(0.0, 0.0, -9.81),
+            },
+            ..PhysicsWorld::default()
+        };
+        physics.integration_parameters.dt = dt_s;
+        physics.integration_parameters.contact_recycling = false;
+
+        let total_links: usize = scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
+        let rapier_self_contacts = total_links <= 31;
+        let mut first_bit = Vec::with_capacity(scene.arms.len());
+        let mut next = 0usize;
+        for arm in &scene.arms {
+            first_bit.push(next);
+            next += arm.robot.dof() + 1;
+        }
+        let bit = |arm: usize, link: usize| -> u32 {
+            let b = first_bit[arm] + link;
+            if b < 31 { 1 << b } else { 0 }
+        };
+        let all_arm_bits: u32 = !OBSTACLE_BIT;
+
+        for (o, obstacle) in scene.obstacles.iter().enumerate() {
+            let groups = InteractionGroups::new(
+                Group::from_bits_truncate(OBSTACLE_BIT),
+                Group::from_bits_truncate(all_arm_bits),
+                InteractionTestMode::And,
+            );
+            let c = common(
+                collider(&obstacle.ssv),
+                ColliderOwner::Obstacle { index: o },
+                groups,
+            );
+            physics.colliders.insert(c);
+        }
+
+        let mut arms = Vec::with_capacity(scene.arms.len());
+        for (a, arm) in scene.arms.iter().enumerate() {
+            let robot = &arm.robot;
+            let dof = robot.dof();
+            let q0 = configurations
+                .get(a)
+                .cloned()
+                .unwrap_or_else(|| vec![0.0; dof]);
+            let kin = robot
+                .forward_kinematics(&arm.world_from_base, &q0)
+                .map_err(|_| SimError::PlanMismatch {
+                    field: format!("arms[{a}].joints_rad[0]"),
+                    found: format!("{} values", q0.len()),
+                    expected: format!("{dof} joints"),
+                })?;
+            // Link-level self filter: links i and j collide iff some checked shape pair joins them.
+            let pairs = robot.self_collision_pairs();
+            let mut bodies = Vec::with_capacity(dof + 1);
+            for link in 0..=dof {
+                let builder = if link == 0 {
+                    RigidBodyBuilder::fixed()
+                } else {
+                    // A small extra mass keeps shapeless links well defined for the solver.
+                    RigidBodyBuilder::dynamic()
+                        .additional_mass(0.1)
+                        .can_sleep(false)
+                };
+                let handle = physics
+                    .bodies
+                    .insert(builder.pose(pose_from_isometry(&kin.world_from_link[link])));
+                bodies.push(handle);
+                let mut filter = OBSTACLE_BIT;
+                for (b, other) in scene.arms.iter().enumerate().filter(|(b, _)| *b != a) {
+                    for l in 0..=other.robot.dof() {
+                        filter |= bit(b, l);
+                    }
+                }
+                if rapier_self_contacts {
+                    for &(i, j) in &pairs {
+                        let (li, lj) = (robot.shapes[i].link, robot.shapes[j].link);
+                        if li == link {
+                            filter |= bit(a, lj);
+                        } else if lj == link {
+                            filter |= bit(a, li);
+                        }
+                    }
+                }
+                let groups = InteractionGroups::new(
+                    Group::from_bits_truncate(bit(a, link)),
+                    Group::from_bits_truncate(filter),
+                    InteractionTestMode::And,
+                );
+                for (s, shape) in robot
+                    .shapes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.link == link)
+                {
+                    let c = common(
+                        collider(&shape.ssv),
+                        ColliderOwner::Arm { arm: a, shape: s },
+                        groups,
+                    );
+                    physics
+                        .colliders
+                        .insert_with_parent(c, handle, &mut physics.bodies);
+                }
+            }
+            for (j, joint) in robot.joints.iter().enumerate() {
+                let f = x_to(joint.axis.as_ref());
+                let frame1 =
+                    joint.parent_from_joint * Isometry3::from_parts(Translation3::identity(), f);
+                let frame2 = Isometry3::from_parts(Translation3::identity(), f);
+                let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(pose_from_isometry(&frame1))
+                    .local_frame2(pose_from_isometry(&frame2))
+                    .contacts_enabled(false);
+                let inserted = match drive {
+                    Drive::Kinematic => physics.multibody_joints.insert_kinematic(
+                        bodies[j],
+                        bodies[j + 1],
+                        builder.build(),
+                        true,
+                    ),
+                    Drive::Servo(g) => {
+                        let max_force = g
+                            .max_force
+                            .or(joint.effort_nm.map(|e| e * g.effort_scale))
+                            .unwrap_or(f64::MAX);
+                        builder = builder
+                            .motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
+                            .motor_position(
+                                JointAxis::AngX,
+                                q0[j] + joint.offset_rad,
+                                g.stiffness,
+                                g.damping,
+                            )
+                            .motor_max_force(JointAxis::AngX, max_force);
+                        physics.multibody_joints.insert(
+                            bodies[j],
+                            bodies[j + 1],
+                            builder.build(),
+                            true,
+                        )
+                    }
+                };
+                if inserted.is_none() {
+                    return Err(SimError::JointRejected {
+                        arm: arm.name.clone(),
+                        joint: j + 1,
+                    });
+                }
+            }
+            arms.push(SimArm {
+                bodies,
+                offsets_rad: robot.joints.iter().map(|j| j.offset_rad).collect(),
+            });
+        }
+        let mut world = SimWorld {
+            physics,
+            arms,
+            rapier_self_contacts,
+        };
+        for a in 0..world.arms.len() {
+            if let Some(mb) = world.multibody_mut(a) {
+                mb.set_self_contacts_enabled(rapier_self_contacts);
+            }
+            // Fixes the number of dofs (a fresh fixed-root multibody reports 12).
+            world.forward_kinematics(a);
+            let dof = world.arms[a].offsets_rad.len();
+            let q0 = configurations
+                .get(a)
+                .cloned()
+                .unwrap_or_else(|| vec![0.0; dof]);
+            world.set_configuration(a, &q0);
+        }
+        Ok(world)
+    }
+
+    /// Number of arms.
+    pub fn arm_count(&self) -> usize {
+        self.arms.len()
+    }
+
+    fn multibody_mut(&mut self, arm: usize) -> Option<&mut rapier3d_f64::dynamics::Multibody> {
+        let body = *self.arms.get(arm)?.bodies.get(1)?;
+        let link = *self.physics.multibody_joints.rigid_body_link(body)?;
+        self.physics
+            .multibody_joints
+            .get_multibody_mut(link.multibody)
+    }
+
+    fn multibody(&self, arm: usize) -> Option<&rapier3d_f64::dynamics::Multibody> {
+        let body = *self.arms.get(arm)?.bodies.get(1)?;
+        let link = *self.physics.multibody_joints.rigid_body_link(body)?;
+        self.physics.multibody_joints.get_multibody(link.multibody)
+    }
+
+    /// Generalized-coordinate index of joint `j` (0-based) of `arm`, and its multibody link id.
+    fn assembly(&self, arm: usize, j: usize) -> Option<(usize, usize)> {
+        let body = *self.arms.get(arm)?.bodies.get(j + 1)?;
+        let link = *self.physics.multibody_joints.rigid_body_link(body)?;
+        let mb = self
+            .physics
+            .multibody_joints
+            .get_multibody(link.multibody)?;
+        Some((mb.link(link.id)?.assembly_id(), link.id))
+    }
+
+    fn forward_kinematics(&mut self, arm: usize) {
+        let PhysicsWorld {
+            multibody_joints,
+            bodies,
+            ..
+        } = &mut self.physics;
+        let Some(&body) = self.arms.get(arm).and_then(|a| a.bodies.get(1)) else {
+            return;
+        };
+        let Some(link) = multibody_joints.rigid_body_link(body).copied() else {
+            return;
+        };
+        if let Some(mb) = multibody_joints.get_multibody_mut(link.multibody) {
+            mb.forward_kinematics(bodies, true);
+            mb.update_rigid_bodies(bodies, true);
+        }
+    }
+
+    /// Joint values (rad) of `arm` as Rapier holds them.
+    pub fn joint_positions(&self, arm: usize) -> Vec<f64> {
+        let Some(a) = self.arms.get(arm) else {
+            return Vec::new();
+        };
+        (0..a.offsets_rad.len())
+            .map(|j| {
+                let coords = self
+                    .assembly(arm, j)
+                    .and_then(|(_, id)| self.multibody(arm)?.link(id))
+                    .map_or(f64::NAN, |l| l.joint().coords()[3]);
+                coords - a.offsets_rad[j]
+            })
+            .collect()
+    }
+
+    /// Joint velocities (rad/s) of `arm`.
+    pub fn joint_velocities(&self, arm: usize) -> Vec<f64> {
+        let n = self.arms.get(arm).map_or(0, |a| a.offsets_rad.len());
+        (0..n)
+            .map(|j| {
+                self.assembly(arm, j)
+                    .and_then(|(i, _)| Some(self.multibody(arm)?.generalized_velocity()[i]))
+                    .unwrap_or(f64::NAN)
+            })
+            .collect()
+    }
+
+    /// Teleports `arm` to `q` (rad): coordinates, link poses and rigid bodies, velocities zero.
+    pub fn set_configuration(&mut self, arm: usize, q: &[f64]) {
+        let current = self.joint_positions(arm);
+        let Some(offsets) = self.arms.get(arm).map(|a| a.offsets_rad.len()) else {
+            return;
+        };
+        let indices: Vec<Option<usize>> = (0..offsets)
+            .map(|j| self.assembly(arm, j).map(|x| x.0))
+            .collect();
+        if let Some(mb) = self.multibody_mut(arm) {
+            let mut disp = vec![0.0; mb.ndofs()];
+            for (j, idx) in indices.iter().enumerate() {
+                if let (Some(i), Some(target), Some(now)) = (idx, q.get(j), current.get(j))
+                    && *i < disp.len()
+                {
+                    disp[*i] = target - now;
+                }
+            }
+            mb.apply_displacements(&disp);
+            mb.generalized_velocity_mut().fill(0.0);
+        }
+        self.forward_kinematics(arm);
+    }
+
+    /// Sets the generalized velocity (rad/s) of every joint of `arm` (kinematic drive).
+    pub fn set_joint_velocities(&mut self, arm: usize, qdot: &[f64]) {
+        let n = self.arms.get(arm).map_or(0, |a| a.offsets_rad.len());
+        let indices: Vec<Option<usize>> =
+            (0..n).map(|j| self.assembly(arm, j).map(|x| x.0)).collect();
+        if let Some(mb) = self.multibody_mut(arm) {
+            let mut v = mb.generalized_velocity_mut();
+            for (idx, w) in indices.iter().zip(qdot) {
+                if let Some(i) = idx
+                    && *i < v.len()
+                {
+                    v[*i] = *w;
+                }
+            }
+        }
+    }
+
+    /// Sets each servo motor's position target (rad) and velocity feed-forward (rad/s).
+    pub fn set_motor_targets(&mut self, arm: usize, q: &[f64], qdot: &[f64], gains: &ServoGains) {
+        let Some(a) = self.arms.get(arm) else {
+            return;
+        };
+        let offsets = a.offsets_rad.clone();
+        let bodies = a.bodies.clone();
+        for (j, ((target, w), off)) in q.iter().zip(qdot).zip(&offsets).enumerate() {
+            let Some(link) = self
+                .physics
+                .multibody_joints
+                .rigid_body_link(bodies[j + 1])
+                .copied()
+            else {
+                continue;
+            };
+            if let Some(mb) = self
+                .physics
+                .multibody_joints
+                .get_multibody_mut(link.multibody)
+                && let Some(l) = mb.link_mut(link.id)
+            {
+                l.joint.data.set_motor(
+                    JointAxis::AngX,
+                    target + off,
+                    *w,
+                    gains.stiffness,
+                    gains.damping,
+                );
+            }
+        }
+    }
+
+    /// One physics step of `dt_s`.
+    pub fn step(&mut self, dt_s: f64) {
+        self.physics.integration_parameters.dt = dt_s;
+        self.physics.step();
+    }
+
+    /// World poses of the `dof + 1` link bodies of `arm`, as Rapier holds them.
+    pub fn link_poses(&self, arm: usize, out: &mut Vec<Isometry3<f64>>) {
+        out.clear();
+        if let Some(a) = self.arms.get(arm) {
+            out.extend(a.bodies.iter().map(|h| {
+                self.physics
+                    .bodies
+                    .get(*h)
+                    .map_or(Isometry3::identity(), |b| isometry_from_pose(b.position()))
+            }));
+        }
+    }
+
+    /// Every collider pair the narrow phase reports as touching (a manifold point with
+    /// `dist <= 0`), sorted. Rapier computes these at the start of a step, so after `step()` they
+    /// describe the poses before that step.
+    pub fn touching_contacts(&self) -> Vec<RapierContact> {
+        let mut out = Vec::new();
+        let colliders = &self.physics.colliders;
+        for pair in self.physics.narrow_phase.contact_pairs() {
+            let PairContacts::Rigid(rigid) = &pair.contacts else {
+                continue;
+            };
+            let (Some(c1), Some(c2)) =
+                (colliders.get(pair.collider1), colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            let (Some(o1), Some(o2)) = (
+                ColliderOwner::decode(c1.user_data),
+                ColliderOwner::decode(c2.user_data),
+            ) else {
+                continue;
+            };
+            let mut deepest: Option<(f64, Vector)> = None;
+            for m in &rigid.manifolds {
+                for p in &m.points {
+                    if p.dist <= 0.0 && deepest.is_none_or(|(d, _)| p.dist < d) {
+                        deepest = Some((p.dist, p.local_p1));
+                    }
+                }
+            }
+            let Some((dist, local_p1)) = deepest else {
+                continue;
+            };
+            let p1 = c1.position().transform_point(local_p1);
+            let (a, b) = if o1 <= o2 { (o1, o2) } else { (o2, o1) };
+            out.push(RapierContact {
+                a,
+                b,
+                depth_m: -dist,
+                point_in_world: Point3::new(p1.x, p1.y, p1.z),
+            });
+        }
+        out.sort_by_key(|x| (x.a, x.b));
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn paper() -> Scene {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        Scene::load(&path).expect("paper scene loads")
+    }
+
+    /// Guards the joint-frame mapping (X axis, frame1/frame2, offsets): at random
+    /// configurations Rapier's link bodies must sit exactly where our FK puts them.
+    #[test]
+    fn rapier_link_poses_equal_our_forward_kinematics() {
+        let scene = paper();
+        let starts: Vec<Vec<f64>> = scene.arms.iter().map(|a| a.start_rad.clone()).collect();
+        let mut world =
+            SimWorld::new(&scene, &starts, Drive::Kinematic, 1.0 / 240.0).expect("world");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut poses = Vec::new();
+        let mut worst: f64 = 0.0;
+        for _ in 0..200 {
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let q: Vec<f64> = arm
+                    .robot
+                    .joints
+                    .iter()
+                    .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+                    .collect();
+                world.set_configuration(a, &q);
+                let back = world.joint_positions(a);
+                for (x, y) in q.iter().zip(&back) {
+                    assert!(
+                        (x - y).abs() < 1e-12,
+                        "joint coordinate {x} read back as {y}"
+                    );
+                }
+                let kin = arm
+                    .robot
+                    .forward_kinematics(&arm.world_from_base, &q)
+                    .expect("fk");
+                world.link_poses(a, &mut poses);
+                assert_eq!(poses.len(), kin.world_from_link.len());
+                for (r, o) in poses.iter().zip(&kin.world_from_link) {
+                    let dt = (r.translation.vector - o.translation.vector).norm();
+                    let dr = r.rotation.angle_to(&o.rotation);
+                    worst = worst.max(dt).max(dr);
+                }
+            }
+        }
+        assert!(worst < 1e-9, "largest pose difference {worst:e}");
+    }
+
+    #[test]
+    fn owners_round_trip_through_user_data() {
+        for o in [
+            ColliderOwner::Arm { arm: 0, shape: 0 },
+            ColliderOwner::Arm { arm: 3, shape: 17 },
+            ColliderOwner::Obstacle { index: 5 },
+        ] {
+            assert_eq!(ColliderOwner::decode(o.encode()), Some(o));
+        }
+        assert_eq!(ColliderOwner::decode(0), None);
+    }
+}

@@ -1,0 +1,443 @@
+//! Simulation co-verification (`workcell verify`): the planned paper plan passes; the paper's
+//! uncoordinated step-1 paths fail with an arm–arm contact at the right time between the right
+//! links; a hand-made pass too close to an obstacle fails on clearance; plans for another scene or
+//! with a joint outside its limits are rejected (exit 1); the report is deterministic; and the
+//! contact data Rapier hands back describe the poses before the step (the one-step lag the
+//! replay accounts for).
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use workcell::coordination::{Algorithm, ArmPath, Options, Outcome, coordinate};
+use workcell::cspace::{BuildOptions, CSpace};
+use workcell::geometry::{Ssv, distance_ssv_ssv};
+use workcell::record::plan::{PlanConflict, PlanFile, plan_file};
+use workcell::scene::{PosedArm, Scene};
+use workcell::sim::{self, Drive, FirstFailure, PairClass, ReplayOptions, SimWorld};
+
+use crate::cli::{base_scene, repo, scratch_file, workcell};
+
+struct Paper {
+    scene: Scene,
+    initial: Vec<ArmPath>,
+    planned: PlanFile,
+    step1: PlanFile,
+    conflicts: Vec<PlanConflict>,
+}
+
+/// The paper scene planned once (LPA*) for every test here.
+fn paper() -> &'static Paper {
+    static PAPER: OnceLock<Paper> = OnceLock::new();
+    PAPER.get_or_init(|| {
+        let scene = Scene::load(&repo("scenes/paper_workcell.toml")).expect("paper scene loads");
+        let cspaces: Vec<CSpace> = (0..scene.arms.len())
+            .map(|i| {
+                CSpace::build(
+                    &scene,
+                    i,
+                    &BuildOptions {
+                        threads: 2,
+                        progress: false,
+                    },
+                )
+                .expect("C-space builds")
+            })
+            .collect();
+        let report = coordinate(&scene, &cspaces, Algorithm::LpaStar, &Options::default());
+        let Outcome::Planned {
+            initial,
+            paths,
+            initial_conflicts,
+            rounds,
+        } = report.outcome
+        else {
+            panic!("the paper scene plans");
+        };
+        let planned = plan_file(
+            &scene,
+            "lpastar",
+            &paths,
+            &report.stats,
+            rounds,
+            &initial_conflicts,
+        );
+        let step1 = plan_file(
+            &scene,
+            "lpastar",
+            &initial,
+            &report.stats,
+            0,
+            &initial_conflicts,
+        );
+        let conflicts = planned.statistics.initial_conflicts.clone();
+        Paper {
+            scene,
+            initial,
+            planned,
+            step1,
+            conflicts,
+        }
+    })
+}
+
+fn write_plan(test: &str, plan: &PlanFile) -> PathBuf {
+    let text = serde_json::to_string_pretty(plan).expect("plan serialises");
+    scratch_file(test, "plan.json", &text)
+}
+
+fn at(p: &ArmPath, t: usize) -> &[f64] {
+    &p.configurations[t.min(p.configurations.len() - 1)]
+}
+
+/// Exact arm–arm distance of the step-1 paths at (fractional) tick `s`, and all shape pairs.
+fn arm_arm(scene: &Scene, paths: &[ArmPath], s: f64) -> Vec<(String, String, f64)> {
+    let k = s.floor() as usize;
+    let f = s - k as f64;
+    let posed: Vec<PosedArm> = scene
+        .arms
+        .iter()
+        .zip(paths)
+        .map(|(arm, p)| {
+            let q = workcell::robot::motion::lerp(at(p, k), at(p, k + 1), f);
+            PosedArm::new(arm, &q).expect("poses")
+        })
+        .collect();
+    let name = |a: usize, i: usize| {
+        format!(
+            "{}/{}",
+            scene.arms[a].name, scene.arms[a].robot.shapes[i].name
+        )
+    };
+    let mut out = Vec::new();
+    for (i, x) in posed[0].ssvs.iter().enumerate() {
+        for (j, y) in posed[1].ssvs.iter().enumerate() {
+            out.push((name(0, i), name(1, j), distance_ssv_ssv(x, y).distance));
+        }
+    }
+    out
+}
+
+#[test]
+fn planned_paper_plan_passes_with_exact_kinematic_replay() {
+    let p = paper();
+    let report = sim::replay(&p.scene, &p.planned, &ReplayOptions::default()).expect("replays");
+    assert!(report.passed(), "{:?}", report.summary.first_failure);
+    assert!(report.summary.contacts.is_empty());
+    assert!(
+        report.summary.max_pose_residual_m < 1e-9,
+        "{}",
+        report.summary.max_pose_residual_m
+    );
+    assert!(report.summary.max_clearance_residual_m < 1e-9);
+    let min = report
+        .summary
+        .min_clearance
+        .as_ref()
+        .expect("has clearances");
+    assert!(min.clearance.distance_m >= p.scene.safety_margin_m);
+
+    let plan = write_plan("sim_planned_passes", &p.planned);
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.code, 0,
+        "stdout:\n{}\nstderr:\n{}",
+        run.stdout, run.stderr
+    );
+    assert!(run.stdout.contains("verdict: PASS"), "{}", run.stdout);
+    assert!(run.stdout.contains("R1:") && run.stdout.contains("R2:"));
+}
+
+/// The paper's premise, now in physics: the independent step-1 paths collide. Rapier's first
+/// arm–arm contact must come between the last tick where the exact SSV distance is positive
+/// and the first where it is not, between shapes that really overlap there.
+#[test]
+fn step1_paths_fail_with_an_arm_arm_contact_at_the_right_time_and_links() {
+    let p = paper();
+    let first_overlap = (0..p.step1.ticks)
+        .find(|&t| {
+            arm_arm(&p.scene, &p.initial, t as f64)
+                .iter()
+                .any(|x| x.2 <= 0.0)
+        })
+        .expect("the step-1 paths overlap at some tick");
+    // The planner's first conflict (below the margin) comes no later.
+    let first_conflict = p.conflicts.first().expect("step-1 conflicts").tick;
+    assert!(first_conflict <= first_overlap);
+
+    let options = ReplayOptions {
+        min_clearance_m: Some(0.0),
+        ..ReplayOptions::default()
+    };
+    let report = sim::replay(&p.scene, &p.step1, &options).expect("replays");
+    assert!(!report.passed());
+    let contact = report
+        .summary
+        .contacts
+        .first()
+        .expect("Rapier reports a contact");
+    assert_eq!(contact.class, PairClass::ArmArm, "{contact:?}");
+    assert!(
+        contact.tick > first_overlap as f64 - 1.0 && contact.tick <= first_overlap as f64 + 1.0,
+        "first contact at tick {} but the SSVs first overlap at tick {first_overlap}",
+        contact.tick
+    );
+    let pairs = arm_arm(&p.scene, &p.initial, contact.tick);
+    let (a, b) = if contact.a.starts_with("R1/") {
+        (&contact.a, &contact.b)
+    } else {
+        (&contact.b, &contact.a)
+    };
+    let d = pairs
+        .iter()
+        .find(|x| &x.0 == a && &x.1 == b)
+        .expect("named shapes exist")
+        .2;
+    assert!(d <= 1e-3, "{a} and {b} are {d} m apart at the contact");
+
+    // At the process boundary: exit 4, the contact named with time and links.
+    let plan = write_plan("sim_step1_fails", &p.step1);
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--min-clearance-mm",
+        "0",
+    ]);
+    assert_eq!(
+        run.code, 4,
+        "stdout:\n{}\nstderr:\n{}",
+        run.stdout, run.stderr
+    );
+    let verdict = run.stdout.lines().last().unwrap_or_default();
+    assert!(
+        verdict.contains("FAIL") && verdict.contains("contact"),
+        "{verdict}"
+    );
+    assert!(
+        verdict.contains(&contact.link_a) && verdict.contains(&contact.link_b),
+        "{verdict}"
+    );
+
+    // With the scene's margin the first violation is the clearance, at the planner's first
+    // conflicting tick (times tick duration on the plan's clock).
+    let report = sim::replay(&p.scene, &p.step1, &ReplayOptions::default()).expect("replays");
+    let Some(FirstFailure::Clearance { at, .. }) = &report.summary.first_failure else {
+        panic!(
+            "expected a clearance failure, got {:?}",
+            report.summary.first_failure
+        );
+    };
+    assert_eq!(at.clearance.class, PairClass::ArmArm);
+    assert!(
+        at.tick > first_conflict as f64 - 1.0 && at.tick <= first_conflict as f64,
+        "first violation at tick {} vs the planner's first conflict at tick {first_conflict}",
+        at.tick
+    );
+}
+
+/// A one-arm scene whose ball sits `gap_m` beyond the tool ball at the goal.
+fn obstacle_scene(test: &str, gap_m: f64) -> (PathBuf, Scene) {
+    let text = base_scene();
+    let path = scratch_file(test, "probe.toml", &text);
+    let probe = Scene::load(&path).expect("base scene loads");
+    let arm = &probe.arms[0];
+    let posed = PosedArm::new(arm, &arm.goal_rad).expect("poses");
+    let flange = posed.kin.world_from_flange.translation.vector;
+    let (k, tool) = arm
+        .robot
+        .shapes
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s.name.contains("tool"))
+        .expect("a tool shape");
+    let Ssv::Point(ball) = posed.ssvs[k] else {
+        panic!("the tool shape {} is a ball", tool.name);
+    };
+    let out = (ball.center.coords - flange).normalize();
+    let radius = 0.1;
+    let c = ball.center.coords + out * (ball.radius + radius + gap_m);
+    let text = text.replace(
+        "center_mm = [-1500.0, 0.0, 500.0]",
+        &format!("center_mm = [{}, {}, {}]", c.x * 1e3, c.y * 1e3, c.z * 1e3),
+    );
+    let path = scratch_file(test, "scene.toml", &text);
+    let scene = Scene::load(&path).expect("obstacle scene loads");
+    (path, scene)
+}
+
+fn two_tick_plan(scene: &Scene) -> PlanFile {
+    let paths: Vec<ArmPath> = scene
+        .arms
+        .iter()
+        .map(|a| ArmPath {
+            nodes: vec![0, 1],
+            configurations: vec![a.start_rad.clone(), a.goal_rad.clone()],
+        })
+        .collect();
+    let stats = vec![Default::default(); scene.arms.len()];
+    plan_file(scene, "hand", &paths, &stats, 0, &[])
+}
+
+#[test]
+fn passing_an_obstacle_closer_than_the_margin_fails_on_clearance() {
+    let (path, scene) = obstacle_scene("sim_obstacle_close", 0.010);
+    let plan = two_tick_plan(&scene);
+    let report = sim::replay(&scene, &plan, &ReplayOptions::default()).expect("replays");
+    assert!(
+        report.summary.contacts.is_empty(),
+        "10 mm away is no contact"
+    );
+    let Some(FirstFailure::Clearance { at, required_m }) = &report.summary.first_failure else {
+        panic!(
+            "expected a clearance failure, got {:?}",
+            report.summary.first_failure
+        );
+    };
+    assert_eq!(at.clearance.class, PairClass::ArmObstacle);
+    assert_eq!(at.clearance.b, "ball");
+    assert!(*required_m == scene.safety_margin_m);
+    let min = &report.summary.arms[0]
+        .min_obstacle
+        .as_ref()
+        .expect("obstacle clearance")
+        .clearance;
+    assert!((min.distance_m - 0.010).abs() < 1e-6, "{}", min.distance_m);
+
+    let plan_path = write_plan("sim_obstacle_close", &plan);
+    let run = workcell(&[
+        "verify",
+        path.to_str().unwrap(),
+        "--plan",
+        plan_path.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 4, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stdout.contains("ball"), "{}", run.stdout);
+    // The override accepts it.
+    let run = workcell(&[
+        "verify",
+        path.to_str().unwrap(),
+        "--plan",
+        plan_path.to_str().unwrap(),
+        "--min-clearance-mm",
+        "5",
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
+#[test]
+fn a_plan_for_another_scene_is_rejected_naming_the_hash() {
+    let p = paper();
+    let plan = write_plan("sim_hash_mismatch", &p.planned);
+    let other = scratch_file("sim_hash_mismatch", "other.toml", &base_scene());
+    let run = workcell(&[
+        "verify",
+        other.to_str().unwrap(),
+        "--plan",
+        plan.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stderr.contains("scene.sha256"), "{}", run.stderr);
+}
+
+#[test]
+fn a_joint_outside_its_limits_is_rejected_naming_the_field() {
+    let p = paper();
+    let mut plan = p.planned.clone();
+    plan.arms[1].joints_rad[3][0] = 4.0;
+    let path = write_plan("sim_joint_limits", &plan);
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("arms[1].joints_rad[3][0]"),
+        "{}",
+        run.stderr
+    );
+
+    let mut plan = p.planned.clone();
+    plan.arms[0].name = "R9".into();
+    let path = write_plan("sim_arm_name", &plan);
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("arms[0].name"), "{}", run.stderr);
+}
+
+#[test]
+fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
+    let p = paper();
+    let plan = write_plan("sim_determinism", &p.step1);
+    let dir = plan.parent().expect("scratch dir").to_path_buf();
+    let mut outputs = Vec::new();
+    for i in 0..2 {
+        let report = dir.join(format!("report{i}.json"));
+        let run = workcell(&[
+            "verify",
+            "scenes/paper_workcell.toml",
+            "--plan",
+            plan.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, 4);
+        outputs.push((run.stdout, std::fs::read(&report).expect("report written")));
+    }
+    assert_eq!(outputs[0], outputs[1]);
+    let json: serde_json::Value = serde_json::from_slice(&outputs[0].1).expect("report is json");
+    assert_eq!(json["passed"], false);
+    assert_eq!(json["first_failure"]["kind"], "clearance");
+}
+
+/// Guards the stepping order in `replay`: after `step()`, Rapier's contacts describe the poses
+/// *before* the step. An arm jumped into an obstacle in one step reports the contact only on
+/// the following step.
+#[test]
+fn rapier_contacts_lag_one_step_behind_the_bodies() {
+    let (_, scene) = obstacle_scene("sim_lag", -0.02);
+    let arm = &scene.arms[0];
+    let dt = 1.0 / 240.0;
+    let mut world = SimWorld::new(
+        &scene,
+        std::slice::from_ref(&arm.start_rad),
+        Drive::Kinematic,
+        dt,
+    )
+    .expect("world");
+    world.step(dt);
+    assert!(world.touching_contacts().is_empty(), "start is clear");
+    let v: Vec<f64> = arm
+        .goal_rad
+        .iter()
+        .zip(&arm.start_rad)
+        .map(|(g, s)| (g - s) / dt)
+        .collect();
+    world.set_joint_velocities(0, &v);
+    world.step(dt);
+    let q = world.joint_positions(0);
+    for (x, y) in q.iter().zip(&arm.goal_rad) {
+        assert!((x - y).abs() < 1e-12, "kinematic joints land on the target");
+    }
+    assert!(
+        world.touching_contacts().is_empty(),
+        "contacts still describe the start"
+    );
+    world.set_joint_velocities(0, &vec![0.0; arm.robot.dof()]);
+    world.step(dt);
+    let contacts = world.touching_contacts();
+    assert_eq!(contacts.len(), 1, "{contacts:?}");
+    assert!((contacts[0].depth_m - 0.02).abs() < 1e-3, "{contacts:?}");
+}
