@@ -50,26 +50,29 @@ pub enum Drive {
     Servo(ServoGains),
 }
 
-/// Position-motor gains of servo mode (Rapier acceleration-based motor model, so the gains do
-/// not depend on link inertia): torque-like command `stiffness·(q* − q) + damping·(q̇* − q̇)`,
-/// clamped to `max_force` per joint.
+/// Position-motor gains of servo mode (Rapier's acceleration-based motor model, so the gains do
+/// not depend on link inertia): each joint is pulled towards the next sampled planned angle
+/// with the planned velocity as feed-forward, with stiffness `stiffness` (1/s²) and damping
+/// `damping` (1/s), and its generalized force clamped to `max_force` (N·m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoGains {
     pub stiffness: f64,
     pub damping: f64,
-    /// Per-joint motor limit; `None` uses the joint's `effort_nm` scaled by `effort_scale`.
+    /// Per-joint torque limit (N·m); `None` uses the joint's `effort_nm` times `effort_scale`
+    /// (no limit when the robot file gives no effort).
     pub max_force: Option<f64>,
     pub effort_scale: f64,
 }
 
 impl Default for ServoGains {
     fn default() -> Self {
-        // Measured (FACTS.md): k 1e6, c 2e3 tracked about 1.7 mrad / 1.4 mm at 240 Hz.
+        // FACTS.md measured k 1e6, c 2e3 as the best tracking at 240 Hz; with the robot file's
+        // efforts as torque limits (scale 1) the paper plan tracks within about 5 mrad / 5 mm.
         ServoGains {
             stiffness: 1e6,
             damping: 2e3,
             max_force: None,
-            effort_scale: 1e3,
+            effort_scale: 1.0,
         }
     }
 }

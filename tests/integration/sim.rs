@@ -441,3 +441,46 @@ fn rapier_contacts_lag_one_step_behind_the_bodies() {
     assert_eq!(contacts.len(), 1, "{contacts:?}");
     assert!((contacts[0].depth_m - 0.02).abs() < 1e-3, "{contacts:?}");
 }
+
+/// Servo mode: dynamic arms under gravity with position motors limited to the robot file's
+/// efforts. The paper plan is still clear on the reached poses and tracks within the stated
+/// tolerance (10 mrad, 10 mm); the step-1 paths still collide.
+#[test]
+fn servo_replay_tracks_the_paper_plan_and_still_catches_step1() {
+    let p = paper();
+    let options = ReplayOptions {
+        mode: sim::Mode::Servo,
+        ..ReplayOptions::default()
+    };
+    let report = sim::replay(&p.scene, &p.planned, &options).expect("replays");
+    assert!(report.passed(), "{:?}", report.summary.first_failure);
+    for arm in &report.summary.arms {
+        assert!(arm.max_joint_error_rad > 0.0, "servo is not exact");
+        assert!(arm.max_joint_error_rad <= options.tracking_tolerance.0);
+        assert!(arm.max_tool_error_m <= options.tracking_tolerance.1);
+    }
+    let report = sim::replay(&p.scene, &p.step1, &options).expect("replays");
+    assert!(
+        report
+            .summary
+            .contacts
+            .iter()
+            .any(|c| c.class == PairClass::ArmArm)
+    );
+
+    let plan = write_plan("sim_servo", &p.planned);
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--mode",
+        "servo",
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains("tracking: max joint error"),
+        "{}",
+        run.stdout
+    );
+}
