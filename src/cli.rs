@@ -67,6 +67,13 @@ pub struct ReplayArgs {
     /// Also write the full result as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
+    /// Also write a JUnit XML file (one test case per check: contacts, clearance, model).
+    #[arg(long, value_name = "FILE.xml")]
+    pub junit: Option<PathBuf>,
+    /// Also write an MCAP trace for Foxglove (scene entities, link frames, clearances,
+    /// contacts; JSON-encoded foxglove schemas).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

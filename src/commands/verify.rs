@@ -45,9 +45,22 @@ pub fn verify(
 ) -> anyhow::Result<Outcome> {
     let plan = read_plan(plan_path)?;
     let started = std::time::Instant::now();
-    let report = sim::replay(scene, &plan, &options(args))
-        .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
+    let mut trace = match &args.mcap {
+        Some(_) => Some(sim::McapTrace::new(scene)?),
+        None => None,
+    };
+    let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {
+        if let Some(t) = trace.as_mut() {
+            t.sample(&view);
+        }
+    })
+    .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     let elapsed = started.elapsed();
+    if let (Some(path), Some(trace)) = (&args.mcap, trace) {
+        let bytes = trace.finish(&report, &plan.scene.sha256)?;
+        write_atomically(path, &bytes)
+            .with_context(|| format!("cannot write the mcap trace {}", path.display()))?;
+    }
     let text = render_verify(scene, plan_path, &report);
     if quiet {
         if let Some(last) = text.lines().last() {
@@ -60,6 +73,10 @@ pub fn verify(
             elapsed.as_secs_f64() * 1e3,
             report.duration_s / elapsed.as_secs_f64().max(1e-9)
         );
+    }
+    if let Some(path) = &args.junit {
+        write_atomically(path, render_junit(scene, &report).as_bytes())
+            .with_context(|| format!("cannot write the JUnit file {}", path.display()))?;
     }
     if let Some(path) = &args.report {
         let mut json = serde_json::to_string_pretty(&report_json(scene, &plan, &report))?;
@@ -317,4 +334,76 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
         "passed": report.passed(),
         "first_failure": first,
     })
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A JUnit XML document with one test case per check. Pure and deterministic (no times).
+pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
+    let s = &report.summary;
+    let model_name = match report.mode {
+        sim::Mode::Kinematic => "model_residual",
+        sim::Mode::Servo => "servo_tracking",
+    };
+    let cases: [(&str, Option<String>); 3] = [
+        (
+            "rapier_contacts",
+            s.contacts.first().map(|c| contact_text(report, c)),
+        ),
+        (
+            "ssv_clearance",
+            s.first_violation.as_ref().map(|t| {
+                failure_text(
+                    report,
+                    &FirstFailure::Clearance {
+                        at: t.clone(),
+                        required_m: report.required_clearance_m,
+                    },
+                )
+            }),
+        ),
+        (
+            model_name,
+            s.first_model_failure
+                .as_ref()
+                .map(|f| failure_text(report, f)),
+        ),
+    ];
+    let failures = cases.iter().filter(|c| c.1.is_some()).count();
+    let suite = xml_escape(&format!(
+        "workcell verify {} ({})",
+        scene.name,
+        report.mode.as_str()
+    ));
+    let mut out = String::new();
+    let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        out,
+        r#"<testsuites name="{suite}" tests="3" failures="{failures}">"#
+    );
+    let _ = writeln!(
+        out,
+        r#"  <testsuite name="{suite}" tests="3" failures="{failures}">"#
+    );
+    for (name, failure) in &cases {
+        match failure {
+            None => {
+                let _ = writeln!(out, r#"    <testcase classname="{suite}" name="{name}"/>"#);
+            }
+            Some(message) => {
+                let m = xml_escape(message);
+                let _ = writeln!(out, r#"    <testcase classname="{suite}" name="{name}">"#);
+                let _ = writeln!(out, r#"      <failure message="{m}">{m}</failure>"#);
+                let _ = writeln!(out, "    </testcase>");
+            }
+        }
+    }
+    let _ = writeln!(out, "  </testsuite>");
+    let _ = writeln!(out, "</testsuites>");
+    out
 }

@@ -1,10 +1,11 @@
 //! Simulation co-verification: replays a plan in Rapier (f64) with the same joint frames and SSV
 //! shapes as our models, and proves it contact-free. `world` builds the Rapier scene,
-//! `trajectory` turns plan ticks into a timed joint-space path, `replay` steps the world and
-//! `monitor` judges every physics step. Planning and plan files live elsewhere.
+//! `trajectory` times the plan's ticks, `replay` steps the world, `monitor` judges every
+//! physics sample and `trace` records a replay as MCAP. Planning and plan files live elsewhere.
 
 mod monitor;
 mod replay;
+mod trace;
 mod trajectory;
 mod world;
 
@@ -12,7 +13,10 @@ pub use monitor::{
     ArmSummary, Clearance, ContactEvent, FirstFailure, Monitor, PairClass, StepClearances, Summary,
     TimedClearance,
 };
-pub use replay::{Mode, ReplayOptions, VerifyReport, replay, validate_plan};
+pub use replay::{
+    Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with, validate_plan,
+};
+pub use trace::McapTrace;
 pub use trajectory::{Sample, Trajectory};
 pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
 
@@ -59,6 +63,9 @@ pub enum SimError {
         value: String,
         expected: &'static str,
     },
+    /// Writing the MCAP trace failed.
+    #[error("cannot write the mcap trace")]
+    Mcap(#[source] mcap::McapError),
     /// Rapier refused a multibody joint (it would close a loop).
     #[error("rapier refused joint {joint} of arm `{arm}`")]
     JointRejected { arm: String, joint: usize },

@@ -156,6 +156,10 @@ pub struct Summary {
     /// Largest link-origin distance between Rapier's poses and our FK of the plan (m).
     pub max_pose_residual_m: f64,
     pub min_clearance: Option<TimedClearance>,
+    /// The earliest SSV clearance below the required one.
+    pub first_violation: Option<TimedClearance>,
+    /// The earliest model mismatch or tracking failure.
+    pub first_model_failure: Option<FirstFailure>,
     pub first_failure: Option<FirstFailure>,
 }
 
@@ -230,6 +234,8 @@ impl<'a> Monitor<'a> {
                 max_clearance_residual_m: 0.0,
                 max_pose_residual_m: 0.0,
                 min_clearance: None,
+                first_violation: None,
+                first_model_failure: None,
                 first_failure: None,
             },
             posed: vec![Vec::new(); n],
@@ -364,11 +370,13 @@ impl<'a> Monitor<'a> {
         if let Some(tol) = self.mismatch_tolerance_m {
             let worst = residual.max(pose_residual);
             if worst > tol {
-                self.fail(FirstFailure::ModelMismatch {
+                let f = FirstFailure::ModelMismatch {
                     time_s,
                     tick,
                     residual_m: worst,
-                });
+                };
+                self.summary.first_model_failure.get_or_insert(f.clone());
+                self.fail(f);
             }
         }
 
@@ -404,6 +412,9 @@ impl<'a> Monitor<'a> {
                 self.summary.min_clearance = Some(timed());
             }
             if c.distance_m < self.required_m {
+                if self.summary.first_violation.is_none() {
+                    self.summary.first_violation = Some(timed());
+                }
                 self.fail(FirstFailure::Clearance {
                     at: timed(),
                     required_m: self.required_m,
@@ -477,14 +488,15 @@ impl<'a> Monitor<'a> {
         s.max_joint_error_rad = s.max_joint_error_rad.max(joint_error_rad);
         s.max_tool_error_m = s.max_tool_error_m.max(tool_error_m);
         if joint_error_rad > tolerance.0 || tool_error_m > tolerance.1 {
-            let name = s.name.clone();
-            self.fail(FirstFailure::Tracking {
+            let f = FirstFailure::Tracking {
                 time_s,
                 tick,
-                arm: name,
+                arm: s.name.clone(),
                 joint_error_rad,
                 tool_error_m,
-            });
+            };
+            self.summary.first_model_failure.get_or_insert(f.clone());
+            self.fail(f);
         }
     }
 

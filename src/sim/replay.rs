@@ -14,9 +14,9 @@ use crate::record::plan::{PLAN_FORMAT, PlanFile, sha256_hex};
 use crate::robot::motion::MotionBound;
 use crate::scene::Scene;
 
-use super::monitor::{Monitor, Summary};
+use super::monitor::{Monitor, StepClearances, Summary};
 use super::trajectory::{Sample, Trajectory};
-use super::world::{Drive, ServoGains, SimWorld};
+use super::world::{Drive, RapierContact, ServoGains, SimWorld};
 use super::{DEFAULT_DT_S, MODEL_MISMATCH_TOLERANCE_M, SimError};
 
 /// How the joints follow the plan.
@@ -79,6 +79,8 @@ pub struct VerifyReport {
     /// Physics steps that were split because the motion bound exceeded the clearance.
     pub subdivided_steps: usize,
     pub required_clearance_m: f64,
+    /// Servo pass criterion used (rad, m).
+    pub tracking_tolerance: (f64, f64),
     pub rapier_self_contacts: bool,
     pub summary: Summary,
 }
@@ -199,11 +201,31 @@ fn planned_links(scene: &Scene, sample: &Sample, out: &mut [Vec<Isometry3<f64>>]
     }
 }
 
+/// One judged physics sample, handed to the observer of [`replay_with`].
+pub struct SampleView<'a> {
+    pub time_s: f64,
+    pub tick: f64,
+    /// `[arm][link]` world poses as Rapier holds them.
+    pub rapier_links: &'a [Vec<Isometry3<f64>>],
+    pub clearances: &'a StepClearances,
+    pub contacts: &'a [RapierContact],
+}
+
 /// Replays `plan` (validated here) in Rapier and judges every physics sample.
 pub fn replay(
     scene: &Scene,
     plan: &PlanFile,
     options: &ReplayOptions,
+) -> Result<VerifyReport, SimError> {
+    replay_with(scene, plan, options, &mut |_| {})
+}
+
+/// As [`replay`], calling `observer` with every judged sample, in time order (for traces).
+pub fn replay_with(
+    scene: &Scene,
+    plan: &PlanFile,
+    options: &ReplayOptions,
+    observer: &mut dyn FnMut(SampleView<'_>),
 ) -> Result<VerifyReport, SimError> {
     validate_plan(scene, plan)?;
     if !(options.dt_s.is_finite() && options.dt_s > 0.0 && options.dt_s <= 0.1) {
@@ -333,6 +355,13 @@ pub fn replay(
             &here,
             &contacts,
         );
+        observer(SampleView {
+            time_s: current.time_s,
+            tick: current.tick,
+            rapier_links: &rapier,
+            clearances: &here,
+            contacts: &contacts,
+        });
         match next {
             Some(next) => current = next,
             None => break,
@@ -348,6 +377,7 @@ pub fn replay(
         physics_steps,
         subdivided_steps,
         required_clearance_m: required_m,
+        tracking_tolerance: options.tracking_tolerance,
         rapier_self_contacts: world.rapier_self_contacts,
         summary: monitor.finish(),
     })

@@ -484,3 +484,69 @@ fn servo_replay_tracks_the_paper_plan_and_still_catches_step1() {
         run.stdout
     );
 }
+
+/// `--mcap`, `--junit` and `--report` at the process boundary; the trace read back with the
+/// `mcap` crate: one scene update naming every link shape, one frame-transform message per
+/// judged sample covering every link, clearance series, contacts for the step-1 plan.
+#[test]
+fn mcap_trace_junit_and_report_read_back() {
+    let p = paper();
+    let plan = write_plan("sim_mcap", &p.step1);
+    let dir = plan.parent().expect("scratch dir").to_path_buf();
+    let (mcap, junit, report) = (dir.join("t.mcap"), dir.join("t.xml"), dir.join("t.json"));
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--mcap",
+        mcap.to_str().unwrap(),
+        "--junit",
+        junit.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 4, "{}\n{}", run.stdout, run.stderr);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
+    let samples = json["samples"].as_u64().expect("samples") as usize;
+
+    let bytes = std::fs::read(&mcap).expect("mcap written");
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut first_tf: Option<serde_json::Value> = None;
+    let mut scene_update: Option<serde_json::Value> = None;
+    for message in mcap::MessageStream::new(&bytes).expect("mcap parses") {
+        let message = message.expect("message reads");
+        let topic = message.channel.topic.clone();
+        let value: serde_json::Value = serde_json::from_slice(&message.data).expect("json message");
+        if topic == "/tf" && first_tf.is_none() {
+            first_tf = Some(value.clone());
+        }
+        if topic == "/scene" {
+            scene_update = Some(value);
+        }
+        *counts.entry(topic).or_default() += 1;
+    }
+    assert_eq!(counts.get("/scene"), Some(&1));
+    assert_eq!(counts.get("/tf"), Some(&samples));
+    assert_eq!(counts.get("/clearance"), Some(&samples));
+    assert!(
+        counts.get("/contacts").copied().unwrap_or(0) > 0,
+        "step 1 touches"
+    );
+    let links: usize = p.scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
+    let tf = first_tf.expect("a transform");
+    assert_eq!(tf["transforms"].as_array().map(Vec::len), Some(links));
+    let shapes: usize = p.scene.arms.iter().map(|a| a.robot.shapes.len()).sum();
+    let entities = scene_update.expect("scene")["entities"]
+        .as_array()
+        .map(Vec::len);
+    assert_eq!(entities, Some(shapes + p.scene.obstacles.len()));
+
+    let xml = std::fs::read_to_string(&junit).expect("junit written");
+    assert!(xml.contains(r#"tests="3" failures="2""#), "{xml}");
+    assert!(
+        xml.contains(r#"name="rapier_contacts">"#) && xml.contains("<failure"),
+        "{xml}"
+    );
+}
