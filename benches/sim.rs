@@ -1,0 +1,134 @@
+//! Simulation co-verification on the paper scene at 240 Hz: the whole kinematic and servo replay
+//! of the LPA* plan (real-time factor = replayed seconds / wall seconds), one Rapier step of the
+//! two-arm world, and the monitor's cost per physics sample (SSV clearances on Rapier's poses,
+//! the planned configuration's clearances and residuals).
+//!
+//! Run: `cargo bench --bench sim`. Goals: kinematic >= 200x real time, servo >= 50x.
+//!
+//! | date       | machine         | kinematic replay | servo replay  | Rapier step | monitor/sample |
+//! |------------|-----------------|------------------|---------------|-------------|----------------|
+//! | 2026-12-13 | 2 cores, rustc 1.95 | see the PR notes |           |             |                |
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Isometry3;
+use workcell::coordination::{Algorithm, Options, Outcome, coordinate};
+use workcell::cspace::{BuildOptions, CSpace};
+use workcell::record::plan::{PlanFile, plan_file};
+use workcell::scene::Scene;
+use workcell::sim::{self, Drive, Mode, Monitor, ReplayOptions, SimWorld, Trajectory};
+
+fn scene() -> Scene {
+    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml"))
+        .expect("paper scene")
+}
+
+fn plan(scene: &Scene) -> PlanFile {
+    let options = BuildOptions {
+        threads: 2,
+        progress: false,
+    };
+    let spaces: Vec<CSpace> = (0..scene.arms.len())
+        .map(|i| CSpace::build(scene, i, &options).expect("C-space"))
+        .collect();
+    let report = coordinate(scene, &spaces, Algorithm::LpaStar, &Options::default());
+    let Outcome::Planned {
+        paths,
+        initial_conflicts,
+        rounds,
+        ..
+    } = report.outcome
+    else {
+        panic!("the paper scene plans");
+    };
+    plan_file(
+        scene,
+        "lpastar",
+        &paths,
+        &report.stats,
+        rounds,
+        &initial_conflicts,
+    )
+}
+
+fn real_time_factor(scene: &Scene, plan: &PlanFile, mode: Mode) -> (f64, usize, f64) {
+    let options = ReplayOptions {
+        mode,
+        ..ReplayOptions::default()
+    };
+    let runs = 5;
+    let started = Instant::now();
+    let mut last = None;
+    for _ in 0..runs {
+        last = Some(sim::replay(scene, plan, &options).expect("replays"));
+    }
+    let wall = started.elapsed().as_secs_f64() / runs as f64;
+    let report = last.expect("ran");
+    (report.duration_s / wall, report.physics_steps, wall)
+}
+
+fn bench_sim(c: &mut Criterion) {
+    let scene = scene();
+    let plan = plan(&scene);
+    for mode in [Mode::Kinematic, Mode::Servo] {
+        let (rtf, steps, wall) = real_time_factor(&scene, &plan, mode);
+        eprintln!(
+            "{} replay: {steps} physics steps in {:.1} ms = {:.1} us/step, {rtf:.0}x real time",
+            mode.as_str(),
+            wall * 1e3,
+            wall / steps as f64 * 1e6
+        );
+    }
+
+    let mut group = c.benchmark_group("sim");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for mode in [Mode::Kinematic, Mode::Servo] {
+        let options = ReplayOptions {
+            mode,
+            ..ReplayOptions::default()
+        };
+        group.bench_function(format!("replay_{}", mode.as_str()), |b| {
+            b.iter(|| sim::replay(&scene, black_box(&plan), &options).expect("replays"))
+        });
+    }
+
+    let trajectory = Trajectory::new(&scene, &plan);
+    let mid = trajectory.sample(0.5 * trajectory.duration_s());
+    let mut world =
+        SimWorld::new(&scene, &mid.q, Drive::Kinematic, sim::DEFAULT_DT_S).expect("world");
+    group.bench_function("rapier_step_kinematic", |b| {
+        b.iter(|| world.step(sim::DEFAULT_DT_S))
+    });
+
+    let links: Vec<Vec<Isometry3<f64>>> = scene
+        .arms
+        .iter()
+        .zip(&mid.q)
+        .map(|(arm, q)| {
+            arm.robot
+                .forward_kinematics(&arm.world_from_base, q)
+                .expect("fk")
+                .world_from_link
+        })
+        .collect();
+    let mut monitor = Monitor::new(
+        &scene,
+        scene.safety_margin_m,
+        Some(sim::MODEL_MISMATCH_TOLERANCE_M),
+    );
+    group.bench_function("monitor_per_sample", |b| {
+        b.iter(|| {
+            let here = monitor.measure(black_box(&links));
+            monitor.observe(mid.time_s, mid.tick, &links, &links, &here, &[]);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_sim);
+criterion_main!(benches);
