@@ -9,6 +9,8 @@
 //! - `reference`: the independent Table 1 kinematics, Jacobian, determinant, SSV shapes, scene
 //!   reading and distances that `independent` and `plan_independent` use (no crate code).
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
+//! - `sim`: `verify` in Rapier: the paper plan passes, step-1 paths fail with an arm–arm contact,
+//!   obstacle clearance, plan/scene mismatches, determinism, the narrow-phase lag.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
@@ -18,3 +20,4 @@ mod planner;
 mod reference;
 mod robot;
 mod shipped;
+mod sim;
