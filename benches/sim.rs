@@ -5,9 +5,11 @@
 //!
 //! Run: `cargo bench --bench sim`. Goals: kinematic >= 200x real time, servo >= 50x.
 //!
-//! | date       | machine         | kinematic replay | servo replay  | Rapier step | monitor/sample |
-//! |------------|-----------------|------------------|---------------|-------------|----------------|
-//! | 2026-12-13 | 2 cores, rustc 1.95 | see the PR notes |           |             |                |
+//! | date       | machine             | kinematic replay    | servo replay        | Rapier step | monitor/sample |
+//! |------------|---------------------|---------------------|---------------------|-------------|----------------|
+//! | 2026-12-13 | 2 cores, rustc 1.95 | 22-24 µs/step, 160-180x | 58-72 µs/step, 54-67x | 14-17 µs | 5.7 µs |
+//!
+//! (1087 physics steps for the 4.23 s LPA* plan; kinematic misses its 200x goal by about 10 %.)
 
 use std::hint::black_box;
 use std::path::Path;

@@ -6,7 +6,10 @@
 use nalgebra::{Isometry3, Point3};
 
 use crate::geometry::Ssv;
-use crate::scene::{Scene, nearest_pair};
+use std::sync::Arc;
+
+use crate::geometry::{SsvDistance, distance_ssv_ssv};
+use crate::scene::Scene;
 
 use super::world::{ColliderOwner, RapierContact};
 
@@ -44,15 +47,65 @@ pub struct Clearance {
     pub arm_a: usize,
     pub arm_b: Option<usize>,
     /// `arm/shape` (the planner's naming) or the obstacle name.
-    pub a: String,
-    pub b: String,
+    pub a: Arc<str>,
+    pub b: Arc<str>,
     /// The link names of `a` and `b` (the obstacle name for an obstacle).
-    pub link_a: String,
-    pub link_b: String,
+    pub link_a: Arc<str>,
+    pub link_b: Arc<str>,
     /// Signed surface distance (m); negative = overlap.
     pub distance_m: f64,
     pub witness_a: Point3<f64>,
     pub witness_b: Point3<f64>,
+}
+
+/// A sphere enclosing an SSV: centre and radius (m).
+#[derive(Debug, Clone, Copy)]
+struct Bound {
+    center: Point3<f64>,
+    reach: f64,
+}
+
+fn bound(ssv: &Ssv) -> Bound {
+    match ssv {
+        Ssv::Point(p) => Bound {
+            center: p.center,
+            reach: p.radius,
+        },
+        Ssv::Line(l) => Bound {
+            center: nalgebra::center(&l.a, &l.b),
+            reach: 0.5 * (l.b - l.a).norm() + l.radius,
+        },
+        Ssv::Rect(r) => Bound {
+            center: r.center,
+            reach: r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
+        },
+    }
+}
+
+/// As `scene::nearest_pair` (same result, same tie-break: the first strictly nearest in `pairs`
+/// order), skipping pairs whose enclosing spheres are already farther apart than the best.
+fn nearest_culled(
+    a: (&[Ssv], &[Bound]),
+    b: (&[Ssv], &[Bound]),
+    pairs: impl IntoIterator<Item = (usize, usize)>,
+) -> Option<(usize, usize, SsvDistance)> {
+    let mut best: Option<(usize, usize, SsvDistance)> = None;
+    for (i, j) in pairs {
+        if let Some((_, _, d)) = &best {
+            let (x, y) = (&a.1[i], &b.1[j]);
+            if (x.center - y.center).norm() - x.reach - y.reach >= d.distance {
+                continue;
+            }
+        }
+        let d = distance_ssv_ssv(&a.0[i], &b.0[j]);
+        if best
+            .as_ref()
+            .is_none_or(|(_, _, bd)| d.distance < bd.distance)
+        {
+            best = Some((i, j, d));
+        }
+    }
+    best
 }
 
 /// A clearance together with when it happened.
@@ -174,6 +227,12 @@ pub struct Monitor<'a> {
     summary: Summary,
     posed: Vec<Vec<Ssv>>,
     planned: Vec<Vec<Ssv>>,
+    posed_bounds: Vec<Vec<Bound>>,
+    planned_bounds: Vec<Vec<Bound>>,
+    obstacle_bounds: Vec<Bound>,
+    /// `[arm][shape]`: (`arm/shape`, `arm/link`).
+    shape_names: Vec<Vec<(Arc<str>, Arc<str>)>>,
+    obstacle_names: Vec<Arc<str>>,
 }
 
 fn all_pairs(n: usize, m: usize) -> impl Iterator<Item = (usize, usize)> {
@@ -240,6 +299,30 @@ impl<'a> Monitor<'a> {
             },
             posed: vec![Vec::new(); n],
             planned: vec![Vec::new(); n],
+            posed_bounds: vec![Vec::new(); n],
+            planned_bounds: vec![Vec::new(); n],
+            obstacle_bounds: scene.obstacles.iter().map(|o| bound(&o.ssv)).collect(),
+            shape_names: scene
+                .arms
+                .iter()
+                .map(|a| {
+                    a.robot
+                        .shapes
+                        .iter()
+                        .map(|s| {
+                            (
+                                Arc::from(format!("{}/{}", a.name, s.name)),
+                                Arc::from(format!("{}/{}", a.name, a.robot.links[s.link])),
+                            )
+                        })
+                        .collect()
+                })
+                .collect(),
+            obstacle_names: scene
+                .obstacles
+                .iter()
+                .map(|o| Arc::from(o.name.as_str()))
+                .collect(),
         }
     }
 
@@ -260,29 +343,37 @@ impl<'a> Monitor<'a> {
         }
     }
 
-    fn shape_names(&self, arm: usize, shape: usize) -> (String, String) {
-        self.owner_names(ColliderOwner::Arm { arm, shape })
+    fn shape_names(&self, arm: usize, shape: usize) -> (Arc<str>, Arc<str>) {
+        self.shape_names[arm][shape].clone()
     }
 
-    /// The clearance of every channel for world-frame shapes `ssvs[arm]`.
-    pub fn clearances(&self, ssvs: &[Vec<Ssv>]) -> StepClearances {
+    /// The clearance of every channel for world-frame shapes `ssvs[arm]` with their enclosing
+    /// spheres `bounds[arm]`.
+    fn clearances(&self, ssvs: &[Vec<Ssv>], bounds: &[Vec<Bound>]) -> StepClearances {
         let mut out = Vec::with_capacity(self.channels.len());
         for ch in &self.channels {
             let c = match *ch {
-                Channel::Arms(a, b) => {
-                    nearest_pair(&ssvs[a], &ssvs[b], all_pairs(ssvs[a].len(), ssvs[b].len())).map(
-                        |(i, j, d)| {
-                            let (na, la) = self.shape_names(a, i);
-                            let (nb, lb) = self.shape_names(b, j);
-                            (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
-                        },
-                    )
-                }
+                Channel::Arms(a, b) => nearest_culled(
+                    (&ssvs[a], &bounds[a]),
+                    (&ssvs[b], &bounds[b]),
+                    all_pairs(ssvs[a].len(), ssvs[b].len()),
+                )
+                .map(|(i, j, d)| {
+                    let (na, la) = self.shape_names(a, i);
+                    let (nb, lb) = self.shape_names(b, j);
+                    (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
+                }),
                 Channel::Obstacle(a, o) => {
                     let one = std::slice::from_ref(&self.scene.obstacles[o].ssv);
-                    nearest_pair(&ssvs[a], one, all_pairs(ssvs[a].len(), 1)).map(|(i, _, d)| {
+                    let one_bound = std::slice::from_ref(&self.obstacle_bounds[o]);
+                    nearest_culled(
+                        (&ssvs[a], &bounds[a]),
+                        (one, one_bound),
+                        all_pairs(ssvs[a].len(), 1),
+                    )
+                    .map(|(i, _, d)| {
                         let (na, la) = self.shape_names(a, i);
-                        let name = self.scene.obstacles[o].name.clone();
+                        let name = self.obstacle_names[o].clone();
                         (
                             PairClass::ArmObstacle,
                             (a, None),
@@ -294,15 +385,16 @@ impl<'a> Monitor<'a> {
                         )
                     })
                 }
-                Channel::Own(a) => {
-                    nearest_pair(&ssvs[a], &ssvs[a], self.self_pairs[a].iter().copied()).map(
-                        |(i, j, d)| {
-                            let (na, la) = self.shape_names(a, i);
-                            let (nb, lb) = self.shape_names(a, j);
-                            (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
-                        },
-                    )
-                }
+                Channel::Own(a) => nearest_culled(
+                    (&ssvs[a], &bounds[a]),
+                    (&ssvs[a], &bounds[a]),
+                    self.self_pairs[a].iter().copied(),
+                )
+                .map(|(i, j, d)| {
+                    let (na, la) = self.shape_names(a, i);
+                    let (nb, lb) = self.shape_names(a, j);
+                    (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
+                }),
             };
             if let Some((class, (arm_a, arm_b), a, b, link_a, link_b, d)) = c {
                 out.push(Clearance {
@@ -350,8 +442,10 @@ impl<'a> Monitor<'a> {
         let scene = self.scene;
         for (a, arm) in scene.arms.iter().enumerate() {
             pose_shapes(arm, &planned_links[a], &mut self.planned[a]);
+            self.planned_bounds[a].clear();
+            self.planned_bounds[a].extend(self.planned[a].iter().map(bound));
         }
-        let plan = self.clearances(&self.planned);
+        let plan = self.clearances(&self.planned, &self.planned_bounds);
 
         // (c) residuals.
         let mut residual: f64 = 0.0;
@@ -469,8 +563,10 @@ impl<'a> Monitor<'a> {
     pub fn measure(&mut self, rapier_links: &[Vec<Isometry3<f64>>]) -> StepClearances {
         for (a, arm) in self.scene.arms.iter().enumerate() {
             pose_shapes(arm, &rapier_links[a], &mut self.posed[a]);
+            self.posed_bounds[a].clear();
+            self.posed_bounds[a].extend(self.posed[a].iter().map(bound));
         }
-        self.clearances(&self.posed)
+        self.clearances(&self.posed, &self.posed_bounds)
     }
 
     /// Servo mode: records the tracking error of `arm` at one sample and fails beyond the

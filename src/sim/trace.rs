@@ -240,8 +240,8 @@ impl<'a> McapTrace<'a> {
             .map(|c| {
                 json!({
                     "class": c.class.as_str(),
-                    "a": c.a,
-                    "b": c.b,
+                    "a": &*c.a,
+                    "b": &*c.b,
                     "distance_m": r(c.distance_m),
                 })
             })

@@ -215,6 +215,19 @@ impl SimWorld {
         };
         physics.integration_parameters.dt = dt_s;
         physics.integration_parameters.contact_recycling = false;
+        if drive == Drive::Kinematic {
+            // Nothing is solved: the joints are kinematic and every contact is monitor-only, so
+            // one solver iteration does. The monitor reads only manifold points with
+            // `dist <= 0`; a 2 mm prediction distance (default 2 cm) keeps fewer near pairs in
+            // the narrow phase without losing any touching one. Together 50 -> 15 µs per step.
+            physics.integration_parameters.num_solver_iterations = 1;
+            physics
+                .integration_parameters
+                .num_internal_stabilization_iterations = 0;
+            physics
+                .integration_parameters
+                .normalized_prediction_distance = 0.002;
+        }
 
         let total_links: usize = scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
         let rapier_self_contacts = total_links <= 31;

@@ -300,7 +300,7 @@ fn passing_an_obstacle_closer_than_the_margin_fails_on_clearance() {
         );
     };
     assert_eq!(at.clearance.class, PairClass::ArmObstacle);
-    assert_eq!(at.clearance.b, "ball");
+    assert_eq!(&*at.clearance.b, "ball");
     assert!(*required_m == scene.safety_margin_m);
     let min = &report.summary.arms[0]
         .min_obstacle
@@ -548,5 +548,23 @@ fn mcap_trace_junit_and_report_read_back() {
     assert!(
         xml.contains(r#"name="rapier_contacts">"#) && xml.contains("<failure"),
         "{xml}"
+    );
+}
+
+/// `workcell run`: plans the paper scene with LPA*, writes the plan where asked and verifies it.
+#[test]
+fn run_plans_and_verifies_the_paper_scene() {
+    let out = scratch_file("sim_run", "placeholder", "").with_file_name("plan.json");
+    let run = workcell(&["run", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(out.exists(), "the plan is written");
+    assert!(
+        run.stdout
+            .lines()
+            .last()
+            .unwrap_or_default()
+            .starts_with("verdict: PASS"),
+        "{}",
+        run.stdout
     );
 }
