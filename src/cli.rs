@@ -54,7 +54,7 @@ impl From<ModeArg> for crate::sim::Mode {
     }
 }
 
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct ReplayArgs {
     #[arg(long, value_enum, default_value = "kinematic")]
     pub mode: ModeArg,
@@ -74,6 +74,10 @@ pub struct ReplayArgs {
     /// contacts; JSON-encoded foxglove schemas).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
+    /// Also write the clearance histories (per pair class and arm, required clearance drawn)
+    /// as an SVG image.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -97,6 +101,10 @@ pub struct RunArgs {
     /// Where to write the plan. Default: plan.json.
     #[arg(long, default_value = "plan.json")]
     pub out: PathBuf,
+    /// Do not write the MCAP trace (by default `run` writes it next to the plan, as
+    /// `<plan>.mcap`, unless `--mcap` names another file).
+    #[arg(long)]
+    pub no_mcap: bool,
     #[command(flatten)]
     pub replay: ReplayArgs,
     #[command(flatten)]

@@ -1,4 +1,5 @@
-//! `workcell run [SCENE]`: `plan` with LPA* (writes the plan) and then `verify` on it.
+//! `workcell run [SCENE]`: `plan` with LPA* (writes the plan) and then `verify` on it, with the
+//! MCAP trace on by default.
 
 use crate::cli::{AlgorithmArg, PlanArgs, RunArgs};
 
@@ -21,5 +22,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
         return Ok(planned);
     }
     let scene = load_usable_scene(args.scene.as_deref())?;
-    super::verify::verify(&scene, &args.out, &args.replay, args.planning.quiet)
+    let mut replay = args.replay.clone();
+    if replay.mcap.is_none() && !args.no_mcap {
+        replay.mcap = Some(args.out.with_extension("mcap"));
+    }
+    super::verify::verify(&scene, &args.out, &replay, args.planning.quiet)
 }

@@ -49,9 +49,30 @@ pub fn verify(
         Some(_) => Some(sim::McapTrace::new(scene)?),
         None => None,
     };
+    // Clearance histories for `--plot`: per pair class and arm, the smallest distance of each
+    // sample. A BTreeMap keeps the series in a fixed order.
+    let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
+    let want_plot = args.plot.is_some();
     let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {
         if let Some(t) = trace.as_mut() {
             t.sample(&view);
+        }
+        if want_plot {
+            let mut mins: std::collections::BTreeMap<String, f64> = Default::default();
+            for c in &view.clearances.channels {
+                let key = match c.class {
+                    sim::PairClass::ArmArm => "arm-arm".to_string(),
+                    sim::PairClass::ArmObstacle => {
+                        format!("{} to obstacles", scene.arms[c.arm_a].name)
+                    }
+                    sim::PairClass::ArmSelf => format!("{} self", scene.arms[c.arm_a].name),
+                };
+                let e = mins.entry(key).or_insert(f64::INFINITY);
+                *e = e.min(c.distance_m);
+            }
+            for (k, d) in mins {
+                histories.entry(k).or_default().push((view.time_s, d));
+            }
         }
     })
     .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
@@ -60,6 +81,20 @@ pub fn verify(
         let bytes = trace.finish(&report, &plan.scene.sha256)?;
         write_atomically(path, &bytes)
             .with_context(|| format!("cannot write the mcap trace {}", path.display()))?;
+    }
+    if let Some(path) = &args.plot {
+        let series: Vec<crate::record::plot::Series> = histories
+            .into_iter()
+            .map(|(name, points)| crate::record::plot::Series { name, points })
+            .collect();
+        let title = format!(
+            "clearance histories: scene `{}`, plan {}",
+            scene.name,
+            plan_path.display()
+        );
+        let svg = crate::record::plot::clearance_svg(&title, &series, report.required_clearance_m);
+        write_atomically(path, svg.as_bytes())
+            .with_context(|| format!("cannot write the plot {}", path.display()))?;
     }
     let text = render_verify(scene, plan_path, &report);
     if quiet {

@@ -3,6 +3,7 @@
 
 pub mod json;
 pub mod plan;
+pub mod plot;
 mod write;
 
 pub use write::write_atomically;

@@ -385,6 +385,8 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
     let mut outputs = Vec::new();
     for i in 0..2 {
         let report = dir.join(format!("report{i}.json"));
+        let mcap = dir.join(format!("trace{i}.mcap"));
+        let plot = dir.join(format!("plot{i}.svg"));
         let run = workcell(&[
             "verify",
             "scenes/paper_workcell.toml",
@@ -392,11 +394,28 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
             plan.to_str().unwrap(),
             "--report",
             report.to_str().unwrap(),
+            "--mcap",
+            mcap.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
         ]);
         assert_eq!(run.code, 4);
-        outputs.push((run.stdout, std::fs::read(&report).expect("report written")));
+        outputs.push((
+            run.stdout,
+            std::fs::read(&report).expect("report written"),
+            std::fs::read(&mcap).expect("mcap written"),
+            std::fs::read(&plot).expect("plot written"),
+        ));
     }
-    assert_eq!(outputs[0], outputs[1]);
+    assert!(
+        outputs[0] == outputs[1],
+        "summary, report, MCAP or plot differ between runs"
+    );
+    let svg = String::from_utf8_lossy(&outputs[0].3);
+    assert!(svg.starts_with("<svg"), "the plot is an SVG image");
+    // arm-arm, each arm to obstacles, each arm's self pairs.
+    assert_eq!(svg.matches("<title>").count(), 5, "{svg:.400}");
+    assert!(svg.contains("required 20.0 mm"));
     let json: serde_json::Value = serde_json::from_slice(&outputs[0].1).expect("report is json");
     assert_eq!(json["passed"], false);
     assert_eq!(json["first_failure"]["kind"], "clearance");
@@ -558,6 +577,10 @@ fn run_plans_and_verifies_the_paper_scene() {
     let run = workcell(&["run", "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert!(out.exists(), "the plan is written");
+    assert!(
+        out.with_extension("mcap").exists(),
+        "run writes the MCAP trace next to the plan by default"
+    );
     assert!(
         run.stdout
             .lines()
