@@ -53,7 +53,36 @@ pub fn verify(
     // sample. A BTreeMap keeps the series in a fixed order.
     let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
     let want_plot = args.plot.is_some();
+    // A progress bar on stderr for replays that run longer than a second (not with --quiet or
+    // when stderr is not a terminal).
+    let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let total_s = if show_progress {
+        sim::Trajectory::new(scene, &plan).duration_s()
+    } else {
+        0.0
+    };
+    let mut last_drawn = std::time::Duration::ZERO;
+    let mut drawn = false;
     let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {
+        let wall = started.elapsed();
+        if show_progress
+            && wall > std::time::Duration::from_secs(1)
+            && wall - last_drawn > std::time::Duration::from_millis(100)
+        {
+            const WIDTH: usize = 30;
+            let fraction = (view.time_s / total_s.max(1e-9)).clamp(0.0, 1.0);
+            let filled = (fraction * WIDTH as f64) as usize;
+            eprint!(
+                "\rreplay [{}{}] {:>3.0}%  {:.2}/{:.2} s",
+                "#".repeat(filled),
+                " ".repeat(WIDTH - filled),
+                fraction * 100.0,
+                view.time_s,
+                total_s
+            );
+            last_drawn = wall;
+            drawn = true;
+        }
         if let Some(t) = trace.as_mut() {
             t.sample(&view);
         }
@@ -76,6 +105,9 @@ pub fn verify(
         }
     })
     .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
+    if drawn {
+        eprintln!();
+    }
     let elapsed = started.elapsed();
     if let (Some(path), Some(trace)) = (&args.mcap, trace) {
         let bytes = trace.finish(&report, &plan.scene.sha256)?;
