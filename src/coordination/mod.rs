@@ -474,39 +474,17 @@ impl ArmModel<'_> {
     }
 }
 
-/// A ball enclosing a volume, for cheap rejection before an exact distance.
-struct Ball {
-    center: nalgebra::Point3<f64>,
-    radius: f64,
-}
-
-impl Ball {
-    fn of(ssv: &Ssv) -> Ball {
-        match ssv {
-            Ssv::Point(p) => Ball {
-                center: p.center,
-                radius: p.radius,
-            },
-            Ssv::Line(l) => Ball {
-                center: nalgebra::center(&l.a, &l.b),
-                radius: 0.5 * (l.b - l.a).norm() + l.radius,
-            },
-            Ssv::Rect(r) => Ball {
-                center: r.center,
-                radius: (r.half_extents[0].powi(2) + r.half_extents[1].powi(2)).sqrt() + r.radius,
-            },
-        }
-    }
-}
+type Ball = crate::geometry::BoundingBall;
 
 /// Whether any pair of `a` × `b` is closer than `threshold`. The ball test only skips pairs
 /// whose enclosing balls are farther apart than the threshold, whose exact distance is then
 /// larger too, so the answer equals the exhaustive one.
 fn any_closer_than(a: &[Ssv], b_balls: &[Ball], b: &[Ssv], threshold: f64) -> bool {
     a.iter().any(|x| {
-        let bx = Ball::of(x);
+        let bx = x.bounding_ball();
         b.iter().zip(b_balls).any(|(y, by)| {
-            let reach = bx.radius + by.radius + threshold;
+            // The slack keeps rounding in the ball radii from skipping a pair at the threshold.
+            let reach = bx.radius + by.radius + threshold + 1e-9;
             (bx.center - by.center).norm_squared() < reach * reach
                 && crate::geometry::distance_ssv_ssv(x, y).distance < threshold
         })
@@ -747,7 +725,7 @@ pub fn coordinate(
                     let k = c.tick.min(last);
                     let seeds = [paths[a].nodes[k], paths[a].nodes[k.saturating_sub(1)]];
                     let other = &posed[b].ssvs[c.tick.min(posed[b].ssvs.len() - 1)];
-                    let other_balls: Vec<Ball> = other.iter().map(Ball::of).collect();
+                    let other_balls: Vec<Ball> = other.iter().map(Ssv::bounding_ball).collect();
                     let region = flood(&searches[a], &seeds, FLOOD_CAP, |m| {
                         cs.configuration_into(m, &mut q);
                         models[a].pose(&q, &mut kin, &mut ssvs);

@@ -54,9 +54,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Point3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
-use crate::geometry::{Ssv, distance_ssv_ssv};
+use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
 use crate::robot::motion::MotionBound;
 use crate::robot::{Kinematics, Robot};
 use crate::scene::{Arm, Scene};
@@ -300,28 +300,10 @@ struct Block {
     counts: [usize; 4],
 }
 
-/// A ball enclosing a volume: centre and radius (m).
-#[derive(Debug, Clone, Copy)]
-struct Ball {
-    center: Point3<f64>,
-    radius: f64,
-}
+type Ball = BoundingBall;
 
 fn bounding_ball(ssv: &Ssv) -> Ball {
-    match ssv {
-        Ssv::Point(p) => Ball {
-            center: p.center,
-            radius: p.radius,
-        },
-        Ssv::Line(l) => Ball {
-            center: nalgebra::center(&l.a, &l.b),
-            radius: 0.5 * (l.b - l.a).norm() + l.radius,
-        },
-        Ssv::Rect(r) => Ball {
-            center: r.center,
-            radius: r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
-        },
-    }
+    ssv.bounding_ball()
 }
 
 /// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).

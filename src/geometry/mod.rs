@@ -8,4 +8,4 @@ pub use distance::{
     SsvDistance, distance_line_line, distance_line_rect, distance_point_line, distance_point_point,
     distance_point_rect, distance_rect_rect, distance_ssv_ssv,
 };
-pub use ssv::{LineSsv, PointSsv, RectSsv, Ssv};
+pub use ssv::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv};

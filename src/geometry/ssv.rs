@@ -30,6 +30,14 @@ pub struct RectSsv {
     pub radius: f64,
 }
 
+/// A ball enclosing a volume (m): any point of the volume is within `radius` of `center`. Used
+/// to skip exact distances that cannot matter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundingBall {
+    pub center: Point3<f64>,
+    pub radius: f64,
+}
+
 /// One sphere-swept volume.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ssv {
@@ -45,6 +53,24 @@ impl Ssv {
             Ssv::Point(p) => p.radius,
             Ssv::Line(l) => l.radius,
             Ssv::Rect(r) => r.radius,
+        }
+    }
+
+    /// The ball around the core's centre that encloses the whole volume.
+    pub fn bounding_ball(&self) -> BoundingBall {
+        match self {
+            Ssv::Point(p) => BoundingBall {
+                center: p.center,
+                radius: p.radius,
+            },
+            Ssv::Line(l) => BoundingBall {
+                center: nalgebra::center(&l.a, &l.b),
+                radius: 0.5 * (l.b - l.a).norm() + l.radius,
+            },
+            Ssv::Rect(r) => BoundingBall {
+                center: r.center,
+                radius: r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
+            },
         }
     }
 

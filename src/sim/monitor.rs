@@ -58,28 +58,10 @@ pub struct Clearance {
     pub witness_b: Point3<f64>,
 }
 
-/// A sphere enclosing an SSV: centre and radius (m).
-#[derive(Debug, Clone, Copy)]
-struct Bound {
-    center: Point3<f64>,
-    reach: f64,
-}
+type Bound = crate::geometry::BoundingBall;
 
 fn bound(ssv: &Ssv) -> Bound {
-    match ssv {
-        Ssv::Point(p) => Bound {
-            center: p.center,
-            reach: p.radius,
-        },
-        Ssv::Line(l) => Bound {
-            center: nalgebra::center(&l.a, &l.b),
-            reach: 0.5 * (l.b - l.a).norm() + l.radius,
-        },
-        Ssv::Rect(r) => Bound {
-            center: r.center,
-            reach: r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
-        },
-    }
+    ssv.bounding_ball()
 }
 
 /// As `scene::nearest_pair` (same result, same tie-break: the first strictly nearest in `pairs`
@@ -93,7 +75,7 @@ fn nearest_culled(
     for (i, j) in pairs {
         if let Some((_, _, d)) = &best {
             let (x, y) = (&a.1[i], &b.1[j]);
-            if (x.center - y.center).norm() - x.reach - y.reach >= d.distance {
+            if (x.center - y.center).norm() - x.radius - y.radius >= d.distance {
                 continue;
             }
         }
