@@ -416,12 +416,7 @@ mod tests {
 
     /// `text` with the `nth` (0-based) occurrence of `from` replaced by `to`.
     fn edit(from: &str, to: &str, nth: usize) -> String {
-        let text = shipped();
-        let (i, _) = text
-            .match_indices(from)
-            .nth(nth)
-            .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
-        format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
+        crate::robot::test_support::replace_nth(&shipped(), from, to, nth)
     }
 
     fn line_of(text: &str, needle: &str, nth: usize) -> usize {

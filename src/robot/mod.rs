@@ -316,4 +316,13 @@ pub(crate) mod test_support {
     pub fn kuka_urdf() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.urdf")
     }
+
+    /// `text` with the `nth` (0-based) occurrence of `from` replaced by `to`.
+    pub fn replace_nth(text: &str, from: &str, to: &str, nth: usize) -> String {
+        let (i, _) = text
+            .match_indices(from)
+            .nth(nth)
+            .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
+        format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
+    }
 }
