@@ -1,6 +1,8 @@
-//! Reading the project's TOML files. Owns turning syntax and type errors into messages with file,
-//! line and column, and mapping a field path found bad during validation (`arm[1].start_deg[2]`)
-//! back to its position in the text. Knows nothing about what the files mean.
+//! Reading the project's input files. Owns the one gate every loader goes through ([`read_input`]:
+//! regular files only, never blocking on a FIFO, at most [`max_input_bytes`], UTF-8 checked),
+//! turning TOML syntax and type errors into messages with file, line and column, and mapping a
+//! field path found bad during validation (`arm[1].start_deg[2]`) back to its position in the
+//! text. Knows nothing about what the files mean.
 
 use std::fmt;
 use std::ops::Range;
@@ -32,6 +34,30 @@ pub enum FileError {
         #[source]
         source: std::io::Error,
     },
+    /// A FIFO, device, directory or socket where a file was expected.
+    #[error("{}: is a {kind}; expected a regular file", path.display())]
+    NotRegular { path: PathBuf, kind: &'static str },
+    #[error(
+        "{}: larger than the input limit of {limit_mib} MiB ({size} bytes or more); set {MAX_INPUT_ENV} to a larger whole number of MiB to allow it",
+        path.display()
+    )]
+    TooLarge {
+        path: PathBuf,
+        /// The size seen: the file's length, or the bytes read before stopping.
+        size: u64,
+        limit_mib: u64,
+    },
+    #[error(
+        "{}: {MAX_INPUT_ENV} = `{value}`: expected a whole number of MiB from 1 to {MAX_INPUT_MIB_CEILING}",
+        path.display()
+    )]
+    BadLimit { path: PathBuf, value: String },
+    #[error("{}:{location}: not UTF-8 text (invalid byte 0x{byte:02x}); expected a UTF-8 text file", path.display())]
+    NotUtf8 {
+        path: PathBuf,
+        location: Location,
+        byte: u8,
+    },
     #[error("{}: {message}", at(path, location))]
     Syntax {
         path: PathBuf,
@@ -59,10 +85,136 @@ impl FileError {
     pub fn path(&self) -> &Path {
         match self {
             FileError::Read { path, .. }
+            | FileError::NotRegular { path, .. }
+            | FileError::TooLarge { path, .. }
+            | FileError::BadLimit { path, .. }
+            | FileError::NotUtf8 { path, .. }
             | FileError::Syntax { path, .. }
             | FileError::Invalid { path, .. } => path,
         }
     }
+}
+
+/// Default cap on the size of any input file (scene, robot, plan): far above any real one, far
+/// below what would exhaust memory.
+pub const DEFAULT_MAX_INPUT_MIB: u64 = 64;
+/// The environment variable that overrides [`DEFAULT_MAX_INPUT_MIB`] (whole MiB).
+pub const MAX_INPUT_ENV: &str = "WORKCELL_MAX_INPUT_MIB";
+/// The largest value [`MAX_INPUT_ENV`] accepts (1 TiB), so the byte count cannot overflow.
+pub const MAX_INPUT_MIB_CEILING: u64 = 1 << 20;
+
+/// The input size cap in bytes: [`MAX_INPUT_ENV`] if set, else [`DEFAULT_MAX_INPUT_MIB`].
+/// `path` only names the file in the error when the variable is malformed.
+pub fn max_input_bytes(path: &Path) -> Result<u64, FileError> {
+    let mib = match std::env::var_os(MAX_INPUT_ENV) {
+        None => DEFAULT_MAX_INPUT_MIB,
+        Some(raw) => {
+            let value = raw.to_string_lossy().into_owned();
+            value
+                .trim()
+                .parse::<u64>()
+                .ok()
+                .filter(|m| (1..=MAX_INPUT_MIB_CEILING).contains(m))
+                .ok_or_else(|| FileError::BadLimit {
+                    path: path.to_path_buf(),
+                    value,
+                })?
+        }
+    };
+    Ok(mib << 20)
+}
+
+/// What a non-regular file is, in words, for messages.
+pub fn file_kind(file_type: &std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt as _;
+    if file_type.is_dir() {
+        "directory"
+    } else if file_type.is_fifo() {
+        "FIFO (named pipe)"
+    } else if file_type.is_char_device() {
+        "character device"
+    } else if file_type.is_block_device() {
+        "block device"
+    } else if file_type.is_socket() {
+        "socket"
+    } else if file_type.is_symlink() {
+        "symbolic link"
+    } else if file_type.is_file() {
+        "regular file"
+    } else {
+        "special file"
+    }
+}
+
+/// Reads one input file's bytes. The path (symlinks followed) must be a regular file: FIFOs,
+/// devices such as `/dev/zero`, directories and sockets are refused from their metadata before
+/// opening; the open is non-blocking (a FIFO swapped in after the check cannot block) and the
+/// open handle is checked again. At most [`max_input_bytes`] + 1 bytes are read, so neither a
+/// huge file nor one that grows while read can exhaust memory.
+pub fn read_input(path: &Path) -> Result<Vec<u8>, FileError> {
+    use std::io::Read as _;
+    use std::os::unix::fs::OpenOptionsExt as _;
+    let read_err = |source| FileError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let limit = max_input_bytes(path)?;
+    let too_large = |size| FileError::TooLarge {
+        path: path.to_path_buf(),
+        size,
+        limit_mib: limit >> 20,
+    };
+    let not_regular = |meta: &std::fs::Metadata| -> Result<(), FileError> {
+        if meta.file_type().is_file() {
+            return Ok(());
+        }
+        Err(FileError::NotRegular {
+            path: path.to_path_buf(),
+            kind: file_kind(&meta.file_type()),
+        })
+    };
+    let meta = std::fs::metadata(path).map_err(read_err)?;
+    not_regular(&meta)?;
+    if meta.len() > limit {
+        return Err(too_large(meta.len()));
+    }
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(read_err)?;
+    // The file may have been replaced between the check and the open: check what was opened.
+    let meta = file.metadata().map_err(read_err)?;
+    not_regular(&meta)?;
+    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read_err)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// [`read_input`] for text files: invalid UTF-8 is named with its line and column.
+pub fn read_input_text(path: &Path) -> Result<String, FileError> {
+    let bytes = read_input(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let bytes = e.as_bytes();
+        let offset = e.utf8_error().valid_up_to();
+        // The prefix is valid UTF-8 by definition, so columns count characters.
+        let before = String::from_utf8_lossy(&bytes[..offset]);
+        let line = before.matches('\n').count() + 1;
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        FileError::NotUtf8 {
+            path: path.to_path_buf(),
+            location: Location {
+                line,
+                column: before[line_start..].chars().count() + 1,
+            },
+            byte: bytes[offset],
+        }
+    })
 }
 
 /// The text of one TOML file, kept so that validation errors can point into it.
@@ -74,10 +226,7 @@ pub struct TomlSource {
 
 impl TomlSource {
     pub fn read(path: &Path) -> Result<Self, FileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_input_text(path)?;
         Ok(Self {
             path: path.to_path_buf(),
             text,
@@ -210,6 +359,55 @@ mod tests {
     use super::*;
 
     const TEXT: &str = "name = \"x\"\n\n[[arm]]\nname = \"a\"\nstart_deg = [1, 2, 3]\n\n[[arm]]\nname = \"b\"\nstart_deg = [4, 5.5, 6]\n";
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("workcell-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        dir.join(name)
+    }
+
+    #[test]
+    fn devices_and_directories_are_refused_without_reading() {
+        let err = read_input(Path::new("/dev/zero")).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                FileError::NotRegular {
+                    kind: "character device",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let err = read_input(Path::new("src")).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("is a directory; expected a regular file"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn invalid_utf8_is_located() {
+        let path = scratch("latin1.toml");
+        std::fs::write(&path, b"a = 1\nname = \"caf\xe9\"\n").expect("write");
+        let err = read_input_text(&path).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                FileError::NotUtf8 {
+                    location: Location {
+                        line: 2,
+                        column: 12
+                    },
+                    byte: 0xe9,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("not UTF-8"), "{err}");
+    }
 
     #[test]
     fn field_paths_map_to_the_value_position() {

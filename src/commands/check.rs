@@ -22,15 +22,17 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
     let (reports, problems) = endpoint_reports(&scene)?;
     if args.json {
         let doc = check_json(&scene, &reports, &problems);
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        let mut text = serde_json::to_string_pretty(&doc)?;
+        text.push('\n');
+        super::print_out(&text)?;
     } else {
-        print!("{}", render_check(&scene, &reports, &problems));
+        super::print_out(&render_check(&scene, &reports, &problems))?;
     }
     if problems.is_empty() {
         Ok(Outcome::Success)
     } else {
         for p in &problems {
-            eprintln!("error: {p}");
+            super::print_err(&format!("error: {p}\n"));
         }
         Ok(Outcome::Unusable)
     }

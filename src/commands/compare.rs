@@ -112,10 +112,15 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
             scene: scene.path.display().to_string(),
             rows,
         };
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        let mut text = serde_json::to_string_pretty(&doc)?;
+        text.push('\n');
+        super::print_out(&text)?;
     } else {
-        println!("Table 2 for scene `{}`:\n", scene.name);
-        print!("{}", render_table(&rows));
+        super::print_out(&format!(
+            "Table 2 for scene `{}`:\n\n{}",
+            scene.name,
+            render_table(&rows)
+        ))?;
     }
     let all_planned = reports
         .iter()

@@ -71,9 +71,11 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
         singularity: singularity.as_ref().map(|s| SingularityJson::new(s, t)),
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        let mut text = serde_json::to_string_pretty(&doc)?;
+        text.push('\n');
+        super::print_out(&text)?;
     } else {
-        print!("{}", render_inspect(&doc));
+        super::print_out(&render_inspect(&doc))?;
     }
     Ok(Outcome::Success)
 }

@@ -29,6 +29,59 @@ impl Outcome {
     }
 }
 
+/// Set once stdout turned out to be a closed pipe: later text is dropped quietly.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Writes `text` to stdout and flushes it. A closed pipe (`| head -c1`) is not an error: the
+/// reader wanted no more, so the text is dropped and the command still ends with its own
+/// outcome (a failed verification stays exit 4). Any other failure (`/dev/full`) is an error.
+pub fn print_out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    use std::sync::atomic::Ordering;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            STDOUT_CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        Err(e) => Err(anyhow::Error::new(e).context("cannot write to stdout")),
+    }
+}
+
+/// Writes `text` to stderr, ignoring failures: logs and progress must never stop a command.
+pub fn print_err(text: &str) {
+    use std::io::Write as _;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes());
+    let _ = err.flush();
+}
+
+/// True when `err` comes from a closed stdout pipe, which `main` treats as a quiet success.
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// The input files a scene was loaded from, for [`crate::record::output::OutputSet::new`]:
+/// no output may overwrite the scene or a robot file it references.
+pub(crate) fn scene_inputs(scene: &crate::scene::Scene) -> Vec<(String, &std::path::Path)> {
+    let mut inputs = vec![("scene".to_string(), scene.path.as_path())];
+    for arm in &scene.arms {
+        inputs.push((
+            format!("robot file of arm `{}`", arm.name),
+            arm.robot_path.as_path(),
+        ));
+    }
+    inputs
+}
+
 /// Runs one parsed command line.
 pub fn run(cli: crate::cli::Cli) -> anyhow::Result<Outcome> {
     match cli.command {

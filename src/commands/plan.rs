@@ -2,36 +2,77 @@
 
 use std::fmt::Write as _;
 
-use anyhow::Context as _;
-
 use crate::cli::PlanArgs;
 use crate::coordination::{self, Algorithm, Options, Outcome as Coordination, Report};
 use crate::cspace::CSpace;
+use crate::record::output::OutputSet;
 use crate::record::plan::plan_file;
-use crate::record::write_atomically;
 use crate::scene::Scene;
 
-use super::{Outcome, build_cspaces, load_usable_scene};
+use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, scene_inputs};
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let scene = load_usable_scene(args.scene.as_deref())?;
-    let cspaces = build_cspaces(&scene, &args.planning)?;
+    // Every output path is checked before the C-spaces are built: a bad one costs nothing.
+    let mut outputs = OutputSet::new(&scene_inputs(&scene));
+    let plan_id = outputs.add("--out", &args.out)?;
+    let mut ply_ids = Vec::new();
     if let Some(dir) = &args.cspace_out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        for (arm, cs) in scene.arms.iter().zip(&cspaces) {
-            let path = dir.join(format!("{}.ply", arm.name));
-            cs.write_ply(&path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
+        outputs.add_dir("--cspace-out", dir)?;
+        for arm in &scene.arms {
+            ply_ids.push(outputs.add("--cspace-out", &dir.join(format!("{}.ply", arm.name)))?);
         }
     }
-    let algorithm = Algorithm::from(args.algorithm);
+    let planned = plan_in_memory(&scene, Algorithm::from(args.algorithm), &args.planning)?;
+    let mut contents: Vec<_> = ply_ids
+        .into_iter()
+        .zip(&planned.cspaces)
+        .map(|(id, cs)| (id, cs.ply_bytes()))
+        .collect();
+    let found = planned.plan.is_some();
+    if let Some(bytes) = planned.plan {
+        contents.push((plan_id, bytes));
+    }
+    // The C-space clouds are written even without a path: they show why there is none.
+    let written = outputs.commit(contents)?;
+    print_out(&planned.summary)?;
+    if found {
+        print_out(&format!("plan written to {}\n", args.out.display()))?;
+    }
+    for path in written.iter().filter(|p| **p != args.out) {
+        print_out(&format!("C-space written to {}\n", path.display()))?;
+    }
+    if found {
+        Ok(Outcome::Success)
+    } else {
+        print_err("no path found: see the summary above; no plan was written\n");
+        Ok(Outcome::NoPath)
+    }
+}
+
+/// A coordination run held in memory: nothing is written yet.
+pub struct Planned {
+    pub cspaces: Vec<CSpace>,
+    /// The readable summary ([`render_plan`]).
+    pub summary: String,
+    /// The plan file's exact bytes when every arm has a path.
+    pub plan: Option<Vec<u8>>,
+}
+
+/// Builds the C-spaces and coordinates the arms; renders the summary and the plan file bytes.
+pub fn plan_in_memory(
+    scene: &Scene,
+    algorithm: Algorithm,
+    planning: &crate::cli::PlanningArgs,
+) -> anyhow::Result<Planned> {
+    let cspaces = build_cspaces(scene, planning)?;
     let options = Options {
-        max_rounds: args.planning.max_rounds,
+        max_rounds: planning.max_rounds,
         ..Options::default()
     };
-    let report = coordination::coordinate(&scene, &cspaces, algorithm, &options);
-    print!("{}", render_plan(&scene, &cspaces, &report));
-    match &report.outcome {
+    let report = coordination::coordinate(scene, &cspaces, algorithm, &options);
+    let summary = render_plan(scene, &cspaces, &report);
+    let plan = match &report.outcome {
         Coordination::Planned {
             paths,
             initial_conflicts,
@@ -39,7 +80,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
             ..
         } => {
             let file = plan_file(
-                &scene,
+                scene,
                 algorithm.as_str(),
                 paths,
                 &report.stats,
@@ -48,16 +89,15 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
             );
             let mut text = serde_json::to_string_pretty(&file)?;
             text.push('\n');
-            write_atomically(&args.out, text.as_bytes())
-                .with_context(|| format!("cannot write the plan to {}", args.out.display()))?;
-            println!("plan written to {}", args.out.display());
-            Ok(Outcome::Success)
+            Some(text.into_bytes())
         }
-        Coordination::NoPath { .. } | Coordination::Unresolved { .. } => {
-            eprintln!("no path found: see the summary above; no plan was written");
-            Ok(Outcome::NoPath)
-        }
-    }
+        Coordination::NoPath { .. } | Coordination::Unresolved { .. } => None,
+    };
+    Ok(Planned {
+        cspaces,
+        summary,
+        plan,
+    })
 }
 
 /// The readable summary of one coordination run. Pure.

@@ -1,30 +1,40 @@
-//! `workcell run [SCENE]`: `plan` with LPA* (writes the plan) and then `verify` on it, with the
-//! MCAP trace on by default.
+//! `workcell run [SCENE]`: `plan` with LPA* and then `verify` on the plan bytes just planned
+//! (held in memory, never re-read), with the MCAP trace on by default. The plan and every
+//! verify output are committed together after the verdict, then listed on stdout.
 
-use crate::cli::{AlgorithmArg, PlanArgs, RunArgs};
+use crate::cli::RunArgs;
+use crate::coordination::Algorithm;
+use crate::record::output::OutputSet;
 
-use super::{Outcome, load_usable_scene};
+use super::verify::{PlanInput, ReplayOutputs};
+use super::{Outcome, load_usable_scene, print_err, print_out, scene_inputs};
 
 pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
-    let plan_args = PlanArgs {
-        scene: args.scene.clone(),
-        algorithm: AlgorithmArg::Lpastar,
-        out: args.out.clone(),
-        cspace_out: None,
-        planning: crate::cli::PlanningArgs {
-            max_rounds: args.planning.max_rounds,
-            threads: args.planning.threads,
-            quiet: args.planning.quiet,
-        },
-    };
-    let planned = super::plan::run(&plan_args)?;
-    if planned != Outcome::Success {
-        return Ok(planned);
+    let mut replay_args = args.replay.clone();
+    let mut mcap_flag = "--mcap";
+    if replay_args.mcap.is_none() && !args.no_mcap {
+        replay_args.mcap = Some(args.out.with_extension("mcap"));
+        mcap_flag = "the default trace (<--out>.mcap; --mcap or --no-mcap to change)";
     }
+    let options = super::verify::options(&replay_args)?;
     let scene = load_usable_scene(args.scene.as_deref())?;
-    let mut replay = args.replay.clone();
-    if replay.mcap.is_none() && !args.no_mcap {
-        replay.mcap = Some(args.out.with_extension("mcap"));
-    }
-    super::verify::verify(&scene, &args.out, &replay, args.planning.quiet)
+    // Every output (plan, trace, report, ...) is validated before planning starts.
+    let mut outputs = OutputSet::new(&scene_inputs(&scene));
+    let plan_id = outputs.add("--out", &args.out)?;
+    let ids = ReplayOutputs::add(&mut outputs, &replay_args, mcap_flag)?;
+    let planned = super::plan::plan_in_memory(&scene, Algorithm::LpaStar, &args.planning)?;
+    print_out(&planned.summary)?;
+    let Some(bytes) = planned.plan else {
+        print_err("no path found: see the summary above; nothing was written\n");
+        return Ok(Outcome::NoPath);
+    };
+    let plan = PlanInput::from_bytes(&args.out, bytes)?;
+    let verified = super::verify::replay(&scene, &plan, &options, &ids, args.planning.quiet)?;
+    super::verify::finish(
+        verified,
+        outputs,
+        vec![(plan_id, plan.bytes)],
+        args.planning.quiet,
+        true,
+    )
 }

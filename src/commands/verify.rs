@@ -1,69 +1,160 @@
 //! `workcell verify SCENE --plan PLAN.json`: replays the plan in Rapier, prints a readable
-//! summary (pure `render_verify`) and, on request, a JSON report. Exit 0 pass, 4 failed.
+//! summary (pure `render_verify`) and, on request, a JSON report, JUnit, MCAP and plot. Every
+//! output is rendered in memory and committed (all or none) before the verdict is printed.
+//! Exit 0 pass, 4 failed.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 
 use crate::cli::{ReplayArgs, VerifyArgs};
-use crate::record::plan::PlanFile;
-use crate::record::write_atomically;
+use crate::human::Num;
+use crate::record::output::{OutputId, OutputSet};
+use crate::record::plan::{PlanFile, sha256_hex};
 use crate::scene::Scene;
 use crate::sim::{self, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport};
 
-use super::Outcome;
+use super::{Outcome, print_err, print_out, scene_inputs};
 
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
+    let options = options(&args.replay)?;
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
-    verify(&scene, &args.plan, &args.replay, args.quiet)
+    let plan = PlanInput::read(&args.plan)?;
+    let mut inputs = scene_inputs(&scene);
+    inputs.push(("--plan".to_string(), plan.path.as_path()));
+    let mut outputs = OutputSet::new(&inputs);
+    let ids = ReplayOutputs::add(&mut outputs, &args.replay, "--mcap")?;
+    let verified = replay(&scene, &plan, &options, &ids, args.quiet)?;
+    finish(verified, outputs, Vec::new(), args.quiet, false)
+}
+
+/// One plan as read: its exact bytes (what `plan.sha256` is computed over) and their parse.
+#[derive(Debug, Clone)]
+pub struct PlanInput {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    /// SHA-256 of `bytes`, lower-case hex.
+    pub sha256: String,
+    pub file: PlanFile,
+}
+
+impl PlanInput {
+    /// Reads a plan file through the input gate (regular file, size cap, UTF-8).
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = crate::files::read_input_text(path).context("cannot read the plan")?;
+        Self::from_bytes(path, text.into_bytes())
+    }
+
+    /// A plan held in memory (`run` verifies the bytes it planned, never a re-read file);
+    /// `path` only names it in messages.
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Self> {
+        let file = serde_json::from_slice(&bytes)
+            .with_context(|| format!("not a workcell plan: {}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            sha256: sha256_hex(&bytes),
+            bytes,
+            file,
+        })
+    }
 }
 
 /// Reads a plan file (no checks against a scene yet).
 pub fn read_plan(path: &Path) -> anyhow::Result<PlanFile> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the plan {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("not a workcell plan: {}", path.display()))
+    Ok(PlanInput::read(path)?.file)
 }
 
-/// The replay options the command line asks for.
-pub fn options(args: &ReplayArgs) -> ReplayOptions {
-    ReplayOptions {
+/// The replay options the command line asks for, checked before any work.
+pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
+    if !(args.dt.is_finite() && args.dt > 0.0 && args.dt <= 0.1) {
+        anyhow::bail!(
+            "--dt {}: expected a physics step in (0, 0.1] s",
+            Num(args.dt)
+        );
+    }
+    if let Some(mm) = args.min_clearance_mm {
+        if !mm.is_finite() {
+            anyhow::bail!(
+                "--min-clearance-mm {}: expected a finite number of mm",
+                Num(mm)
+            );
+        }
+    }
+    Ok(ReplayOptions {
         mode: args.mode.into(),
         dt_s: args.dt,
         min_clearance_m: args.min_clearance_mm.map(|mm| mm * 1e-3),
         ..ReplayOptions::default()
+    })
+}
+
+/// The optional outputs of a replay, validated in an [`OutputSet`] before the replay starts.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplayOutputs {
+    pub mcap: Option<OutputId>,
+    pub plot: Option<OutputId>,
+    pub junit: Option<OutputId>,
+    pub report: Option<OutputId>,
+}
+
+impl ReplayOutputs {
+    /// `mcap_flag` names the trace in messages (`run` writes it by default, without `--mcap`).
+    pub fn add(set: &mut OutputSet, args: &ReplayArgs, mcap_flag: &str) -> anyhow::Result<Self> {
+        let mut add = |flag: &str, path: &Option<PathBuf>| -> anyhow::Result<Option<OutputId>> {
+            Ok(match path {
+                Some(p) => Some(set.add(flag, p)?),
+                None => None,
+            })
+        };
+        Ok(Self {
+            report: add("--report", &args.report)?,
+            junit: add("--junit", &args.junit)?,
+            mcap: add(mcap_flag, &args.mcap)?,
+            plot: add("--plot", &args.plot)?,
+        })
     }
 }
 
-/// Verifies the plan at `plan_path` against `scene`; shared by `verify` and `run`.
-pub fn verify(
+/// A finished replay: the report, the summary text and every requested output's bytes.
+pub struct Verified {
+    pub report: VerifyReport,
+    pub text: String,
+    pub elapsed: std::time::Duration,
+    pub files: Vec<(OutputId, Vec<u8>)>,
+}
+
+/// Replays `plan` against `scene` and renders every requested output in memory; writes nothing.
+/// Shared by `verify` and `run`.
+pub fn replay(
     scene: &Scene,
-    plan_path: &Path,
-    args: &ReplayArgs,
+    plan_input: &PlanInput,
+    options: &ReplayOptions,
+    ids: &ReplayOutputs,
     quiet: bool,
-) -> anyhow::Result<Outcome> {
-    let plan = read_plan(plan_path)?;
+) -> anyhow::Result<Verified> {
+    let plan = &plan_input.file;
+    let plan_path = plan_input.path.as_path();
     let started = std::time::Instant::now();
-    let mut trace = match &args.mcap {
+    let mut trace = match &ids.mcap {
         Some(_) => Some(sim::McapTrace::new(scene)?),
         None => None,
     };
     // Clearance histories for `--plot`: per pair class and arm, the smallest distance of each
     // sample. A BTreeMap keeps the series in a fixed order.
     let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
-    let want_plot = args.plot.is_some();
+    let want_plot = ids.plot.is_some();
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let total_s = if show_progress {
-        sim::Trajectory::new(scene, &plan).duration_s()
+        sim::Trajectory::new(scene, plan).duration_s()
     } else {
         0.0
     };
     let mut last_drawn = std::time::Duration::ZERO;
     let mut drawn = false;
-    let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {
+    let report = sim::replay_with(scene, plan, options, &mut |view| {
         let wall = started.elapsed();
         if show_progress
             && wall > std::time::Duration::from_secs(1)
@@ -72,14 +163,14 @@ pub fn verify(
             const WIDTH: usize = 30;
             let fraction = (view.time_s / total_s.max(1e-9)).clamp(0.0, 1.0);
             let filled = (fraction * WIDTH as f64) as usize;
-            eprint!(
+            print_err(&format!(
                 "\rreplay [{}{}] {:>3.0}%  {:.2}/{:.2} s",
                 "#".repeat(filled),
                 " ".repeat(WIDTH - filled),
                 fraction * 100.0,
                 view.time_s,
                 total_s
-            );
+            ));
             last_drawn = wall;
             drawn = true;
         }
@@ -106,15 +197,17 @@ pub fn verify(
     })
     .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     if drawn {
-        eprintln!();
+        print_err("\n");
     }
     let elapsed = started.elapsed();
-    if let (Some(path), Some(trace)) = (&args.mcap, trace) {
-        let bytes = trace.finish(&report, &plan.scene.sha256)?;
-        write_atomically(path, &bytes)
-            .with_context(|| format!("cannot write the mcap trace {}", path.display()))?;
+    let mut files = Vec::new();
+    if let (Some(id), Some(trace)) = (ids.mcap, trace) {
+        files.push((
+            id,
+            trace.finish(&report, &plan.scene.sha256, &plan_input.sha256)?,
+        ));
     }
-    if let Some(path) = &args.plot {
+    if let Some(id) = ids.plot {
         let series: Vec<crate::record::plot::Series> = histories
             .into_iter()
             .map(|(name, points)| crate::record::plot::Series { name, points })
@@ -125,31 +218,60 @@ pub fn verify(
             plan_path.display()
         );
         let svg = crate::record::plot::clearance_svg(&title, &series, report.required_clearance_m);
-        write_atomically(path, svg.as_bytes())
-            .with_context(|| format!("cannot write the plot {}", path.display()))?;
+        files.push((id, svg.into_bytes()));
+    }
+    if let Some(id) = ids.junit {
+        files.push((id, render_junit(scene, &report).into_bytes()));
+    }
+    if let Some(id) = ids.report {
+        let mut json =
+            serde_json::to_string_pretty(&report_json(scene, plan, &plan_input.sha256, &report))?;
+        json.push('\n');
+        files.push((id, json.into_bytes()));
     }
     let text = render_verify(scene, plan_path, &report);
+    Ok(Verified {
+        report,
+        text,
+        elapsed,
+        files,
+    })
+}
+
+/// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the
+/// summary and verdict: a verdict is never printed for outputs that were not written. With
+/// `list_written`, names every file written after the verdict.
+pub fn finish(
+    verified: Verified,
+    outputs: OutputSet,
+    extra: Vec<(OutputId, Vec<u8>)>,
+    quiet: bool,
+    list_written: bool,
+) -> anyhow::Result<Outcome> {
+    let Verified {
+        report,
+        text,
+        elapsed,
+        mut files,
+    } = verified;
+    files.extend(extra);
+    let written = outputs.commit(files)?;
     if quiet {
         if let Some(last) = text.lines().last() {
-            println!("{last}");
+            print_out(&format!("{last}\n"))?;
         }
     } else {
-        print!("{text}");
-        eprintln!(
-            "replay took {:.0} ms ({:.0}x real time)",
+        print_out(&text)?;
+        print_err(&format!(
+            "replay took {:.0} ms ({:.0}x real time)\n",
             elapsed.as_secs_f64() * 1e3,
             report.duration_s / elapsed.as_secs_f64().max(1e-9)
-        );
+        ));
     }
-    if let Some(path) = &args.junit {
-        write_atomically(path, render_junit(scene, &report).as_bytes())
-            .with_context(|| format!("cannot write the JUnit file {}", path.display()))?;
-    }
-    if let Some(path) = &args.report {
-        let mut json = serde_json::to_string_pretty(&report_json(scene, &plan, &report))?;
-        json.push('\n');
-        write_atomically(path, json.as_bytes())
-            .with_context(|| format!("cannot write the report to {}", path.display()))?;
+    if list_written {
+        for path in &written {
+            print_out(&format!("wrote {}\n", path.display()))?;
+        }
     }
     Ok(if report.passed() {
         Outcome::Success
@@ -355,7 +477,12 @@ fn contact_json(c: &ContactEvent) -> serde_json::Value {
 }
 
 /// The `--report` document. Deterministic: no wall-clock times.
-pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> serde_json::Value {
+pub fn report_json(
+    scene: &Scene,
+    plan: &PlanFile,
+    plan_sha256: &str,
+    report: &VerifyReport,
+) -> serde_json::Value {
     let s = &report.summary;
     let first = s.first_failure.as_ref().map(|f| {
         let kind = match f {
@@ -373,6 +500,7 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
     serde_json::json!({
         "format": "workcell-verify/1",
         "scene": { "name": scene.name, "sha256": plan.scene.sha256 },
+        "plan": { "sha256": plan_sha256 },
         "mode": report.mode.as_str(),
         "dt_s": report.dt_s,
         "duration_s": report.duration_s,

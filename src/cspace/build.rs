@@ -50,6 +50,7 @@
 //!   called.
 //! - The per-unit blocks are gathered into node order with sequential writes.
 
+use std::io::Write as _;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -1003,7 +1004,9 @@ impl Progress {
             .checked_div(total)
             .unwrap_or(WIDTH)
             .min(WIDTH);
-        eprint!(
+        // A progress bar must never stop the build: stderr errors are ignored.
+        let _ = write!(
+            std::io::stderr(),
             "\rC-space [{}{}] {:>3}%  {done}/{total} nodes",
             "#".repeat(filled),
             " ".repeat(WIDTH - filled),
@@ -1015,7 +1018,7 @@ impl Progress {
     fn finish(&mut self, total: usize) {
         if self.drawn {
             self.draw(total, total);
-            eprintln!();
+            let _ = writeln!(std::io::stderr());
         }
     }
 }

@@ -1,7 +1,9 @@
-//! Everything the tool writes for people and programs: JSON documents (and, with later issues,
-//! plans, reports and MCAP traces). Owns the output formats, not the computations behind them.
+//! Everything the tool writes for people and programs: JSON documents, plans, plots, and the
+//! [`output`] layer that commits output files (never onto an input, all or none). Owns the
+//! output formats, not the computations behind them.
 
 pub mod json;
+pub mod output;
 pub mod plan;
 pub mod plot;
 mod write;

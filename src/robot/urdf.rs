@@ -22,10 +22,7 @@ use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
 use super::{AllowedPair, Joint, LinkShape, Robot, RobotError};
 
 pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
-    let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::files::read_input_text(path)?;
     from_text(path, &text)
 }
 

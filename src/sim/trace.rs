@@ -277,14 +277,21 @@ impl<'a> McapTrace<'a> {
         }
     }
 
-    /// Writes the metadata record and the summary; returns the file's bytes.
-    pub fn finish(mut self, report: &VerifyReport, sha256: &str) -> Result<Vec<u8>, SimError> {
+    /// Writes the metadata record and the summary; returns the file's bytes. `scene_sha256` and
+    /// `plan_sha256` (of the exact plan bytes replayed) pair the trace with its scene and plan.
+    pub fn finish(
+        mut self,
+        report: &VerifyReport,
+        scene_sha256: &str,
+        plan_sha256: &str,
+    ) -> Result<Vec<u8>, SimError> {
         if let Some(e) = self.error.take() {
             return Err(SimError::Mcap(e));
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("scene".to_string(), self.scene.name.clone());
-        metadata.insert("scene_sha256".to_string(), sha256.to_string());
+        metadata.insert("scene_sha256".to_string(), scene_sha256.to_string());
+        metadata.insert("plan_sha256".to_string(), plan_sha256.to_string());
         metadata.insert("mode".to_string(), report.mode.as_str().to_string());
         metadata.insert("dt_s".to_string(), report.dt_s.to_string());
         metadata.insert(
