@@ -62,7 +62,7 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     pub min_clearance_mm: Option<f64>,
     /// Physics step (s).
-    #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S)]
+    #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S, allow_negative_numbers = true)]
     pub dt: f64,
     /// Also write the full result as JSON.
     #[arg(long, value_name = "FILE.json")]
@@ -131,10 +131,10 @@ impl From<AlgorithmArg> for crate::coordination::Algorithm {
 #[derive(Debug, clap::Args)]
 pub struct PlanningArgs {
     /// Replanning rounds before giving up (each round lets every arm replan once).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
     pub max_rounds: usize,
     /// Threads for building each C-space (default: up to 2).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// No progress bars on stderr.
     #[arg(long, short)]
@@ -150,7 +150,8 @@ pub struct PlanArgs {
     /// Where to write the plan. Default: plan.json.
     #[arg(long, default_value = "plan.json")]
     pub out: PathBuf,
-    /// Also export each arm's Cartesian C-space as a PLY point cloud into this directory.
+    /// Also export each arm's Cartesian C-space as a PLY point cloud into this directory
+    /// (`DIR/<arm>.ply`; created if missing, its parent must exist).
     #[arg(long, value_name = "DIR")]
     pub cspace_out: Option<PathBuf>,
     #[command(flatten)]
@@ -185,7 +186,7 @@ pub struct InspectArgs {
     #[arg(long, value_name = "J1,...,JN", allow_hyphen_values = true)]
     pub joints_deg: String,
     /// Singularity threshold (dimensionless, see README).
-    #[arg(long, default_value_t = crate::scene::DEFAULT_SINGULARITY_THRESHOLD)]
+    #[arg(long, default_value_t = crate::scene::DEFAULT_SINGULARITY_THRESHOLD, allow_negative_numbers = true)]
     pub singularity_threshold: f64,
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]

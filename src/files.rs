@@ -262,7 +262,7 @@ impl TomlSource {
             path: self.path.clone(),
             location: self.locate(field),
             field: field.to_string(),
-            value: value.to_string(),
+            value: crate::human::echo(&value.to_string()),
             allowed: allowed.to_string(),
         }
     }

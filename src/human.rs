@@ -29,6 +29,24 @@ pub fn num(x: f64) -> String {
     }
 }
 
+/// A value echoed in an error message, as text: a plain decimal number as `f64`'s `Display`
+/// prints it (`59.99999999999999`, or 309 digits for `1e308`) is re-printed with [`num`];
+/// anything else (names, lists, short integers) is returned unchanged. Applied where every
+/// file error is built, so no call site can forget it.
+pub fn echo(value: &str) -> String {
+    let plain = !value.is_empty()
+        && value
+            .chars()
+            .all(|c| c.is_ascii_digit() || c == '-' || c == '.');
+    let digits = value.chars().filter(char::is_ascii_digit).count();
+    if plain && digits > 0 && (value.contains('.') || digits > 15) {
+        if let Ok(x) = value.parse::<f64>() {
+            return num(x);
+        }
+    }
+    value.to_string()
+}
+
 /// [`num`] as a `Display` value, for `format!` arguments and `impl Display` parameters.
 #[derive(Debug, Clone, Copy)]
 pub struct Num(pub f64);
@@ -41,7 +59,7 @@ impl fmt::Display for Num {
 
 #[cfg(test)]
 mod tests {
-    use super::num;
+    use super::{echo, num};
 
     #[test]
     fn numbers_print_short_and_without_rounding_noise() {
@@ -58,5 +76,17 @@ mod tests {
         assert_eq!(num(f64::NAN), "NaN");
         assert_eq!(num(f64::NEG_INFINITY), "-inf");
         assert_eq!(num(0.0), "0");
+    }
+
+    #[test]
+    fn echoed_values_are_normalised_only_when_they_are_plain_numbers() {
+        assert_eq!(echo(&1e308_f64.to_string()), "1e308");
+        assert_eq!(echo("59.99999999999999"), "60");
+        assert_eq!(echo("-0.5"), "-0.5");
+        assert_eq!(echo("42"), "42");
+        assert_eq!(echo("\"R1\""), "\"R1\"");
+        assert_eq!(echo("[0, 0, 0]"), "[0, 0, 0]");
+        assert_eq!(echo("1.2.3"), "1.2.3");
+        assert_eq!(echo("-"), "-");
     }
 }

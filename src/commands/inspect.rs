@@ -6,6 +6,7 @@ use anyhow::{Context as _, bail};
 use nalgebra::Isometry3;
 
 use crate::cli::InspectArgs;
+use crate::human::Num;
 use crate::record::json::{InspectJson, JointJson, PoseJson, SingularityJson, matrix6_rows};
 use crate::robot::Robot;
 
@@ -38,9 +39,12 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
         let (lo, hi) = (joint.lower_rad.to_degrees(), joint.upper_rad.to_degrees());
         if d < lo - 1e-9 || d > hi + 1e-9 {
             bail!(
-                "--joints-deg value {} = {d} deg: outside the limits of joint `{}`, [{lo:.6}, {hi:.6}] deg",
+                "--joints-deg value {} = {} deg: outside the limits of joint `{}`, [{}, {}] deg",
                 k + 1,
-                joint.name
+                Num(d),
+                joint.name,
+                Num(lo),
+                Num(hi)
             );
         }
         q.push(d.to_radians().clamp(joint.lower_rad, joint.upper_rad));
@@ -53,7 +57,10 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
     let q = parse_joints_deg(&args.joints_deg, &robot)?;
     let t = args.singularity_threshold;
     if !(0.0..1.0).contains(&t) {
-        bail!("--singularity-threshold {t}: expected a dimensionless threshold in [0, 1)");
+        bail!(
+            "--singularity-threshold {}: expected a dimensionless threshold in [0, 1)",
+            Num(t)
+        );
     }
     let kin = robot.forward_kinematics(&Isometry3::identity(), &q)?;
     let mut ssvs = Vec::new();

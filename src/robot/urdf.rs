@@ -204,7 +204,7 @@ impl<'t> Index<'t> {
             path: self.path.to_path_buf(),
             location: self.at(element),
             field,
-            value: value.to_string(),
+            value: crate::human::echo(&value.to_string()),
             allowed: allowed.to_string(),
         })
     }

@@ -1,5 +1,9 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `hostile_io`: the I/O boundary under hostile use: closed pipes and `/dev/full` on stdout,
+//!   FIFO, device, oversize and non-UTF-8 inputs, outputs onto inputs, each other, symlinks,
+//!   FIFOs and devices, missing directories, SIGINT during `run`, plan/report/trace pairing,
+//!   numbers in messages.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -14,6 +18,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod hostile_io;
 mod independent;
 mod plan_independent;
 mod planner;
