@@ -15,7 +15,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let scene = load_usable_scene(args.scene.as_deref())?;
     // Every output path is checked before the C-spaces are built: a bad one costs nothing.
     let mut outputs = OutputSet::new(&scene_inputs(&scene));
-    let plan_id = outputs.add("--out", &args.out)?;
+    // The directory first: `--out DIR/plan.json --cspace-out DIR` may name a new DIR.
     let mut ply_ids = Vec::new();
     if let Some(dir) = &args.cspace_out {
         outputs.add_dir("--cspace-out", dir)?;
@@ -23,6 +23,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
             ply_ids.push(outputs.add("--cspace-out", &dir.join(format!("{}.ply", arm.name)))?);
         }
     }
+    let plan_id = outputs.add("--out", &args.out)?;
     let planned = plan_in_memory(&scene, Algorithm::from(args.algorithm), &args.planning)?;
     let mut contents: Vec<_> = ply_ids
         .into_iter()

@@ -240,7 +240,8 @@ pub fn replay(
 
 /// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the
 /// summary and verdict: a verdict is never printed for outputs that were not written. With
-/// `list_written`, names every file written after the verdict.
+/// `list_written`, first names every file written (the verdict is known by then and stays the
+/// last line).
 pub fn finish(
     verified: Verified,
     outputs: OutputSet,
@@ -256,6 +257,12 @@ pub fn finish(
     } = verified;
     files.extend(extra);
     let written = outputs.commit(files)?;
+    // The files first: the verdict stays the last line of stdout, as scripts read it.
+    if list_written {
+        for path in &written {
+            print_out(&format!("wrote {}\n", path.display()))?;
+        }
+    }
     if quiet {
         if let Some(last) = text.lines().last() {
             print_out(&format!("{last}\n"))?;
@@ -267,11 +274,6 @@ pub fn finish(
             elapsed.as_secs_f64() * 1e3,
             report.duration_s / elapsed.as_secs_f64().max(1e-9)
         ));
-    }
-    if list_written {
-        for path in &written {
-            print_out(&format!("wrote {}\n", path.display()))?;
-        }
     }
     Ok(if report.passed() {
         Outcome::Success

@@ -144,6 +144,18 @@ enum Target {
     Replace { file: PathBuf },
     /// A character device or FIFO, opened at validation and written through.
     Through { file: File },
+    /// The process's own stdout (`/dev/stdout`, `/proc/self/fd/1`, or the file stdout is
+    /// redirected to): written through the stdout handle, so it neither replaces the file
+    /// the shell opened nor overwrites the text printed after it.
+    Stdout,
+}
+
+/// Device and inode of the process's stdout, if it has one.
+fn stdout_dev_ino() -> Option<(u64, u64)> {
+    use std::os::fd::AsFd as _;
+    let fd = std::io::stdout().as_fd().try_clone_to_owned().ok()?;
+    let meta = File::from(fd).metadata().ok()?;
+    Some((meta.dev(), meta.ino()))
 }
 
 #[derive(Debug)]
@@ -373,6 +385,8 @@ impl OutputSet {
                         flag: flag.into(),
                         path: path.into(),
                     });
+                } else if identity.dev_ino.is_some() && identity.dev_ino == stdout_dev_ino() {
+                    (identity, Target::Stdout)
                 } else if ft.is_char_device() || ft.is_fifo() {
                     let file = open_through(path).map_err(|e| {
                         if e.raw_os_error() == Some(libc::ENXIO) && ft.is_fifo() {
@@ -418,8 +432,13 @@ impl OutputSet {
         }
         // Two outputs through one character device (`/dev/null` twice) cannot mix up files;
         // anything else shared would leave only one of them.
-        let shareable = matches!(&target, Target::Through { file }
-            if file.metadata().is_ok_and(|m| m.file_type().is_char_device()));
+        let shareable = match &target {
+            Target::Through { file } => file
+                .metadata()
+                .is_ok_and(|m| m.file_type().is_char_device()),
+            Target::Stdout => false,
+            Target::Replace { .. } => false,
+        };
         if !shareable {
             if let Some(other) = self.outputs.iter().find(|o| o.identity.same(&identity)) {
                 return Err(OutputError::SameOutput {
@@ -535,17 +554,23 @@ impl OutputSet {
                 .map_err(write_err)?;
         }
         for (o, b) in self.outputs.iter().zip(bytes) {
-            let (Target::Through { file }, Some(b)) = (&o.target, b) else {
-                continue;
+            let Some(b) = b else { continue };
+            let written = match &o.target {
+                Target::Replace { .. } => continue,
+                Target::Through { file } => {
+                    let mut f = file;
+                    f.write_all(b).and_then(|()| f.flush())
+                }
+                Target::Stdout => {
+                    let mut out = std::io::stdout().lock();
+                    out.write_all(b).and_then(|()| out.flush())
+                }
             };
-            let mut f = file;
-            f.write_all(b)
-                .and_then(|()| f.flush())
-                .map_err(|source| OutputError::Write {
-                    flag: o.flag.clone(),
-                    path: o.path.clone(),
-                    source,
-                })?;
+            written.map_err(|source| OutputError::Write {
+                flag: o.flag.clone(),
+                path: o.path.clone(),
+                source,
+            })?;
         }
         Ok(())
     }

@@ -685,6 +685,69 @@ fn outputs_onto_a_fifo_or_a_char_device_are_written_through() {
 }
 
 #[test]
+fn an_output_onto_dev_stdout_goes_through_our_stdout() {
+    // Redirected to a regular file, `/dev/stdout` resolves to that file: replacing it would
+    // unlink the file the shell opened and lose the summary printed after the report.
+    let dir = cell("dev_stdout");
+    planned(&dir);
+    let out_path = dir.join("out.txt");
+    let out = std::fs::File::create(&out_path).expect("create");
+    let child = bin()
+        .args([
+            "verify",
+            "scenes/s.toml",
+            "--plan",
+            "p.json",
+            "--report",
+            "/dev/stdout",
+            "-q",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::from(out))
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let run = wait_bounded(child, "verify --report /dev/stdout");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let text = std::fs::read_to_string(&out_path).expect("out.txt");
+    assert!(
+        text.starts_with('{') && text.contains("workcell-verify/1"),
+        "{text}"
+    );
+    let verdict = text
+        .find("verdict: PASS")
+        .expect("the verdict follows the report");
+    assert!(
+        text.find("workcell-verify/1").is_some_and(|r| r < verdict),
+        "{text}"
+    );
+    assert!(temps(&dir).is_empty());
+    // Piped, the same: the report, then the verdict.
+    let run = run_in(
+        &dir,
+        &[
+            "verify",
+            "scenes/s.toml",
+            "--plan",
+            "p.json",
+            "--report",
+            "/dev/stdout",
+            "-q",
+        ],
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let report_at = run
+        .stdout
+        .find("workcell-verify/1")
+        .expect("report on stdout");
+    assert!(
+        report_at < run.stdout.find("verdict: PASS").expect("verdict"),
+        "{}",
+        run.stdout
+    );
+}
+
+#[test]
 fn a_missing_output_directory_fails_before_any_work_and_writes_nothing() {
     let dir = cell("missing_dir");
     planned(&dir);
@@ -802,14 +865,24 @@ fn run_lists_its_files_and_pairs_report_and_trace_with_the_plan_bytes() {
     );
     assert_eq!(run.code, 0, "{}", run.stderr);
     let verdict = run.stdout.find("verdict: PASS").expect("verdict");
+    assert!(
+        run.stdout
+            .trim_end()
+            .lines()
+            .last()
+            .unwrap_or_default()
+            .starts_with("verdict: PASS"),
+        "the verdict is the last line:\n{}",
+        run.stdout
+    );
     for f in ["wrote p.json", "wrote p.mcap", "wrote r.json"] {
         let at = run
             .stdout
             .find(f)
             .unwrap_or_else(|| panic!("{f} missing:\n{}", run.stdout));
         assert!(
-            at > verdict,
-            "files are listed after the verdict:\n{}",
+            at < verdict,
+            "files are listed before the verdict line:\n{}",
             run.stdout
         );
     }
