@@ -31,7 +31,11 @@ pub const DEFAULT_DT_S: f64 = 1.0 / 240.0;
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// A plan field disagrees with the scene (hash, arm names, joint counts, tick counts).
-    #[error("plan field `{field}` is {found}, but the scene has {expected}")]
+    #[error(
+        "plan field `{field}` is {}, but the scene has {}",
+        crate::human::echo(found),
+        crate::human::echo(expected)
+    )]
     PlanMismatch {
         field: String,
         found: String,
@@ -50,14 +54,20 @@ pub enum SimError {
         upper_deg: f64,
     },
     /// A plan value that is not a finite number or not positive where it must be.
-    #[error("plan field `{field}` is {value}, expected {expected}")]
+    #[error(
+        "plan field `{field}` is {}, expected {expected}",
+        crate::human::echo(value)
+    )]
     InvalidValue {
         field: String,
         value: String,
         expected: &'static str,
     },
     /// A replay option out of range.
-    #[error("option `{option}` is {value}, expected {expected}")]
+    #[error(
+        "option `{option}` is {}, expected {expected}",
+        crate::human::echo(value)
+    )]
     InvalidOption {
         option: &'static str,
         value: String,
