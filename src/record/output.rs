@@ -26,6 +26,13 @@ pub enum OutputError {
         path: PathBuf,
         dir: PathBuf,
     },
+    #[error("{flag} {}: {} is a {kind}, not a directory", path.display(), dir.display())]
+    ParentNotDirectory {
+        flag: String,
+        path: PathBuf,
+        dir: PathBuf,
+        kind: &'static str,
+    },
     #[error("{flag} {}: cannot write into the directory {}", path.display(), dir.display())]
     NotWritable {
         flag: String,
@@ -320,7 +327,15 @@ impl OutputSet {
         }
         match std::fs::metadata(dir) {
             Ok(meta) if meta.is_dir() => {}
-            _ => {
+            Ok(meta) => {
+                return Err(OutputError::ParentNotDirectory {
+                    flag: flag.into(),
+                    path: path.into(),
+                    dir: dir.into(),
+                    kind: file_kind(&meta.file_type()),
+                });
+            }
+            Err(_) => {
                 return Err(OutputError::MissingDir {
                     flag: flag.into(),
                     path: path.into(),
@@ -367,11 +382,14 @@ impl OutputSet {
                 (identity, Target::Replace { file: canonical })
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => {
-                return Err(OutputError::MissingDir {
-                    flag: flag.into(),
-                    path: path.into(),
-                    dir: parent_dir(path).into(),
-                });
+                // Some ancestor is a file: report the nearest missing or non-directory parent.
+                return Err(self.new_path(flag, path).err().unwrap_or_else(|| {
+                    OutputError::MissingDir {
+                        flag: flag.into(),
+                        path: path.into(),
+                        dir: parent_dir(path).into(),
+                    }
+                }));
             }
             Err(e) => return Err(err_open(e)),
             Ok(meta) => {

@@ -787,6 +787,21 @@ fn a_missing_output_directory_fails_before_any_work_and_writes_nothing() {
         ],
         &["--report scenes", "is a directory"],
     );
+    assert_refused(
+        &dir,
+        &[
+            "verify",
+            "scenes/s.toml",
+            "--plan",
+            "p.json",
+            "--junit",
+            "p.json/j.xml",
+        ],
+        &[
+            "--junit p.json/j.xml",
+            "p.json is a regular file, not a directory",
+        ],
+    );
     // `--cspace-out` wants a directory, and says so when given a file.
     assert_refused(
         &dir,
