@@ -265,6 +265,16 @@ fn open_through(path: &Path) -> std::io::Result<File> {
     Ok(file)
 }
 
+/// An exclusive `flock` on a directory, or `None` when the file system does not support it (the
+/// renames then go ahead unlocked: the lock only orders concurrent workcell processes).
+fn lock_dir(dir: &Path) -> Option<File> {
+    use std::os::fd::AsRawFd as _;
+    let file = File::open(dir).ok()?;
+    // SAFETY: the descriptor is open for the lifetime of `file`; flock takes an int and flags.
+    let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) };
+    (rc == 0).then_some(file)
+}
+
 impl OutputSet {
     /// A set whose outputs may not resolve to any of `inputs` (`(what, path)`, e.g.
     /// `("scene", scenes/a.toml)`). Inputs that do not exist are ignored (they were read already).
@@ -594,6 +604,20 @@ impl OutputSet {
     }
 
     fn rename_all(&self, staged: &[(usize, PathBuf)]) -> Result<(), OutputError> {
+        // Two commands committing to the same paths (two `run`s with one `--out`) must not
+        // interleave their renames and leave a plan from one with a trace from the other: hold
+        // an exclusive advisory lock on every target directory (in sorted order, so two sets
+        // cannot deadlock) while renaming. The locks are released when `_locks` is dropped.
+        let mut dirs: Vec<&Path> = staged
+            .iter()
+            .filter_map(|(i, _)| match &self.outputs[*i].target {
+                Target::Replace { file } => Some(parent_dir(file)),
+                _ => None,
+            })
+            .collect();
+        dirs.sort();
+        dirs.dedup();
+        let _locks: Vec<File> = dirs.into_iter().filter_map(lock_dir).collect();
         for (i, tmp) in staged {
             let o = &self.outputs[*i];
             let Target::Replace { file } = &o.target else {
