@@ -126,7 +126,8 @@ fn bench_sim(c: &mut Criterion) {
     group.bench_function("monitor_per_sample", |b| {
         b.iter(|| {
             let here = monitor.measure(black_box(&links));
-            monitor.observe(mid.time_s, mid.tick, &links, &links, &here, &[]);
+            let plan = monitor.planned_clearances(black_box(&links));
+            monitor.observe(mid.time_s, mid.tick, &links, &links, &here, &plan, &[]);
         })
     });
     group.finish();

@@ -10,7 +10,9 @@ use crate::cli::{ReplayArgs, VerifyArgs};
 use crate::record::plan::PlanFile;
 use crate::record::write_atomically;
 use crate::scene::Scene;
-use crate::sim::{self, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport};
+use crate::sim::{
+    self, CertifiedBound, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport,
+};
 
 use super::Outcome;
 
@@ -182,6 +184,33 @@ fn clearance_line(report: &VerifyReport, what: &str, c: &Option<TimedClearance>)
     }
 }
 
+fn certified_text(report: &VerifyReport, b: &CertifiedBound) -> String {
+    format!(
+        "{} over {} .. {}: {} – {}",
+        mm(b.lower_bound_m),
+        at(report, b.from_s, b.from_tick),
+        at(report, b.to_s, b.to_tick),
+        b.a,
+        b.b
+    )
+}
+
+fn certified_line(
+    report: &VerifyReport,
+    what: &str,
+    sampled: &Option<TimedClearance>,
+    certified: &Option<CertifiedBound>,
+) -> String {
+    let sampled = clearance_line(report, what, sampled);
+    match certified {
+        None => sampled,
+        Some(b) => format!(
+            "{sampled}\n      certified lower bound {}",
+            certified_text(report, b)
+        ),
+    }
+}
+
 fn contact_text(report: &VerifyReport, c: &ContactEvent) -> String {
     format!(
         "{} contact at {} between {} ({}) and {} ({}), depth {}",
@@ -219,12 +248,20 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
             "  {}: {} plan steps, {} contact(s)",
             arm.name, steps, arm.contacts
         );
-        for (what, c) in [
-            ("min clearance to other arms", &arm.min_arm),
-            ("min clearance to obstacles", &arm.min_obstacle),
-            ("min self clearance", &arm.min_self),
+        for (what, c, b) in [
+            (
+                "min clearance to other arms",
+                &arm.min_arm,
+                &arm.certified_arm,
+            ),
+            (
+                "min clearance to obstacles",
+                &arm.min_obstacle,
+                &arm.certified_obstacle,
+            ),
+            ("min self clearance", &arm.min_self, &arm.certified_self),
         ] {
-            let _ = writeln!(out, "    {}", clearance_line(report, what, c));
+            let _ = writeln!(out, "    {}", certified_line(report, what, c, b));
         }
         if report.mode == sim::Mode::Servo {
             let _ = writeln!(
@@ -269,13 +306,23 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
             let _ = writeln!(out, "    {}", contact_text(report, c));
         }
     }
+    let _ = writeln!(
+        out,
+        "  continuous-time certificate (linear joint interpolation between ticks): {} clearance evaluations, {} bisections",
+        s.certification_evaluations, s.certification_bisections
+    );
     let verdict = match &s.first_failure {
         None => format!(
-            "verdict: PASS (zero contacts; min clearance {} >= required {})",
+            "verdict: PASS (zero contacts; certified min clearance {} >= required {}; sampled min {})",
+            s.certified_min
+                .as_ref()
+                .map_or("n/a (nothing to compare)".to_string(), |c| mm(
+                    c.lower_bound_m
+                )),
+            mm(report.required_clearance_m),
             s.min_clearance
                 .as_ref()
                 .map_or("n/a".to_string(), |c| mm(c.clearance.distance_m)),
-            mm(report.required_clearance_m)
         ),
         Some(f) => format!("verdict: FAIL: {}", failure_text(report, f)),
     };
@@ -297,6 +344,12 @@ pub fn failure_text(report: &VerifyReport, f: &FirstFailure) -> String {
             t.clearance.a,
             t.clearance.link_b,
             t.clearance.b
+        ),
+        FirstFailure::Uncertified { bound, required_m } => format!(
+            "{} clearance cannot be certified >= the required {}: lower bound {} (undecided after the subdivision limit; no configuration below it was found)",
+            bound.class.as_str(),
+            mm(*required_m),
+            certified_text(report, bound)
         ),
         FirstFailure::ModelMismatch {
             time_s,
@@ -340,6 +393,22 @@ fn timed_json(c: &Option<TimedClearance>) -> serde_json::Value {
     }
 }
 
+fn certified_json(b: &Option<CertifiedBound>) -> serde_json::Value {
+    match b {
+        None => serde_json::Value::Null,
+        Some(b) => serde_json::json!({
+            "class": b.class.as_str(),
+            "lower_bound_m": b.lower_bound_m,
+            "from_tick": b.from_tick,
+            "to_tick": b.to_tick,
+            "from_s": b.from_s,
+            "to_s": b.to_s,
+            "a": &*b.a,
+            "b": &*b.b,
+        }),
+    }
+}
+
 fn contact_json(c: &ContactEvent) -> serde_json::Value {
     serde_json::json!({
         "time_s": c.time_s,
@@ -361,6 +430,7 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
         let kind = match f {
             FirstFailure::Contact(_) => "contact",
             FirstFailure::Clearance { .. } => "clearance",
+            FirstFailure::Uncertified { .. } => "uncertified",
             FirstFailure::ModelMismatch { .. } => "model_mismatch",
             FirstFailure::Tracking { .. } => "tracking",
         };
@@ -392,10 +462,19 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
             "min_arm": timed_json(&a.min_arm),
             "min_obstacle": timed_json(&a.min_obstacle),
             "min_self": timed_json(&a.min_self),
+            "certified_arm": certified_json(&a.certified_arm),
+            "certified_obstacle": certified_json(&a.certified_obstacle),
+            "certified_self": certified_json(&a.certified_self),
             "max_joint_error_rad": a.max_joint_error_rad,
             "max_tool_error_m": a.max_tool_error_m,
         })).collect::<Vec<_>>(),
         "min_clearance": timed_json(&s.min_clearance),
+        "certified_min": certified_json(&s.certified_min),
+        "certification": {
+            "interpolation": "linear in joint space between ticks",
+            "evaluations": s.certification_evaluations,
+            "bisections": s.certification_bisections,
+        },
         "contact_samples": s.contact_samples,
         "contacts": s.contacts.iter().map(contact_json).collect::<Vec<_>>(),
         "passed": report.passed(),
@@ -424,15 +503,28 @@ pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
         ),
         (
             "ssv_clearance",
-            s.first_violation.as_ref().map(|t| {
-                failure_text(
-                    report,
-                    &FirstFailure::Clearance {
-                        at: t.clone(),
-                        required_m: report.required_clearance_m,
-                    },
-                )
-            }),
+            s.first_violation
+                .as_ref()
+                .map(|t| {
+                    failure_text(
+                        report,
+                        &FirstFailure::Clearance {
+                            at: t.clone(),
+                            required_m: report.required_clearance_m,
+                        },
+                    )
+                })
+                .or_else(|| {
+                    s.first_uncertified.as_ref().map(|b| {
+                        failure_text(
+                            report,
+                            &FirstFailure::Uncertified {
+                                bound: b.clone(),
+                                required_m: report.required_clearance_m,
+                            },
+                        )
+                    })
+                }),
         ),
         (
             model_name,

@@ -3,15 +3,17 @@
 //! `trajectory` times the plan's ticks, `replay` steps the world, `monitor` judges every
 //! physics sample and `trace` records a replay as MCAP. Planning and plan files live elsewhere.
 
+mod certify;
 mod monitor;
 mod replay;
 mod trace;
 mod trajectory;
 mod world;
 
+pub use certify::CertifyOptions;
 pub use monitor::{
-    ArmSummary, Clearance, ContactEvent, FirstFailure, Monitor, PairClass, StepClearances, Summary,
-    TimedClearance,
+    ArmSummary, CertifiedBound, Clearance, ContactEvent, FirstFailure, Monitor, PairClass,
+    StepClearances, Summary, TimedClearance,
 };
 pub use replay::{
     Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with, validate_plan,

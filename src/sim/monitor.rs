@@ -33,7 +33,7 @@ impl PairClass {
 
 /// What a channel compares: one arm pair, one arm against one obstacle, or one arm with itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Channel {
+pub(super) enum Channel {
     Arms(usize, usize),
     Obstacle(usize, usize),
     Own(usize),
@@ -42,6 +42,8 @@ enum Channel {
 /// The nearest pair of one channel at one sample.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clearance {
+    /// Index of the channel (pair of groups) this clearance belongs to, in the monitor's order.
+    pub channel: usize,
     pub class: PairClass,
     /// The arm of `a`, and the arm of `b` (`None` for an obstacle).
     pub arm_a: usize,
@@ -98,6 +100,25 @@ pub struct TimedClearance {
     pub clearance: Clearance,
 }
 
+/// A certified lower bound on one channel's clearance over one piece of the planned motion
+/// (continuous time, linear joint interpolation between ticks; see `certify`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CertifiedBound {
+    pub class: PairClass,
+    pub arm_a: usize,
+    pub arm_b: Option<usize>,
+    /// Lower bound (m) on the signed clearance anywhere on the piece.
+    pub lower_bound_m: f64,
+    /// The piece: fractional plan ticks and replay times (s) of its ends.
+    pub from_tick: f64,
+    pub to_tick: f64,
+    pub from_s: f64,
+    pub to_s: f64,
+    /// The nearest pair at the nearer end of the piece.
+    pub a: Arc<str>,
+    pub b: Arc<str>,
+}
+
 /// The start of a touching interval of one collider pair, as Rapier reported it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactEvent {
@@ -125,6 +146,12 @@ pub enum FirstFailure {
         tick: f64,
         residual_m: f64,
     },
+    /// The planned motion over a piece of one physics step could not be proven to keep the
+    /// required clearance within the subdivision limit (and no sample below it was found).
+    Uncertified {
+        bound: CertifiedBound,
+        required_m: f64,
+    },
     /// Servo replay: tracking outside tolerance.
     Tracking {
         time_s: f64,
@@ -140,6 +167,7 @@ impl FirstFailure {
         match self {
             FirstFailure::Contact(c) => c.time_s,
             FirstFailure::Clearance { at, .. } => at.time_s,
+            FirstFailure::Uncertified { bound, .. } => bound.from_s,
             FirstFailure::ModelMismatch { time_s, .. } | FirstFailure::Tracking { time_s, .. } => {
                 *time_s
             }
@@ -170,6 +198,10 @@ pub struct ArmSummary {
     pub min_arm: Option<TimedClearance>,
     pub min_obstacle: Option<TimedClearance>,
     pub min_self: Option<TimedClearance>,
+    /// Certified lower bounds over the whole replay, per pair class (continuous time).
+    pub certified_arm: Option<CertifiedBound>,
+    pub certified_obstacle: Option<CertifiedBound>,
+    pub certified_self: Option<CertifiedBound>,
     /// Contact events that involve this arm.
     pub contacts: usize,
     /// Servo mode: worst joint tracking error (rad) and tool (flange) deviation (m).
@@ -191,8 +223,17 @@ pub struct Summary {
     /// Largest link-origin distance between Rapier's poses and our FK of the plan (m).
     pub max_pose_residual_m: f64,
     pub min_clearance: Option<TimedClearance>,
-    /// The earliest SSV clearance below the required one.
+    /// The smallest certified lower bound over all channels and the whole planned motion.
+    pub certified_min: Option<CertifiedBound>,
+    /// Clearance evaluations of the planned motion made to certify it (samples included).
+    pub certification_evaluations: usize,
+    /// Pieces of physics steps that were bisected to certify them.
+    pub certification_bisections: usize,
+    /// The earliest SSV clearance below the required one (at a sample, on Rapier's poses, or
+    /// between samples, on the planned motion).
     pub first_violation: Option<TimedClearance>,
+    /// The earliest piece that could not be certified.
+    pub first_uncertified: Option<CertifiedBound>,
     /// The earliest model mismatch or tracking failure.
     pub first_model_failure: Option<FirstFailure>,
     pub first_failure: Option<FirstFailure>,
@@ -265,6 +306,9 @@ impl<'a> Monitor<'a> {
                         min_arm: None,
                         min_obstacle: None,
                         min_self: None,
+                        certified_arm: None,
+                        certified_obstacle: None,
+                        certified_self: None,
                         contacts: 0,
                         max_joint_error_rad: 0.0,
                         max_tool_error_m: 0.0,
@@ -275,7 +319,11 @@ impl<'a> Monitor<'a> {
                 max_clearance_residual_m: 0.0,
                 max_pose_residual_m: 0.0,
                 min_clearance: None,
+                certified_min: None,
+                certification_evaluations: 0,
+                certification_bisections: 0,
                 first_violation: None,
+                first_uncertified: None,
                 first_model_failure: None,
                 first_failure: None,
             },
@@ -333,7 +381,7 @@ impl<'a> Monitor<'a> {
     /// spheres `bounds[arm]`.
     fn clearances(&self, ssvs: &[Vec<Ssv>], bounds: &[Vec<Bound>]) -> StepClearances {
         let mut out = Vec::with_capacity(self.channels.len());
-        for ch in &self.channels {
+        for (channel, ch) in self.channels.iter().enumerate() {
             let c = match *ch {
                 Channel::Arms(a, b) => nearest_culled(
                     (&ssvs[a], &bounds[a]),
@@ -380,6 +428,7 @@ impl<'a> Monitor<'a> {
             };
             if let Some((class, (arm_a, arm_b), a, b, link_a, link_b, d)) = c {
                 out.push(Clearance {
+                    channel,
                     class,
                     arm_a,
                     arm_b,
@@ -409,8 +458,10 @@ impl<'a> Monitor<'a> {
 
     /// Judges one sample. `rapier_links[arm]` are the link poses Rapier holds for the sample and
     /// `here` their clearances (from [`Monitor::measure`]), `planned_links[arm]` our FK of the
-    /// planned configuration at the same time, `contacts` the narrow-phase pairs touching at
-    /// those poses.
+    /// planned configuration at the same time and `plan` its clearances (from
+    /// [`Monitor::planned_clearances`]), `contacts` the narrow-phase pairs touching at those
+    /// poses.
+    #[allow(clippy::too_many_arguments)]
     pub fn observe(
         &mut self,
         time_s: f64,
@@ -418,16 +469,10 @@ impl<'a> Monitor<'a> {
         rapier_links: &[Vec<Isometry3<f64>>],
         planned_links: &[Vec<Isometry3<f64>>],
         here: &StepClearances,
+        plan: &StepClearances,
         contacts: &[RapierContact],
     ) {
         self.summary.samples += 1;
-        let scene = self.scene;
-        for (a, arm) in scene.arms.iter().enumerate() {
-            pose_shapes(arm, &planned_links[a], &mut self.planned[a]);
-            self.planned_bounds[a].clear();
-            self.planned_bounds[a].extend(self.planned[a].iter().map(bound));
-        }
-        let plan = self.clearances(&self.planned, &self.planned_bounds);
 
         // (c) residuals.
         let mut residual: f64 = 0.0;
@@ -458,44 +503,7 @@ impl<'a> Monitor<'a> {
 
         // (b) minima and violations.
         for c in &here.channels {
-            let timed = || TimedClearance {
-                time_s,
-                tick,
-                clearance: c.clone(),
-            };
-            let mut arms = vec![c.arm_a];
-            arms.extend(c.arm_b.filter(|b| *b != c.arm_a));
-            for a in arms {
-                let s = &mut self.summary.arms[a];
-                let slot = match c.class {
-                    PairClass::ArmArm => &mut s.min_arm,
-                    PairClass::ArmObstacle => &mut s.min_obstacle,
-                    PairClass::ArmSelf => &mut s.min_self,
-                };
-                if slot
-                    .as_ref()
-                    .is_none_or(|m| c.distance_m < m.clearance.distance_m)
-                {
-                    *slot = Some(timed());
-                }
-            }
-            if self
-                .summary
-                .min_clearance
-                .as_ref()
-                .is_none_or(|m| c.distance_m < m.clearance.distance_m)
-            {
-                self.summary.min_clearance = Some(timed());
-            }
-            if c.distance_m < self.required_m {
-                if self.summary.first_violation.is_none() {
-                    self.summary.first_violation = Some(timed());
-                }
-                self.fail(FirstFailure::Clearance {
-                    at: timed(),
-                    required_m: self.required_m,
-                });
-            }
+            self.sampled(time_s, tick, c);
         }
 
         // (a) Rapier contacts: one event when a pair starts touching.
@@ -539,6 +547,127 @@ impl<'a> Monitor<'a> {
             self.summary.contacts.push(event);
         }
         self.touching = now;
+    }
+
+    /// One sampled clearance on Rapier's poses: minima per arm and class, and the verdict.
+    fn sampled(&mut self, time_s: f64, tick: f64, c: &Clearance) {
+        let timed = || TimedClearance {
+            time_s,
+            tick,
+            clearance: c.clone(),
+        };
+        let mut arms = vec![c.arm_a];
+        arms.extend(c.arm_b.filter(|b| *b != c.arm_a));
+        for a in arms {
+            let s = &mut self.summary.arms[a];
+            let slot = match c.class {
+                PairClass::ArmArm => &mut s.min_arm,
+                PairClass::ArmObstacle => &mut s.min_obstacle,
+                PairClass::ArmSelf => &mut s.min_self,
+            };
+            if slot
+                .as_ref()
+                .is_none_or(|m| c.distance_m < m.clearance.distance_m)
+            {
+                *slot = Some(timed());
+            }
+        }
+        if self
+            .summary
+            .min_clearance
+            .as_ref()
+            .is_none_or(|m| c.distance_m < m.clearance.distance_m)
+        {
+            self.summary.min_clearance = Some(timed());
+        }
+        if c.distance_m < self.required_m {
+            self.violation(timed());
+        }
+    }
+
+    /// A clearance below the required one, at a sample or found between samples.
+    pub(super) fn violation(&mut self, at: TimedClearance) {
+        if self
+            .summary
+            .first_violation
+            .as_ref()
+            .is_none_or(|v| at.time_s < v.time_s)
+        {
+            self.summary.first_violation = Some(at.clone());
+        }
+        self.fail(FirstFailure::Clearance {
+            at,
+            required_m: self.required_m,
+        });
+    }
+
+    /// A piece of planned motion that could not be certified.
+    pub(super) fn uncertified(&mut self, bound: CertifiedBound) {
+        if self
+            .summary
+            .first_uncertified
+            .as_ref()
+            .is_none_or(|u| bound.from_s < u.from_s)
+        {
+            self.summary.first_uncertified = Some(bound.clone());
+        }
+        self.fail(FirstFailure::Uncertified {
+            bound,
+            required_m: self.required_m,
+        });
+    }
+
+    /// Keeps `bound` where it is the smallest of its arms and class, and overall.
+    pub(super) fn certified(&mut self, bound: CertifiedBound) {
+        let lower = |slot: &Option<CertifiedBound>| {
+            slot.as_ref()
+                .is_none_or(|m| bound.lower_bound_m < m.lower_bound_m)
+        };
+        let mut arms = vec![bound.arm_a];
+        arms.extend(bound.arm_b.filter(|b| *b != bound.arm_a));
+        for a in arms {
+            let s = &mut self.summary.arms[a];
+            let slot = match bound.class {
+                PairClass::ArmArm => &mut s.certified_arm,
+                PairClass::ArmObstacle => &mut s.certified_obstacle,
+                PairClass::ArmSelf => &mut s.certified_self,
+            };
+            if lower(slot) {
+                *slot = Some(bound.clone());
+            }
+        }
+        if lower(&self.summary.certified_min) {
+            self.summary.certified_min = Some(bound);
+        }
+    }
+
+    pub(super) fn count_certification(&mut self, evaluations: usize, bisections: usize) {
+        self.summary.certification_evaluations += evaluations;
+        self.summary.certification_bisections += bisections;
+    }
+
+    pub(super) fn required_m(&self) -> f64 {
+        self.required_m
+    }
+
+    /// The channels, in the order of `Clearance::channel`.
+    pub(super) fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+
+    /// The self-collision shape pairs of `arm`.
+    pub(super) fn self_pairs(&self, arm: usize) -> &[(usize, usize)] {
+        &self.self_pairs[arm]
+    }
+
+    /// (c): the clearances of every channel for our FK of the planned configuration.
+    pub fn planned_clearances(&mut self, planned_links: &[Vec<Isometry3<f64>>]) -> StepClearances {
+        for (a, arm) in self.scene.arms.iter().enumerate() {
+            pose_shapes(arm, &planned_links[a], &mut self.planned[a]);
+            self.planned_bounds[a].clear();
+            self.planned_bounds[a].extend(self.planned[a].iter().map(bound));
+        }
+        self.clearances(&self.planned, &self.planned_bounds)
     }
 
     /// (b): the clearances of every channel on the link poses Rapier reports.

@@ -14,6 +14,7 @@ use crate::record::plan::{PLAN_FORMAT, PlanFile, sha256_hex};
 use crate::robot::motion::MotionBound;
 use crate::scene::Scene;
 
+use super::certify::{Certifier, CertifyOptions};
 use super::monitor::{Monitor, StepClearances, Summary};
 use super::trajectory::{Sample, Trajectory};
 use super::world::{Drive, RapierContact, ServoGains, SimWorld};
@@ -49,6 +50,8 @@ pub struct ReplayOptions {
     pub servo: ServoGains,
     /// Servo pass criterion: largest joint error (rad) and tool (flange) deviation (m).
     pub tracking_tolerance: (f64, f64),
+    /// Continuous-time certification of the planned motion between samples.
+    pub certify: CertifyOptions,
 }
 
 impl Default for ReplayOptions {
@@ -60,6 +63,7 @@ impl Default for ReplayOptions {
             max_substeps: 64,
             servo: ServoGains::default(),
             tracking_tolerance: (0.01, 0.01),
+            certify: CertifyOptions::default(),
         }
     }
 }
@@ -244,6 +248,7 @@ pub fn replay_with(
         });
     }
     let trajectory = Trajectory::new(scene, plan);
+    let mut certifier = Certifier::new(scene, &trajectory, options.certify);
     let drive = match options.mode {
         Mode::Kinematic => Drive::Kinematic,
         Mode::Servo => Drive::Servo(options.servo),
@@ -263,13 +268,15 @@ pub fn replay_with(
     let n = scene.arms.len();
     let mut rapier: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
     let mut planned: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    let mut planned_next: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    planned_links(scene, &current, &mut planned);
+    let mut plan_now = monitor.planned_clearances(&planned);
     let duration = trajectory.duration_s();
     let (mut physics_steps, mut subdivided_steps) = (0usize, 0usize);
     loop {
         for (a, links) in rapier.iter_mut().enumerate() {
             world.link_poses(a, links);
         }
-        planned_links(scene, &current, &mut planned);
         let here = monitor.measure(&rapier);
         let clearance = here.min_distance_m();
         if options.mode == Mode::Servo {
@@ -320,6 +327,23 @@ pub fn replay_with(
             let h = next_t - current.time_s;
             (Some(next), h)
         };
+        let plan_next = match &next {
+            Some(next) => {
+                planned_links(scene, next, &mut planned_next);
+                let plan_next = monitor.planned_clearances(&planned_next);
+                certifier.step(
+                    &mut monitor,
+                    current.tick,
+                    current.time_s,
+                    &plan_now,
+                    next.tick,
+                    next.time_s,
+                    &plan_next,
+                );
+                Some(plan_next)
+            }
+            None => None,
+        };
         for a in 0..n {
             match (options.mode, &next) {
                 (Mode::Kinematic, Some(next)) => {
@@ -353,6 +377,7 @@ pub fn replay_with(
             &rapier,
             &planned,
             &here,
+            &plan_now,
             &contacts,
         );
         observer(SampleView {
@@ -362,9 +387,13 @@ pub fn replay_with(
             clearances: &here,
             contacts: &contacts,
         });
-        match next {
-            Some(next) => current = next,
-            None => break,
+        match (next, plan_next) {
+            (Some(next), Some(plan_next)) => {
+                current = next;
+                plan_now = plan_next;
+                std::mem::swap(&mut planned, &mut planned_next);
+            }
+            _ => break,
         }
     }
     Ok(VerifyReport {

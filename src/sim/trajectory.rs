@@ -230,6 +230,12 @@ impl Trajectory {
         self.duration_s
     }
 
+    /// The planned configurations at fractional tick `s` (clamped): the plan's polyline, linear
+    /// between ticks. This is the interpolation every verdict is certified over.
+    pub fn configuration_at_tick(&self, s: f64) -> Vec<Vec<f64>> {
+        self.at_tick(s, None, 0.0).q
+    }
+
     /// Where every arm is at `time_s` (clamped to the trajectory).
     pub fn sample(&self, time_s: f64) -> Sample {
         let t = time_s.clamp(0.0, self.duration_s);

@@ -1,5 +1,7 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
+//!   just under or over the margin between physics samples: FAIL below, PASS above.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -14,6 +16,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod grazing;
 mod independent;
 mod plan_independent;
 mod planner;

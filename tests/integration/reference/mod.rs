@@ -468,6 +468,26 @@ pub fn signed_distance(a: &Vol, b: &Vol) -> f64 {
     core_distance(&a.prim, &b.prim) - a.radius - b.radius
 }
 
+/// World volumes of one arm at `q`, named `ARM/shape`.
+pub fn posed(arm: &SceneArm, model: &ArmModel, q: &[f64; 6]) -> Vec<Vol> {
+    let frames = fk(&arm.world_from_base, q);
+    model
+        .shapes
+        .iter()
+        .map(|s| {
+            let m = &frames.link[s.link];
+            Vol {
+                name: format!("{}/{}", arm.name, s.name),
+                prim: match &s.body {
+                    BodyShape::Point(c) => Prim::Point(apply(m, *c)),
+                    BodyShape::Line(a, b) => Prim::Seg(apply(m, *a), apply(m, *b)),
+                },
+                radius: s.radius_m,
+            }
+        })
+        .collect()
+}
+
 // ---------------------------------------------------------------------------------------------
 // check --json
 

@@ -1,0 +1,370 @@
+//! Continuous-time certification of the planned motion between two physics samples: proves that
+//! every channel's SSV clearance stays at least the required value over the whole piece of the
+//! plan's polyline (linear joint interpolation between ticks), or finds a configuration below it,
+//! or gives up as "undecided" (which fails the replay). Owns the bisection; the clearances come
+//! from the monitor, the motion bound from `robot::motion`.
+//!
+//! On a piece `[a, b]` of fractional ticks (never crossing a tick, so the joints move on one
+//! straight line), each arm's shapes move by at most the motion bound `D` and a self pair
+//! changes distance by at most `R`. With clearances `d_a`, `d_b` at the ends and `δ` the
+//! channel's bound (`D_a + D_b` between arms, `D_a` against an obstacle, `R_a` within an arm),
+//! the clearance anywhere on the piece is at least `(d_a + d_b − δ) / 2` (see
+//! `robot::motion::certified`). A piece whose bound is below the required clearance is halved,
+//! and the midpoint is evaluated: a midpoint below the required clearance is a violation; a piece
+//! still uncertain after `max_depth` halvings is undecided.
+
+use nalgebra::Isometry3;
+
+use crate::robot::motion::MotionBound;
+use crate::scene::Scene;
+
+use super::monitor::{CertifiedBound, Channel, Clearance, Monitor, StepClearances, TimedClearance};
+use super::trajectory::Trajectory;
+
+/// How hard to try.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CertifyOptions {
+    /// Most halvings of one piece (a physics step is split at ticks first): 2^-max_depth of a
+    /// step is the finest piece. Beyond it the piece is undecided and the replay fails.
+    pub max_depth: u32,
+    /// Keep halving certified pieces whose bound is more than `refine_m` below the smaller end
+    /// clearance while the bound is within `refine_window_m` of the required clearance, up to
+    /// `refine_depth` halvings: this makes the reported certified minimum close to the true one
+    /// without refining pieces far from it.
+    pub refine_m: f64,
+    pub refine_window_m: f64,
+    pub refine_depth: u32,
+}
+
+impl Default for CertifyOptions {
+    fn default() -> Self {
+        CertifyOptions {
+            max_depth: 24,
+            refine_m: 0.05e-3,
+            refine_window_m: 5e-3,
+            refine_depth: 10,
+        }
+    }
+}
+
+/// One end of a piece: fractional tick, replay time, configurations and their clearances.
+#[derive(Clone)]
+struct End {
+    tick: f64,
+    time_s: f64,
+    q: Vec<Vec<f64>>,
+    /// Per channel index (infinity for a channel without shapes).
+    d: Vec<f64>,
+    clearances: StepClearances,
+}
+
+/// Certifies the planned motion of one scene, step by step.
+pub struct Certifier<'a> {
+    scene: &'a Scene,
+    trajectory: &'a Trajectory,
+    bounds: Vec<MotionBound>,
+    options: CertifyOptions,
+    links: Vec<Vec<Isometry3<f64>>>,
+    evaluations: usize,
+    bisections: usize,
+    stop: bool,
+}
+
+/// Whether the search over one step must stop (a violation or an undecided piece was found).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flow {
+    Go,
+    Stop,
+}
+
+impl<'a> Certifier<'a> {
+    pub fn new(
+        scene: &'a Scene,
+        trajectory: &'a Trajectory,
+        options: CertifyOptions,
+    ) -> Certifier<'a> {
+        Certifier {
+            scene,
+            trajectory,
+            bounds: scene
+                .arms
+                .iter()
+                .map(|a| MotionBound::new(&a.robot))
+                .collect(),
+            options,
+            links: vec![Vec::new(); scene.arms.len()],
+            evaluations: 0,
+            bisections: 0,
+            stop: false,
+        }
+    }
+
+    /// Our FK of the planned configuration at fractional tick `tick` and its clearances.
+    fn evaluate(&mut self, monitor: &mut Monitor<'_>, tick: f64, time_s: f64) -> End {
+        let q = self.trajectory.configuration_at_tick(tick);
+        for ((arm, qa), links) in self.scene.arms.iter().zip(&q).zip(self.links.iter_mut()) {
+            links.clear();
+            if let Ok(kin) = arm.robot.forward_kinematics(&arm.world_from_base, qa) {
+                links.extend(kin.world_from_link);
+            }
+        }
+        let clearances = monitor.planned_clearances(&self.links);
+        self.evaluations += 1;
+        end_of(tick, time_s, q, clearances, monitor.channels().len())
+    }
+
+    /// Certifies the planned motion from the sample at (`tick0`, `time0_s`), whose planned
+    /// clearances are `plan0`, to the one at (`tick1`, `time1_s`) with `plan1`. Records the
+    /// certified bounds, violations and undecided pieces in `monitor`. Once one has failed, later
+    /// steps are not certified any more (the verdict is FAIL; the bounds reported are those of
+    /// the part before).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        monitor: &mut Monitor<'_>,
+        tick0: f64,
+        time0_s: f64,
+        plan0: &StepClearances,
+        tick1: f64,
+        time1_s: f64,
+        plan1: &StepClearances,
+    ) {
+        if self.stop {
+            return;
+        }
+        let channels = monitor.channels().len();
+        let q0 = self.trajectory.configuration_at_tick(tick0);
+        let q1 = self.trajectory.configuration_at_tick(tick1);
+        let first = end_of(tick0, time0_s, q0, plan0.clone(), channels);
+        let last = end_of(tick1, time1_s, q1, plan1.clone(), channels);
+        let required = monitor.required_m();
+        for end in [&first, &last] {
+            if let Some(c) = below(&end.clearances, required) {
+                monitor.violation(TimedClearance {
+                    time_s: end.time_s,
+                    tick: end.tick,
+                    clearance: c.clone(),
+                });
+                self.stop = true;
+                return;
+            }
+        }
+        // Split at the ticks strictly inside the step: each piece is one straight line.
+        let mut ends = vec![first];
+        let mut k = tick0.floor() + 1.0;
+        while k < tick1 {
+            let t = time_at(tick0, time0_s, tick1, time1_s, k);
+            let e = self.evaluate(monitor, k, t);
+            if let Some(c) = below(&e.clearances, required) {
+                monitor.violation(TimedClearance {
+                    time_s: e.time_s,
+                    tick: e.tick,
+                    clearance: c.clone(),
+                });
+                self.stop = true;
+                return;
+            }
+            ends.push(e);
+            k += 1.0;
+        }
+        ends.push(last);
+        let span = (tick0, time0_s, tick1, time1_s);
+        for w in ends.windows(2) {
+            if self.piece(monitor, span, &w[0], &w[1], 0) == Flow::Stop {
+                self.stop = true;
+                break;
+            }
+        }
+        let (e, b) = (self.evaluations, self.bisections);
+        monitor.count_certification(e, b);
+        self.evaluations = 0;
+        self.bisections = 0;
+    }
+
+    /// Per channel: the bound `δ` on how much its clearance can change over the piece.
+    fn channel_bounds(&self, monitor: &Monitor<'_>, a: &End, b: &End) -> Vec<f64> {
+        let moved: Vec<f64> = self
+            .bounds
+            .iter()
+            .enumerate()
+            .map(|(arm, m)| m.displacement(&a.q[arm], &b.q[arm]))
+            .collect();
+        monitor
+            .channels()
+            .iter()
+            .map(|ch| match *ch {
+                Channel::Arms(x, y) => moved[x] + moved[y],
+                Channel::Obstacle(x, _) => moved[x],
+                Channel::Own(x) => monitor
+                    .self_pairs(x)
+                    .iter()
+                    .map(|&(i, k)| self.bounds[x].relative_displacement(i, k, &a.q[x], &b.q[x]))
+                    .fold(0.0, f64::max),
+            })
+            .collect()
+    }
+
+    fn piece(
+        &mut self,
+        monitor: &mut Monitor<'_>,
+        span: (f64, f64, f64, f64),
+        a: &End,
+        b: &End,
+        depth: u32,
+    ) -> Flow {
+        if b.tick <= a.tick {
+            return Flow::Go;
+        }
+        let required = monitor.required_m();
+        let delta = self.channel_bounds(monitor, a, b);
+        let lower: Vec<f64> = (0..delta.len())
+            .map(|c| lower_bound(a.d[c], b.d[c], delta[c]))
+            .collect();
+        let uncertain = lower.iter().any(|l| *l < required);
+        let o = &self.options;
+        let refine = depth < o.refine_depth
+            && (0..lower.len()).any(|c| {
+                lower[c] < a.d[c].min(b.d[c]) - o.refine_m
+                    && lower[c] < required + o.refine_window_m
+            });
+        if !uncertain && !refine {
+            self.record(monitor, a, b, &lower);
+            return Flow::Go;
+        }
+        if depth >= o.max_depth || (!uncertain && depth >= o.refine_depth) {
+            self.record(monitor, a, b, &lower);
+            if uncertain {
+                let c = (0..lower.len())
+                    .filter(|c| lower[*c] < required)
+                    .min_by(|x, y| lower[*x].total_cmp(&lower[*y]))
+                    .unwrap_or(0);
+                if let Some(bound) = bound_of(a, b, c, lower[c]) {
+                    monitor.uncertified(bound);
+                }
+                return Flow::Stop;
+            }
+            return Flow::Go;
+        }
+        self.bisections += 1;
+        let mid_tick = 0.5 * (a.tick + b.tick);
+        let (t0, s0, t1, s1) = span;
+        let mid = self.evaluate(monitor, mid_tick, time_at(t0, s0, t1, s1, mid_tick));
+        if let Some(c) = below(&mid.clearances, required) {
+            monitor.violation(TimedClearance {
+                time_s: mid.time_s,
+                tick: mid.tick,
+                clearance: c.clone(),
+            });
+            // What is known of the rest of the piece is the unrefined bound.
+            self.record(monitor, a, b, &lower);
+            return Flow::Stop;
+        }
+        if self.piece(monitor, span, a, &mid, depth + 1) == Flow::Stop {
+            self.record(monitor, a, b, &lower);
+            return Flow::Stop;
+        }
+        self.piece(monitor, span, &mid, b, depth + 1)
+    }
+
+    /// Hands the piece's bounds, one per channel, to the monitor.
+    fn record(&self, monitor: &mut Monitor<'_>, a: &End, b: &End, lower: &[f64]) {
+        for (c, l) in lower.iter().enumerate() {
+            if let Some(bound) = bound_of(a, b, c, *l) {
+                monitor.certified(bound);
+            }
+        }
+    }
+}
+
+fn end_of(
+    tick: f64,
+    time_s: f64,
+    q: Vec<Vec<f64>>,
+    clearances: StepClearances,
+    channels: usize,
+) -> End {
+    let mut d = vec![f64::INFINITY; channels];
+    for c in &clearances.channels {
+        if let Some(slot) = d.get_mut(c.channel) {
+            *slot = c.distance_m;
+        }
+    }
+    End {
+        tick,
+        time_s,
+        q,
+        d,
+        clearances,
+    }
+}
+
+/// `(d_a + d_b − δ) / 2`, never above the smaller end (the ends are exact).
+fn lower_bound(da: f64, db: f64, delta: f64) -> f64 {
+    if !(da.is_finite() && db.is_finite()) {
+        return da.min(db);
+    }
+    (0.5 * (da + db - delta)).min(da.min(db))
+}
+
+/// The first channel below `required`, if any (the smallest of them).
+fn below(c: &StepClearances, required: f64) -> Option<&Clearance> {
+    c.channels
+        .iter()
+        .filter(|c| c.distance_m < required)
+        .min_by(|x, y| x.distance_m.total_cmp(&y.distance_m))
+}
+
+/// Replay time of fractional tick `tick` inside a physics step, by linear interpolation between
+/// the step's ends (the time is for reporting; the certificate is over ticks).
+fn time_at(tick0: f64, time0_s: f64, tick1: f64, time1_s: f64, tick: f64) -> f64 {
+    if tick1 > tick0 {
+        time0_s + (tick - tick0) / (tick1 - tick0) * (time1_s - time0_s)
+    } else {
+        time0_s
+    }
+}
+
+/// The bound of channel `c` over the piece `a`–`b`, named after the nearest pair at the nearer
+/// end; `None` for a channel without shapes.
+fn bound_of(a: &End, b: &End, c: usize, lower_bound_m: f64) -> Option<CertifiedBound> {
+    if !lower_bound_m.is_finite() {
+        return None;
+    }
+    let near = if a.d[c] <= b.d[c] { a } else { b };
+    let cl = near.clearances.channels.iter().find(|x| x.channel == c)?;
+    Some(CertifiedBound {
+        class: cl.class,
+        arm_a: cl.arm_a,
+        arm_b: cl.arm_b,
+        lower_bound_m,
+        from_tick: a.tick,
+        to_tick: b.tick,
+        from_s: a.time_s,
+        to_s: b.time_s,
+        a: cl.a.clone(),
+        b: cl.b.clone(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lower_bound_is_the_midpoint_test_capped_by_the_ends() {
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+        assert!(close(lower_bound(0.10, 0.10, 0.04), 0.08));
+        assert!(close(lower_bound(0.10, 0.02, 0.0), 0.02));
+        assert!(close(lower_bound(0.03, 0.03, 0.05), 0.005));
+        assert_eq!(
+            lower_bound(f64::INFINITY, f64::INFINITY, 1.0),
+            f64::INFINITY
+        );
+    }
+
+    #[test]
+    fn time_inside_a_step_is_linear_in_ticks() {
+        assert_eq!(time_at(2.0, 1.0, 3.0, 2.0, 2.5), 1.5);
+        assert_eq!(time_at(2.0, 1.0, 2.0, 2.0, 2.0), 1.0);
+    }
+}
