@@ -549,6 +549,30 @@ pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
         out,
         r#"  <testsuite name="{suite}" tests="3" failures="{failures}">"#
     );
+    // The same certified and sampled figures as the summary, the report and the MCAP metadata.
+    let figure = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
+    let _ = writeln!(out, "    <properties>");
+    for (name, value) in [
+        (
+            "required_clearance_m",
+            report.required_clearance_m.to_string(),
+        ),
+        (
+            "certified_min_m",
+            figure(s.certified_min.as_ref().map(|b| b.lower_bound_m)),
+        ),
+        (
+            "sampled_min_m",
+            figure(s.min_clearance.as_ref().map(|c| c.clearance.distance_m)),
+        ),
+    ] {
+        let _ = writeln!(
+            out,
+            r#"      <property name="{name}" value="{}"/>"#,
+            xml_escape(&value)
+        );
+    }
+    let _ = writeln!(out, "    </properties>");
     for (name, failure) in &cases {
         match failure {
             None => {

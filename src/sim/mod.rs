@@ -26,6 +26,22 @@ pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
 /// the replay reports a model mismatch (m).
 pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
 
+/// An angle in degrees for messages: at most six decimals, trailing zeros dropped (`60`, not
+/// `59.99999999999999`; `0.000573`).
+pub(crate) fn degrees_text(rad: f64) -> String {
+    let d = rad.to_degrees();
+    if !d.is_finite() || d.abs() >= 1e9 {
+        return format!("{d:e}");
+    }
+    let t = format!("{d:.6}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" {
+        "0".to_string()
+    } else {
+        t.to_string()
+    }
+}
+
 /// Default physics step (s): 240 Hz.
 pub const DEFAULT_DT_S: f64 = 1.0 / 240.0;
 
@@ -50,6 +66,31 @@ pub enum SimError {
         value_deg: f64,
         lower_deg: f64,
         upper_deg: f64,
+    },
+    /// An arm's first tick is not the scene's start or its last tick is not the scene's goal.
+    #[error(
+        "plan field `{field}` is {value_deg}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {expected_deg}° (a plan must start at the scene's start and end at its goal)"
+    )]
+    PlanEndpoint {
+        field: String,
+        arm: String,
+        joint: String,
+        endpoint: &'static str,
+        value_deg: String,
+        expected_deg: String,
+    },
+    /// Two consecutive ticks further apart than the plan's own interpolation allows.
+    #[error(
+        "plan field `{field}`: joint `{joint}` of arm `{arm}` moves {step_deg}° from tick {from_tick} to the next, but {rule} allows at most {allowed_deg}° per tick"
+    )]
+    PlanJump {
+        field: String,
+        arm: String,
+        joint: String,
+        from_tick: usize,
+        step_deg: String,
+        allowed_deg: String,
+        rule: String,
     },
     /// A plan value that is not a finite number or not positive where it must be.
     #[error("plan field `{field}` is {value}, expected {expected}")]

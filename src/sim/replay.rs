@@ -193,6 +193,97 @@ pub fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
             }
         }
     }
+    validate_motion(scene, plan)
+}
+
+/// Tolerance (rad) for a plan's endpoints against the scene's start and goal: the plan file
+/// stores f64 values as decimal text.
+const ENDPOINT_TOLERANCE_RAD: f64 = 1e-9;
+
+/// What a plan claims: every arm starts at the scene's start and ends at its goal, and no two
+/// consecutive ticks are further apart than the plan's own interpolation allows: linear in joint
+/// space, each joint at most `velocity limit × tick_duration_s` per tick (the plan's clock), and
+/// each planning joint at most `resolution_rad` per tick (one lattice step).
+fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
+    if !plan.interpolation.starts_with("linear") {
+        return Err(SimError::InvalidValue {
+            field: "interpolation".into(),
+            value: format!("\"{}\"", plan.interpolation),
+            expected: "linear interpolation in joint space (a text starting with \"linear\")",
+        });
+    }
+    for (i, (p, arm)) in plan.arms.iter().zip(&scene.arms).enumerate() {
+        let dof = arm.robot.dof();
+        if !(p.resolution_rad.is_finite() && p.resolution_rad > 0.0) {
+            return Err(SimError::InvalidValue {
+                field: format!("arms[{i}].resolution_rad"),
+                value: p.resolution_rad.to_string(),
+                expected: "a finite angle > 0 in radians",
+            });
+        }
+        for (k, j) in p.planning_joints.iter().enumerate() {
+            if *j == 0 || *j > dof {
+                return Err(SimError::PlanMismatch {
+                    field: format!("arms[{i}].planning_joints[{k}]"),
+                    found: j.to_string(),
+                    expected: format!("joints 1..={dof} for arm `{}`", arm.name),
+                });
+            }
+        }
+        let last = p.joints_rad.len().saturating_sub(1);
+        for (tick, endpoint, expected) in
+            [(0, "start", &arm.start_rad), (last, "goal", &arm.goal_rad)]
+        {
+            for (j, (v, e)) in p.joints_rad[tick].iter().zip(expected).enumerate() {
+                if (v - e).abs() > ENDPOINT_TOLERANCE_RAD {
+                    return Err(SimError::PlanEndpoint {
+                        field: format!("arms[{i}].joints_rad[{tick}][{j}]"),
+                        arm: arm.name.clone(),
+                        joint: arm.robot.joints[j].name.clone(),
+                        endpoint,
+                        value_deg: super::degrees_text(*v),
+                        expected_deg: super::degrees_text(*e),
+                    });
+                }
+            }
+        }
+        for (t, w) in p.joints_rad.windows(2).enumerate() {
+            for (j, ((a, b), joint)) in w[0].iter().zip(&w[1]).zip(&arm.robot.joints).enumerate() {
+                let step = (b - a).abs();
+                let by_clock = joint.velocity_rad_s * plan.tick_duration_s;
+                let mut limits = vec![(
+                    by_clock,
+                    format!(
+                        "its velocity limit {}°/s times the plan's tick_duration_s {}",
+                        super::degrees_text(joint.velocity_rad_s),
+                        plan.tick_duration_s
+                    ),
+                )];
+                if p.planning_joints.contains(&(j + 1)) {
+                    limits.push((
+                        p.resolution_rad,
+                        format!(
+                            "one lattice step (the plan's resolution_rad = {})",
+                            p.resolution_rad
+                        ),
+                    ));
+                }
+                for (allowed, rule) in limits {
+                    if step > allowed * (1.0 + 1e-9) + 1e-12 {
+                        return Err(SimError::PlanJump {
+                            field: format!("arms[{i}].joints_rad[{}][{j}]", t + 1),
+                            arm: arm.name.clone(),
+                            joint: joint.name.clone(),
+                            from_tick: t,
+                            step_deg: super::degrees_text(step),
+                            allowed_deg: super::degrees_text(allowed),
+                            rule,
+                        });
+                    }
+                }
+            }
+        }
+    }
     Ok(())
 }
 

@@ -296,6 +296,7 @@ impl<'a> McapTrace<'a> {
             "contacts".to_string(),
             report.summary.contacts.len().to_string(),
         );
+        certified_metadata(report, &mut metadata);
         self.writer
             .write_metadata(&mcap::records::Metadata {
                 name: "verify".to_string(),
@@ -304,5 +305,41 @@ impl<'a> McapTrace<'a> {
             .map_err(SimError::Mcap)?;
         self.writer.finish().map_err(SimError::Mcap)?;
         Ok(self.writer.into_inner().into_inner())
+    }
+}
+
+/// The same certified and sampled figures as the summary and the report: the required clearance,
+/// the smallest certified lower bound and sampled clearance overall and per arm and pair class
+/// (metres; `none` where a class has no pair).
+fn certified_metadata(report: &VerifyReport, metadata: &mut BTreeMap<String, String>) {
+    let s = &report.summary;
+    let m = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
+    metadata.insert(
+        "required_clearance_m".to_string(),
+        report.required_clearance_m.to_string(),
+    );
+    metadata.insert(
+        "certified_min_m".to_string(),
+        m(s.certified_min.as_ref().map(|b| b.lower_bound_m)),
+    );
+    metadata.insert(
+        "sampled_min_m".to_string(),
+        m(s.min_clearance.as_ref().map(|c| c.clearance.distance_m)),
+    );
+    for arm in &s.arms {
+        for (class, sampled, certified) in [
+            ("arm", &arm.min_arm, &arm.certified_arm),
+            ("obstacle", &arm.min_obstacle, &arm.certified_obstacle),
+            ("self", &arm.min_self, &arm.certified_self),
+        ] {
+            metadata.insert(
+                format!("{}.{class}.certified_min_m", arm.name),
+                m(certified.as_ref().map(|b| b.lower_bound_m)),
+            );
+            metadata.insert(
+                format!("{}.{class}.sampled_min_m", arm.name),
+                m(sampled.as_ref().map(|c| c.clearance.distance_m)),
+            );
+        }
     }
 }

@@ -271,13 +271,33 @@ fn obstacle_scene(test: &str, gap_m: f64) -> (PathBuf, Scene) {
     (path, scene)
 }
 
-fn two_tick_plan(scene: &Scene) -> PlanFile {
+/// Start to goal on a straight joint-space line, at most 1° per joint and tick (what a plan
+/// may declare; see `validate_plan`).
+fn straight_plan(scene: &Scene) -> PlanFile {
     let paths: Vec<ArmPath> = scene
         .arms
         .iter()
-        .map(|a| ArmPath {
-            nodes: vec![0, 1],
-            configurations: vec![a.start_rad.clone(), a.goal_rad.clone()],
+        .map(|a| {
+            let steps = a
+                .start_rad
+                .iter()
+                .zip(&a.goal_rad)
+                .map(|(x, y)| ((y - x).abs() / 1f64.to_radians()).ceil() as usize)
+                .max()
+                .unwrap_or(0)
+                .max(1);
+            ArmPath {
+                nodes: (0..=steps as u32).collect(),
+                configurations: (0..=steps)
+                    .map(|k| {
+                        workcell::robot::motion::lerp(
+                            &a.start_rad,
+                            &a.goal_rad,
+                            k as f64 / steps as f64,
+                        )
+                    })
+                    .collect(),
+            }
         })
         .collect();
     let stats = vec![Default::default(); scene.arms.len()];
@@ -287,7 +307,7 @@ fn two_tick_plan(scene: &Scene) -> PlanFile {
 #[test]
 fn passing_an_obstacle_closer_than_the_margin_fails_on_clearance() {
     let (path, scene) = obstacle_scene("sim_obstacle_close", 0.010);
-    let plan = two_tick_plan(&scene);
+    let plan = straight_plan(&scene);
     let report = sim::replay(&scene, &plan, &ReplayOptions::default()).expect("replays");
     assert!(
         report.summary.contacts.is_empty(),
@@ -343,6 +363,72 @@ fn a_plan_for_another_scene_is_rejected_naming_the_hash() {
     ]);
     assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
     assert!(run.stderr.contains("scene.sha256"), "{}", run.stderr);
+}
+
+/// `verify` used to pass plans that stop halfway or have a single tick: nothing checked that an
+/// arm ends at the scene's goal, nor that consecutive ticks are as close as the plan declares.
+#[test]
+fn plans_that_do_not_do_what_they_claim_are_rejected() {
+    let p = paper();
+    let verify = |test: &str, plan: &PlanFile| {
+        let path = write_plan(test, plan);
+        workcell(&[
+            "verify",
+            "scenes/paper_workcell.toml",
+            "--plan",
+            path.to_str().unwrap(),
+        ])
+    };
+    // Stops halfway: the last tick is not the goal.
+    let mut half = p.planned.clone();
+    half.ticks = 60;
+    for a in &mut half.arms {
+        a.joints_rad.truncate(60);
+    }
+    let run = verify("sim_claim_half", &half);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("arms[0].joints_rad[59]")
+            && run.stderr.contains("goal")
+            && run.stderr.contains("arm `R1`"),
+        "{}",
+        run.stderr
+    );
+    // A single tick: start only.
+    let mut one = p.planned.clone();
+    one.ticks = 1;
+    for a in &mut one.arms {
+        a.joints_rad.truncate(1);
+    }
+    let run = verify("sim_claim_one", &one);
+    assert_eq!(run.code, 1, "{}", run.stdout);
+    assert!(run.stderr.contains("joints_rad[0]"), "{}", run.stderr);
+    // Not starting at the start (joint a2 of R2 one degree off at tick 0).
+    let mut moved = p.planned.clone();
+    moved.arms[1].joints_rad[0][1] += 1f64.to_radians();
+    let run = verify("sim_claim_start", &moved);
+    assert_eq!(run.code, 1, "{}", run.stdout);
+    assert!(
+        run.stderr.contains("arms[1].joints_rad[0][1]") && run.stderr.contains("start"),
+        "{}",
+        run.stderr
+    );
+    // A tick dropped from the middle: R1 jumps two lattice steps at once.
+    let mut jump = p.planned.clone();
+    jump.ticks -= 1;
+    for a in &mut jump.arms {
+        a.joints_rad.remove(30);
+    }
+    let run = verify("sim_claim_jump", &jump);
+    assert_eq!(run.code, 1, "{}", run.stdout);
+    assert!(
+        run.stderr.contains("from tick 29") && run.stderr.contains("per tick"),
+        "{}",
+        run.stderr
+    );
+    // The untouched plan passes.
+    let run = verify("sim_claim_ok", &p.planned);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
 }
 
 #[test]
