@@ -22,6 +22,21 @@ pub use trace::McapTrace;
 pub use trajectory::{Sample, Trajectory};
 pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
 
+/// Two consecutive ticks of one arm further apart than the plan's interpolation allows.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "plan field `{field}`: joint `{joint}` of arm `{arm}` moves {step_deg}° from tick {from_tick} to the next, but {rule} allows at most {allowed_deg}° per tick"
+)]
+pub struct PlanJump {
+    pub field: String,
+    pub arm: String,
+    pub joint: String,
+    pub from_tick: usize,
+    pub step_deg: String,
+    pub allowed_deg: String,
+    pub rule: String,
+}
+
 /// Kinematic-mode residual between Rapier's link poses and our forward kinematics above which
 /// the replay reports a model mismatch (m).
 pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
@@ -69,29 +84,21 @@ pub enum SimError {
     },
     /// An arm's first tick is not the scene's start or its last tick is not the scene's goal.
     #[error(
-        "plan field `{field}` is {value_deg}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {expected_deg}° (a plan must start at the scene's start and end at its goal)"
+        "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}° (a plan must start at the scene's start and end at its goal)",
+        degrees_text(*value_rad),
+        degrees_text(*expected_rad)
     )]
     PlanEndpoint {
         field: String,
         arm: String,
         joint: String,
         endpoint: &'static str,
-        value_deg: String,
-        expected_deg: String,
+        value_rad: f64,
+        expected_rad: f64,
     },
     /// Two consecutive ticks further apart than the plan's own interpolation allows.
-    #[error(
-        "plan field `{field}`: joint `{joint}` of arm `{arm}` moves {step_deg}° from tick {from_tick} to the next, but {rule} allows at most {allowed_deg}° per tick"
-    )]
-    PlanJump {
-        field: String,
-        arm: String,
-        joint: String,
-        from_tick: usize,
-        step_deg: String,
-        allowed_deg: String,
-        rule: String,
-    },
+    #[error("{0}")]
+    PlanJump(Box<PlanJump>),
     /// A plan value that is not a finite number or not positive where it must be.
     #[error("plan field `{field}` is {value}, expected {expected}")]
     InvalidValue {

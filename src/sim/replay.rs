@@ -241,8 +241,8 @@ fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
                         arm: arm.name.clone(),
                         joint: arm.robot.joints[j].name.clone(),
                         endpoint,
-                        value_deg: super::degrees_text(*v),
-                        expected_deg: super::degrees_text(*e),
+                        value_rad: *v,
+                        expected_rad: *e,
                     });
                 }
             }
@@ -270,7 +270,7 @@ fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
                 }
                 for (allowed, rule) in limits {
                     if step > allowed * (1.0 + 1e-9) + 1e-12 {
-                        return Err(SimError::PlanJump {
+                        return Err(SimError::PlanJump(Box::new(super::PlanJump {
                             field: format!("arms[{i}].joints_rad[{}][{j}]", t + 1),
                             arm: arm.name.clone(),
                             joint: joint.name.clone(),
@@ -278,7 +278,7 @@ fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
                             step_deg: super::degrees_text(step),
                             allowed_deg: super::degrees_text(allowed),
                             rule,
-                        });
+                        })));
                     }
                 }
             }
