@@ -18,7 +18,9 @@ use nalgebra::Isometry3;
 use crate::robot::motion::MotionBound;
 use crate::scene::Scene;
 
-use super::monitor::{CertifiedBound, Channel, Clearance, Monitor, StepClearances, TimedClearance};
+use super::monitor::{
+    CertifiedBound, Channel, Clearance, Monitor, StepClearances, TimedClearance, short_of,
+};
 use super::trajectory::Trajectory;
 
 /// How hard to try.
@@ -220,7 +222,7 @@ impl<'a> Certifier<'a> {
         let lower: Vec<f64> = (0..delta.len())
             .map(|c| lower_bound(a.d[c], b.d[c], delta[c]))
             .collect();
-        let uncertain = lower.iter().any(|l| *l < required);
+        let uncertain = lower.iter().any(|l| short_of(*l, required));
         let o = &self.options;
         let refine = depth < o.refine_depth
             && (0..lower.len()).any(|c| {
@@ -235,7 +237,7 @@ impl<'a> Certifier<'a> {
             self.record(monitor, a, b, &lower);
             if uncertain {
                 let c = (0..lower.len())
-                    .filter(|c| lower[*c] < required)
+                    .filter(|c| short_of(lower[*c], required))
                     .min_by(|x, y| lower[*x].total_cmp(&lower[*y]))
                     .unwrap_or(0);
                 if let Some(bound) = bound_of(a, b, c, lower[c]) {
@@ -306,11 +308,11 @@ fn lower_bound(da: f64, db: f64, delta: f64) -> f64 {
     (0.5 * (da + db - delta)).min(da.min(db))
 }
 
-/// The first channel below `required`, if any (the smallest of them).
+/// The first channel below `required` (or not a number), if any (the smallest of them).
 fn below(c: &StepClearances, required: f64) -> Option<&Clearance> {
     c.channels
         .iter()
-        .filter(|c| c.distance_m < required)
+        .filter(|c| short_of(c.distance_m, required))
         .min_by(|x, y| x.distance_m.total_cmp(&y.distance_m))
 }
 

@@ -92,6 +92,11 @@ fn nearest_culled(
     best
 }
 
+/// Whether clearance `d` fails `required`; a NaN clearance fails (it is never a pass).
+pub(super) fn short_of(d: f64, required: f64) -> bool {
+    d.is_nan() || d < required
+}
+
 /// A clearance together with when it happened.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimedClearance {
@@ -580,7 +585,7 @@ impl<'a> Monitor<'a> {
         {
             self.summary.min_clearance = Some(timed());
         }
-        if c.distance_m < self.required_m {
+        if short_of(c.distance_m, self.required_m) {
             self.violation(timed());
         }
     }

@@ -331,11 +331,11 @@ pub fn replay_with(
         });
     }
     let required_m = options.min_clearance_m.unwrap_or(scene.safety_margin_m);
-    if !required_m.is_finite() {
+    if !(required_m.is_finite() && required_m >= 0.0) {
         return Err(SimError::InvalidOption {
             option: "min-clearance-mm",
-            value: (required_m * 1e3).to_string(),
-            expected: "a finite number",
+            value: format!("{}", required_m * 1e3),
+            expected: "a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
         });
     }
     let trajectory = Trajectory::new(scene, plan);
