@@ -495,3 +495,33 @@ fn grazing_verdicts_through_the_binary() {
         }
     }
 }
+
+/// When the bisection limit is reached before the bound proves the clearance, the answer is
+/// FAIL (`uncertified`), never PASS: the same +0.5 mm plan that passes with the default limit
+/// fails with a limit too small to certify it.
+#[test]
+fn an_undecided_piece_fails_the_replay() {
+    let c = case(Sweep::Single, Target::Capsule, 0.5e-3);
+    let options = ReplayOptions {
+        certify: sim::CertifyOptions {
+            max_depth: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let report = sim::replay(&c.scene, &c.plan, &options).expect("replays");
+    assert!(
+        matches!(
+            report.summary.first_failure,
+            Some(sim::FirstFailure::Uncertified { .. })
+        ),
+        "{:?}",
+        report.summary.first_failure
+    );
+    let bound = report
+        .summary
+        .first_uncertified
+        .expect("an undecided piece");
+    assert!(bound.lower_bound_m < MARGIN_M, "{bound:?}");
+    assert!(bound.from_tick < bound.to_tick, "{bound:?}");
+}
