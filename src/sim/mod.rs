@@ -3,15 +3,17 @@
 //! `trajectory` times the plan's ticks, `replay` steps the world, `monitor` judges every
 //! physics sample and `trace` records a replay as MCAP. Planning and plan files live elsewhere.
 
+mod certify;
 mod monitor;
 mod replay;
 mod trace;
 mod trajectory;
 mod world;
 
+pub use certify::CertifyOptions;
 pub use monitor::{
-    ArmSummary, Clearance, ContactEvent, FirstFailure, Monitor, PairClass, StepClearances, Summary,
-    TimedClearance,
+    ArmSummary, CertifiedBound, Clearance, ContactEvent, FirstFailure, Monitor, PairClass,
+    StepClearances, Summary, TimedClearance,
 };
 pub use replay::{
     Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with, validate_plan,
@@ -20,9 +22,40 @@ pub use trace::McapTrace;
 pub use trajectory::{Sample, Trajectory};
 pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
 
+/// Two consecutive ticks of one arm further apart than the plan's interpolation allows.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "plan field `{field}`: joint `{joint}` of arm `{arm}` moves {step_deg}° from tick {from_tick} to the next, but {rule} allows at most {allowed_deg}° per tick"
+)]
+pub struct PlanJump {
+    pub field: String,
+    pub arm: String,
+    pub joint: String,
+    pub from_tick: usize,
+    pub step_deg: String,
+    pub allowed_deg: String,
+    pub rule: String,
+}
+
 /// Kinematic-mode residual between Rapier's link poses and our forward kinematics above which
 /// the replay reports a model mismatch (m).
 pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
+
+/// An angle in degrees for messages: at most six decimals, trailing zeros dropped (`60`, not
+/// `59.99999999999999`; `0.000573`).
+pub(crate) fn degrees_text(rad: f64) -> String {
+    let d = rad.to_degrees();
+    if !d.is_finite() || d.abs() >= 1e9 {
+        return format!("{d:e}");
+    }
+    let t = format!("{d:.6}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" {
+        "0".to_string()
+    } else {
+        t.to_string()
+    }
+}
 
 /// Default physics step (s): 240 Hz.
 pub const DEFAULT_DT_S: f64 = 1.0 / 240.0;
@@ -53,6 +86,23 @@ pub enum SimError {
         lower_deg: f64,
         upper_deg: f64,
     },
+    /// An arm's first tick is not the scene's start or its last tick is not the scene's goal.
+    #[error(
+        "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}° (a plan must start at the scene's start and end at its goal)",
+        degrees_text(*value_rad),
+        degrees_text(*expected_rad)
+    )]
+    PlanEndpoint {
+        field: String,
+        arm: String,
+        joint: String,
+        endpoint: &'static str,
+        value_rad: f64,
+        expected_rad: f64,
+    },
+    /// Two consecutive ticks further apart than the plan's own interpolation allows.
+    #[error("{0}")]
+    PlanJump(Box<PlanJump>),
     /// A plan value that is not a finite number or not positive where it must be.
     #[error(
         "plan field `{field}` is {}, expected {expected}",

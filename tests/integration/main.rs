@@ -1,5 +1,7 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
+//!   just under or over the margin between physics samples: FAIL below, PASS above.
 //! - `hostile_io`: the I/O boundary under hostile use: closed pipes and `/dev/full` on stdout,
 //!   FIFO, device, oversize and non-UTF-8 inputs, outputs onto inputs, each other, symlinks,
 //!   FIFOs and devices, missing directories, SIGINT during `run`, plan/report/trace pairing,
@@ -18,6 +20,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod grazing;
 mod hostile_io;
 mod independent;
 mod plan_independent;
