@@ -43,6 +43,8 @@ pub enum OutputError {
     },
     #[error("{flag} {}: is a directory; expected a file path", path.display())]
     IsDirectory { flag: String, path: PathBuf },
+    #[error("{flag} `{}`: names no file (empty or ending in `..`); expected a file path", path.display())]
+    NoFileName { flag: String, path: PathBuf },
     #[error("{flag} {}: is a {kind}; expected a directory (it receives one file per arm)", path.display())]
     NotDirectory {
         flag: String,
@@ -328,7 +330,7 @@ impl OutputSet {
     /// (or be a directory this set creates) and be writable.
     fn new_path(&self, flag: &str, path: &Path) -> Result<PathBuf, OutputError> {
         let dir = parent_dir(path);
-        let name = path.file_name().ok_or_else(|| OutputError::IsDirectory {
+        let name = path.file_name().ok_or_else(|| OutputError::NoFileName {
             flag: flag.into(),
             path: path.into(),
         })?;
