@@ -30,7 +30,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         Ok(Outcome::Success)
     } else {
         for p in &problems {
-            eprintln!("error: {p}");
+            eprintln!("error: {p} ({})", scene.path.display());
         }
         Ok(Outcome::Unusable)
     }

@@ -38,9 +38,10 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
         let (lo, hi) = (joint.lower_rad.to_degrees(), joint.upper_rad.to_degrees());
         if d < lo - 1e-9 || d > hi + 1e-9 {
             bail!(
-                "--joints-deg value {} = {d} deg: outside the limits of joint `{}`, [{lo:.6}, {hi:.6}] deg",
+                "--joints-deg value {} = {d} deg: outside the limits of joint `{}`, [{lo:.6}, {hi:.6}] deg ({})",
                 k + 1,
-                joint.name
+                joint.name,
+                robot.source.display()
             );
         }
         q.push(d.to_radians().clamp(joint.lower_rad, joint.upper_rad));

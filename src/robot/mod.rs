@@ -184,6 +184,14 @@ pub enum RobotError {
     JointCount { expected: usize, got: usize },
 }
 
+/// The lower-case extension of `path` (empty when it has none), which picks the file format.
+fn file_extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 fn at(path: &Path, location: &Option<Location>) -> String {
     match location {
         Some(l) => format!("{}:{}", path.display(), l),
@@ -212,17 +220,27 @@ impl RobotError {
 impl Robot {
     /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF.
     pub fn from_file(path: &Path) -> Result<Robot, RobotError> {
-        let extension = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
+        let extension = file_extension(path);
         match extension.as_str() {
             "toml" => dh::read(path),
             "urdf" | "xml" => urdf::read(path),
             _ => Err(RobotError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension,
+            }),
+        }
+    }
+
+    /// Parses a robot from `text` as if it had been read from `path`: the extension picks the
+    /// format as in [`Robot::from_file`], and `path` is used only in messages and as
+    /// [`Robot::source`]. For callers that already hold the text (fuzzers, tests).
+    pub fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
+        match file_extension(path).as_str() {
+            "toml" => dh::from_source(&crate::files::TomlSource::from_text(path, text)),
+            "urdf" | "xml" => urdf::from_text(path, text),
+            extension => Err(RobotError::UnsupportedExtension {
+                path: path.to_path_buf(),
+                extension: extension.to_string(),
             }),
         }
     }

@@ -111,6 +111,13 @@ impl Scene {
         Self::from_source(&source)
     }
 
+    /// Parses a scene from `text` as if it had been read from `path`: `path` names the file in
+    /// messages and robot files are resolved relative to its directory (which must hold them;
+    /// the scene file itself is not read). For callers that already hold the text (fuzzers).
+    pub fn from_text(path: &Path, text: &str) -> Result<Scene, SceneError> {
+        Self::from_source(&TomlSource::from_text(path, text))
+    }
+
     pub fn from_source(source: &TomlSource) -> Result<Scene, SceneError> {
         let file: SceneFile = source.deserialize()?;
         let v = Validator { source };

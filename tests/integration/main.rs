@@ -1,5 +1,8 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `hostile_fuzz`: seeded mutations of the shipped scene, DH, URDF and plan files: thousands
+//!   through the library (never a panic, always a message), a sample through the real binary
+//!   (exit 0/1, file named, inputs unchanged, no temp files, 20 s timeout per process).
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -14,6 +17,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod hostile_fuzz;
 mod independent;
 mod plan_independent;
 mod planner;
