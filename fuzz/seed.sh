@@ -7,7 +7,7 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 corpus="$root/fuzz/corpus"
 mkdir -p "$corpus"/{scene_toml,dh_toml,urdf,plan_json}
-cp "$root"/scenes/*.toml "$corpus/scene_toml/"
+cp "$root"/scenes/*.toml "$root"/fuzz/seeds/scene_toml/*.toml "$corpus/scene_toml/"
 cp "$root"/robots/*.dh.toml "$corpus/dh_toml/"
 cp "$root"/robots/*.urdf "$corpus/urdf/"
 cp "$root"/fuzz/seeds/plan_json/*.json "$corpus/plan_json/"
