@@ -344,3 +344,37 @@ pub(crate) mod test_support {
         format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
     }
 }
+
+#[cfg(test)]
+mod from_text_tests {
+    use std::path::Path;
+
+    use super::test_support::{kuka_toml, kuka_urdf};
+    use super::*;
+
+    /// `from_text` is what the fuzzers and the mutation tests call instead of `from_file`; if it
+    /// parsed differently, their "never panics" would say nothing about the real loader.
+    #[test]
+    fn from_text_gives_the_same_robot_as_from_file() {
+        for path in [kuka_toml(), kuka_urdf()] {
+            let text = std::fs::read_to_string(&path).expect("shipped robot");
+            let a = Robot::from_file(&path).expect("loads from the file");
+            let b = Robot::from_text(&path, &text).expect("loads from the text");
+            assert_eq!(a.joints, b.joints, "{}", path.display());
+            assert_eq!(a.shapes, b.shapes, "{}", path.display());
+            assert_eq!(a.links, b.links, "{}", path.display());
+            assert_eq!(a.source, b.source);
+        }
+    }
+
+    #[test]
+    fn from_text_names_the_given_path_and_checks_its_extension() {
+        let err = Robot::from_text(Path::new("arm.dh.toml"), "name = 1").unwrap_err();
+        assert!(err.to_string().starts_with("arm.dh.toml:1:"), "{err}");
+        let err = Robot::from_text(Path::new("arm.stl"), "").unwrap_err();
+        assert!(
+            matches!(&err, RobotError::UnsupportedExtension { extension, .. } if extension == "stl"),
+            "{err}"
+        );
+    }
+}

@@ -501,3 +501,53 @@ impl Validator<'_> {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_SCENE)
+    }
+
+    /// The fuzzers and mutation tests load scenes through `from_text`; it must resolve robots
+    /// relative to the given path exactly as `load` does, or they would test another loader.
+    #[test]
+    fn from_text_gives_the_same_scene_as_load() {
+        let path = shipped();
+        let text = std::fs::read_to_string(&path).expect("shipped scene");
+        let a = Scene::load(&path).expect("loads from the file");
+        let b = Scene::from_text(&path, &text).expect("loads from the text");
+        assert_eq!(a.text, b.text);
+        assert_eq!(a.path, b.path);
+        assert_eq!(a.arms.len(), b.arms.len());
+        for (x, y) in a.arms.iter().zip(&b.arms) {
+            assert_eq!(x.robot_path, y.robot_path);
+            assert_eq!(x.start_rad, y.start_rad);
+            assert_eq!(x.goal_rad, y.goal_rad);
+            assert_eq!(x.planning, y.planning);
+        }
+        assert_eq!(a.obstacles.len(), b.obstacles.len());
+    }
+
+    #[test]
+    fn from_text_names_the_given_path_and_resolves_robots_beside_it() {
+        let text = std::fs::read_to_string(shipped()).expect("shipped scene");
+        let elsewhere = Path::new("/nonexistent/dir/s.toml");
+        let err = Scene::from_text(elsewhere, &text).unwrap_err();
+        let mut message = err.to_string();
+        let mut source = std::error::Error::source(&err);
+        while let Some(e) = source {
+            message = format!("{message}: {e}");
+            source = e.source();
+        }
+        assert!(
+            message.starts_with("/nonexistent/dir/s.toml: arm `R1`"),
+            "{message}"
+        );
+        assert!(
+            message.contains("/nonexistent/dir/../robots/kuka_kr.dh.toml"),
+            "{message}"
+        );
+    }
+}
