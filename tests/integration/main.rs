@@ -1,5 +1,7 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
+//!   just under or over the margin between physics samples: FAIL below, PASS above.
 //! - `hostile_fuzz`: seeded mutations of the shipped scene, DH, URDF and plan files: thousands
 //!   through the library (never a panic, always a message), a sample through the real binary
 //!   (exit 0/1, file named, inputs unchanged, no temp files, 20 s timeout per process).
@@ -17,6 +19,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod grazing;
 mod hostile_fuzz;
 mod independent;
 mod plan_independent;
