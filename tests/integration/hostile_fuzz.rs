@@ -376,14 +376,25 @@ fn shipped_scene() -> &'static Scene {
     })
 }
 
+/// An error and its sources, as `main` prints them.
+fn chain(e: impl std::error::Error) -> String {
+    let mut message = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        message = format!("{message}: {s}");
+        source = s.source();
+    }
+    message
+}
+
 /// Loads `text` as `kind` the way the commands do; `Err` holds the error message.
 fn load(kind: Kind, text: &str) -> Result<(), String> {
     match kind {
         Kind::Scene => {
             // As if it were in scenes/, so `../robots/...` resolves to the shipped robots.
-            let scene = Scene::from_text(&repo("scenes").join(kind.file_name()), text)
-                .map_err(|e| format!("{e:#}"))?;
-            endpoint_reports(&scene).map_err(|e| format!("{e:#}"))?;
+            let scene =
+                Scene::from_text(&repo("scenes").join(kind.file_name()), text).map_err(chain)?;
+            endpoint_reports(&scene).map_err(chain)?;
             Ok(())
         }
         Kind::Dh | Kind::Urdf => {
@@ -396,6 +407,16 @@ fn load(kind: Kind, text: &str) -> Result<(), String> {
             let _ = robot.jacobian(&kin);
             let _ = robot.singularity(&kin, 0.01);
             let _ = robot.self_collision_pairs();
+            // A robot that loads is also placed in a scene (the fuzz seed with one obstacle of
+            // every kind), so the scene's checks meet odd limits and shapes too.
+            let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hostile_fuzz_robot_in_scene");
+            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join(kind.file_name()), text).map_err(|e| e.to_string())?;
+            let scene_text =
+                String::from_utf8_lossy(&read(&repo("fuzz/seeds/scene_toml/all_kinds.toml")))
+                    .replace("../robots/kuka_kr.urdf", kind.file_name());
+            let scene = Scene::from_text(&dir.join("scene.toml"), &scene_text).map_err(chain)?;
+            endpoint_reports(&scene).map_err(chain)?;
             Ok(())
         }
         Kind::Plan => {
