@@ -32,7 +32,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         Ok(Outcome::Success)
     } else {
         for p in &problems {
-            super::print_err(&format!("error: {p}\n"));
+            super::print_err(&format!("error: {p} ({})\n", scene.path.display()));
         }
         Ok(Outcome::Unusable)
     }

@@ -39,12 +39,13 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
         let (lo, hi) = (joint.lower_rad.to_degrees(), joint.upper_rad.to_degrees());
         if d < lo - 1e-9 || d > hi + 1e-9 {
             bail!(
-                "--joints-deg value {} = {} deg: outside the limits of joint `{}`, [{}, {}] deg",
+                "--joints-deg value {} = {} deg: outside the limits of joint `{}`, [{}, {}] deg ({})",
                 k + 1,
                 Num(d),
                 joint.name,
                 Num(lo),
-                Num(hi)
+                Num(hi),
+                robot.source.display()
             );
         }
         q.push(d.to_radians().clamp(joint.lower_rad, joint.upper_rad));

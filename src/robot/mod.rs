@@ -184,6 +184,14 @@ pub enum RobotError {
     JointCount { expected: usize, got: usize },
 }
 
+/// The lower-case extension of `path` (empty when it has none), which picks the file format.
+fn file_extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 fn at(path: &Path, location: &Option<Location>) -> String {
     match location {
         Some(l) => format!("{}:{}", path.display(), l),
@@ -212,17 +220,27 @@ impl RobotError {
 impl Robot {
     /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF.
     pub fn from_file(path: &Path) -> Result<Robot, RobotError> {
-        let extension = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
+        let extension = file_extension(path);
         match extension.as_str() {
             "toml" => dh::read(path),
             "urdf" | "xml" => urdf::read(path),
             _ => Err(RobotError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension,
+            }),
+        }
+    }
+
+    /// Parses a robot from `text` as if it had been read from `path`: the extension picks the
+    /// format as in [`Robot::from_file`], and `path` is used only in messages and as
+    /// [`Robot::source`]. For callers that already hold the text (fuzzers, tests).
+    pub fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
+        match file_extension(path).as_str() {
+            "toml" => dh::from_source(&crate::files::TomlSource::from_text(path, text)),
+            "urdf" | "xml" => urdf::from_text(path, text),
+            extension => Err(RobotError::UnsupportedExtension {
+                path: path.to_path_buf(),
+                extension: extension.to_string(),
             }),
         }
     }
@@ -324,5 +342,39 @@ pub(crate) mod test_support {
             .nth(nth)
             .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
         format!("{}{}{}", &text[..i], to, &text[i + from.len()..])
+    }
+}
+
+#[cfg(test)]
+mod from_text_tests {
+    use std::path::Path;
+
+    use super::test_support::{kuka_toml, kuka_urdf};
+    use super::*;
+
+    /// `from_text` is what the fuzzers and the mutation tests call instead of `from_file`; if it
+    /// parsed differently, their "never panics" would say nothing about the real loader.
+    #[test]
+    fn from_text_gives_the_same_robot_as_from_file() {
+        for path in [kuka_toml(), kuka_urdf()] {
+            let text = std::fs::read_to_string(&path).expect("shipped robot");
+            let a = Robot::from_file(&path).expect("loads from the file");
+            let b = Robot::from_text(&path, &text).expect("loads from the text");
+            assert_eq!(a.joints, b.joints, "{}", path.display());
+            assert_eq!(a.shapes, b.shapes, "{}", path.display());
+            assert_eq!(a.links, b.links, "{}", path.display());
+            assert_eq!(a.source, b.source);
+        }
+    }
+
+    #[test]
+    fn from_text_names_the_given_path_and_checks_its_extension() {
+        let err = Robot::from_text(Path::new("arm.dh.toml"), "name = 1").unwrap_err();
+        assert!(err.to_string().starts_with("arm.dh.toml:1:"), "{err}");
+        let err = Robot::from_text(Path::new("arm.stl"), "").unwrap_err();
+        assert!(
+            matches!(&err, RobotError::UnsupportedExtension { extension, .. } if extension == "stl"),
+            "{err}"
+        );
     }
 }

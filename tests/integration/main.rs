@@ -6,6 +6,9 @@
 //!   FIFO, device, oversize and non-UTF-8 inputs, outputs onto inputs, each other, symlinks,
 //!   FIFOs and devices, missing directories, SIGINT during `run`, plan/report/trace pairing,
 //!   numbers in messages.
+//! - `hostile_fuzz`: seeded mutations of the shipped scene, DH, URDF and plan files: thousands
+//!   through the library (never a panic, always a message), a sample through the real binary
+//!   (exit 0/1, file named, inputs unchanged, no temp files, 20 s timeout per process).
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -21,6 +24,7 @@
 
 mod cli;
 mod grazing;
+mod hostile_fuzz;
 mod hostile_io;
 mod independent;
 mod plan_independent;
