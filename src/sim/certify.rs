@@ -141,12 +141,7 @@ impl<'a> Certifier<'a> {
         let last = end_of(tick1, time1_s, q1, plan1.clone(), channels);
         let required = monitor.required_m();
         for end in [&first, &last] {
-            if let Some(c) = below(&end.clearances, required) {
-                monitor.violation(TimedClearance {
-                    time_s: end.time_s,
-                    tick: end.tick,
-                    clearance: c.clone(),
-                });
+            if report_below(monitor, end, required) {
                 self.stop = true;
                 return;
             }
@@ -157,12 +152,7 @@ impl<'a> Certifier<'a> {
         while k < tick1 {
             let t = time_at(tick0, time0_s, tick1, time1_s, k);
             let e = self.evaluate(monitor, k, t);
-            if let Some(c) = below(&e.clearances, required) {
-                monitor.violation(TimedClearance {
-                    time_s: e.time_s,
-                    tick: e.tick,
-                    clearance: c.clone(),
-                });
+            if report_below(monitor, &e, required) {
                 self.stop = true;
                 return;
             }
@@ -251,12 +241,7 @@ impl<'a> Certifier<'a> {
         let mid_tick = 0.5 * (a.tick + b.tick);
         let (t0, s0, t1, s1) = span;
         let mid = self.evaluate(monitor, mid_tick, time_at(t0, s0, t1, s1, mid_tick));
-        if let Some(c) = below(&mid.clearances, required) {
-            monitor.violation(TimedClearance {
-                time_s: mid.time_s,
-                tick: mid.tick,
-                clearance: c.clone(),
-            });
+        if report_below(monitor, &mid, required) {
             // What is known of the rest of the piece is the unrefined bound.
             self.record(monitor, a, b, &lower);
             return Flow::Stop;
@@ -314,6 +299,22 @@ fn below(c: &StepClearances, required: f64) -> Option<&Clearance> {
         .iter()
         .filter(|c| short_of(c.distance_m, required))
         .min_by(|x, y| x.distance_m.total_cmp(&y.distance_m))
+}
+
+/// Hands the smallest clearance of `end` below `required` to the monitor as a violation;
+/// whether there was one.
+fn report_below(monitor: &mut Monitor<'_>, end: &End, required: f64) -> bool {
+    match below(&end.clearances, required) {
+        Some(c) => {
+            monitor.violation(TimedClearance {
+                time_s: end.time_s,
+                tick: end.tick,
+                clearance: c.clone(),
+            });
+            true
+        }
+        None => false,
+    }
 }
 
 /// Replay time of fractional tick `tick` inside a physics step, by linear interpolation between

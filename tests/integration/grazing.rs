@@ -124,37 +124,11 @@ fn clearance_at(sweep: Sweep, model: &ArmModel, others: &[Vol], s: f64) -> f64 {
     best
 }
 
-/// The true minimum over the whole sweep: dense samples, then golden-section search around the
-/// best one (the clearance is smooth and unimodal near its minimum here).
+/// The true minimum over the whole sweep: 200 dense samples, then golden-section search around
+/// the best one (`reference::min_convex`; the clearance is smooth and unimodal near its minimum
+/// here).
 fn true_minimum(sweep: Sweep, model: &ArmModel, others: &[Vol]) -> f64 {
-    const N: usize = 200;
-    let f = |s: f64| clearance_at(sweep, model, others, s);
-    let (mut k_best, mut f_best) = (0, f(0.0));
-    for k in 1..=N {
-        let v = f(k as f64 / N as f64);
-        if v < f_best {
-            (k_best, f_best) = (k, v);
-        }
-    }
-    let mut lo = k_best.saturating_sub(1) as f64 / N as f64;
-    let mut hi = (k_best + 1).min(N) as f64 / N as f64;
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..90 {
-        if f1 <= f2 {
-            hi = x2;
-            (x2, f2) = (x1, f1);
-            x1 = hi - g * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            (x1, f1) = (x2, f2);
-            x2 = lo + g * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    f_best.min(f1).min(f2)
+    min_convex(|s| clearance_at(sweep, model, others, s))
 }
 
 /// Rotation to roll-pitch-yaw (degrees) for columns `u`, `v`, `u × v` (R = Rz·Ry·Rx).
