@@ -47,6 +47,7 @@ fn bench_build(c: &mut Criterion) {
         let options = BuildOptions {
             threads,
             progress: false,
+            ..BuildOptions::default()
         };
         let nodes = CSpace::build(&scene, 0, &options)
             .expect("builds")

@@ -24,6 +24,7 @@ fn build(scene: &Scene) -> Vec<CSpace> {
     let options = BuildOptions {
         threads: 2,
         progress: false,
+        ..BuildOptions::default()
     };
     (0..scene.arms.len())
         .map(|i| CSpace::build(scene, i, &options).expect("C-space"))

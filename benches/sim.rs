@@ -32,6 +32,7 @@ fn plan(scene: &Scene) -> PlanFile {
     let options = BuildOptions {
         threads: 2,
         progress: false,
+        ..BuildOptions::default()
     };
     let spaces: Vec<CSpace> = (0..scene.arms.len())
         .map(|i| CSpace::build(scene, i, &options).expect("C-space"))

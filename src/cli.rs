@@ -133,9 +133,15 @@ pub struct PlanningArgs {
     /// Replanning rounds before giving up (each round lets every arm replan once).
     #[arg(long, default_value_t = 200)]
     pub max_rounds: usize,
-    /// Threads for building each C-space (default: up to 2).
-    #[arg(long)]
-    pub threads: Option<usize>,
+    /// Threads for building each C-space (default: up to 2; at most 64).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub threads: Option<u16>,
+    /// Most C-space nodes per arm (lattice values of the planning joints multiplied); a larger
+    /// C-space is refused (exit 1) before anything is allocated. About 72 bytes per node while
+    /// planning.
+    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES,
+          value_parser = clap::value_parser!(u64).range(1..=u64::from(u32::MAX)))]
+    pub max_nodes: u64,
     /// No progress bars on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -172,6 +178,10 @@ pub struct CompareArgs {
 pub struct CheckArgs {
     /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
+    /// As for `plan`: the scene is usable only if every arm's C-space fits in this many nodes.
+    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES,
+          value_parser = clap::value_parser!(u64).range(1..=u64::from(u32::MAX)))]
+    pub max_nodes: u64,
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]
     pub json: bool,

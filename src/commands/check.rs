@@ -7,9 +7,7 @@ use anyhow::Context as _;
 
 use crate::cli::CheckArgs;
 use crate::record::json::check_json;
-use crate::scene::{
-    DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene, endpoint_reports,
-};
+use crate::scene::{DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene};
 
 use super::Outcome;
 
@@ -19,7 +17,8 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENE));
     let scene = Scene::load(&path).context("cannot load the scene")?;
-    let (reports, problems) = endpoint_reports(&scene)?;
+    // The same function `plan` calls before it starts: "usable" means the planner can start.
+    let (reports, problems) = super::readiness(&scene, args.max_nodes)?;
     if args.json {
         let doc = check_json(&scene, &reports, &problems);
         println!("{}", serde_json::to_string_pretty(&doc)?);

@@ -96,7 +96,7 @@ pub fn render_table(rows: &[CompareRow]) -> String {
 }
 
 pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
-    let scene = load_usable_scene(args.scene.as_deref())?;
+    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     let cspaces = build_cspaces(&scene, &args.planning)?;
     let options = Options {
         max_rounds: args.planning.max_rounds,

@@ -41,14 +41,39 @@ pub fn run(cli: crate::cli::Cli) -> anyhow::Result<Outcome> {
     }
 }
 
-/// Loads a scene (default: the paper's cell) and refuses it when its start or goal is unusable.
+/// Everything that makes a loaded scene unusable for the planner, shared by `check` (which
+/// reports it) and `plan`, `run`, `compare` (which refuse to start): clearances and singularity
+/// at each start and goal, and then, before anything is allocated, each arm's C-space size
+/// against `max_nodes`, its lattice, and whether its start and goal nodes are free by the
+/// C-space's margins (reported only where the plain clearance check found nothing).
+pub(crate) fn readiness(
+    scene: &crate::scene::Scene,
+    max_nodes: u64,
+) -> anyhow::Result<(
+    Vec<crate::scene::EndpointReport>,
+    Vec<crate::scene::Problem>,
+)> {
+    use anyhow::Context as _;
+    let (reports, mut problems) = crate::scene::endpoint_reports(scene)?;
+    let blocked = crate::cspace::preflight_scene(scene, max_nodes)
+        .with_context(|| format!("the scene cannot be planned ({})", scene.path.display()))?;
+    for b in blocked {
+        if !problems.iter().any(|p| p.at() == b.at()) {
+            problems.push(b);
+        }
+    }
+    Ok((reports, problems))
+}
+
+/// Loads a scene (default: the paper's cell) and refuses it when [`readiness`] finds a problem.
 pub(crate) fn load_usable_scene(
     path: Option<&std::path::Path>,
+    max_nodes: u64,
 ) -> anyhow::Result<crate::scene::Scene> {
     use anyhow::Context as _;
     let path = path.unwrap_or(std::path::Path::new(crate::scene::DEFAULT_SCENE));
     let scene = crate::scene::Scene::load(path).context("cannot load the scene")?;
-    let (_, problems) = crate::scene::endpoint_reports(&scene)?;
+    let (_, problems) = readiness(&scene, max_nodes)?;
     if !problems.is_empty() {
         let list: Vec<String> = problems.iter().map(|p| format!("  {p}")).collect();
         anyhow::bail!(
@@ -70,9 +95,10 @@ pub(crate) fn build_cspaces(
     let options = crate::cspace::BuildOptions {
         threads: args
             .threads
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get().min(2)))
+            .map_or_else(crate::cspace::default_threads, usize::from)
             .max(1),
         progress: !args.quiet && std::io::stderr().is_terminal(),
+        max_nodes: args.max_nodes,
     };
     (0..scene.arms.len())
         .map(|i| {

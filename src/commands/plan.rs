@@ -14,7 +14,7 @@ use crate::scene::Scene;
 use super::{Outcome, build_cspaces, load_usable_scene};
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
-    let scene = load_usable_scene(args.scene.as_deref())?;
+    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     let cspaces = build_cspaces(&scene, &args.planning)?;
     if let Some(dir) = &args.cspace_out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;

@@ -14,6 +14,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
         planning: crate::cli::PlanningArgs {
             max_rounds: args.planning.max_rounds,
             threads: args.planning.threads,
+            max_nodes: args.planning.max_nodes,
             quiet: args.planning.quiet,
         },
     };
@@ -21,7 +22,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
     if planned != Outcome::Success {
         return Ok(planned);
     }
-    let scene = load_usable_scene(args.scene.as_deref())?;
+    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     let mut replay = args.replay.clone();
     if replay.mcap.is_none() && !args.no_mcap {
         replay.mcap = Some(args.out.with_extension("mcap"));

@@ -94,11 +94,16 @@ pub(super) fn build(
     options: &BuildOptions,
 ) -> Result<CSpace, CSpaceError> {
     let started = Instant::now();
-    let arm = scene.arms.get(arm_index).ok_or(CSpaceError::NoSuchArm {
-        arm: arm_index,
-        arms: scene.arms.len(),
-    })?;
-    let (axes, rule, start_coords, goal_coords) = lattice_of(arm)?;
+    // The size estimate comes first: nothing per node is allocated before it passed.
+    let super::preflight::Prepared {
+        axes,
+        rule,
+        start_coords,
+        goal_coords,
+        margins,
+        ..
+    } = super::preflight::prepare(scene, arm_index, options.max_nodes)?;
+    let arm = &scene.arms[arm_index];
     let mut dims = [1usize; 3];
     for (d, axis) in dims.iter_mut().zip(&axes) {
         *d = axis.count;
@@ -107,8 +112,6 @@ pub(super) fn build(
     let nodes = Lattice::new(dims)?.len();
     let threads = options.threads.max(1);
 
-    let steps: Vec<f64> = axes.iter().map(|a| a.step_rad).collect();
-    let margins = Margins::new(scene, arm_index, &rule, &steps);
     let setup = Setup::new(scene, arm, &rule, &axes, &margins);
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
@@ -207,13 +210,16 @@ pub(super) fn build(
 }
 
 /// Axes, rule and the start's and goal's lattice coordinates of one arm.
-type LatticeOf = (Vec<Axis>, Rule, [usize; 3], [usize; 3]);
+pub(super) type LatticeOf = (Vec<Axis>, Rule, [usize; 3], [usize; 3]);
 
 /// The [`LatticeOf`] `arm`, validated.
-fn lattice_of(arm: &Arm) -> Result<LatticeOf, CSpaceError> {
+pub(super) fn lattice_of(arm: &Arm) -> Result<LatticeOf, CSpaceError> {
     let planning = &arm.planning;
     let joints = &planning.joints;
-    if joints.is_empty() || joints.len() > 3 {
+    if joints.is_empty()
+        || joints.len() > crate::scene::MAX_PLANNING_JOINTS
+        || joints.iter().any(|&j| j >= arm.robot.dof())
+    {
         return Err(CSpaceError::PlanningJoints {
             arm: arm.name.clone(),
             count: joints.len(),

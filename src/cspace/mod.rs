@@ -26,6 +26,7 @@
 
 mod build;
 mod ply;
+mod preflight;
 #[cfg(test)]
 mod tests;
 
@@ -38,6 +39,7 @@ use crate::scene::Scene;
 use crate::search::{Lattice, LatticeError};
 
 pub use build::default_threads;
+pub use preflight::{BYTES_PER_NODE, DEFAULT_MAX_NODES, Estimate, preflight_scene};
 
 /// Joint values within this distance (rad) of a lattice value are on the lattice.
 pub const LATTICE_TOLERANCE_RAD: f64 = 1e-9;
@@ -65,14 +67,18 @@ pub struct BuildOptions {
     /// Draw a progress bar on stderr once the build has run for more than a second. Callers
     /// pass false for `--quiet` or when stderr is not a terminal.
     pub progress: bool,
+    /// Most lattice nodes the C-space may have; a larger one is refused before anything is
+    /// allocated ([`CSpaceError::TooLarge`]). `--max-nodes`, default [`DEFAULT_MAX_NODES`].
+    pub max_nodes: u64,
 }
 
 impl Default for BuildOptions {
-    /// [`default_threads`] threads, no progress bar.
+    /// [`default_threads`] threads, no progress bar, [`DEFAULT_MAX_NODES`].
     fn default() -> Self {
         BuildOptions {
             threads: default_threads(),
             progress: false,
+            max_nodes: DEFAULT_MAX_NODES,
         }
     }
 }
@@ -99,8 +105,28 @@ pub struct BuildStats {
 pub enum CSpaceError {
     #[error("arm index {arm} out of range (the scene has {arms} arms)")]
     NoSuchArm { arm: usize, arms: usize },
-    #[error("arm `{arm}`: {count} planning joints (supported: 1 to 3)")]
+    #[error("arm `{arm}`: {count} planning joints (supported: 1 to 3, each a joint of the robot)")]
     PlanningJoints { arm: String, count: usize },
+    /// The lattice would exceed the node limit; nothing was allocated.
+    #[error(
+        "arm `{arm}`: its C-space would have {estimate}; the limit is {} nodes per arm: raise it \
+         with --max-nodes N (at most 4 294 967 295), or use a coarser resolution_deg or fewer \
+         planning joints",
+        preflight::count(*limit as f64)
+    )]
+    TooLarge {
+        arm: String,
+        estimate: Estimate,
+        limit: u64,
+    },
+    /// Forward kinematics refused an end configuration (wrong number of values).
+    #[error("arm `{arm}`: cannot pose its {endpoint}")]
+    Pose {
+        arm: String,
+        endpoint: &'static str,
+        #[source]
+        source: Box<crate::robot::RobotError>,
+    },
     #[error(
         "arm `{arm}`: {endpoint} value {value_rad} rad of joint {joint} is not on the lattice \
          {lower_rad} + k·{step_rad} rad, k = 0..{count}"

@@ -10,8 +10,6 @@ use rand_chacha::ChaCha8Rng;
 
 use super::build::Verdict;
 use super::*;
-use crate::geometry::Ssv;
-use crate::scene::{PosedArm, nearest_pair};
 
 fn paper_scene() -> Scene {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
@@ -35,6 +33,7 @@ fn paper_cspaces() -> &'static (Scene, Vec<CSpace>) {
         let options = BuildOptions {
             threads: 2,
             progress: false,
+            ..BuildOptions::default()
         };
         let spaces = (0..scene.arms.len())
             .map(|a| CSpace::build(&scene, a, &options).expect("paper cspace builds"))
@@ -44,37 +43,10 @@ fn paper_cspaces() -> &'static (Scene, Vec<CSpace>) {
 }
 
 /// The straightforward check of one configuration: verdict (first failing check) and TCP.
-/// Each shape must clear every obstacle by its margin and each self pair by its own.
+/// The library's own (`preflight::check_node`), which also decides the start and goal.
 fn reference(scene: &Scene, arm: usize, margins: &Margins, q: &[f64]) -> (Verdict, [f64; 3]) {
-    let arm = &scene.arms[arm];
-    let posed = PosedArm::new(arm, q).expect("one value per joint");
-    let tcp = posed.kin.world_from_flange.translation.vector;
-    let tcp = [tcp.x, tcp.y, tcp.z];
-    let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
-    for (i, shape) in posed.ssvs.iter().enumerate() {
-        let one = std::slice::from_ref(shape);
-        let all = (0..obstacles.len()).map(|j| (0, j));
-        if nearest_pair(one, &obstacles, all)
-            .is_some_and(|(_, _, d)| d.distance < margins.obstacle_m[i])
-        {
-            return (Verdict::Obstacle, tcp);
-        }
-    }
-    let pairs = arm.robot.self_collision_pairs();
-    for (p, &(i, k)) in pairs.iter().enumerate() {
-        let d = crate::geometry::distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance;
-        if d < margins.pairs_m[p] {
-            return (Verdict::SelfCollision, tcp);
-        }
-    }
-    let singular = arm
-        .robot
-        .singularity(&posed.kin, arm.planning.singularity_threshold)
-        .is_some_and(|s| s.kind.is_some());
-    if singular {
-        return (Verdict::Singular, tcp);
-    }
-    (Verdict::Free, tcp)
+    let c = super::preflight::check_node(scene, arm, margins, q).expect("one value per joint");
+    (c.verdict, c.tcp)
 }
 
 /// Compares `nodes` of `cspace` with the reference; returns the reference's blocked counts
@@ -228,6 +200,7 @@ fn one_and_two_threads_give_identical_masks_and_ply_bytes() {
     let options = BuildOptions {
         threads: 1,
         progress: false,
+        ..BuildOptions::default()
     };
     for two in spaces {
         let one = CSpace::build(scene, two.arm, &options).expect("builds");

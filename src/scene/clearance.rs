@@ -193,6 +193,24 @@ pub enum Problem {
         measure: f64,
         threshold: f64,
     },
+    /// The arm's C-space would block this end node (its margins include half the motion bound
+    /// of one lattice step), so the planner could not start from it or reach it.
+    BlockedNode {
+        arm: String,
+        endpoint: &'static str,
+        reason: String,
+    },
+}
+
+impl Problem {
+    /// The arm and endpoint (`start`, `goal`) the problem is about.
+    pub fn at(&self) -> (&str, &str) {
+        match self {
+            Problem::Collision { arm, endpoint, .. }
+            | Problem::Singular { arm, endpoint, .. }
+            | Problem::BlockedNode { arm, endpoint, .. } => (arm, endpoint),
+        }
+    }
 }
 
 impl fmt::Display for Problem {
@@ -220,6 +238,14 @@ impl fmt::Display for Problem {
             } => write!(
                 f,
                 "arm `{arm}` at its {endpoint}: {kind} singularity (measure {measure:.3e} below the threshold {threshold:.3e})"
+            ),
+            Problem::BlockedNode {
+                arm,
+                endpoint,
+                reason,
+            } => write!(
+                f,
+                "arm `{arm}` at its {endpoint}: blocked in the arm's C-space, so the planner cannot use it: {reason}"
             ),
         }
     }

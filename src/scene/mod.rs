@@ -26,6 +26,26 @@ pub const DEFAULT_PLANNING_JOINTS: [usize; 3] = [0, 1, 2];
 pub const DEFAULT_RESOLUTION_DEG: f64 = 1.0;
 pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = crate::robot::DEFAULT_SINGULARITY_THRESHOLD;
 
+/// Most planning joints one arm may have: the C-space lattice has at most three axes
+/// (`cspace` builds a `Lattice<3>`).
+pub const MAX_PLANNING_JOINTS: usize = 3;
+
+/// Most arms in one scene. Coordination and every replay sample compare every pair of arms, so
+/// work grows with the square of this; each arm also holds its own C-space (up to
+/// `--max-nodes` nodes) in memory at once. The paper has two.
+pub const MAX_ARMS: usize = 8;
+
+/// Most obstacles in one scene: every C-space node is checked against every obstacle for each
+/// of the arm's shapes. The paper has three.
+pub const MAX_OBSTACLES: usize = 256;
+
+/// Largest magnitude of a length in a scene file (mm): 1 km. Beyond this the metre-scale
+/// geometry loses its sub-micrometre precision (and `1e308` overflows to infinity in squares).
+pub const MAX_LENGTH_MM: f64 = 1e6;
+
+/// Largest magnitude of an angle in a scene file (deg).
+pub const MAX_ANGLE_DEG: f64 = 360.0;
+
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error(transparent)]
@@ -137,6 +157,42 @@ impl Scene {
                 .invalid("arm", "none", "at least one [[arm]] table")
                 .into());
         }
+        if file.arm.len() > MAX_ARMS {
+            return Err(source
+                .invalid(
+                    &format!("arm[{MAX_ARMS}]"),
+                    format!("{} [[arm]] tables", file.arm.len()),
+                    format!(
+                        "at most {MAX_ARMS} arms (every pair of arms is checked at every tick)"
+                    ),
+                )
+                .into());
+        }
+        let kinds = [
+            ("sphere", file.sphere.len()),
+            ("capsule", file.capsule.len()),
+            ("platform", file.platform.len()),
+            ("box", file.boxes.len()),
+        ];
+        let obstacle_count: usize = kinds.iter().map(|(_, n)| n).sum();
+        if obstacle_count > MAX_OBSTACLES {
+            // Point at the first obstacle over the limit, in the order they are read.
+            let (mut before, mut field) = (0, String::new());
+            for (kind, n) in kinds {
+                if before + n > MAX_OBSTACLES {
+                    field = format!("{kind}[{}]", MAX_OBSTACLES - before);
+                    break;
+                }
+                before += n;
+            }
+            return Err(source
+                .invalid(
+                    &field,
+                    format!("{obstacle_count} obstacles (spheres, capsules, platforms and boxes together)"),
+                    format!("at most {MAX_OBSTACLES} obstacles (every C-space node is checked against each)"),
+                )
+                .into());
+        }
         let mut arms = Vec::with_capacity(file.arm.len());
         for (i, a) in file.arm.iter().enumerate() {
             let f = |k: &str| format!("arm[{i}].{k}");
@@ -157,14 +213,18 @@ impl Scene {
                 arm: name.clone(),
                 source: Box::new(e),
             })?;
-            let xyz = v.finite3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
-            let rpy = v.finite3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
+            let xyz = v.length3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
+            let rpy = v.angle3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
             let world_from_base = pose(xyz, rpy);
             let start_rad = v.joint_vector(&f("start_deg"), &a.start_deg, &robot)?;
             let goal_rad = v.joint_vector(&f("goal_deg"), &a.goal_deg, &robot)?;
             let planning = match &a.planning {
-                Some(p) => v.planning(&f("planning"), p, Some((&defaults, robot.dof())))?,
-                None => v.planning("planning", &file.planning, Some((&defaults, robot.dof())))?,
+                Some(p) => v.planning(&f("planning"), p, Some((&defaults, robot.dof(), &f(""))))?,
+                None => v.planning(
+                    "planning",
+                    &file.planning,
+                    Some((&defaults, robot.dof(), &f(""))),
+                )?,
             };
             for (key, q) in [("start_deg", &start_rad), ("goal_deg", &goal_rad)] {
                 v.on_lattice(&f(key), q, &robot, &planning)?;
@@ -186,7 +246,7 @@ impl Scene {
             let f = |k: &str| format!("sphere[{i}].{k}");
             let name = v.name(&f("name"), &s.name)?;
             unique(f("name"), &name)?;
-            let c = v.finite3(&f("center_mm"), s.center_mm)?;
+            let c = v.length3(&f("center_mm"), s.center_mm)?;
             let radius = mm(v.positive(&f("radius_mm"), s.radius_mm)?);
             obstacles.push(Obstacle {
                 name,
@@ -201,8 +261,8 @@ impl Scene {
             let f = |k: &str| format!("capsule[{i}].{k}");
             let name = v.name(&f("name"), &c.name)?;
             unique(f("name"), &name)?;
-            let a = v.finite3(&f("a_mm"), c.a_mm)?;
-            let b = v.finite3(&f("b_mm"), c.b_mm)?;
+            let a = v.length3(&f("a_mm"), c.a_mm)?;
+            let b = v.length3(&f("b_mm"), c.b_mm)?;
             if a == b {
                 return Err(source
                     .invalid(
@@ -227,8 +287,8 @@ impl Scene {
             let f = |k: &str| format!("platform[{i}].{k}");
             let name = v.name(&f("name"), &p.name)?;
             unique(f("name"), &name)?;
-            let c = v.finite3(&f("center_mm"), p.center_mm)?;
-            let rpy = v.finite3(&f("rpy_deg"), p.rpy_deg.unwrap_or([0.0; 3]))?;
+            let c = v.length3(&f("center_mm"), p.center_mm)?;
+            let rpy = v.angle3(&f("rpy_deg"), p.rpy_deg.unwrap_or([0.0; 3]))?;
             let hx = v.non_negative(&f("half_extents_mm[0]"), p.half_extents_mm[0])?;
             let hy = v.non_negative(&f("half_extents_mm[1]"), p.half_extents_mm[1])?;
             let radius = mm(v.positive(&f("radius_mm"), p.radius_mm)?);
@@ -249,8 +309,8 @@ impl Scene {
             let f = |k: &str| format!("box[{i}].{k}");
             let name = v.name(&f("name"), &b.name)?;
             unique(f("name"), &name)?;
-            let c = v.finite3(&f("center_mm"), b.center_mm)?;
-            let rpy = v.finite3(&f("rpy_deg"), b.rpy_deg.unwrap_or([0.0; 3]))?;
+            let c = v.length3(&f("center_mm"), b.center_mm)?;
+            let rpy = v.angle3(&f("rpy_deg"), b.rpy_deg.unwrap_or([0.0; 3]))?;
             let mut size_m = [0.0; 3];
             for (k, s) in b.size_mm.iter().enumerate() {
                 size_m[k] = mm(v.positive(&f(&format!("size_mm[{k}]")), *s)?);
@@ -342,15 +402,46 @@ impl Validator<'_> {
         }
     }
 
-    fn finite3(&self, field: &str, value: [f64; 3]) -> Result<[f64; 3], FileError> {
+    /// Three lengths in millimetres, each finite and within ±[`MAX_LENGTH_MM`].
+    fn length3(&self, field: &str, value: [f64; 3]) -> Result<[f64; 3], FileError> {
         for (k, x) in value.iter().enumerate() {
-            self.finite(&format!("{field}[{k}]"), *x)?;
+            self.bounded(&format!("{field}[{k}]"), *x)?;
+        }
+        Ok(value)
+    }
+
+    /// Three angles in degrees, each finite and within ±[`MAX_ANGLE_DEG`].
+    fn angle3(&self, field: &str, value: [f64; 3]) -> Result<[f64; 3], FileError> {
+        for (k, x) in value.iter().enumerate() {
+            let f = format!("{field}[{k}]");
+            let x = self.finite(&f, *x)?;
+            if x.abs() > MAX_ANGLE_DEG {
+                return Err(self.source.invalid(
+                    &f,
+                    x,
+                    format!("an angle in [-{MAX_ANGLE_DEG}, {MAX_ANGLE_DEG}] degrees"),
+                ));
+            }
+        }
+        Ok(value)
+    }
+
+    /// A finite number within ±[`MAX_LENGTH_MM`]: every length of a scene, and no other value
+    /// checked here comes near that bound.
+    fn bounded(&self, field: &str, value: f64) -> Result<f64, FileError> {
+        let value = self.finite(field, value)?;
+        if value.abs() > MAX_LENGTH_MM {
+            return Err(self.source.invalid(
+                field,
+                value,
+                format!("a finite number within ±{MAX_LENGTH_MM} (mm: 1 km)"),
+            ));
         }
         Ok(value)
     }
 
     fn positive(&self, field: &str, value: f64) -> Result<f64, FileError> {
-        let value = self.finite(field, value)?;
+        let value = self.bounded(field, value)?;
         if value > 0.0 {
             Ok(value)
         } else {
@@ -359,7 +450,7 @@ impl Validator<'_> {
     }
 
     fn non_negative(&self, field: &str, value: f64) -> Result<f64, FileError> {
-        let value = self.finite(field, value)?;
+        let value = self.bounded(field, value)?;
         if value >= 0.0 {
             Ok(value)
         } else {
@@ -434,15 +525,16 @@ impl Validator<'_> {
         Ok(())
     }
 
-    /// `defaults_and_dof` is `None` while reading the scene-wide table itself.
+    /// `arm` is `None` while reading the scene-wide table itself, else the defaults, the arm's
+    /// DOF and its field prefix (`arm[1].`): every joint index is checked against that DOF.
     fn planning(
         &self,
         field: &str,
         p: &file::PlanningFile,
-        defaults_and_dof: Option<(&Planning, usize)>,
+        arm: Option<(&Planning, usize, &str)>,
     ) -> Result<Planning, FileError> {
-        let base = match defaults_and_dof {
-            Some((d, _)) => d.clone(),
+        let base = match arm {
+            Some((d, _, _)) => d.clone(),
             None => Planning {
                 joints: DEFAULT_PLANNING_JOINTS.to_vec(),
                 resolution_rad: DEFAULT_RESOLUTION_DEG.to_radians(),
@@ -450,6 +542,15 @@ impl Validator<'_> {
             },
         };
         let mut out = base;
+        let dof = arm.map(|(_, n, _)| n);
+        let range = |dof: Option<usize>| match dof {
+            Some(n) => format!(
+                "distinct 1-based joint numbers from 1 to {n}, at most {MAX_PLANNING_JOINTS} of them"
+            ),
+            None => format!(
+                "distinct 1-based joint numbers, at most {MAX_PLANNING_JOINTS} of them (the C-space lattice has at most {MAX_PLANNING_JOINTS} axes)"
+            ),
+        };
         if let Some(joints) = &p.joints {
             let f = format!("{field}.joints");
             if joints.is_empty() {
@@ -457,21 +558,37 @@ impl Validator<'_> {
                     .source
                     .invalid(&f, "[]", "at least one 1-based joint number"));
             }
+            if joints.len() > MAX_PLANNING_JOINTS {
+                return Err(self.source.invalid(
+                    &f,
+                    format!("{joints:?} ({} joints)", joints.len()),
+                    range(dof),
+                ));
+            }
             let mut idx = Vec::with_capacity(joints.len());
             for (k, &j) in joints.iter().enumerate() {
-                let dof = defaults_and_dof.map_or(usize::MAX, |(_, n)| n);
-                if j < 1 || j as u64 > dof as u64 || idx.contains(&((j - 1) as usize)) {
-                    let allowed = if dof == usize::MAX {
-                        "distinct 1-based joint numbers".to_string()
-                    } else {
-                        format!("distinct 1-based joint numbers from 1 to {dof}")
-                    };
-                    return Err(self.source.invalid(&format!("{f}[{k}]"), j, allowed));
+                let limit = dof.map_or(u64::MAX, |n| n as u64);
+                if j < 1 || j as u64 > limit || idx.contains(&((j - 1) as usize)) {
+                    return Err(self.source.invalid(&format!("{f}[{k}]"), j, range(dof)));
                 }
                 idx.push((j - 1) as usize);
             }
             idx.sort_unstable();
             out.joints = idx;
+        } else if let Some((_, n, prefix)) = arm
+            && let Some(&j) = out.joints.iter().find(|&&j| j >= n)
+        {
+            // Inherited joints (the scene's [planning] table or the built-in [1, 2, 3]) that
+            // this arm's robot does not have: the arm needs its own [arm.planning] joints.
+            let inherited: Vec<usize> = out.joints.iter().map(|j| j + 1).collect();
+            return Err(self.source.invalid(
+                &format!("{prefix}planning.joints"),
+                format!("{inherited:?} (inherited; joint {} does not exist)", j + 1),
+                format!(
+                    "{}; the robot has {n} joint(s): give this arm its own [arm.planning] joints",
+                    range(dof)
+                ),
+            ));
         }
         if let Some(r) = p.resolution_deg {
             let f = format!("{field}.resolution_deg");

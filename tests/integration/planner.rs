@@ -24,6 +24,7 @@ fn cspaces(scene: &Scene) -> Vec<CSpace> {
                 &BuildOptions {
                     threads: 2,
                     progress: false,
+                    ..BuildOptions::default()
                 },
             )
             .expect("C-space builds")

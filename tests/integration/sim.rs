@@ -38,6 +38,7 @@ fn paper() -> &'static Paper {
                     &BuildOptions {
                         threads: 2,
                         progress: false,
+                        ..BuildOptions::default()
                     },
                 )
                 .expect("C-space builds")

@@ -1,0 +1,286 @@
+//! Everything decided before a C-space is allocated: the size estimate against the node limit
+//! (in floating point, so no lattice range can overflow), the lattice's validity, and whether
+//! the start and goal nodes are free by the C-space's own margins. [`CSpace::build`] and
+//! [`preflight_scene`] (what `check`, `plan`, `run` and `compare` call) share it, so `check`
+//! says "usable" exactly when the planner can start. It does not build or search anything.
+
+use std::fmt;
+
+use crate::geometry::{Ssv, distance_ssv_ssv};
+use crate::robot::RobotError;
+use crate::scene::{Arm, PosedArm, Problem, Scene, nearest_pair};
+
+use super::build::{LatticeOf, Verdict, lattice_of};
+use super::{Axis, CSpaceError, Margins, Rule};
+
+/// Default of `--max-nodes`: C-space nodes per arm. Three times the paper's 1° lattice
+/// (1 299 506 nodes); at [`BYTES_PER_NODE`] about 290 MB per arm, so the most arms a scene may
+/// have ([`crate::scene::MAX_ARMS`]) stay near 2 GB on a 2-core, 8 GB machine. Building and
+/// searching that many nodes takes a few seconds per arm here.
+pub const DEFAULT_MAX_NODES: u64 = 4_000_000;
+
+/// Upper estimate of the memory one C-space node costs while planning (bytes): the free mask
+/// and the f32 TCP (13), the same again in the builder's per-unit blocks (13), the two search
+/// copies of the mask (2), LPA*'s g, rhs and version (20) and one 24-byte queue entry. Measured
+/// peaks are lower: 24 bytes per node for `plan` on the paper scene at 1° and 22 at 0.5°.
+pub const BYTES_PER_NODE: u64 = 72;
+
+/// The size of one arm's C-space, computed before anything is allocated. Floating point, so
+/// a lattice of `1e300` nodes is a number like any other.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Lattice values per planning joint, in planning-joint order.
+    pub counts: Vec<f64>,
+    /// 1-based planning joints.
+    pub joints: Vec<usize>,
+    pub resolution_deg: f64,
+    pub nodes: f64,
+    pub bytes: f64,
+}
+
+impl Estimate {
+    /// The estimate for `arm`'s planning settings; never allocates per node.
+    pub fn of(arm: &Arm) -> Estimate {
+        let step = arm.planning.resolution_rad;
+        let counts: Vec<f64> = arm
+            .planning
+            .joints
+            .iter()
+            .map(|&j| match arm.robot.joints.get(j) {
+                // The same count as the builder's (`lattice_of`), in f64: a huge range gives a
+                // huge or infinite count instead of wrapping around.
+                Some(limits) => ((limits.upper_rad - limits.lower_rad) / step + 1e-9).floor() + 1.0,
+                None => f64::INFINITY,
+            })
+            .collect();
+        let nodes: f64 = counts.iter().product();
+        Estimate {
+            joints: arm.planning.joints.iter().map(|j| j + 1).collect(),
+            resolution_deg: step.to_degrees(),
+            bytes: nodes * BYTES_PER_NODE as f64,
+            nodes,
+            counts,
+        }
+    }
+}
+
+impl fmt::Display for Estimate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let counts: Vec<String> = self.counts.iter().map(|&c| count(c)).collect();
+        let joints: Vec<String> = self.joints.iter().map(|j| j.to_string()).collect();
+        write!(
+            f,
+            "{} nodes ({} values of joints {} at {}°), about {} while planning",
+            count(self.nodes),
+            counts.join(" × "),
+            joints.join(", "),
+            short(self.resolution_deg),
+            bytes(self.bytes)
+        )
+    }
+}
+
+/// A value for people: at most six decimals, trailing zeros dropped (`1`, `0.1`).
+fn short(x: f64) -> String {
+    let s = format!("{x:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+/// A count for people: digits in groups of three up to 10^15, scientific beyond.
+pub fn count(n: f64) -> String {
+    if !n.is_finite() {
+        return "infinitely many".to_string();
+    }
+    if n >= 1e15 {
+        return format!("{n:.3e}");
+    }
+    let digits = format!("{n:.0}");
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// A byte count for people (decimal units).
+pub fn bytes(b: f64) -> String {
+    if !b.is_finite() || b >= 1e18 {
+        return format!("{b:.3e} bytes");
+    }
+    let units = [
+        (1e15, "PB"),
+        (1e12, "TB"),
+        (1e9, "GB"),
+        (1e6, "MB"),
+        (1e3, "kB"),
+    ];
+    for (scale, unit) in units {
+        if b >= scale {
+            return format!("{:.1} {unit}", b / scale);
+        }
+    }
+    format!("{b:.0} bytes")
+}
+
+/// What [`prepare`] found: the validated lattice, the margins a node needs and the verdicts of
+/// the start and goal nodes.
+pub(super) struct Prepared {
+    pub axes: Vec<Axis>,
+    pub rule: Rule,
+    pub start_coords: [usize; 3],
+    pub goal_coords: [usize; 3],
+    pub margins: Margins,
+    /// Verdict and reason of the start and the goal node.
+    pub start: (Verdict, String),
+    pub goal: (Verdict, String),
+}
+
+/// Checks `scene.arms[arm_index]` before its C-space is allocated: the estimate against
+/// `max_nodes` (and the 32-bit node index), then the lattice, then its two end nodes.
+pub(super) fn prepare(
+    scene: &Scene,
+    arm_index: usize,
+    max_nodes: u64,
+) -> Result<Prepared, CSpaceError> {
+    let arm = scene.arms.get(arm_index).ok_or(CSpaceError::NoSuchArm {
+        arm: arm_index,
+        arms: scene.arms.len(),
+    })?;
+    let estimate = Estimate::of(arm);
+    // Node indices are u32; a limit above that cannot be honoured whatever the flag says.
+    let limit = max_nodes.min(u64::from(u32::MAX));
+    if estimate.nodes.is_nan() || estimate.nodes > limit as f64 {
+        return Err(CSpaceError::TooLarge {
+            arm: arm.name.clone(),
+            estimate,
+            limit,
+        });
+    }
+    let (axes, rule, start_coords, goal_coords): LatticeOf = lattice_of(arm)?;
+    let steps: Vec<f64> = axes.iter().map(|a| a.step_rad).collect();
+    let margins = Margins::new(scene, arm_index, &rule, &steps);
+    let verdict = |endpoint: &'static str, q: &[f64]| {
+        check_node(scene, arm_index, &margins, q)
+            .map(|c| (c.verdict, c.reason))
+            .map_err(|source| CSpaceError::Pose {
+                arm: arm.name.clone(),
+                endpoint,
+                source: Box::new(source),
+            })
+    };
+    let start = verdict("start", &arm.start_rad)?;
+    let goal = verdict("goal", &arm.goal_rad)?;
+    Ok(Prepared {
+        axes,
+        rule,
+        start_coords,
+        goal_coords,
+        margins,
+        start,
+        goal,
+    })
+}
+
+/// Every arm of `scene` through [`prepare`]: an error when a C-space cannot be built at all
+/// (too large, off the lattice), and one [`Problem`] per start or goal node that its C-space
+/// would block, so the planner could not start from it or reach it.
+pub fn preflight_scene(scene: &Scene, max_nodes: u64) -> Result<Vec<Problem>, CSpaceError> {
+    let mut problems = Vec::new();
+    for (i, arm) in scene.arms.iter().enumerate() {
+        let prepared = prepare(scene, i, max_nodes)?;
+        for (endpoint, (verdict, reason)) in [("start", prepared.start), ("goal", prepared.goal)] {
+            if verdict != Verdict::Free {
+                problems.push(Problem::BlockedNode {
+                    arm: arm.name.clone(),
+                    endpoint,
+                    reason,
+                });
+            }
+        }
+    }
+    Ok(problems)
+}
+
+/// The straightforward check of one configuration, as the builder decides it (the tests hold
+/// the builder to it bit for bit): the first failing check, the TCP, and why.
+pub(super) struct NodeCheck {
+    pub verdict: Verdict,
+    #[cfg_attr(
+        not(test),
+        expect(dead_code, reason = "the tests hold the builder's TCPs to it")
+    )]
+    pub tcp: [f64; 3],
+    /// Empty when free.
+    pub reason: String,
+}
+
+/// Each shape must clear every obstacle by its margin, each self pair by its own, and the
+/// configuration must not be singular at the arm's threshold.
+pub(super) fn check_node(
+    scene: &Scene,
+    arm: usize,
+    margins: &Margins,
+    q: &[f64],
+) -> Result<NodeCheck, RobotError> {
+    let arm = &scene.arms[arm];
+    let posed = PosedArm::new(arm, q)?;
+    let tcp = posed.kin.world_from_flange.translation.vector;
+    let tcp = [tcp.x, tcp.y, tcp.z];
+    let blocked = |verdict, reason| {
+        Ok(NodeCheck {
+            verdict,
+            tcp,
+            reason,
+        })
+    };
+    let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
+    for (i, shape) in posed.ssvs.iter().enumerate() {
+        let one = std::slice::from_ref(shape);
+        let all = (0..obstacles.len()).map(|j| (0, j));
+        if let Some((_, j, d)) = nearest_pair(one, &obstacles, all)
+            && d.distance < margins.obstacle_m[i]
+        {
+            let reason = format!(
+                "`{}/{}` is {:.1} mm from obstacle `{}`; a C-space node needs {:.1} mm (the safety margin plus half the motion bound of one lattice step)",
+                arm.name,
+                arm.robot.shapes[i].name,
+                d.distance * 1e3,
+                scene.obstacles[j].name,
+                margins.obstacle_m[i] * 1e3
+            );
+            return blocked(Verdict::Obstacle, reason);
+        }
+    }
+    let pairs = arm.robot.self_collision_pairs();
+    for (p, &(i, k)) in pairs.iter().enumerate() {
+        let d = distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance;
+        if d < margins.pairs_m[p] {
+            let reason = format!(
+                "its own shapes `{}` and `{}` are {:.1} mm apart; a C-space node needs {:.1} mm (the safety margin plus half the motion bound of one lattice step)",
+                arm.robot.shapes[i].name,
+                arm.robot.shapes[k].name,
+                d * 1e3,
+                margins.pairs_m[p] * 1e3
+            );
+            return blocked(Verdict::SelfCollision, reason);
+        }
+    }
+    let threshold = arm.planning.singularity_threshold;
+    if let Some(kind) = arm
+        .robot
+        .singularity(&posed.kin, threshold)
+        .and_then(|s| s.kind)
+    {
+        let reason = format!("{kind} singularity at the threshold {threshold}");
+        return blocked(Verdict::Singular, reason);
+    }
+    Ok(NodeCheck {
+        verdict: Verdict::Free,
+        tcp,
+        reason: String::new(),
+    })
+}
