@@ -64,6 +64,14 @@ pub struct ReplayArgs {
     /// Physics step (s).
     #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S)]
     pub dt: f64,
+    /// Most physics steps the replay may take (plan duration / dt); a longer replay is refused
+    /// (exit 1) before it starts.
+    #[arg(long, value_name = "N", default_value_t = crate::sim::DEFAULT_MAX_STEPS)]
+    pub max_steps: u64,
+    /// Most memory (MB) the MCAP trace and the --plot histories may hold during the replay
+    /// (estimated from the step count before it starts).
+    #[arg(long, value_name = "MB", default_value_t = crate::sim::DEFAULT_MAX_TRACE_MB)]
+    pub max_trace_mb: u64,
     /// Also write the full result as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,

@@ -12,6 +12,7 @@ pub mod coordination;
 pub mod cspace;
 pub mod files;
 pub mod geometry;
+pub mod limits;
 pub mod record;
 pub mod robot;
 pub mod scene;

@@ -32,8 +32,34 @@ pub fn options(args: &ReplayArgs) -> ReplayOptions {
         mode: args.mode.into(),
         dt_s: args.dt,
         min_clearance_m: args.min_clearance_mm.map(|mm| mm * 1e-3),
+        max_steps: args.max_steps,
         ..ReplayOptions::default()
     }
+}
+
+/// Refuses, before the trace or the Rapier world is allocated, a replay whose step count or
+/// in-memory records exceed their limits; returns the replay's duration (s). A bad `--dt` is
+/// left to the replay, which names it.
+fn replay_budget(
+    scene: &Scene,
+    plan: &PlanFile,
+    plan_path: &Path,
+    args: &ReplayArgs,
+) -> anyhow::Result<f64> {
+    let context = || format!("cannot verify the plan {}", plan_path.display());
+    // The trajectory indexes the plan by the scene's arms and joints: validate first.
+    sim::validate_plan(scene, plan).with_context(context)?;
+    let duration_s = sim::Trajectory::new(scene, plan).duration_s();
+    if args.dt.is_finite() && args.dt > 0.0 {
+        let estimate = sim::ReplayEstimate::new(scene, duration_s, args.dt);
+        estimate
+            .check_steps(args.max_steps)
+            .and_then(|()| {
+                estimate.check_records(args.mcap.is_some(), args.plot.is_some(), args.max_trace_mb)
+            })
+            .with_context(context)?;
+    }
+    Ok(duration_s)
 }
 
 /// Verifies the plan at `plan_path` against `scene`; shared by `verify` and `run`.
@@ -44,6 +70,7 @@ pub fn verify(
     quiet: bool,
 ) -> anyhow::Result<Outcome> {
     let plan = read_plan(plan_path)?;
+    let duration_s = replay_budget(scene, &plan, plan_path, args)?;
     let started = std::time::Instant::now();
     let mut trace = match &args.mcap {
         Some(_) => Some(sim::McapTrace::new(scene)?),
@@ -56,11 +83,7 @@ pub fn verify(
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let total_s = if show_progress {
-        sim::Trajectory::new(scene, &plan).duration_s()
-    } else {
-        0.0
-    };
+    let total_s = duration_s;
     let mut last_drawn = std::time::Duration::ZERO;
     let mut drawn = false;
     let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {

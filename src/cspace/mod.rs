@@ -112,7 +112,7 @@ pub enum CSpaceError {
         "arm `{arm}`: its C-space would have {estimate}; the limit is {} nodes per arm: raise it \
          with --max-nodes N (at most 4 294 967 295), or use a coarser resolution_deg or fewer \
          planning joints",
-        preflight::count(*limit as f64)
+        crate::limits::count(*limit as f64)
     )]
     TooLarge {
         arm: String,

@@ -7,6 +7,7 @@
 use std::fmt;
 
 use crate::geometry::{Ssv, distance_ssv_ssv};
+use crate::limits::{bytes, count, short};
 use crate::robot::RobotError;
 use crate::scene::{Arm, PosedArm, Problem, Scene, nearest_pair};
 
@@ -78,52 +79,6 @@ impl fmt::Display for Estimate {
             bytes(self.bytes)
         )
     }
-}
-
-/// A value for people: at most six decimals, trailing zeros dropped (`1`, `0.1`).
-fn short(x: f64) -> String {
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
-}
-
-/// A count for people: digits in groups of three up to 10^15, scientific beyond.
-pub fn count(n: f64) -> String {
-    if !n.is_finite() {
-        return "infinitely many".to_string();
-    }
-    if n >= 1e15 {
-        return format!("{n:.3e}");
-    }
-    let digits = format!("{n:.0}");
-    let mut out = String::new();
-    for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
-            out.push(' ');
-        }
-        out.push(c);
-    }
-    out
-}
-
-/// A byte count for people (decimal units).
-pub fn bytes(b: f64) -> String {
-    if !b.is_finite() || b >= 1e18 {
-        return format!("{b:.3e} bytes");
-    }
-    let units = [
-        (1e15, "PB"),
-        (1e12, "TB"),
-        (1e9, "GB"),
-        (1e6, "MB"),
-        (1e3, "kB"),
-    ];
-    for (scale, unit) in units {
-        if b >= scale {
-            return format!("{:.1} {unit}", b / scale);
-        }
-    }
-    format!("{b:.0} bytes")
 }
 
 /// What [`prepare`] found: the validated lattice, the margins a node needs and the verdicts of

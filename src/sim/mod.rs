@@ -3,12 +3,17 @@
 //! `trajectory` times the plan's ticks, `replay` steps the world, `monitor` judges every
 //! physics sample and `trace` records a replay as MCAP. Planning and plan files live elsewhere.
 
+mod budget;
 mod monitor;
 mod replay;
 mod trace;
 mod trajectory;
 mod world;
 
+pub use budget::{
+    DEFAULT_MAX_STEPS, DEFAULT_MAX_TRACE_MB, PLOT_BYTES_PER_POINT, ReplayEstimate,
+    TRACE_BYTES_PER_ITEM,
+};
 pub use monitor::{
     ArmSummary, Clearance, ContactEvent, FirstFailure, Monitor, PairClass, StepClearances, Summary,
     TimedClearance,
@@ -62,6 +67,34 @@ pub enum SimError {
         option: &'static str,
         value: String,
         expected: &'static str,
+    },
+    /// The replay would take more physics steps than allowed; nothing was built.
+    #[error(
+        "the replay would take {} physics steps ({} s of motion at a step of {} s); the limit \
+         is {} steps: raise it with --max-steps N, or use a larger --dt",
+        crate::limits::count(*steps),
+        crate::limits::short(*duration_s),
+        crate::limits::short(*dt_s),
+        crate::limits::count(*limit as f64)
+    )]
+    TooManySteps {
+        steps: f64,
+        duration_s: f64,
+        dt_s: f64,
+        limit: u64,
+    },
+    /// The MCAP trace and plot histories would need more memory than allowed.
+    #[error(
+        "the replay's MCAP trace and plot histories would hold about {} in memory ({} samples); \
+         the limit is {limit_mb} MB: raise it with --max-trace-mb MB, use a larger --dt, or \
+         drop --mcap/--plot (`run` writes the trace unless --no-mcap)",
+        crate::limits::bytes(*bytes),
+        crate::limits::count(*steps)
+    )]
+    RecordsTooLarge {
+        bytes: f64,
+        steps: f64,
+        limit_mb: u64,
     },
     /// Writing the MCAP trace failed.
     #[error("cannot write the mcap trace")]

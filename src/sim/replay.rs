@@ -49,6 +49,9 @@ pub struct ReplayOptions {
     pub servo: ServoGains,
     /// Servo pass criterion: largest joint error (rad) and tool (flange) deviation (m).
     pub tracking_tolerance: (f64, f64),
+    /// Most physics steps (without subdivision) the replay may take; checked before the world
+    /// is built ([`super::ReplayEstimate::check_steps`]).
+    pub max_steps: u64,
 }
 
 impl Default for ReplayOptions {
@@ -60,6 +63,7 @@ impl Default for ReplayOptions {
             max_substeps: 64,
             servo: ServoGains::default(),
             tracking_tolerance: (0.01, 0.01),
+            max_steps: super::DEFAULT_MAX_STEPS,
         }
     }
 }
@@ -244,6 +248,8 @@ pub fn replay_with(
         });
     }
     let trajectory = Trajectory::new(scene, plan);
+    super::ReplayEstimate::new(scene, trajectory.duration_s(), options.dt_s)
+        .check_steps(options.max_steps)?;
     let drive = match options.mode {
         Mode::Kinematic => Drive::Kinematic,
         Mode::Servo => Drive::Servo(options.servo),
