@@ -24,7 +24,7 @@ pub fn short(x: f64) -> String {
 /// A count for people: digits in groups of three up to 10^15, scientific beyond.
 pub fn count(n: f64) -> String {
     if !n.is_finite() {
-        return "unboundedly many".to_string();
+        return "more than 1e308".to_string();
     }
     if n >= 1e15 {
         return format!("{n:.3e}");
@@ -42,7 +42,10 @@ pub fn count(n: f64) -> String {
 
 /// A byte count for people (decimal units).
 pub fn bytes(b: f64) -> String {
-    if !b.is_finite() || b >= 1e18 {
+    if !b.is_finite() {
+        return "more than 1e308 bytes".to_string();
+    }
+    if b >= 1e18 {
         return format!("{b:.3e} bytes");
     }
     let units = [
@@ -69,7 +72,8 @@ mod tests {
         assert_eq!(count(1_243_655_051.0), "1 243 655 051");
         assert_eq!(count(999.0), "999");
         assert_eq!(count(1e300), "1.000e300");
-        assert_eq!(count(f64::INFINITY), "unboundedly many");
+        assert_eq!(count(f64::INFINITY), "more than 1e308");
+        assert_eq!(bytes(f64::INFINITY), "more than 1e308 bytes");
         assert_eq!(bytes(89.5e9), "89.5 GB");
         assert_eq!(bytes(512.0), "512 bytes");
         assert_eq!(short(0.09999999999999999), "0.1");

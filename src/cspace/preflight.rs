@@ -71,11 +71,12 @@ impl fmt::Display for Estimate {
         let joints: Vec<String> = self.joints.iter().map(|j| j.to_string()).collect();
         write!(
             f,
-            "{} nodes ({} values of joints {} at {}°), about {} while planning",
+            "{} nodes ({} values of joints {} at {}°), {}{} of planner memory",
             count(self.nodes),
             counts.join(" × "),
             joints.join(", "),
             short(self.resolution_deg),
+            if self.bytes.is_finite() { "about " } else { "" },
             bytes(self.bytes)
         )
     }

@@ -127,6 +127,15 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
         let offset = finite(f("theta_offset_deg"), j.theta_offset_deg)?.to_radians();
         let lower = finite(f("lower_deg"), j.lower_deg)?;
         let upper = finite(f("upper_deg"), j.upper_deg)?;
+        for (key, v) in [("lower_deg", lower), ("upper_deg", upper)] {
+            if v.abs() > super::MAX_JOINT_LIMIT_DEG {
+                let allowed = format!(
+                    "a limit within ±{} deg (ten turns)",
+                    super::MAX_JOINT_LIMIT_DEG
+                );
+                return Err(src.invalid(&f(key), v, allowed).into());
+            }
+        }
         if lower > upper {
             return Err(src
                 .invalid(

@@ -16,6 +16,11 @@ use nalgebra::{Isometry3, Unit, Vector3};
 use crate::files::{FileError, Location};
 use crate::geometry::Ssv;
 
+/// Largest magnitude of a joint limit (deg): ten turns. Beyond it the planning lattice's
+/// `lower + k·step` loses the precision that start and goal must be matched to (a limit of
+/// `1e300` deg leaves no digit for the step), and no revolute joint needs more.
+pub const MAX_JOINT_LIMIT_DEG: f64 = 3600.0;
+
 pub use chain::Kinematics;
 pub use singularity::{
     DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,

@@ -405,6 +405,13 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
                 return Err(index.invalid(limit, field(attr), v, "a finite number"));
             }
         }
+        let max_rad = super::MAX_JOINT_LIMIT_DEG.to_radians();
+        for (attr, v) in [("lower", l.lower), ("upper", l.upper)] {
+            if v.abs() > max_rad {
+                let allowed = format!("a limit within ±{max_rad:.6} rad (ten turns)");
+                return Err(index.invalid(limit, field(attr), v, allowed));
+            }
+        }
         if l.lower > l.upper {
             return Err(index.invalid(
                 limit,

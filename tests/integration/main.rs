@@ -1,5 +1,8 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
+//!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
+//!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -14,6 +17,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod hostile_limits;
 mod independent;
 mod plan_independent;
 mod planner;
