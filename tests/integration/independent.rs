@@ -615,8 +615,15 @@ fn check_check_doc(label: &str, doc: &Value, scene_text: &str, model: &ArmModel)
         );
     }
     if !usable {
+        // The third reason is the planner's own: an end node its C-space blocks (the margin
+        // plus half the motion bound of one lattice step), which `check` reports since `plan`
+        // could not start there. That allowance is not computed independently here.
+        let blocked = problems.iter().all(|p| {
+            p.as_str()
+                .is_some_and(|t| t.contains("blocked in the arm's C-space"))
+        });
         assert!(
-            below_margin || singular,
+            below_margin || singular || blocked,
             "{label}: unusable without a reason: {problems:?}"
         );
     }
