@@ -240,3 +240,93 @@ pub(super) fn check_node(
         reason: String::new(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cspace::{BuildOptions, CSpace};
+
+    fn paper_scene() -> Scene {
+        let path =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        Scene::load(&path).expect("paper scene loads")
+    }
+
+    /// The estimate is the builder's exact node count on the paper lattice (331 × 26 × 151).
+    #[test]
+    fn estimate_equals_the_built_node_count() {
+        let scene = paper_scene();
+        let e = Estimate::of(&scene.arms[0]);
+        assert_eq!(e.counts, vec![331.0, 26.0, 151.0]);
+        assert_eq!(e.nodes, 1_299_506.0);
+        assert_eq!(e.bytes, 1_299_506.0 * BYTES_PER_NODE as f64);
+    }
+
+    /// The 0.1° lattice (1.24 G nodes, 5.8 GB before it aborted) is refused by the
+    /// builder itself, before allocating, and so is the paper lattice under a lower limit.
+    #[test]
+    fn build_refuses_above_the_limit() {
+        let mut scene = paper_scene();
+        let options = BuildOptions::default();
+        scene.arms[0].planning.resolution_rad = 0.1f64.to_radians();
+        let started = std::time::Instant::now();
+        let err = CSpace::build(&scene, 0, &options).expect_err("too large");
+        assert!(started.elapsed() < std::time::Duration::from_secs(1));
+        match &err {
+            CSpaceError::TooLarge {
+                estimate, limit, ..
+            } => {
+                assert_eq!(estimate.nodes, 3301.0 * 251.0 * 1501.0);
+                assert_eq!(*limit, DEFAULT_MAX_NODES);
+            }
+            other => panic!("expected TooLarge, got {other}"),
+        }
+        let text = err.to_string();
+        assert!(text.contains("1 243 655 051 nodes"), "{text}");
+        assert!(text.contains("--max-nodes"), "{text}");
+        let scene = paper_scene();
+        let low = BuildOptions {
+            max_nodes: 1_299_505,
+            ..BuildOptions::default()
+        };
+        assert!(matches!(
+            CSpace::build(&scene, 1, &low),
+            Err(CSpaceError::TooLarge { .. })
+        ));
+        // u32 node indices: a limit above 2^32 − 1 is capped there.
+        let mut scene = paper_scene();
+        scene.arms[0].planning.resolution_rad = 0.01f64.to_radians();
+        let huge = BuildOptions {
+            max_nodes: u64::MAX,
+            ..BuildOptions::default()
+        };
+        match CSpace::build(&scene, 0, &huge) {
+            Err(CSpaceError::TooLarge { limit, .. }) => assert_eq!(limit, u64::from(u32::MAX)),
+            other => panic!("expected TooLarge, got {:?}", other.map(|c| c.stats)),
+        }
+    }
+
+    /// The paper scene's ends are free; moving sphere_a onto R1's start blocks it, and the
+    /// problem names the arm, the endpoint, the shape and the obstacle.
+    #[test]
+    fn blocked_end_nodes_are_problems() {
+        let mut scene = paper_scene();
+        assert!(
+            preflight_scene(&scene, DEFAULT_MAX_NODES)
+                .expect("ok")
+                .is_empty()
+        );
+        let posed = PosedArm::new(&scene.arms[0], &scene.arms[0].start_rad).expect("poses");
+        let tool = posed.ssvs.last().expect("a tool shape").bounding_ball();
+        let o = &mut scene.obstacles[0];
+        o.ssv = Ssv::Point(crate::geometry::PointSsv {
+            center: tool.center,
+            radius: 0.01,
+        });
+        let problems = preflight_scene(&scene, DEFAULT_MAX_NODES).expect("ok");
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        let text = problems[0].to_string();
+        assert!(text.starts_with("arm `R1` at its start: blocked"), "{text}");
+        assert!(text.contains("sphere_a"), "{text}");
+    }
+}

@@ -611,3 +611,63 @@ impl Validator<'_> {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene_text(planning: &str, arm_planning: &str) -> String {
+        let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.dh.toml");
+        format!(
+            "name = \"t\"\nsafety_margin_mm = 20.0\n{planning}\n[[arm]]\nname = \"R1\"\nrobot = \"{}\"\nstart_deg = [0.0, -40.0, -180.0, 0.0, -135.0, 0.0]\ngoal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0]\n{arm_planning}",
+            robot.display()
+        )
+    }
+
+    fn load(text: &str) -> Result<Scene, SceneError> {
+        Scene::from_source(&TomlSource::from_text(Path::new("t.toml"), text))
+    }
+
+    fn invalid(text: &str) -> (String, String) {
+        match load(text) {
+            Err(SceneError::File(FileError::Invalid { field, allowed, .. })) => (field, allowed),
+            other => panic!("expected an invalid field, got {other:?}"),
+        }
+    }
+
+    /// More than the lattice's three axes is refused wherever it is written; three is fine.
+    #[test]
+    fn planning_joints_are_at_most_the_lattice_axes() {
+        let (field, allowed) = invalid(&scene_text("[planning]\njoints = [1, 2, 3, 4]\n", ""));
+        assert_eq!(field, "planning.joints");
+        assert!(allowed.contains("at most 3"), "{allowed}");
+        let (field, _) = invalid(&scene_text("", "[arm.planning]\njoints = [1, 2, 4, 5]\n"));
+        assert_eq!(field, "arm[0].planning.joints");
+        let scene = load(&scene_text("", "[arm.planning]\njoints = [6, 4, 5]\n")).expect("loads");
+        assert_eq!(scene.arms[0].planning.joints, vec![3, 4, 5]);
+    }
+
+    /// Scene-wide joints are checked against each arm's DOF (here 6): joint 7 is named with the
+    /// range the robot allows.
+    #[test]
+    fn scene_wide_joints_are_checked_per_arm() {
+        let (field, allowed) = invalid(&scene_text("[planning]\njoints = [1, 7]\n", ""));
+        assert_eq!(field, "planning.joints[1]");
+        assert!(allowed.contains("from 1 to 6"), "{allowed}");
+    }
+
+    #[test]
+    fn lengths_and_angles_are_bounded() {
+        let text = scene_text("", "base_xyz_mm = [0.0, 2e6, 0.0]\n");
+        let (field, allowed) = invalid(&text);
+        assert_eq!(field, "arm[0].base_xyz_mm[1]");
+        assert!(allowed.contains("1 km"), "{allowed}");
+        let (field, _) = invalid(&scene_text("", "base_rpy_deg = [0.0, 0.0, 720.0]\n"));
+        assert_eq!(field, "arm[0].base_rpy_deg[2]");
+        load(&scene_text(
+            "",
+            "base_xyz_mm = [0.0, 1e6, 0.0]\nbase_rpy_deg = [0.0, 0.0, -360.0]\n",
+        ))
+        .expect("the bounds themselves are allowed");
+    }
+}
