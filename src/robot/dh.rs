@@ -83,11 +83,13 @@ pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
 
 pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
     let file: DhFile = src.deserialize()?;
+    // Every number read through here is a length (mm), an angle (deg) or a speed (deg/s).
     let finite = |field: String, v: f64| -> Result<f64, RobotError> {
-        if v.is_finite() {
+        if v.is_finite() && v.abs() <= super::MAX_ROBOT_NUMBER {
             Ok(v)
         } else {
-            Err(src.invalid(&field, v, "a finite number").into())
+            let allowed = format!("a finite number within ±{}", super::MAX_ROBOT_NUMBER);
+            Err(src.invalid(&field, v, allowed).into())
         }
     };
 

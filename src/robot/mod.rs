@@ -21,6 +21,10 @@ use crate::geometry::Ssv;
 /// `1e300` deg leaves no digit for the step), and no revolute joint needs more.
 pub const MAX_JOINT_LIMIT_DEG: f64 = 3600.0;
 
+/// Largest magnitude of any other number in a robot file, in its unit (mm, deg, deg/s in a DH
+/// file; 1000 m or rad in a URDF): a link of `1e308` mm overflows the kinematics to infinity.
+pub const MAX_ROBOT_NUMBER: f64 = 1e6;
+
 pub use chain::Kinematics;
 pub use singularity::{
     DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,

@@ -486,10 +486,11 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             let f = |key: &str| format!("link[{link_name}].collision[{k}].{key}");
             let link_from_shape = pose(&index, at, &f("origin"), &collision.origin)?;
             let positive = |key: &str, v: f64| -> Result<f64, RobotError> {
-                if v.is_finite() && v > 0.0 {
+                if v.is_finite() && v > 0.0 && v <= MAX_URDF_LENGTH_M {
                     Ok(v)
                 } else {
-                    Err(index.invalid(at, f(key), v, "a finite length > 0 (m)"))
+                    let allowed = format!("a finite length in (0, {MAX_URDF_LENGTH_M}] m");
+                    Err(index.invalid(at, f(key), v, allowed))
                 }
             };
             let local = match &collision.geometry {
@@ -647,12 +648,15 @@ fn pose(
 ) -> Result<Isometry3<f64>, RobotError> {
     let (xyz, rpy) = (pose.xyz.0, pose.rpy.0);
     for (key, v) in [("xyz", xyz), ("rpy", rpy)] {
-        if !v.iter().all(|x| x.is_finite()) {
+        if !v
+            .iter()
+            .all(|x| x.is_finite() && x.abs() <= MAX_URDF_LENGTH_M)
+        {
             return Err(index.invalid(
                 at,
                 format!("{field}.{key}"),
                 format!("{} {} {}", v[0], v[1], v[2]),
-                "three finite numbers",
+                format!("three finite numbers within ±{MAX_URDF_LENGTH_M} (m or rad)"),
             ));
         }
     }
@@ -661,6 +665,9 @@ fn pose(
         UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
     ))
 }
+
+/// Largest magnitude of a URDF length (m) or origin angle (rad): the DH file's bound in metres.
+const MAX_URDF_LENGTH_M: f64 = super::MAX_ROBOT_NUMBER * 1e-3;
 
 /// A box of `size` centred at the origin as a rect SSV that contains it.
 fn box_to_rect(size: [f64; 3]) -> Ssv {

@@ -412,15 +412,15 @@ fn oversized_lattices_are_refused_before_allocation() {
             );
         }
     }
-    // Joint limits of ±1e300 degrees (a lattice range beyond usize) stop at the robot file,
-    // in both formats.
-    let robot = ONE_DOF_DH.replace("lower_deg = -90.0", "lower_deg = -1e300");
+    // Joint limits beyond ten turns (1e300 rad would be a lattice range beyond usize) stop at
+    // the robot file, in both formats.
+    let robot = ONE_DOF_DH.replace("lower_deg = -90.0", "lower_deg = -4000.0");
     std::fs::write(dir.join("robots/huge.dh.toml"), robot).expect("robot");
     let robot = ONE_DOF_URDF.replace("upper=\"1.5707963267948966\"", "upper=\"1e300\"");
     std::fs::write(dir.join("robots/huge.urdf"), robot).expect("robot");
     let extra = "\n[arm.planning]\njoints = [1]\n";
     for (robot, needle) in [
-        ("huge.dh.toml", "`joint[0].lower_deg` = -1000000"),
+        ("huge.dh.toml", "`joint[0].lower_deg` = -4000"),
         ("huge.urdf", "upper` = 1000000"),
     ] {
         let scene = write_scene(
@@ -577,6 +577,38 @@ fn huge_and_non_finite_numbers_are_refused_at_the_file() {
             &[needle, &format!("{scene}:")],
             &[],
         );
+    }
+}
+
+/// The same at the robot file: a 1e308 mm link overflowed the kinematics to infinity, which
+/// made `check` call the scene usable and `plan` search from a node blocked by an infinite
+/// margin (exit 3).
+#[test]
+fn huge_robot_numbers_are_refused_at_the_robot_file() {
+    let dir = workdir("huge_robot_numbers");
+    let dh = ONE_DOF_DH.replace("a_mm = 500.0", "a_mm = 1e308");
+    std::fs::write(dir.join("robots/big.dh.toml"), dh).expect("robot");
+    let urdf = ONE_DOF_URDF.replace("xyz=\"0 0 0.3\"", "xyz=\"0 0 1e300\"");
+    std::fs::write(dir.join("robots/big.urdf"), urdf).expect("robot");
+    let extra = "\n[arm.planning]\njoints = [1]\n";
+    for (robot, needle) in [
+        ("big.dh.toml", "`joint[0].a_mm`"),
+        ("big.urdf", "origin.xyz"),
+    ] {
+        let scene = write_scene(
+            &dir,
+            "s.toml",
+            &small_scene(robot, "[0.0]", "[10.0]", extra),
+        );
+        for command in ["check", "plan"] {
+            expect(
+                &dir,
+                &[command, &scene],
+                1,
+                &[needle, "within ±", robot],
+                &[],
+            );
+        }
     }
 }
 
