@@ -138,8 +138,9 @@ impl From<AlgorithmArg> for crate::coordination::Algorithm {
 
 #[derive(Debug, clap::Args)]
 pub struct PlanningArgs {
-    /// Replanning rounds before giving up (each round lets every arm replan once).
-    #[arg(long, default_value_t = 200)]
+    /// Replanning rounds before giving up (each round lets every arm replan once; at most
+    /// 10 000: every round is a search over each arm's C-space).
+    #[arg(long, default_value_t = 200, value_parser = parse_max_rounds)]
     pub max_rounds: usize,
     /// Threads for building each C-space (default: up to 2; at most 64).
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
@@ -153,6 +154,14 @@ pub struct PlanningArgs {
     /// No progress bars on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `--max-rounds`: 1 to 10 000.
+fn parse_max_rounds(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=10_000).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a round count from 1 to 10000")),
+    }
 }
 
 #[derive(Debug, clap::Args)]

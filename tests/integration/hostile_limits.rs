@@ -464,6 +464,7 @@ fn max_nodes_flag_sets_the_limit() {
         ["--max-nodes", "0"],
         ["--max-nodes", "5000000000"],
         ["--threads", "100000"],
+        ["--max-rounds", "18446744073709551615"],
     ] {
         expect(&dir, &["plan", &scene, bad[0], bad[1]], 2, &[bad[0]], &[]);
     }
