@@ -53,11 +53,8 @@ pub(crate) fn readiness(
     Vec<crate::scene::EndpointReport>,
     Vec<crate::scene::Problem>,
 )> {
-    use anyhow::Context as _;
     let (reports, mut problems) = crate::scene::endpoint_reports(scene)?;
-    let blocked = crate::cspace::preflight_scene(scene, max_nodes)
-        .with_context(|| format!("the scene cannot be planned ({})", scene.path.display()))?;
-    for b in blocked {
+    for b in crate::cspace::preflight_scene(scene, max_nodes) {
         if !problems.iter().any(|p| p.at() == b.at()) {
             problems.push(b);
         }

@@ -141,13 +141,22 @@ pub(super) fn prepare(
     })
 }
 
-/// Every arm of `scene` through [`prepare`]: an error when a C-space cannot be built at all
-/// (too large, off the lattice), and one [`Problem`] per start or goal node that its C-space
-/// would block, so the planner could not start from it or reach it.
-pub fn preflight_scene(scene: &Scene, max_nodes: u64) -> Result<Vec<Problem>, CSpaceError> {
+/// Every arm of `scene` through [`prepare`]: one [`Problem`] per arm whose C-space cannot be
+/// built at all (too large, start or goal off the lattice), and one per start or goal node
+/// that its C-space would block, so the planner could not start from it or reach it.
+pub fn preflight_scene(scene: &Scene, max_nodes: u64) -> Vec<Problem> {
     let mut problems = Vec::new();
     for (i, arm) in scene.arms.iter().enumerate() {
-        let prepared = prepare(scene, i, max_nodes)?;
+        let prepared = match prepare(scene, i, max_nodes) {
+            Ok(p) => p,
+            Err(e) => {
+                problems.push(Problem::CSpace {
+                    arm: arm.name.clone(),
+                    reason: e.to_string(),
+                });
+                continue;
+            }
+        };
         for (endpoint, (verdict, reason)) in [("start", prepared.start), ("goal", prepared.goal)] {
             if verdict != Verdict::Free {
                 problems.push(Problem::BlockedNode {
@@ -158,7 +167,7 @@ pub fn preflight_scene(scene: &Scene, max_nodes: u64) -> Result<Vec<Problem>, CS
             }
         }
     }
-    Ok(problems)
+    problems
 }
 
 /// The straightforward check of one configuration, as the builder decides it (the tests hold
@@ -311,11 +320,13 @@ mod tests {
     #[test]
     fn blocked_end_nodes_are_problems() {
         let mut scene = paper_scene();
-        assert!(
-            preflight_scene(&scene, DEFAULT_MAX_NODES)
-                .expect("ok")
-                .is_empty()
-        );
+        assert!(preflight_scene(&scene, DEFAULT_MAX_NODES).is_empty());
+        // Too large is a problem of the arm, not an error: `check --json` still reports.
+        let mut big = paper_scene();
+        big.arms[1].planning.resolution_rad = 0.1f64.to_radians();
+        let problems = preflight_scene(&big, DEFAULT_MAX_NODES);
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert_eq!(problems[0].at(), ("R2", ""));
         let posed = PosedArm::new(&scene.arms[0], &scene.arms[0].start_rad).expect("poses");
         let tool = posed.ssvs.last().expect("a tool shape").bounding_ball();
         let o = &mut scene.obstacles[0];
@@ -323,7 +334,7 @@ mod tests {
             center: tool.center,
             radius: 0.01,
         });
-        let problems = preflight_scene(&scene, DEFAULT_MAX_NODES).expect("ok");
+        let problems = preflight_scene(&scene, DEFAULT_MAX_NODES);
         assert_eq!(problems.len(), 1, "{problems:?}");
         let text = problems[0].to_string();
         assert!(text.starts_with("arm `R1` at its start: blocked"), "{text}");

@@ -200,15 +200,20 @@ pub enum Problem {
         endpoint: &'static str,
         reason: String,
     },
+    /// The arm's C-space cannot be built (too many nodes, start or goal off the lattice);
+    /// `reason` names the arm.
+    CSpace { arm: String, reason: String },
 }
 
 impl Problem {
-    /// The arm and endpoint (`start`, `goal`) the problem is about.
+    /// The arm and endpoint (`start`, `goal`; empty for the whole C-space) the problem is
+    /// about.
     pub fn at(&self) -> (&str, &str) {
         match self {
             Problem::Collision { arm, endpoint, .. }
             | Problem::Singular { arm, endpoint, .. }
             | Problem::BlockedNode { arm, endpoint, .. } => (arm, endpoint),
+            Problem::CSpace { arm, .. } => (arm, ""),
         }
     }
 }
@@ -247,6 +252,7 @@ impl fmt::Display for Problem {
                 f,
                 "arm `{arm}` at its {endpoint}: blocked in the arm's C-space, so the planner cannot use it: {reason}"
             ),
+            Problem::CSpace { reason, .. } => f.write_str(reason),
         }
     }
 }

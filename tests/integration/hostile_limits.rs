@@ -459,6 +459,23 @@ fn max_nodes_flag_sets_the_limit() {
         &[],
     );
     expect(&dir, &["check", &scene], 0, &[], &[]);
+    // `check --json` still prints its one document, unusable, with the estimate as a problem.
+    let run = expect(
+        &dir,
+        &["check", &scene, "--json", "--max-nodes", "1000000"],
+        1,
+        &[],
+        &[],
+    );
+    let doc: serde_json::Value = serde_json::from_str(&run.stdout).expect("one JSON document");
+    assert_eq!(doc["usable"], false);
+    let problems = doc["problems"].as_array().expect("problems");
+    assert_eq!(problems.len(), 2, "{problems:?}");
+    assert!(
+        problems[0]
+            .as_str()
+            .is_some_and(|p| p.contains("1 299 506 nodes"))
+    );
     // Out-of-range flags are usage errors.
     for bad in [
         ["--max-nodes", "0"],
