@@ -727,6 +727,14 @@ fn replays_are_bounded_in_steps_and_trace_memory() {
         &["MCAP trace", "the limit is 1 MB", "--max-trace-mb"],
         &[],
     );
+    // `run` plans (the plan is written) and then refuses the replay: no trace is left.
+    expect(
+        &dir,
+        &["run", &scene, "--out", "r.json", "--dt", "1e-7"],
+        1,
+        &["the limit is 500 000 steps", "--max-steps"],
+        &["r.json"],
+    );
     // Within the limits the same plan passes and the trace is written.
     expect(
         &dir,
