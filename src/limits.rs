@@ -2,7 +2,7 @@
 //! guards), and how their estimates print. A refused input names its estimate, the limit and
 //! the flag that raises it; nothing here allocates or decides.
 
-pub use crate::cspace::{BYTES_PER_NODE, DEFAULT_MAX_NODES};
+pub use crate::cspace::{BYTES_PER_NODE, BYTES_PER_UNIT, DEFAULT_MAX_NODES, MAX_PLAN_TICKS};
 pub use crate::scene::{
     MAX_ANGLE_DEG, MAX_ARMS, MAX_LENGTH_MM, MAX_OBSTACLES, MAX_PLANNING_JOINTS,
 };

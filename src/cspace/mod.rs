@@ -39,7 +39,9 @@ use crate::scene::Scene;
 use crate::search::{Lattice, LatticeError};
 
 pub use build::default_threads;
-pub use preflight::{BYTES_PER_NODE, DEFAULT_MAX_NODES, Estimate, preflight_scene};
+pub use preflight::{
+    BYTES_PER_NODE, BYTES_PER_UNIT, DEFAULT_MAX_NODES, Estimate, MAX_PLAN_TICKS, preflight_scene,
+};
 
 /// Joint values within this distance (rad) of a lattice value are on the lattice.
 pub const LATTICE_TOLERANCE_RAD: f64 = 1e-9;
@@ -117,6 +119,24 @@ pub enum CSpaceError {
     TooLarge {
         arm: String,
         estimate: Estimate,
+        limit: u64,
+    },
+    /// Start and goal are so far apart on one planning joint that a plan needs more ticks
+    /// than allowed; nothing was allocated.
+    #[error(
+        "arm `{arm}`: its start and goal are {} lattice steps apart on joint {joint} (at {}°), \
+         so a plan needs at least that many ticks; the limit is {} ticks: use a coarser \
+         resolution_deg",
+        crate::limits::count(*steps as f64),
+        crate::limits::short(*resolution_deg),
+        crate::limits::count(*limit as f64)
+    )]
+    TooManyTicks {
+        arm: String,
+        /// 1-based.
+        joint: usize,
+        steps: u64,
+        resolution_deg: f64,
         limit: u64,
     },
     /// Forward kinematics refused an end configuration (wrong number of values).

@@ -26,6 +26,19 @@ pub const DEFAULT_MAX_NODES: u64 = 4_000_000;
 /// peaks are lower: 24 bytes per node for `plan` on the paper scene at 1° and 22 at 0.5°.
 pub const BYTES_PER_NODE: u64 = 72;
 
+/// Upper estimate of the builder's overhead per value of the first planning joint (bytes): one
+/// work unit each, with its own small vectors. It dominates a lattice of one long axis: 3.3 M
+/// values of joint 1 alone peaked at 874 MB for two arms.
+pub const BYTES_PER_UNIT: u64 = 192;
+
+/// Most ticks a plan may need: a lattice whose start and goal are further apart than this (in
+/// steps of one planning joint) is refused before it is built. Every tick is posed, checked
+/// against every other arm and written, so the work of step 2 and the plan file grow with it:
+/// joint 1 alone at 0.0001° (1.2 M ticks from the paper's start to its goal) ran for more than
+/// 100 s and 3.1 GB before this limit, and 48 000 ticks took 18 s and 420 MB (exit 3). The
+/// paper's plan has 121 ticks.
+pub const MAX_PLAN_TICKS: u64 = 10_000;
+
 /// The size of one arm's C-space, computed before anything is allocated. Floating point, so
 /// a lattice of `1e300` nodes is a number like any other.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,10 +68,11 @@ impl Estimate {
             })
             .collect();
         let nodes: f64 = counts.iter().product();
+        let units = counts.first().copied().unwrap_or(1.0);
         Estimate {
             joints: arm.planning.joints.iter().map(|j| j + 1).collect(),
             resolution_deg: step.to_degrees(),
-            bytes: nodes * BYTES_PER_NODE as f64,
+            bytes: nodes * BYTES_PER_NODE as f64 + units * BYTES_PER_UNIT as f64,
             nodes,
             counts,
         }
@@ -117,6 +131,18 @@ pub(super) fn prepare(
         });
     }
     let (axes, rule, start_coords, goal_coords): LatticeOf = lattice_of(arm)?;
+    for (a, axis) in axes.iter().enumerate() {
+        let apart = start_coords[a].abs_diff(goal_coords[a]) as u64;
+        if apart > MAX_PLAN_TICKS {
+            return Err(CSpaceError::TooManyTicks {
+                arm: arm.name.clone(),
+                joint: axis.joint + 1,
+                steps: apart,
+                resolution_deg: axis.step_rad.to_degrees(),
+                limit: MAX_PLAN_TICKS,
+            });
+        }
+    }
     let steps: Vec<f64> = axes.iter().map(|a| a.step_rad).collect();
     let margins = Margins::new(scene, arm_index, &rule, &steps);
     let verdict = |endpoint: &'static str, q: &[f64]| {
@@ -268,7 +294,10 @@ mod tests {
         let e = Estimate::of(&scene.arms[0]);
         assert_eq!(e.counts, vec![331.0, 26.0, 151.0]);
         assert_eq!(e.nodes, 1_299_506.0);
-        assert_eq!(e.bytes, 1_299_506.0 * BYTES_PER_NODE as f64);
+        assert_eq!(
+            e.bytes,
+            1_299_506.0 * BYTES_PER_NODE as f64 + 331.0 * BYTES_PER_UNIT as f64
+        );
     }
 
     /// The 0.1° lattice (1.24 G nodes, 5.8 GB before it aborted) is refused by the
@@ -313,6 +342,24 @@ mod tests {
             Err(CSpaceError::TooLarge { limit, .. }) => assert_eq!(limit, u64::from(u32::MAX)),
             other => panic!("expected TooLarge, got {:?}", other.map(|c| c.stats)),
         }
+    }
+
+    /// Joint 1 alone at 0.0001° fits in the node limit (3.3 M) but puts start and goal 1.2 M
+    /// steps apart: refused before the build, naming the joint and the limit.
+    #[test]
+    fn start_and_goal_too_far_apart_are_refused() {
+        let mut scene = paper_scene();
+        scene.arms[0].planning.joints = vec![0];
+        scene.arms[0].planning.resolution_rad = 0.0001f64.to_radians();
+        let err = CSpace::build(&scene, 0, &BuildOptions::default()).expect_err("too long");
+        match &err {
+            CSpaceError::TooManyTicks { joint, steps, .. } => {
+                assert_eq!(*joint, 1);
+                assert_eq!(*steps, 1_200_000);
+            }
+            other => panic!("expected TooManyTicks, got {other}"),
+        }
+        assert!(err.to_string().contains("1 200 000 lattice steps"), "{err}");
     }
 
     /// The paper scene's ends are free; moving sphere_a onto R1's start blocks it, and the

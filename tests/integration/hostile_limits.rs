@@ -438,6 +438,29 @@ fn oversized_lattices_are_refused_before_allocation() {
     }
 }
 
+/// Joint 1 alone at 0.0001°: 3.3 M nodes fit the node limit, but start and goal are 1.2 M steps
+/// apart, and planning that many ticks ran for over 100 s and 3.1 GB. Refused up front.
+#[test]
+fn plans_of_too_many_ticks_are_refused_before_planning() {
+    let dir = workdir("too_many_ticks");
+    let text = paper_scene()
+        .replace("joints = [1, 2, 3]", "joints = [1]")
+        .replace("resolution_deg = 1.0", "resolution_deg = 0.0001");
+    let scene = write_scene(&dir, "s.toml", &text);
+    for command in ["check", "plan", "run", "compare"] {
+        expect(
+            &dir,
+            &[command, &scene],
+            1,
+            &[
+                "1 200 000 lattice steps apart on joint 1",
+                "the limit is 10 000 ticks",
+            ],
+            &[],
+        );
+    }
+}
+
 /// `--max-nodes` is the limit in both directions: the paper's 1 299 506 nodes per arm are
 /// refused under a limit of 1 000 000 and accepted by default.
 #[test]
