@@ -62,7 +62,7 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     pub min_clearance_mm: Option<f64>,
     /// Physics step (s).
-    #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S)]
+    #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S, allow_negative_numbers = true)]
     pub dt: f64,
     /// Most physics steps the replay may take (plan duration / dt); a longer replay is refused
     /// (exit 1) before it starts.
@@ -140,15 +140,15 @@ impl From<AlgorithmArg> for crate::coordination::Algorithm {
 pub struct PlanningArgs {
     /// Replanning rounds before giving up (each round lets every arm replan once; at most
     /// 10 000: every round is a search over each arm's C-space).
-    #[arg(long, default_value_t = 200, value_parser = parse_max_rounds)]
+    #[arg(long, default_value_t = 200, allow_negative_numbers = true, value_parser = parse_max_rounds)]
     pub max_rounds: usize,
     /// Threads for building each C-space (default: up to 2; at most 64).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=64))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..=64))]
     pub threads: Option<u16>,
     /// Most C-space nodes per arm (lattice values of the planning joints multiplied); a larger
     /// C-space is refused (exit 1) before anything is allocated. About 72 bytes per node while
     /// planning.
-    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES,
+    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES, allow_negative_numbers = true,
           value_parser = clap::value_parser!(u64).range(1..=u64::from(u32::MAX)))]
     pub max_nodes: u64,
     /// No progress bars on stderr.
@@ -173,7 +173,8 @@ pub struct PlanArgs {
     /// Where to write the plan. Default: plan.json.
     #[arg(long, default_value = "plan.json")]
     pub out: PathBuf,
-    /// Also export each arm's Cartesian C-space as a PLY point cloud into this directory.
+    /// Also export each arm's Cartesian C-space as a PLY point cloud into this directory
+    /// (`DIR/<arm>.ply`; created if missing, its parent must exist).
     #[arg(long, value_name = "DIR")]
     pub cspace_out: Option<PathBuf>,
     #[command(flatten)]
@@ -212,7 +213,7 @@ pub struct InspectArgs {
     #[arg(long, value_name = "J1,...,JN", allow_hyphen_values = true)]
     pub joints_deg: String,
     /// Singularity threshold (dimensionless, see README).
-    #[arg(long, default_value_t = crate::scene::DEFAULT_SINGULARITY_THRESHOLD)]
+    #[arg(long, default_value_t = crate::scene::DEFAULT_SINGULARITY_THRESHOLD, allow_negative_numbers = true)]
     pub singularity_threshold: f64,
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]

@@ -1,92 +1,188 @@
 //! `workcell verify SCENE --plan PLAN.json`: replays the plan in Rapier, prints a readable
-//! summary (pure `render_verify`) and, on request, a JSON report. Exit 0 pass, 4 failed.
+//! summary (pure `render_verify`) and, on request, a JSON report, JUnit, MCAP and plot. Every
+//! output is rendered in memory and committed (all or none) before the verdict is printed.
+//! Exit 0 pass, 4 failed.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 
 use crate::cli::{ReplayArgs, VerifyArgs};
-use crate::record::plan::PlanFile;
-use crate::record::write_atomically;
+use crate::human::Num;
+use crate::record::output::{OutputId, OutputSet};
+use crate::record::plan::{PlanFile, sha256_hex};
 use crate::scene::Scene;
-use crate::sim::{self, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport};
+use crate::sim::{
+    self, CertifiedBound, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport,
+};
 
-use super::Outcome;
+use super::{Outcome, print_err, print_out, scene_inputs};
 
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
+    let options = options(&args.replay)?;
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
-    verify(&scene, &args.plan, &args.replay, args.quiet)
+    let plan = PlanInput::read(&args.plan)?;
+    let mut inputs = scene_inputs(&scene);
+    inputs.push(("--plan".to_string(), plan.path.as_path()));
+    let mut outputs = OutputSet::new(&inputs);
+    let ids = ReplayOutputs::add(&mut outputs, &args.replay, "--mcap")?;
+    let verified = replay(&scene, &plan, &options, &ids, args.quiet)?;
+    finish(verified, outputs, Vec::new(), args.quiet, false)
+}
+
+/// One plan as read: its exact bytes (what `plan.sha256` is computed over) and their parse.
+#[derive(Debug, Clone)]
+pub struct PlanInput {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    /// SHA-256 of `bytes`, lower-case hex.
+    pub sha256: String,
+    pub file: PlanFile,
+}
+
+impl PlanInput {
+    /// Reads a plan file through the input gate (regular file, size cap, UTF-8).
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = crate::files::read_input_text(path).context("cannot read the plan")?;
+        Self::from_bytes(path, text.into_bytes())
+    }
+
+    /// A plan held in memory (`run` verifies the bytes it planned, never a re-read file);
+    /// `path` only names it in messages.
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Self> {
+        let file = serde_json::from_slice(&bytes)
+            .with_context(|| format!("not a workcell plan: {}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            sha256: sha256_hex(&bytes),
+            bytes,
+            file,
+        })
+    }
 }
 
 /// Reads a plan file (no checks against a scene yet).
 pub fn read_plan(path: &Path) -> anyhow::Result<PlanFile> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the plan {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("not a workcell plan: {}", path.display()))
+    Ok(PlanInput::read(path)?.file)
 }
 
-/// The replay options the command line asks for.
-pub fn options(args: &ReplayArgs) -> ReplayOptions {
-    ReplayOptions {
+/// The replay options the command line asks for, checked before any work.
+pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
+    if !(args.dt.is_finite() && args.dt > 0.0 && args.dt <= 0.1) {
+        anyhow::bail!(
+            "--dt {}: expected a physics step in (0, 0.1] s",
+            Num(args.dt)
+        );
+    }
+    if let Some(mm) = args.min_clearance_mm {
+        if !(mm.is_finite() && mm >= 0.0) {
+            anyhow::bail!(
+                "--min-clearance-mm {}: expected a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
+                Num(mm)
+            );
+        }
+    }
+    Ok(ReplayOptions {
         mode: args.mode.into(),
         dt_s: args.dt,
         min_clearance_m: args.min_clearance_mm.map(|mm| mm * 1e-3),
         max_steps: args.max_steps,
         ..ReplayOptions::default()
+    })
+}
+
+/// The optional outputs of a replay, validated in an [`OutputSet`] before the replay starts.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplayOutputs {
+    /// `--max-trace-mb`: the most the trace and plot histories may hold in memory.
+    pub max_trace_mb: u64,
+    pub mcap: Option<OutputId>,
+    pub plot: Option<OutputId>,
+    pub junit: Option<OutputId>,
+    pub report: Option<OutputId>,
+}
+
+impl ReplayOutputs {
+    /// `mcap_flag` names the trace in messages (`run` writes it by default, without `--mcap`).
+    pub fn add(set: &mut OutputSet, args: &ReplayArgs, mcap_flag: &str) -> anyhow::Result<Self> {
+        let mut add = |flag: &str, path: &Option<PathBuf>| -> anyhow::Result<Option<OutputId>> {
+            Ok(match path {
+                Some(p) => Some(set.add(flag, p)?),
+                None => None,
+            })
+        };
+        Ok(Self {
+            max_trace_mb: args.max_trace_mb,
+            report: add("--report", &args.report)?,
+            junit: add("--junit", &args.junit)?,
+            mcap: add(mcap_flag, &args.mcap)?,
+            plot: add("--plot", &args.plot)?,
+        })
     }
 }
 
 /// Refuses, before the trace or the Rapier world is allocated, a replay whose step count or
-/// in-memory records exceed their limits; returns the replay's duration (s). A bad `--dt` is
-/// left to the replay, which names it.
+/// in-memory records exceed their limits; returns the replay's duration (s).
 fn replay_budget(
     scene: &Scene,
     plan: &PlanFile,
     plan_path: &Path,
-    args: &ReplayArgs,
+    options: &ReplayOptions,
+    ids: &ReplayOutputs,
 ) -> anyhow::Result<f64> {
     let context = || format!("cannot verify the plan {}", plan_path.display());
     // The trajectory indexes the plan by the scene's arms and joints: validate first.
     sim::validate_plan(scene, plan).with_context(context)?;
     let duration_s = sim::Trajectory::new(scene, plan).duration_s();
-    if args.dt.is_finite() && args.dt > 0.0 {
-        let estimate = sim::ReplayEstimate::new(scene, duration_s, args.dt);
+    if options.dt_s.is_finite() && options.dt_s > 0.0 {
+        let estimate = sim::ReplayEstimate::new(scene, duration_s, options.dt_s);
         estimate
-            .check_steps(args.max_steps)
+            .check_steps(options.max_steps)
             .and_then(|()| {
-                estimate.check_records(args.mcap.is_some(), args.plot.is_some(), args.max_trace_mb)
+                estimate.check_records(ids.mcap.is_some(), ids.plot.is_some(), ids.max_trace_mb)
             })
             .with_context(context)?;
     }
     Ok(duration_s)
 }
 
-/// Verifies the plan at `plan_path` against `scene`; shared by `verify` and `run`.
-pub fn verify(
+/// A finished replay: the report, the summary text and every requested output's bytes.
+pub struct Verified {
+    pub report: VerifyReport,
+    pub text: String,
+    pub elapsed: std::time::Duration,
+    pub files: Vec<(OutputId, Vec<u8>)>,
+}
+
+/// Replays `plan` against `scene` and renders every requested output in memory; writes nothing.
+/// Shared by `verify` and `run`.
+pub fn replay(
     scene: &Scene,
-    plan_path: &Path,
-    args: &ReplayArgs,
+    plan_input: &PlanInput,
+    options: &ReplayOptions,
+    ids: &ReplayOutputs,
     quiet: bool,
-) -> anyhow::Result<Outcome> {
-    let plan = read_plan(plan_path)?;
-    let duration_s = replay_budget(scene, &plan, plan_path, args)?;
+) -> anyhow::Result<Verified> {
+    let plan = &plan_input.file;
+    let plan_path = plan_input.path.as_path();
+    let duration_s = replay_budget(scene, plan, plan_path, options, ids)?;
     let started = std::time::Instant::now();
-    let mut trace = match &args.mcap {
+    let mut trace = match &ids.mcap {
         Some(_) => Some(sim::McapTrace::new(scene)?),
         None => None,
     };
     // Clearance histories for `--plot`: per pair class and arm, the smallest distance of each
     // sample. A BTreeMap keeps the series in a fixed order.
     let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
-    let want_plot = args.plot.is_some();
+    let want_plot = ids.plot.is_some();
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let total_s = duration_s;
     let mut last_drawn = std::time::Duration::ZERO;
     let mut drawn = false;
-    let report = sim::replay_with(scene, &plan, &options(args), &mut |view| {
+    let report = sim::replay_with(scene, plan, options, &mut |view| {
         let wall = started.elapsed();
         if show_progress
             && wall > std::time::Duration::from_secs(1)
@@ -95,14 +191,14 @@ pub fn verify(
             const WIDTH: usize = 30;
             let fraction = (view.time_s / total_s.max(1e-9)).clamp(0.0, 1.0);
             let filled = (fraction * WIDTH as f64) as usize;
-            eprint!(
+            print_err(&format!(
                 "\rreplay [{}{}] {:>3.0}%  {:.2}/{:.2} s",
                 "#".repeat(filled),
                 " ".repeat(WIDTH - filled),
                 fraction * 100.0,
                 view.time_s,
                 total_s
-            );
+            ));
             last_drawn = wall;
             drawn = true;
         }
@@ -129,15 +225,17 @@ pub fn verify(
     })
     .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     if drawn {
-        eprintln!();
+        print_err("\n");
     }
     let elapsed = started.elapsed();
-    if let (Some(path), Some(trace)) = (&args.mcap, trace) {
-        let bytes = trace.finish(&report, &plan.scene.sha256)?;
-        write_atomically(path, &bytes)
-            .with_context(|| format!("cannot write the mcap trace {}", path.display()))?;
+    let mut files = Vec::new();
+    if let (Some(id), Some(trace)) = (ids.mcap, trace) {
+        files.push((
+            id,
+            trace.finish(&report, &plan.scene.sha256, &plan_input.sha256)?,
+        ));
     }
-    if let Some(path) = &args.plot {
+    if let Some(id) = ids.plot {
         let series: Vec<crate::record::plot::Series> = histories
             .into_iter()
             .map(|(name, points)| crate::record::plot::Series { name, points })
@@ -148,31 +246,62 @@ pub fn verify(
             plan_path.display()
         );
         let svg = crate::record::plot::clearance_svg(&title, &series, report.required_clearance_m);
-        write_atomically(path, svg.as_bytes())
-            .with_context(|| format!("cannot write the plot {}", path.display()))?;
+        files.push((id, svg.into_bytes()));
+    }
+    if let Some(id) = ids.junit {
+        files.push((id, render_junit(scene, &report).into_bytes()));
+    }
+    if let Some(id) = ids.report {
+        let mut json =
+            serde_json::to_string_pretty(&report_json(scene, plan, &plan_input.sha256, &report))?;
+        json.push('\n');
+        files.push((id, json.into_bytes()));
     }
     let text = render_verify(scene, plan_path, &report);
+    Ok(Verified {
+        report,
+        text,
+        elapsed,
+        files,
+    })
+}
+
+/// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the
+/// summary and verdict: a verdict is never printed for outputs that were not written. With
+/// `list_written`, first names every file written (the verdict is known by then and stays the
+/// last line).
+pub fn finish(
+    verified: Verified,
+    outputs: OutputSet,
+    extra: Vec<(OutputId, Vec<u8>)>,
+    quiet: bool,
+    list_written: bool,
+) -> anyhow::Result<Outcome> {
+    let Verified {
+        report,
+        text,
+        elapsed,
+        mut files,
+    } = verified;
+    files.extend(extra);
+    let written = outputs.commit(files)?;
+    // The files first: the verdict stays the last line of stdout, as scripts read it.
+    if list_written {
+        for path in &written {
+            print_out(&format!("wrote {}\n", path.display()))?;
+        }
+    }
     if quiet {
         if let Some(last) = text.lines().last() {
-            println!("{last}");
+            print_out(&format!("{last}\n"))?;
         }
     } else {
-        print!("{text}");
-        eprintln!(
-            "replay took {:.0} ms ({:.0}x real time)",
+        print_out(&text)?;
+        print_err(&format!(
+            "replay took {:.0} ms ({:.0}x real time)\n",
             elapsed.as_secs_f64() * 1e3,
             report.duration_s / elapsed.as_secs_f64().max(1e-9)
-        );
-    }
-    if let Some(path) = &args.junit {
-        write_atomically(path, render_junit(scene, &report).as_bytes())
-            .with_context(|| format!("cannot write the JUnit file {}", path.display()))?;
-    }
-    if let Some(path) = &args.report {
-        let mut json = serde_json::to_string_pretty(&report_json(scene, &plan, &report))?;
-        json.push('\n');
-        write_atomically(path, json.as_bytes())
-            .with_context(|| format!("cannot write the report to {}", path.display()))?;
+        ));
     }
     Ok(if report.passed() {
         Outcome::Success
@@ -201,6 +330,33 @@ fn clearance_line(report: &VerifyReport, what: &str, c: &Option<TimedClearance>)
             at(report, t.time_s, t.tick),
             t.clearance.a,
             t.clearance.b
+        ),
+    }
+}
+
+fn certified_text(report: &VerifyReport, b: &CertifiedBound) -> String {
+    format!(
+        "{} over {} .. {}: {} – {}",
+        mm(b.lower_bound_m),
+        at(report, b.from_s, b.from_tick),
+        at(report, b.to_s, b.to_tick),
+        b.a,
+        b.b
+    )
+}
+
+fn certified_line(
+    report: &VerifyReport,
+    what: &str,
+    sampled: &Option<TimedClearance>,
+    certified: &Option<CertifiedBound>,
+) -> String {
+    let sampled = clearance_line(report, what, sampled);
+    match certified {
+        None => sampled,
+        Some(b) => format!(
+            "{sampled}\n      certified lower bound {}",
+            certified_text(report, b)
         ),
     }
 }
@@ -242,12 +398,20 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
             "  {}: {} plan steps, {} contact(s)",
             arm.name, steps, arm.contacts
         );
-        for (what, c) in [
-            ("min clearance to other arms", &arm.min_arm),
-            ("min clearance to obstacles", &arm.min_obstacle),
-            ("min self clearance", &arm.min_self),
+        for (what, c, b) in [
+            (
+                "min clearance to other arms",
+                &arm.min_arm,
+                &arm.certified_arm,
+            ),
+            (
+                "min clearance to obstacles",
+                &arm.min_obstacle,
+                &arm.certified_obstacle,
+            ),
+            ("min self clearance", &arm.min_self, &arm.certified_self),
         ] {
-            let _ = writeln!(out, "    {}", clearance_line(report, what, c));
+            let _ = writeln!(out, "    {}", certified_line(report, what, c, b));
         }
         if report.mode == sim::Mode::Servo {
             let _ = writeln!(
@@ -292,13 +456,23 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
             let _ = writeln!(out, "    {}", contact_text(report, c));
         }
     }
+    let _ = writeln!(
+        out,
+        "  continuous-time certificate (linear joint interpolation between ticks): {} clearance evaluations, {} bisections",
+        s.certification_evaluations, s.certification_bisections
+    );
     let verdict = match &s.first_failure {
         None => format!(
-            "verdict: PASS (zero contacts; min clearance {} >= required {})",
+            "verdict: PASS (zero contacts; certified min clearance {} >= required {}; sampled min {})",
+            s.certified_min
+                .as_ref()
+                .map_or("n/a (nothing to compare)".to_string(), |c| mm(
+                    c.lower_bound_m
+                )),
+            mm(report.required_clearance_m),
             s.min_clearance
                 .as_ref()
                 .map_or("n/a".to_string(), |c| mm(c.clearance.distance_m)),
-            mm(report.required_clearance_m)
         ),
         Some(f) => format!("verdict: FAIL: {}", failure_text(report, f)),
     };
@@ -320,6 +494,12 @@ pub fn failure_text(report: &VerifyReport, f: &FirstFailure) -> String {
             t.clearance.a,
             t.clearance.link_b,
             t.clearance.b
+        ),
+        FirstFailure::Uncertified { bound, required_m } => format!(
+            "{} clearance cannot be certified >= the required {}: lower bound {} (undecided after the subdivision limit; no configuration below it was found)",
+            bound.class.as_str(),
+            mm(*required_m),
+            certified_text(report, bound)
         ),
         FirstFailure::ModelMismatch {
             time_s,
@@ -363,6 +543,22 @@ fn timed_json(c: &Option<TimedClearance>) -> serde_json::Value {
     }
 }
 
+fn certified_json(b: &Option<CertifiedBound>) -> serde_json::Value {
+    match b {
+        None => serde_json::Value::Null,
+        Some(b) => serde_json::json!({
+            "class": b.class.as_str(),
+            "lower_bound_m": b.lower_bound_m,
+            "from_tick": b.from_tick,
+            "to_tick": b.to_tick,
+            "from_s": b.from_s,
+            "to_s": b.to_s,
+            "a": &*b.a,
+            "b": &*b.b,
+        }),
+    }
+}
+
 fn contact_json(c: &ContactEvent) -> serde_json::Value {
     serde_json::json!({
         "time_s": c.time_s,
@@ -378,12 +574,18 @@ fn contact_json(c: &ContactEvent) -> serde_json::Value {
 }
 
 /// The `--report` document. Deterministic: no wall-clock times.
-pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> serde_json::Value {
+pub fn report_json(
+    scene: &Scene,
+    plan: &PlanFile,
+    plan_sha256: &str,
+    report: &VerifyReport,
+) -> serde_json::Value {
     let s = &report.summary;
     let first = s.first_failure.as_ref().map(|f| {
         let kind = match f {
             FirstFailure::Contact(_) => "contact",
             FirstFailure::Clearance { .. } => "clearance",
+            FirstFailure::Uncertified { .. } => "uncertified",
             FirstFailure::ModelMismatch { .. } => "model_mismatch",
             FirstFailure::Tracking { .. } => "tracking",
         };
@@ -396,6 +598,7 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
     serde_json::json!({
         "format": "workcell-verify/1",
         "scene": { "name": scene.name, "sha256": plan.scene.sha256 },
+        "plan": { "sha256": plan_sha256 },
         "mode": report.mode.as_str(),
         "dt_s": report.dt_s,
         "duration_s": report.duration_s,
@@ -415,10 +618,19 @@ pub fn report_json(scene: &Scene, plan: &PlanFile, report: &VerifyReport) -> ser
             "min_arm": timed_json(&a.min_arm),
             "min_obstacle": timed_json(&a.min_obstacle),
             "min_self": timed_json(&a.min_self),
+            "certified_arm": certified_json(&a.certified_arm),
+            "certified_obstacle": certified_json(&a.certified_obstacle),
+            "certified_self": certified_json(&a.certified_self),
             "max_joint_error_rad": a.max_joint_error_rad,
             "max_tool_error_m": a.max_tool_error_m,
         })).collect::<Vec<_>>(),
         "min_clearance": timed_json(&s.min_clearance),
+        "certified_min": certified_json(&s.certified_min),
+        "certification": {
+            "interpolation": "linear in joint space between ticks",
+            "evaluations": s.certification_evaluations,
+            "bisections": s.certification_bisections,
+        },
         "contact_samples": s.contact_samples,
         "contacts": s.contacts.iter().map(contact_json).collect::<Vec<_>>(),
         "passed": report.passed(),
@@ -447,15 +659,28 @@ pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
         ),
         (
             "ssv_clearance",
-            s.first_violation.as_ref().map(|t| {
-                failure_text(
-                    report,
-                    &FirstFailure::Clearance {
-                        at: t.clone(),
-                        required_m: report.required_clearance_m,
-                    },
-                )
-            }),
+            s.first_violation
+                .as_ref()
+                .map(|t| {
+                    failure_text(
+                        report,
+                        &FirstFailure::Clearance {
+                            at: t.clone(),
+                            required_m: report.required_clearance_m,
+                        },
+                    )
+                })
+                .or_else(|| {
+                    s.first_uncertified.as_ref().map(|b| {
+                        failure_text(
+                            report,
+                            &FirstFailure::Uncertified {
+                                bound: b.clone(),
+                                required_m: report.required_clearance_m,
+                            },
+                        )
+                    })
+                }),
         ),
         (
             model_name,
@@ -480,6 +705,30 @@ pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
         out,
         r#"  <testsuite name="{suite}" tests="3" failures="{failures}">"#
     );
+    // The same certified and sampled figures as the summary, the report and the MCAP metadata.
+    let figure = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
+    let _ = writeln!(out, "    <properties>");
+    for (name, value) in [
+        (
+            "required_clearance_m",
+            report.required_clearance_m.to_string(),
+        ),
+        (
+            "certified_min_m",
+            figure(s.certified_min.as_ref().map(|b| b.lower_bound_m)),
+        ),
+        (
+            "sampled_min_m",
+            figure(s.min_clearance.as_ref().map(|c| c.clearance.distance_m)),
+        ),
+    ] {
+        let _ = writeln!(
+            out,
+            r#"      <property name="{name}" value="{}"/>"#,
+            xml_escape(&value)
+        );
+    }
+    let _ = writeln!(out, "    </properties>");
     for (name, failure) in &cases {
         match failure {
             None => {

@@ -14,6 +14,7 @@ use crate::record::plan::{PLAN_FORMAT, PlanFile, sha256_hex};
 use crate::robot::motion::MotionBound;
 use crate::scene::Scene;
 
+use super::certify::{Certifier, CertifyOptions};
 use super::monitor::{Monitor, StepClearances, Summary};
 use super::trajectory::{Sample, Trajectory};
 use super::world::{Drive, RapierContact, ServoGains, SimWorld};
@@ -52,6 +53,8 @@ pub struct ReplayOptions {
     /// Most physics steps (without subdivision) the replay may take; checked before the world
     /// is built ([`super::ReplayEstimate::check_steps`]).
     pub max_steps: u64,
+    /// Continuous-time certification of the planned motion between samples.
+    pub certify: CertifyOptions,
 }
 
 impl Default for ReplayOptions {
@@ -64,6 +67,7 @@ impl Default for ReplayOptions {
             servo: ServoGains::default(),
             tracking_tolerance: (0.01, 0.01),
             max_steps: super::DEFAULT_MAX_STEPS,
+            certify: CertifyOptions::default(),
         }
     }
 }
@@ -193,6 +197,97 @@ pub fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
             }
         }
     }
+    validate_motion(scene, plan)
+}
+
+/// Tolerance (rad) for a plan's endpoints against the scene's start and goal: the plan file
+/// stores f64 values as decimal text.
+const ENDPOINT_TOLERANCE_RAD: f64 = 1e-9;
+
+/// What a plan claims: every arm starts at the scene's start and ends at its goal, and no two
+/// consecutive ticks are further apart than the plan's own interpolation allows: linear in joint
+/// space, each joint at most `velocity limit × tick_duration_s` per tick (the plan's clock), and
+/// each planning joint at most `resolution_rad` per tick (one lattice step).
+fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
+    if !plan.interpolation.starts_with("linear") {
+        return Err(SimError::InvalidValue {
+            field: "interpolation".into(),
+            value: format!("\"{}\"", plan.interpolation),
+            expected: "linear interpolation in joint space (a text starting with \"linear\")",
+        });
+    }
+    for (i, (p, arm)) in plan.arms.iter().zip(&scene.arms).enumerate() {
+        let dof = arm.robot.dof();
+        if !(p.resolution_rad.is_finite() && p.resolution_rad > 0.0) {
+            return Err(SimError::InvalidValue {
+                field: format!("arms[{i}].resolution_rad"),
+                value: p.resolution_rad.to_string(),
+                expected: "a finite angle > 0 in radians",
+            });
+        }
+        for (k, j) in p.planning_joints.iter().enumerate() {
+            if *j == 0 || *j > dof {
+                return Err(SimError::PlanMismatch {
+                    field: format!("arms[{i}].planning_joints[{k}]"),
+                    found: j.to_string(),
+                    expected: format!("joints 1..={dof} for arm `{}`", arm.name),
+                });
+            }
+        }
+        let last = p.joints_rad.len().saturating_sub(1);
+        for (tick, endpoint, expected) in
+            [(0, "start", &arm.start_rad), (last, "goal", &arm.goal_rad)]
+        {
+            for (j, (v, e)) in p.joints_rad[tick].iter().zip(expected).enumerate() {
+                if (v - e).abs() > ENDPOINT_TOLERANCE_RAD {
+                    return Err(SimError::PlanEndpoint {
+                        field: format!("arms[{i}].joints_rad[{tick}][{j}]"),
+                        arm: arm.name.clone(),
+                        joint: arm.robot.joints[j].name.clone(),
+                        endpoint,
+                        value_rad: *v,
+                        expected_rad: *e,
+                    });
+                }
+            }
+        }
+        for (t, w) in p.joints_rad.windows(2).enumerate() {
+            for (j, ((a, b), joint)) in w[0].iter().zip(&w[1]).zip(&arm.robot.joints).enumerate() {
+                let step = (b - a).abs();
+                let by_clock = joint.velocity_rad_s * plan.tick_duration_s;
+                let mut limits = vec![(
+                    by_clock,
+                    format!(
+                        "its velocity limit {}°/s times the plan's tick_duration_s {}",
+                        super::degrees_text(joint.velocity_rad_s),
+                        plan.tick_duration_s
+                    ),
+                )];
+                if p.planning_joints.contains(&(j + 1)) {
+                    limits.push((
+                        p.resolution_rad,
+                        format!(
+                            "one lattice step (the plan's resolution_rad = {})",
+                            p.resolution_rad
+                        ),
+                    ));
+                }
+                for (allowed, rule) in limits {
+                    if step > allowed * (1.0 + 1e-9) + 1e-12 {
+                        return Err(SimError::PlanJump(Box::new(super::PlanJump {
+                            field: format!("arms[{i}].joints_rad[{}][{j}]", t + 1),
+                            arm: arm.name.clone(),
+                            joint: joint.name.clone(),
+                            from_tick: t,
+                            step_deg: super::degrees_text(step),
+                            allowed_deg: super::degrees_text(allowed),
+                            rule,
+                        })));
+                    }
+                }
+            }
+        }
+    }
     Ok(())
 }
 
@@ -240,16 +335,17 @@ pub fn replay_with(
         });
     }
     let required_m = options.min_clearance_m.unwrap_or(scene.safety_margin_m);
-    if !required_m.is_finite() {
+    if !(required_m.is_finite() && required_m >= 0.0) {
         return Err(SimError::InvalidOption {
             option: "min-clearance-mm",
-            value: (required_m * 1e3).to_string(),
-            expected: "a finite number",
+            value: format!("{}", required_m * 1e3),
+            expected: "a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
         });
     }
     let trajectory = Trajectory::new(scene, plan);
     super::ReplayEstimate::new(scene, trajectory.duration_s(), options.dt_s)
         .check_steps(options.max_steps)?;
+    let mut certifier = Certifier::new(scene, &trajectory, options.certify);
     let drive = match options.mode {
         Mode::Kinematic => Drive::Kinematic,
         Mode::Servo => Drive::Servo(options.servo),
@@ -269,13 +365,15 @@ pub fn replay_with(
     let n = scene.arms.len();
     let mut rapier: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
     let mut planned: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    let mut planned_next: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
+    planned_links(scene, &current, &mut planned);
+    let mut plan_now = monitor.planned_clearances(&planned);
     let duration = trajectory.duration_s();
     let (mut physics_steps, mut subdivided_steps) = (0usize, 0usize);
     loop {
         for (a, links) in rapier.iter_mut().enumerate() {
             world.link_poses(a, links);
         }
-        planned_links(scene, &current, &mut planned);
         let here = monitor.measure(&rapier);
         let clearance = here.min_distance_m();
         if options.mode == Mode::Servo {
@@ -326,6 +424,23 @@ pub fn replay_with(
             let h = next_t - current.time_s;
             (Some(next), h)
         };
+        let plan_next = match &next {
+            Some(next) => {
+                planned_links(scene, next, &mut planned_next);
+                let plan_next = monitor.planned_clearances(&planned_next);
+                certifier.step(
+                    &mut monitor,
+                    current.tick,
+                    current.time_s,
+                    &plan_now,
+                    next.tick,
+                    next.time_s,
+                    &plan_next,
+                );
+                Some(plan_next)
+            }
+            None => None,
+        };
         for a in 0..n {
             match (options.mode, &next) {
                 (Mode::Kinematic, Some(next)) => {
@@ -359,6 +474,7 @@ pub fn replay_with(
             &rapier,
             &planned,
             &here,
+            &plan_now,
             &contacts,
         );
         observer(SampleView {
@@ -368,9 +484,13 @@ pub fn replay_with(
             clearances: &here,
             contacts: &contacts,
         });
-        match next {
-            Some(next) => current = next,
-            None => break,
+        match (next, plan_next) {
+            (Some(next), Some(plan_next)) => {
+                current = next;
+                plan_now = plan_next;
+                std::mem::swap(&mut planned, &mut planned_next);
+            }
+            _ => break,
         }
     }
     Ok(VerifyReport {

@@ -421,7 +421,7 @@ fn oversized_lattices_are_refused_before_allocation() {
     let extra = "\n[arm.planning]\njoints = [1]\n";
     for (robot, needle) in [
         ("huge.dh.toml", "`joint[0].lower_deg` = -4000"),
-        ("huge.urdf", "upper` = 1000000"),
+        ("huge.urdf", "upper` = 1e300"),
     ] {
         let scene = write_scene(
             &dir,
@@ -584,7 +584,7 @@ fn huge_and_non_finite_numbers_are_refused_at_the_file() {
         (
             "center_mm = [950.0, 550.0, 550.0]",
             "center_mm = [1e308, 550.0, 550.0]",
-            "`sphere[0].center_mm[0]` = 100000000000000000000",
+            "`sphere[0].center_mm[0]` = 1e308",
         ),
         (
             "center_mm = [950.0, 550.0, 550.0]",
@@ -750,7 +750,7 @@ fn replays_are_bounded_in_steps_and_trace_memory() {
         &["MCAP trace", "the limit is 1 MB", "--max-trace-mb"],
         &[],
     );
-    // `run` plans (the plan is written) and then refuses the replay: no trace is left.
+    // `run` plans and then refuses the replay before it starts: no trace is left.
     expect(
         &dir,
         &["run", &scene, "--out", "r.json", "--dt", "1e-7"],

@@ -1,5 +1,14 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
+//!   just under or over the margin between physics samples: FAIL below, PASS above.
+//! - `hostile_io`: the I/O boundary under hostile use: closed pipes and `/dev/full` on stdout,
+//!   FIFO, device, oversize and non-UTF-8 inputs, outputs onto inputs, each other, symlinks,
+//!   FIFOs and devices, missing directories, SIGINT during `run`, plan/report/trace pairing,
+//!   numbers in messages.
+//! - `hostile_fuzz`: seeded mutations of the shipped scene, DH, URDF and plan files: thousands
+//!   through the library (never a panic, always a message), a sample through the real binary
+//!   (exit 0/1, file named, inputs unchanged, no temp files, 20 s timeout per process).
 //! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
 //!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
 //!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
@@ -17,6 +26,9 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod grazing;
+mod hostile_fuzz;
+mod hostile_io;
 mod hostile_limits;
 mod independent;
 mod plan_independent;
