@@ -64,6 +64,14 @@ pub struct ReplayArgs {
     /// Physics step (s).
     #[arg(long, value_name = "S", default_value_t = crate::sim::DEFAULT_DT_S, allow_negative_numbers = true)]
     pub dt: f64,
+    /// Most physics steps the replay may take (plan duration / dt); a longer replay is refused
+    /// (exit 1) before it starts.
+    #[arg(long, value_name = "N", default_value_t = crate::sim::DEFAULT_MAX_STEPS)]
+    pub max_steps: u64,
+    /// Most memory (MB) the MCAP trace and the --plot histories may hold during the replay
+    /// (estimated from the step count before it starts).
+    #[arg(long, value_name = "MB", default_value_t = crate::sim::DEFAULT_MAX_TRACE_MB)]
+    pub max_trace_mb: u64,
     /// Also write the full result as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
@@ -130,15 +138,30 @@ impl From<AlgorithmArg> for crate::coordination::Algorithm {
 
 #[derive(Debug, clap::Args)]
 pub struct PlanningArgs {
-    /// Replanning rounds before giving up (each round lets every arm replan once).
-    #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
+    /// Replanning rounds before giving up (each round lets every arm replan once; at most
+    /// 10 000: every round is a search over each arm's C-space).
+    #[arg(long, default_value_t = 200, allow_negative_numbers = true, value_parser = parse_max_rounds)]
     pub max_rounds: usize,
-    /// Threads for building each C-space (default: up to 2).
-    #[arg(long, allow_negative_numbers = true)]
-    pub threads: Option<usize>,
+    /// Threads for building each C-space (default: up to 2; at most 64).
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub threads: Option<u16>,
+    /// Most C-space nodes per arm (lattice values of the planning joints multiplied); a larger
+    /// C-space is refused (exit 1) before anything is allocated. About 72 bytes per node while
+    /// planning.
+    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u64).range(1..=u64::from(u32::MAX)))]
+    pub max_nodes: u64,
     /// No progress bars on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `--max-rounds`: 1 to 10 000.
+fn parse_max_rounds(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=10_000).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a round count from 1 to 10000")),
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -173,6 +196,10 @@ pub struct CompareArgs {
 pub struct CheckArgs {
     /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
+    /// As for `plan`: the scene is usable only if every arm's C-space fits in this many nodes.
+    #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES,
+          value_parser = clap::value_parser!(u64).range(1..=u64::from(u32::MAX)))]
+    pub max_nodes: u64,
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]
     pub json: bool,

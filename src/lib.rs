@@ -13,6 +13,7 @@ pub mod cspace;
 pub mod files;
 pub mod geometry;
 pub mod human;
+pub mod limits;
 pub mod record;
 pub mod robot;
 pub mod scene;

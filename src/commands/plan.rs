@@ -12,7 +12,7 @@ use crate::scene::Scene;
 use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, scene_inputs};
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
-    let scene = load_usable_scene(args.scene.as_deref())?;
+    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     // Every output path is checked before the C-spaces are built: a bad one costs nothing.
     let mut outputs = OutputSet::new(&scene_inputs(&scene));
     // The directory first: `--out DIR/plan.json --cspace-out DIR` may name a new DIR.

@@ -87,6 +87,7 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
         mode: args.mode.into(),
         dt_s: args.dt,
         min_clearance_m: args.min_clearance_mm.map(|mm| mm * 1e-3),
+        max_steps: args.max_steps,
         ..ReplayOptions::default()
     })
 }
@@ -94,6 +95,8 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
 /// The optional outputs of a replay, validated in an [`OutputSet`] before the replay starts.
 #[derive(Debug, Clone, Copy)]
 pub struct ReplayOutputs {
+    /// `--max-trace-mb`: the most the trace and plot histories may hold in memory.
+    pub max_trace_mb: u64,
     pub mcap: Option<OutputId>,
     pub plot: Option<OutputId>,
     pub junit: Option<OutputId>,
@@ -110,12 +113,38 @@ impl ReplayOutputs {
             })
         };
         Ok(Self {
+            max_trace_mb: args.max_trace_mb,
             report: add("--report", &args.report)?,
             junit: add("--junit", &args.junit)?,
             mcap: add(mcap_flag, &args.mcap)?,
             plot: add("--plot", &args.plot)?,
         })
     }
+}
+
+/// Refuses, before the trace or the Rapier world is allocated, a replay whose step count or
+/// in-memory records exceed their limits; returns the replay's duration (s).
+fn replay_budget(
+    scene: &Scene,
+    plan: &PlanFile,
+    plan_path: &Path,
+    options: &ReplayOptions,
+    ids: &ReplayOutputs,
+) -> anyhow::Result<f64> {
+    let context = || format!("cannot verify the plan {}", plan_path.display());
+    // The trajectory indexes the plan by the scene's arms and joints: validate first.
+    sim::validate_plan(scene, plan).with_context(context)?;
+    let duration_s = sim::Trajectory::new(scene, plan).duration_s();
+    if options.dt_s.is_finite() && options.dt_s > 0.0 {
+        let estimate = sim::ReplayEstimate::new(scene, duration_s, options.dt_s);
+        estimate
+            .check_steps(options.max_steps)
+            .and_then(|()| {
+                estimate.check_records(ids.mcap.is_some(), ids.plot.is_some(), ids.max_trace_mb)
+            })
+            .with_context(context)?;
+    }
+    Ok(duration_s)
 }
 
 /// A finished replay: the report, the summary text and every requested output's bytes.
@@ -137,6 +166,7 @@ pub fn replay(
 ) -> anyhow::Result<Verified> {
     let plan = &plan_input.file;
     let plan_path = plan_input.path.as_path();
+    let duration_s = replay_budget(scene, plan, plan_path, options, ids)?;
     let started = std::time::Instant::now();
     let mut trace = match &ids.mcap {
         Some(_) => Some(sim::McapTrace::new(scene)?),
@@ -149,11 +179,7 @@ pub fn replay(
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let total_s = if show_progress {
-        sim::Trajectory::new(scene, plan).duration_s()
-    } else {
-        0.0
-    };
+    let total_s = duration_s;
     let mut last_drawn = std::time::Duration::ZERO;
     let mut drawn = false;
     let report = sim::replay_with(scene, plan, options, &mut |view| {

@@ -83,11 +83,13 @@ pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
 
 pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
     let file: DhFile = src.deserialize()?;
+    // Every number read through here is a length (mm), an angle (deg) or a speed (deg/s).
     let finite = |field: String, v: f64| -> Result<f64, RobotError> {
-        if v.is_finite() {
+        if v.is_finite() && v.abs() <= super::MAX_ROBOT_NUMBER {
             Ok(v)
         } else {
-            Err(src.invalid(&field, v, "a finite number").into())
+            let allowed = format!("a finite number within ±{}", super::MAX_ROBOT_NUMBER);
+            Err(src.invalid(&field, v, allowed).into())
         }
     };
 
@@ -127,6 +129,15 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
         let offset = finite(f("theta_offset_deg"), j.theta_offset_deg)?.to_radians();
         let lower = finite(f("lower_deg"), j.lower_deg)?;
         let upper = finite(f("upper_deg"), j.upper_deg)?;
+        for (key, v) in [("lower_deg", lower), ("upper_deg", upper)] {
+            if v.abs() > super::MAX_JOINT_LIMIT_DEG {
+                let allowed = format!(
+                    "a limit within ±{} deg (ten turns)",
+                    super::MAX_JOINT_LIMIT_DEG
+                );
+                return Err(src.invalid(&f(key), v, allowed).into());
+            }
+        }
         if lower > upper {
             return Err(src
                 .invalid(

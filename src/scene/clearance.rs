@@ -193,6 +193,29 @@ pub enum Problem {
         measure: f64,
         threshold: f64,
     },
+    /// The arm's C-space would block this end node (its margins include half the motion bound
+    /// of one lattice step), so the planner could not start from it or reach it.
+    BlockedNode {
+        arm: String,
+        endpoint: &'static str,
+        reason: String,
+    },
+    /// The arm's C-space cannot be built (too many nodes, start or goal off the lattice);
+    /// `reason` names the arm.
+    CSpace { arm: String, reason: String },
+}
+
+impl Problem {
+    /// The arm and endpoint (`start`, `goal`; empty for the whole C-space) the problem is
+    /// about.
+    pub fn at(&self) -> (&str, &str) {
+        match self {
+            Problem::Collision { arm, endpoint, .. }
+            | Problem::Singular { arm, endpoint, .. }
+            | Problem::BlockedNode { arm, endpoint, .. } => (arm, endpoint),
+            Problem::CSpace { arm, .. } => (arm, ""),
+        }
+    }
 }
 
 impl fmt::Display for Problem {
@@ -221,6 +244,15 @@ impl fmt::Display for Problem {
                 f,
                 "arm `{arm}` at its {endpoint}: {kind} singularity (measure {measure:.3e} below the threshold {threshold:.3e})"
             ),
+            Problem::BlockedNode {
+                arm,
+                endpoint,
+                reason,
+            } => write!(
+                f,
+                "arm `{arm}` at its {endpoint}: blocked in the arm's C-space, so the planner cannot use it: {reason}"
+            ),
+            Problem::CSpace { reason, .. } => f.write_str(reason),
         }
     }
 }

@@ -50,6 +50,9 @@ pub struct ReplayOptions {
     pub servo: ServoGains,
     /// Servo pass criterion: largest joint error (rad) and tool (flange) deviation (m).
     pub tracking_tolerance: (f64, f64),
+    /// Most physics steps (without subdivision) the replay may take; checked before the world
+    /// is built ([`super::ReplayEstimate::check_steps`]).
+    pub max_steps: u64,
     /// Continuous-time certification of the planned motion between samples.
     pub certify: CertifyOptions,
 }
@@ -63,6 +66,7 @@ impl Default for ReplayOptions {
             max_substeps: 64,
             servo: ServoGains::default(),
             tracking_tolerance: (0.01, 0.01),
+            max_steps: super::DEFAULT_MAX_STEPS,
             certify: CertifyOptions::default(),
         }
     }
@@ -339,6 +343,8 @@ pub fn replay_with(
         });
     }
     let trajectory = Trajectory::new(scene, plan);
+    super::ReplayEstimate::new(scene, trajectory.duration_s(), options.dt_s)
+        .check_steps(options.max_steps)?;
     let mut certifier = Certifier::new(scene, &trajectory, options.certify);
     let drive = match options.mode {
         Mode::Kinematic => Drive::Kinematic,

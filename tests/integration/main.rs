@@ -9,6 +9,9 @@
 //! - `hostile_fuzz`: seeded mutations of the shipped scene, DH, URDF and plan files: thousands
 //!   through the library (never a panic, always a message), a sample through the real binary
 //!   (exit 0/1, file named, inputs unchanged, no temp files, 20 s timeout per process).
+//! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
+//!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
+//!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -26,6 +29,7 @@ mod cli;
 mod grazing;
 mod hostile_fuzz;
 mod hostile_io;
+mod hostile_limits;
 mod independent;
 mod plan_independent;
 mod planner;
