@@ -100,6 +100,19 @@ fn bench_sim(c: &mut Criterion) {
         });
     }
 
+    // The certificate's refinement near the required clearance (tight reported bounds) against
+    // the same replay that only certifies (refine_depth 0): same verdict, looser bounds.
+    let unrefined = ReplayOptions {
+        certify: sim::CertifyOptions {
+            refine_depth: 0,
+            ..sim::CertifyOptions::default()
+        },
+        ..ReplayOptions::default()
+    };
+    group.bench_function("replay_kinematic_certify_unrefined", |b| {
+        b.iter(|| sim::replay(&scene, black_box(&plan), &unrefined).expect("replays"))
+    });
+
     let trajectory = Trajectory::new(&scene, &plan);
     let mid = trajectory.sample(0.5 * trajectory.duration_s());
     let mut world =

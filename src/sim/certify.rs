@@ -12,6 +12,13 @@
 //! `robot::motion::certified`). A piece whose bound is below the required clearance is halved,
 //! and the midpoint is evaluated: a midpoint below the required clearance is a violation; a piece
 //! still uncertain after `max_depth` halvings is undecided.
+//!
+//! The certificate needs only the pieces that are uncertain; the *reported* bound should also be
+//! close to the true minimum. That is a second, bounded pass at the end (branch and bound per
+//! channel): the `keep_lowest` pieces with the smallest bounds are halved, lowest first, until
+//! the lowest bound is within `refine_m` of the least clearance evaluated so far (an upper bound
+//! on the true minimum), or the evaluation budget is spent. Either way the figure reported is a
+//! valid lower bound.
 
 use nalgebra::Isometry3;
 
@@ -29,22 +36,24 @@ pub struct CertifyOptions {
     /// Most halvings of one piece (a physics step is split at ticks first): 2^-max_depth of a
     /// step is the finest piece. Beyond it the piece is undecided and the replay fails.
     pub max_depth: u32,
-    /// Keep halving certified pieces whose bound is more than `refine_m` below the smaller end
-    /// clearance while the bound is within `refine_window_m` of the required clearance, up to
-    /// `refine_depth` halvings: this makes the reported certified minimum close to the true one
-    /// without refining pieces far from it.
+    /// The reported bound of a channel is refined until it is within `refine_m` of the least
+    /// clearance evaluated on that channel, halving at most `refine_depth` times below a piece of
+    /// the first pass, with at most `refine_evaluations` clearance evaluations per channel, over
+    /// its `keep_lowest` lowest pieces (0 turns the refinement off).
     pub refine_m: f64,
-    pub refine_window_m: f64,
     pub refine_depth: u32,
+    pub refine_evaluations: usize,
+    pub keep_lowest: usize,
 }
 
 impl Default for CertifyOptions {
     fn default() -> Self {
         CertifyOptions {
             max_depth: 24,
-            refine_m: 0.05e-3,
-            refine_window_m: 5e-3,
-            refine_depth: 10,
+            refine_m: 0.02e-3,
+            refine_depth: 16,
+            refine_evaluations: 100,
+            keep_lowest: 64,
         }
     }
 }
@@ -60,6 +69,30 @@ struct End {
     clearances: StepClearances,
 }
 
+/// A certified piece of one channel, kept for the refinement pass.
+#[derive(Debug, Clone)]
+struct Leaf {
+    from_tick: f64,
+    to_tick: f64,
+    from_s: f64,
+    to_s: f64,
+    d_from: f64,
+    d_to: f64,
+    lower: f64,
+    depth: u32,
+    /// The nearest pair at the nearer end.
+    bound: CertifiedBound,
+}
+
+/// Per channel: the lowest pieces (a max-heap by bound, at most `keep_lowest`), the lowest bound
+/// of the pieces dropped from it, and the least clearance evaluated.
+#[derive(Debug, Clone, Default)]
+struct ChannelLeaves {
+    kept: Vec<Leaf>,
+    dropped_lower: f64,
+    least_evaluated: f64,
+}
+
 /// Certifies the planned motion of one scene, step by step.
 pub struct Certifier<'a> {
     scene: &'a Scene,
@@ -70,6 +103,7 @@ pub struct Certifier<'a> {
     evaluations: usize,
     bisections: usize,
     stop: bool,
+    leaves: Vec<ChannelLeaves>,
 }
 
 /// Whether the search over one step must stop (a violation or an undecided piece was found).
@@ -98,6 +132,7 @@ impl<'a> Certifier<'a> {
             evaluations: 0,
             bisections: 0,
             stop: false,
+            leaves: Vec::new(),
         }
     }
 
@@ -213,19 +248,13 @@ impl<'a> Certifier<'a> {
             .map(|c| lower_bound(a.d[c], b.d[c], delta[c]))
             .collect();
         let uncertain = lower.iter().any(|l| short_of(*l, required));
-        let o = &self.options;
-        let refine = depth < o.refine_depth
-            && (0..lower.len()).any(|c| {
-                lower[c] < a.d[c].min(b.d[c]) - o.refine_m
-                    && lower[c] < required + o.refine_window_m
-            });
-        if !uncertain && !refine {
+        if !uncertain {
             self.record(monitor, a, b, &lower);
             return Flow::Go;
         }
-        if depth >= o.max_depth || (!uncertain && depth >= o.refine_depth) {
+        if depth >= self.options.max_depth {
             self.record(monitor, a, b, &lower);
-            if uncertain {
+            {
                 let c = (0..lower.len())
                     .filter(|c| short_of(lower[*c], required))
                     .min_by(|x, y| lower[*x].total_cmp(&lower[*y]))
@@ -235,7 +264,6 @@ impl<'a> Certifier<'a> {
                 }
                 return Flow::Stop;
             }
-            return Flow::Go;
         }
         self.bisections += 1;
         let mid_tick = 0.5 * (a.tick + b.tick);
@@ -253,12 +281,161 @@ impl<'a> Certifier<'a> {
         self.piece(monitor, span, &mid, b, depth + 1)
     }
 
-    /// Hands the piece's bounds, one per channel, to the monitor.
-    fn record(&self, monitor: &mut Monitor<'_>, a: &End, b: &End, lower: &[f64]) {
+    /// Keeps the piece's bound of every channel among that channel's lowest pieces.
+    fn record(&mut self, monitor: &Monitor<'_>, a: &End, b: &End, lower: &[f64]) {
+        let channels = monitor.channels().len();
+        if self.leaves.len() < channels {
+            self.leaves.resize(
+                channels,
+                ChannelLeaves {
+                    kept: Vec::new(),
+                    dropped_lower: f64::INFINITY,
+                    least_evaluated: f64::INFINITY,
+                },
+            );
+        }
         for (c, l) in lower.iter().enumerate() {
-            if let Some(bound) = bound_of(a, b, c, *l) {
+            let Some(bound) = bound_of(a, b, c, *l) else {
+                continue;
+            };
+            let leaf = Leaf {
+                from_tick: a.tick,
+                to_tick: b.tick,
+                from_s: a.time_s,
+                to_s: b.time_s,
+                d_from: a.d[c],
+                d_to: b.d[c],
+                lower: *l,
+                depth: 0,
+                bound,
+            };
+            let slot = &mut self.leaves[c];
+            slot.least_evaluated = slot.least_evaluated.min(a.d[c]).min(b.d[c]);
+            keep_lowest(slot, leaf, self.options.keep_lowest.max(1));
+        }
+    }
+
+    /// The refinement pass (see the module doc), then every channel's bound to the monitor.
+    pub fn finish(mut self, monitor: &mut Monitor<'_>) {
+        let leaves = std::mem::take(&mut self.leaves);
+        for (c, mut slot) in leaves.into_iter().enumerate() {
+            let bound = self.refine(monitor, c, &mut slot);
+            if let Some(mut bound) = bound {
+                // A dropped piece may hold a lower (unrefined) bound than the refined ones.
+                if slot.dropped_lower < bound.lower_bound_m {
+                    bound.lower_bound_m = slot.dropped_lower;
+                }
                 monitor.certified(bound);
             }
+        }
+        let (e, b) = (self.evaluations, self.bisections);
+        monitor.count_certification(e, b);
+    }
+
+    /// Branch and bound on channel `c`'s kept pieces: halves the lowest until its bound is within
+    /// `refine_m` of the least clearance evaluated, or a limit is reached; returns the lowest.
+    fn refine(
+        &mut self,
+        monitor: &mut Monitor<'_>,
+        c: usize,
+        slot: &mut ChannelLeaves,
+    ) -> Option<CertifiedBound> {
+        let o = self.options;
+        let mut spent = 0;
+        loop {
+            let lowest = slot
+                .kept
+                .iter()
+                .enumerate()
+                .min_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
+                .map(|(i, _)| i)?;
+            let leaf = &slot.kept[lowest];
+            let tight = leaf.lower >= slot.least_evaluated - o.refine_m;
+            if tight
+                || leaf.depth >= o.refine_depth
+                || spent >= o.refine_evaluations
+                || o.keep_lowest == 0
+            {
+                return Some(CertifiedBound {
+                    lower_bound_m: leaf.lower,
+                    from_tick: leaf.from_tick,
+                    to_tick: leaf.to_tick,
+                    from_s: leaf.from_s,
+                    to_s: leaf.to_s,
+                    ..leaf.bound.clone()
+                });
+            }
+            let leaf = slot.kept.swap_remove(lowest);
+            let mid_tick = 0.5 * (leaf.from_tick + leaf.to_tick);
+            let mid_s = 0.5 * (leaf.from_s + leaf.to_s);
+            let mid = self.evaluate(monitor, mid_tick, mid_s);
+            spent += 1;
+            self.bisections += 1;
+            slot.least_evaluated = slot.least_evaluated.min(mid.d[c]);
+            // The piece's own ends need only their configurations (the trajectory's, exact) and
+            // this channel's clearance, kept in the leaf.
+            let stored = |tick: f64, time_s: f64, d: f64| {
+                let mut ds = vec![f64::INFINITY; mid.d.len()];
+                ds[c] = d;
+                End {
+                    tick,
+                    time_s,
+                    q: self.trajectory.configuration_at_tick(tick),
+                    d: ds,
+                    clearances: StepClearances {
+                        channels: Vec::new(),
+                    },
+                }
+            };
+            let from = stored(leaf.from_tick, leaf.from_s, leaf.d_from);
+            let to = stored(leaf.to_tick, leaf.to_s, leaf.d_to);
+            for (a, b) in [(&from, &mid), (&mid, &to)] {
+                let delta = self.channel_bounds(monitor, a, b);
+                let lower = lower_bound(a.d[c], b.d[c], delta[c]);
+                // Named after the nearer end: the midpoint's pair, or the parent's.
+                let bound = if mid.d[c] <= a.d[c].min(b.d[c]) {
+                    bound_of(a, b, c, lower)
+                } else {
+                    None
+                }
+                .unwrap_or_else(|| CertifiedBound {
+                    lower_bound_m: lower,
+                    from_tick: a.tick,
+                    to_tick: b.tick,
+                    from_s: a.time_s,
+                    to_s: b.time_s,
+                    ..leaf.bound.clone()
+                });
+                slot.kept.push(Leaf {
+                    from_tick: a.tick,
+                    to_tick: b.tick,
+                    from_s: a.time_s,
+                    to_s: b.time_s,
+                    d_from: a.d[c],
+                    d_to: b.d[c],
+                    lower,
+                    depth: leaf.depth + 1,
+                    bound,
+                });
+            }
+        }
+    }
+}
+
+/// Adds `leaf` to the lowest `k` pieces of its channel; the highest one beyond `k` is dropped,
+/// keeping its bound in `dropped_lower`.
+fn keep_lowest(slot: &mut ChannelLeaves, leaf: Leaf, k: usize) {
+    slot.kept.push(leaf);
+    if slot.kept.len() > k {
+        if let Some(i) = slot
+            .kept
+            .iter()
+            .enumerate()
+            .max_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
+            .map(|(i, _)| i)
+        {
+            let dropped = slot.kept.swap_remove(i);
+            slot.dropped_lower = slot.dropped_lower.min(dropped.lower);
         }
     }
 }

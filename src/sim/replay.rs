@@ -493,6 +493,7 @@ pub fn replay_with(
             _ => break,
         }
     }
+    certifier.finish(&mut monitor);
     Ok(VerifyReport {
         mode: options.mode,
         dt_s: options.dt_s,

@@ -319,10 +319,11 @@ struct Case {
     plan: PlanFile,
 }
 
-fn case(sweep: Sweep, target: Target, offset_m: f64) -> Case {
+/// `test` names the scratch directory: tests run in parallel and must not share files.
+fn case(test: &str, sweep: Sweep, target: Target, offset_m: f64) -> Case {
     let label = format!("{sweep:?}-{target:?}-{:+.0}nm", offset_m * 1e9);
     let text = grazing_scene(sweep, target, MARGIN_M + offset_m);
-    let scene_path = scratch_file(&format!("grazing_{label}"), "scene.toml", &text);
+    let scene_path = scratch_file(&format!("{test}_{label}"), "scene.toml", &text);
     let scene = Scene::load(&scene_path).unwrap_or_else(|e| panic!("{label}: {e:#}\n{text}"));
     // The scene file as written (read back independently) has the intended minimum.
     let table: toml::Table = text.parse().expect("toml");
@@ -371,7 +372,7 @@ fn grazing_plans_below_the_margin_fail_and_above_it_pass() {
     for sweep in SWEEPS {
         for target in TARGETS {
             for eps in EPSILONS_M {
-                let c = case(sweep, target, -eps);
+                let c = case("grazing", sweep, target, -eps);
                 let report =
                     sim::replay(&c.scene, &c.plan, &ReplayOptions::default()).expect("replays");
                 runs += 1;
@@ -398,7 +399,7 @@ fn grazing_plans_below_the_margin_fail_and_above_it_pass() {
                     missed_by_samples += 1;
                 }
             }
-            let c = case(sweep, target, 0.5e-3);
+            let c = case("grazing", sweep, target, 0.5e-3);
             let report =
                 sim::replay(&c.scene, &c.plan, &ReplayOptions::default()).expect("replays");
             assert!(
@@ -432,7 +433,7 @@ fn grazing_plans_below_the_margin_fail_and_above_it_pass() {
 #[test]
 fn grazing_verdicts_through_the_binary() {
     for (offset, code) in [(-1e-6, 4), (0.5e-3, 0)] {
-        let c = case(Sweep::Single, Target::Sphere, offset);
+        let c = case("grazing_bin", Sweep::Single, Target::Sphere, offset);
         let plan_path = scratch_file(
             &format!("grazing_bin_{}", c.label),
             "plan.json",
@@ -475,7 +476,7 @@ fn grazing_verdicts_through_the_binary() {
 /// fails with a limit too small to certify it.
 #[test]
 fn an_undecided_piece_fails_the_replay() {
-    let c = case(Sweep::Single, Target::Capsule, 0.5e-3);
+    let c = case("grazing_undecided", Sweep::Single, Target::Capsule, 0.5e-3);
     let options = ReplayOptions {
         certify: sim::CertifyOptions {
             max_depth: 1,
