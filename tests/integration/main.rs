@@ -12,6 +12,10 @@
 //! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
 //!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
 //!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
+//! - `hostile_rt2`: red team of `verify`/`run`: adversarial plans (zig-zag, one arm holding,
+//!   wrist-only, elbow folding, arms towards each other, joint limits, duplicated ticks,
+//!   one-tick plans, tiny and large `--dt`, servo) must FAIL with the required clearance just
+//!   above their dense reference minimum; outputs and processes at the boundary.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -30,6 +34,7 @@ mod grazing;
 mod hostile_fuzz;
 mod hostile_io;
 mod hostile_limits;
+mod hostile_rt2;
 mod independent;
 mod plan_independent;
 mod planner;
