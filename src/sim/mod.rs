@@ -93,9 +93,10 @@ pub enum SimError {
     },
     /// An arm's first tick is not the scene's start or its last tick is not the scene's goal.
     #[error(
-        "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}° (a plan must start at the scene's start and end at its goal)",
+        "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}°, {} rad apart where at most 1e-9 rad is allowed (a plan must start at the scene's start and end at its goal)",
         degrees_text(*value_rad),
-        degrees_text(*expected_rad)
+        degrees_text(*expected_rad),
+        crate::limits::short((*value_rad - *expected_rad).abs())
     )]
     PlanEndpoint {
         field: String,
@@ -108,6 +109,13 @@ pub enum SimError {
     /// Two consecutive ticks further apart than the plan's own interpolation allows.
     #[error("{0}")]
     PlanJump(Box<PlanJump>),
+    /// Two fields of the plan disagree with each other (a row count against `ticks`).
+    #[error("plan field `{field}` has {found}, but the plan's `ticks` is {ticks}")]
+    PlanInconsistent {
+        field: String,
+        found: String,
+        ticks: usize,
+    },
     /// A plan value that is not a finite number or not positive where it must be.
     #[error(
         "plan field `{field}` is {}, expected {expected}",

@@ -159,11 +159,11 @@ pub fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
             ));
         }
         if p.joints_rad.len() != plan.ticks {
-            return Err(mismatch(
-                format!("arms[{i}].joints_rad"),
-                format!("{} rows", p.joints_rad.len()),
-                format!("`ticks` = {} rows", plan.ticks),
-            ));
+            return Err(SimError::PlanInconsistent {
+                field: format!("arms[{i}].joints_rad"),
+                found: format!("{} rows", p.joints_rad.len()),
+                ticks: plan.ticks,
+            });
         }
         let dof = arm.robot.dof();
         for (t, q) in p.joints_rad.iter().enumerate() {

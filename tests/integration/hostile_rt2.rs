@@ -457,3 +457,207 @@ fn adversarial_plans_under_other_options_and_one_tick_plans() {
         probe(label, &mut arms, false, &ReplayOptions::default());
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Part 2: the real binary, every process bounded by a timeout.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A process that runs longer than this has hung.
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Runs the binary in `dir` with `stdin` as its standard input, killed after [`TIMEOUT`].
+fn bounded(dir: &Path, args: &[&str], stdin: Stdio) -> (i32, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_workcell"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("WORKCELL_MAX_INPUT_MIB")
+        .stdin(stdin)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let err = child.stderr.take().expect("stderr");
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut { err }, &mut s);
+        s
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("try_wait") {
+            break s;
+        }
+        if started.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "`workcell {}` hung for more than {TIMEOUT:?}",
+                args.join(" ")
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let stderr = reader.join().expect("stderr thread");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    (status.code().unwrap_or(-1), stderr)
+}
+
+/// SHA-256 of every file under `dir`, and the names of leftover temp files.
+fn snapshot(dir: &Path) -> (Vec<(PathBuf, String)>, Vec<String>) {
+    let mut files = Vec::new();
+    let mut temps = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("read_dir") {
+            let p = e.expect("entry").path();
+            let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
+            if name.as_deref().is_some_and(|n| n.ends_with(".tmp")) {
+                temps.push(p.display().to_string());
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.is_file() {
+                let bytes = std::fs::read(&p).expect("read");
+                files.push((p, workcell::record::plan::sha256_hex(&bytes)));
+            }
+        }
+    }
+    files.sort();
+    (files, temps)
+}
+
+/// A cell with the shipped scene and robots and a plan of it.
+fn planned_cell(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    for sub in ["scenes", "robots"] {
+        std::fs::create_dir_all(dir.join(sub)).expect("dir");
+    }
+    for f in [
+        "scenes/paper_workcell.toml",
+        "robots/kuka_kr.dh.toml",
+        "robots/kuka_kr.urdf",
+    ] {
+        std::fs::copy(repo(f), dir.join(f)).expect("copy");
+    }
+    let (code, err) = bounded(
+        &dir,
+        &["plan", "scenes/paper_workcell.toml", "--out", "p.json"],
+        Stdio::null(),
+    );
+    assert_eq!(code, 0, "{err}");
+    dir
+}
+
+/// Plan files whose fields disagree with each other or with the scene are refused with a
+/// message that says what is wrong. Before: a `ticks` field that disagreed with the rows was
+/// reported as "... but the scene has `ticks` = 5 rows" (the scene has no ticks), and a start
+/// 2e-9 rad off the scene's printed both angles as the same "60°".
+#[test]
+fn inconsistent_plan_fields_are_named_with_what_is_wrong() {
+    let dir = planned_cell("rt2_inconsistent_plans");
+    let text = std::fs::read_to_string(dir.join("p.json")).expect("plan");
+    let plan: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let mut cases: Vec<(&str, String, Vec<&str>)> = Vec::new();
+    let mut v = plan.clone();
+    v["ticks"] = 5.into();
+    cases.push((
+        "ticks",
+        v.to_string(),
+        vec!["arms[0].joints_rad", "121 rows", "plan's `ticks` is 5"],
+    ));
+    let mut v = plan.clone();
+    let q = v["arms"][0]["joints_rad"][0][0].as_f64().expect("angle");
+    v["arms"][0]["joints_rad"][0][0] = (q + 2e-9).into();
+    cases.push((
+        "endpoint",
+        v.to_string(),
+        vec!["arms[0].joints_rad[0][0]", "rad apart", "at most 1e-9 rad"],
+    ));
+    let mut v = plan.clone();
+    v["tick_duration_s"] = (-1.0).into();
+    cases.push(("negative", v.to_string(), vec!["tick_duration_s", "-1"]));
+    cases.push((
+        "overflow",
+        text.replacen("\"safety_margin_m\": 0.02", "\"safety_margin_m\": 1e999", 1),
+        vec!["number out of range", "line"],
+    ));
+    let mut v = plan.clone();
+    v["extra"] = 1.into();
+    cases.push(("unknown", v.to_string(), vec!["unknown field `extra`"]));
+    for (label, bad, needles) in cases {
+        let name = format!("{label}.json");
+        std::fs::write(dir.join(&name), &bad).expect("write");
+        let before = snapshot(&dir);
+        let (code, err) = bounded(
+            &dir,
+            &["verify", "scenes/paper_workcell.toml", "--plan", &name],
+            Stdio::null(),
+        );
+        assert_eq!(code, 1, "{label}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{label}: `{n}` missing in {err}");
+        }
+        assert!(err.contains(&name), "{label}: the file is not named: {err}");
+        assert_eq!(snapshot(&dir), before, "{label}: files changed");
+    }
+}
+
+/// A plan on a pipe (`/dev/stdin` fed by a pipe) is refused at once instead of read or waited
+/// on; redirected from a regular file it is read. Outputs onto the plan through `./`, `../`, a
+/// symlink or a hard link are refused, and `/dev/full` as any output commits nothing.
+#[test]
+fn plans_on_stdin_and_outputs_onto_inputs_or_full_devices() {
+    let dir = planned_cell("rt2_stdin_outputs");
+    let scene = "scenes/paper_workcell.toml";
+    std::os::unix::fs::symlink("p.json", dir.join("link.json")).expect("symlink");
+    std::fs::hard_link(dir.join("p.json"), dir.join("hard.json")).expect("hard link");
+    let before = snapshot(&dir);
+    let (code, err) = bounded(
+        &dir,
+        &["verify", scene, "--plan", "/dev/stdin"],
+        Stdio::piped(),
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("expected a regular file"), "{err}");
+    let plan_file = std::fs::File::open(dir.join("p.json")).expect("plan");
+    let (code, err) = bounded(
+        &dir,
+        &["verify", scene, "--plan", "/dev/stdin", "--quiet"],
+        Stdio::from(plan_file),
+    );
+    assert_eq!(code, 0, "{err}");
+    let parent = format!("../{}/p.json", "rt2_stdin_outputs");
+    for (flag, path) in [
+        ("--report", "./p.json"),
+        ("--junit", parent.as_str()),
+        ("--plot", "link.json"),
+        ("--mcap", "hard.json"),
+    ] {
+        let (code, err) = bounded(
+            &dir,
+            &["verify", scene, "--plan", "p.json", flag, path],
+            Stdio::null(),
+        );
+        assert_eq!(code, 1, "{flag} {path}: {err}");
+        assert!(err.contains("refusing to overwrite an input"), "{err}");
+    }
+    for flag in ["--report", "--junit", "--mcap", "--plot"] {
+        let mut args = vec!["verify", scene, "--plan", "p.json", flag, "/dev/full"];
+        if flag != "--report" {
+            // A second output that must not be committed when the device fails.
+            args.extend(["--report", "r.json"]);
+        }
+        let (code, err) = bounded(&dir, &args, Stdio::null());
+        assert_eq!(code, 1, "{flag} /dev/full: {err}");
+        assert!(
+            err.contains("no output of this command was committed"),
+            "{err}"
+        );
+        assert!(!dir.join("r.json").exists(), "{flag}: a partial set");
+    }
+    assert_eq!(snapshot(&dir), before);
+}
