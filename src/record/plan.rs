@@ -11,6 +11,11 @@ use crate::scene::Scene;
 
 pub const PLAN_FORMAT: &str = "workcell-plan/1";
 
+/// The one interpolation between ticks that plans declare and `verify` certifies; a plan file
+/// may also say just `linear`.
+pub const INTERPOLATION: &str =
+    "linear in joint space between consecutive ticks; an arm that has arrived holds its goal";
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanFile {
@@ -141,7 +146,7 @@ pub fn plan_file(
         algorithm: algorithm.to_string(),
         safety_margin_m: scene.safety_margin_m,
         tick_duration_s: tick_duration_s(scene, paths),
-        interpolation: "linear in joint space between consecutive ticks; an arm that has arrived holds its goal".to_string(),
+        interpolation: INTERPOLATION.to_string(),
         ticks,
         arms: scene
             .arms

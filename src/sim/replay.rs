@@ -10,7 +10,7 @@
 
 use nalgebra::Isometry3;
 
-use crate::record::plan::{PLAN_FORMAT, PlanFile, sha256_hex};
+use crate::record::plan::{INTERPOLATION, PLAN_FORMAT, PlanFile, sha256_hex};
 use crate::robot::motion::MotionBound;
 use crate::scene::Scene;
 
@@ -209,11 +209,11 @@ const ENDPOINT_TOLERANCE_RAD: f64 = 1e-9;
 /// space, each joint at most `velocity limit × tick_duration_s` per tick (the plan's clock), and
 /// each planning joint at most `resolution_rad` per tick (one lattice step).
 fn validate_motion(scene: &Scene, plan: &PlanFile) -> Result<(), SimError> {
-    if !plan.interpolation.starts_with("linear") {
+    if plan.interpolation != INTERPOLATION && plan.interpolation != "linear" {
         return Err(SimError::InvalidValue {
             field: "interpolation".into(),
             value: format!("\"{}\"", plan.interpolation),
-            expected: "linear interpolation in joint space (a text starting with \"linear\")",
+            expected: "\"linear\" (linear in joint space between ticks, the only interpolation verify certifies)",
         });
     }
     for (i, (p, arm)) in plan.arms.iter().zip(&scene.arms).enumerate() {
