@@ -123,14 +123,16 @@ impl ReplayOutputs {
 }
 
 /// Refuses, before the trace or the Rapier world is allocated, a replay whose step count or
-/// in-memory records exceed their limits; returns the replay's duration (s).
+/// in-memory records exceed their limits; returns the replay's duration (s) and the options with
+/// the in-loop step cap lowered so that the records of subdivided steps also fit.
 fn replay_budget(
     scene: &Scene,
     plan: &PlanFile,
     plan_path: &Path,
     options: &ReplayOptions,
     ids: &ReplayOutputs,
-) -> anyhow::Result<f64> {
+) -> anyhow::Result<(f64, ReplayOptions)> {
+    let mut capped = options.clone();
     let context = || format!("cannot verify the plan {}", plan_path.display());
     // The trajectory indexes the plan by the scene's arms and joints: validate first.
     sim::validate_plan(scene, plan).with_context(context)?;
@@ -143,8 +145,13 @@ fn replay_budget(
                 estimate.check_records(ids.mcap.is_some(), ids.plot.is_some(), ids.max_trace_mb)
             })
             .with_context(context)?;
+        if let Some(limit) =
+            estimate.record_step_limit(ids.mcap.is_some(), ids.plot.is_some(), ids.max_trace_mb)
+        {
+            capped.max_steps = capped.max_steps.min(limit);
+        }
     }
-    Ok(duration_s)
+    Ok((duration_s, capped))
 }
 
 /// A finished replay: the report, the summary text and every requested output's bytes.
@@ -166,7 +173,8 @@ pub fn replay(
 ) -> anyhow::Result<Verified> {
     let plan = &plan_input.file;
     let plan_path = plan_input.path.as_path();
-    let duration_s = replay_budget(scene, plan, plan_path, options, ids)?;
+    let (duration_s, options) = replay_budget(scene, plan, plan_path, options, ids)?;
+    let options = &options;
     let started = std::time::Instant::now();
     let mut trace = match &ids.mcap {
         Some(_) => Some(sim::McapTrace::new(scene)?),

@@ -55,6 +55,19 @@ impl ReplayEstimate {
         }
     }
 
+    /// The most samples whose records (the trace if `trace`, the histories if `plot`) fit in
+    /// `max_mb` megabytes: the in-loop cap on physics steps, since subdivision adds samples the
+    /// estimate does not count.
+    pub fn record_step_limit(&self, trace: bool, plot: bool, max_mb: u64) -> Option<u64> {
+        let bytes =
+            if trace { self.trace_bytes } else { 0.0 } + if plot { self.plot_bytes } else { 0.0 };
+        if bytes <= 0.0 || !(self.steps > 0.0) {
+            return None;
+        }
+        let per_sample = bytes / self.steps;
+        Some((max_mb as f64 * 1e6 / per_sample).floor().max(1.0) as u64)
+    }
+
     /// Refuses a replay of more nominal steps than `max_steps`.
     pub fn check_steps(&self, max_steps: u64) -> Result<(), SimError> {
         if self.steps.is_nan() || self.steps > max_steps as f64 {

@@ -36,6 +36,11 @@ pub struct CertifyOptions {
     /// Most halvings of one piece (a physics step is split at ticks first): 2^-max_depth of a
     /// step is the finest piece. Beyond it the piece is undecided and the replay fails.
     pub max_depth: u32,
+    /// Most clearance evaluations to certify one physics step, and the whole replay: beyond
+    /// either the step is undecided (FAIL), so an adversarial plan that hugs the required
+    /// clearance for its whole length cannot make the certificate run for hours.
+    pub max_step_evaluations: usize,
+    pub max_evaluations: usize,
     /// The reported bound of a channel is refined until it is within `refine_m` of the least
     /// clearance evaluated on that channel, halving at most `refine_depth` times below a piece of
     /// the first pass, with at most `refine_evaluations` clearance evaluations per channel, over
@@ -50,6 +55,8 @@ impl Default for CertifyOptions {
     fn default() -> Self {
         CertifyOptions {
             max_depth: 24,
+            max_step_evaluations: 4096,
+            max_evaluations: 2_000_000,
             refine_m: 0.02e-3,
             refine_depth: 16,
             refine_evaluations: 100,
@@ -102,6 +109,9 @@ pub struct Certifier<'a> {
     links: Vec<Vec<Isometry3<f64>>>,
     evaluations: usize,
     bisections: usize,
+    /// Evaluations in the current step and in the whole replay.
+    step_evaluations: usize,
+    total_evaluations: usize,
     stop: bool,
     leaves: Vec<ChannelLeaves>,
 }
@@ -131,6 +141,8 @@ impl<'a> Certifier<'a> {
             links: vec![Vec::new(); scene.arms.len()],
             evaluations: 0,
             bisections: 0,
+            step_evaluations: 0,
+            total_evaluations: 0,
             stop: false,
             leaves: Vec::new(),
         }
@@ -147,6 +159,8 @@ impl<'a> Certifier<'a> {
         }
         let clearances = monitor.planned_clearances(&self.links);
         self.evaluations += 1;
+        self.step_evaluations += 1;
+        self.total_evaluations += 1;
         end_of(tick, time_s, q, clearances, monitor.channels().len())
     }
 
@@ -169,6 +183,7 @@ impl<'a> Certifier<'a> {
         if self.stop {
             return;
         }
+        self.step_evaluations = 0;
         let channels = monitor.channels().len();
         let q0 = self.trajectory.configuration_at_tick(tick0);
         let q1 = self.trajectory.configuration_at_tick(tick1);
@@ -252,7 +267,11 @@ impl<'a> Certifier<'a> {
             self.record(monitor, a, b, &lower);
             return Flow::Go;
         }
-        if depth >= self.options.max_depth {
+        let o = &self.options;
+        if depth >= o.max_depth
+            || self.step_evaluations >= o.max_step_evaluations
+            || self.total_evaluations >= o.max_evaluations
+        {
             self.record(monitor, a, b, &lower);
             {
                 let c = (0..lower.len())

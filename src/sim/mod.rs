@@ -151,6 +151,12 @@ pub enum SimError {
         dt_s: f64,
         limit: u64,
     },
+    /// The replay took more physics steps than allowed: steps are subdivided near obstacles, so
+    /// the estimate made before the replay is a lower bound.
+    #[error(
+        "the replay needed more than {limit} physics steps (steps are subdivided where the motion bound exceeds the clearance; with --mcap or --plot the limit also keeps the in-memory records within --max-trace-mb); raise --max-steps or --max-trace-mb"
+    )]
+    StepsExceeded { limit: u64 },
     /// The MCAP trace and plot histories would need more memory than allowed.
     #[error(
         "the replay's MCAP trace and plot histories would hold about {} in memory ({} samples); \

@@ -467,6 +467,11 @@ pub fn replay_with(
         }
         world.step(h);
         physics_steps += 1;
+        if physics_steps as u64 > options.max_steps {
+            return Err(SimError::StepsExceeded {
+                limit: options.max_steps,
+            });
+        }
         let contacts = world.touching_contacts();
         monitor.observe(
             current.time_s,

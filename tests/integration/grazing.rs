@@ -499,4 +499,57 @@ fn an_undecided_piece_fails_the_replay() {
         .expect("an undecided piece");
     assert!(bound.lower_bound_m < MARGIN_M, "{bound:?}");
     assert!(bound.from_tick < bound.to_tick, "{bound:?}");
+    // The same with the evaluation budget of one step, then of the whole replay, spent.
+    for certify in [
+        sim::CertifyOptions {
+            max_step_evaluations: 1,
+            ..Default::default()
+        },
+        sim::CertifyOptions {
+            max_evaluations: 3,
+            ..Default::default()
+        },
+    ] {
+        let options = ReplayOptions {
+            certify,
+            ..Default::default()
+        };
+        let report = sim::replay(&c.scene, &c.plan, &options).expect("replays");
+        assert!(
+            matches!(
+                report.summary.first_failure,
+                Some(sim::FirstFailure::Uncertified { .. })
+            ),
+            "{certify:?}: {:?}",
+            report.summary.first_failure
+        );
+    }
+}
+
+/// Subdivided steps are not in the estimate made before the replay: the loop itself stops at
+/// `--max-steps` (exit 1 naming the flag), so subdivision cannot grow the work or the records
+/// without bound.
+#[test]
+fn the_replay_loop_stops_at_max_steps() {
+    let plan = scratch_file("grazing_max_steps", "keep", "").with_file_name("plan.json");
+    let plan = plan.to_str().expect("path");
+    let run = workcell(&["plan", "--out", plan, "--quiet"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let full = workcell(&["verify", "scenes/paper_workcell.toml", "--plan", plan]);
+    assert_eq!(full.code, 0, "{}", full.stderr);
+    // 1087 physics steps with subdivision, about 1017 without.
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan,
+        "--max-steps",
+        "1050",
+    ]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("more than 1050 physics steps") && run.stderr.contains("--max-steps"),
+        "{}",
+        run.stderr
+    );
 }
