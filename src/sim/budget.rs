@@ -61,7 +61,7 @@ impl ReplayEstimate {
     pub fn record_step_limit(&self, trace: bool, plot: bool, max_mb: u64) -> Option<u64> {
         let bytes =
             if trace { self.trace_bytes } else { 0.0 } + if plot { self.plot_bytes } else { 0.0 };
-        if bytes <= 0.0 || !(self.steps > 0.0) {
+        if bytes <= 0.0 || self.steps.is_nan() || self.steps <= 0.0 {
             return None;
         }
         let per_sample = bytes / self.steps;
