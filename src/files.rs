@@ -246,8 +246,97 @@ impl TomlSource {
         toml::from_str(&self.text).map_err(|e| FileError::Syntax {
             path: self.path.clone(),
             location: e.span().map(|s| self.location_of_offset(s.start)),
-            message: e.message().trim().to_string(),
+            message: self.explain(e.message().trim(), e.span()),
         })
+    }
+
+    /// toml's own message names neither the field of a wrong type (`invalid type: string "20",
+    /// expected f64`) nor the key that is repeated (`duplicate key`); both are found here from
+    /// the error's position, and serde's internal type names (`struct PlanningFile`) are
+    /// replaced by what the file must hold.
+    fn explain(&self, message: &str, span: Option<Range<usize>>) -> String {
+        let message = readable_expectation(message);
+        let Some(span) = span else {
+            return message;
+        };
+        if message == "duplicate key" {
+            let key = self.text.get(span.clone()).unwrap_or("").trim();
+            let key = crate::human::echo(key);
+            let own_line = self.line_at(span.start).trim_start();
+            if own_line.starts_with('[') {
+                // The repeated key is a table header's own name.
+                let end = own_line.rfind(']').map_or(own_line.len(), |i| i + 1);
+                return format!(
+                    "duplicate key `{key}` in the table header `{}`: each key or table may be defined once",
+                    &own_line[..end]
+                );
+            }
+            let table = self.table_header_at(span.start, false);
+            return format!("duplicate key `{key}` in {table}: each key may appear once per table");
+        }
+        if message.starts_with("missing field") {
+            // toml gives the top level the empty span 0..0 (or the whole document), and the
+            // document may open with a header that is not the table in question.
+            let whole =
+                span.start == 0 && (span.end == 0 || span.end >= self.text.trim_end().len());
+            let table = if whole {
+                "the top level".to_string()
+            } else {
+                self.table_header_at(span.start, true)
+            };
+            return format!("{message} in {table}");
+        }
+        let typed = ["invalid type", "invalid value", "invalid length"]
+            .iter()
+            .any(|p| message.starts_with(p));
+        if typed {
+            if let Some(field) = self.field_at(span.start) {
+                return format!("`{field}`: {message}");
+            }
+        }
+        message
+    }
+
+    /// The whole line holding byte `offset`.
+    fn line_at(&self, offset: usize) -> &str {
+        let offset = offset.min(self.text.len());
+        let start = self.text[..offset].rfind('\n').map_or(0, |i| i + 1);
+        let end = self.text[offset..]
+            .find('\n')
+            .map_or(self.text.len(), |i| offset + i);
+        &self.text[start..end]
+    }
+
+    /// The field path (`arm[0].start_deg[3]`) of the key or value at byte `offset`.
+    fn field_at(&self, offset: usize) -> Option<String> {
+        let root = DeTable::parse(&self.text).ok()?;
+        field_in_table(root.get_ref(), offset, "")
+    }
+
+    /// The table header (`[planning]`, `[[arm]]`) governing byte `offset`, or "the top level".
+    /// With `own_line`, a header on the line of `offset` itself counts (a table's missing
+    /// field is reported at its header; a repeated header belongs to the table above it).
+    fn table_header_at(&self, offset: usize, own_line: bool) -> String {
+        let before = self.text.get(..offset).unwrap_or("");
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let end = if own_line {
+            self.text[line_start..]
+                .find('\n')
+                .map_or(self.text.len(), |i| line_start + i)
+        } else {
+            line_start
+        };
+        self.text[..end]
+            .lines()
+            .rev()
+            .map(str::trim_start)
+            .find(|l| l.starts_with('['))
+            .map(|l| {
+                // The header up to its closing bracket, without a trailing comment.
+                let end = l.rfind(']').map_or(l.len(), |i| i + 1);
+                format!("`{}`", &l[..end])
+            })
+            .unwrap_or_else(|| "the top level".to_string())
     }
 
     /// An error about `field` (a path like `arm[1].start_deg[2]`) with its position in the
@@ -354,6 +443,64 @@ fn locate_in_value(
     }
 }
 
+/// serde names Rust types in what it expected (`expected struct PlanningFile`, `expected a
+/// sequence`); a person editing a TOML file needs the TOML word.
+fn readable_expectation(message: &str) -> String {
+    let mut out = message.to_string();
+    if let Some(i) = out.find("expected struct ") {
+        out.replace_range(i.., "expected a table");
+    }
+    out.replace("expected a sequence", "expected an array")
+        .replace("expected f64", "expected a number")
+        .replace("expected i64", "expected an integer")
+        .replace("invalid type: map,", "invalid type: table,")
+        .replace("invalid type: sequence,", "invalid type: array,")
+}
+
+fn contains(span: &Range<usize>, offset: usize) -> bool {
+    span.start <= offset && offset < span.end.max(span.start + 1)
+}
+
+fn field_in_table(table: &DeTable<'_>, offset: usize, prefix: &str) -> Option<String> {
+    for (k, v) in table.iter() {
+        let name = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        if contains(&k.span(), offset) {
+            return Some(name);
+        }
+        if let Some(found) = field_in_value(v.get_ref(), &v.span(), offset, &name) {
+            return Some(found);
+        }
+    }
+    None
+}
+
+/// Tables and arrays of tables are searched even when their own span does not cover `offset`:
+/// the entries of `[[arm]]` lie all over the document.
+fn field_in_value(
+    value: &DeValue<'_>,
+    span: &Range<usize>,
+    offset: usize,
+    name: &str,
+) -> Option<String> {
+    let deeper = match value {
+        DeValue::Table(t) => field_in_table(t, offset, name),
+        DeValue::Array(a) => a.iter().enumerate().find_map(|(i, item)| {
+            field_in_value(
+                item.get_ref(),
+                &item.span(),
+                offset,
+                &format!("{name}[{i}]"),
+            )
+        }),
+        _ => None,
+    };
+    deeper.or_else(|| contains(span, offset).then(|| name.to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -456,5 +603,108 @@ mod tests {
         let err = src.deserialize::<S>().unwrap_err().to_string();
         assert!(err.starts_with("s.toml:2:1:"), "{err}");
         assert!(err.contains("radius_cm"), "{err}");
+    }
+
+    #[derive(serde::Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Doc {
+        name: String,
+        #[serde(default)]
+        planning: Option<Planning>,
+        #[serde(default)]
+        arm: Vec<Arm>,
+    }
+
+    #[derive(serde::Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Planning {
+        resolution_deg: f64,
+    }
+
+    #[derive(serde::Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Arm {
+        name: String,
+        start_deg: Vec<f64>,
+    }
+
+    fn message(text: &str) -> String {
+        TomlSource::from_text(Path::new("s.toml"), text)
+            .deserialize::<Doc>()
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn a_wrong_type_names_its_field_path() {
+        let err = message(
+            "name = \"x\"\n[[arm]]\nname = \"a\"\nstart_deg = [1.0]\n[[arm]]\nname = \"b\"\nstart_deg = [1.0, \"2\"]\n",
+        );
+        assert!(
+            err.starts_with(
+                "s.toml:7:19: `arm[1].start_deg[1]`: invalid type: string \"2\", expected a number"
+            ),
+            "{err}"
+        );
+        let err = message("name = 3\n");
+        assert!(
+            err.contains("`name`: invalid type: integer `3`, expected a string"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn serde_type_names_become_toml_words() {
+        let err = message("name = \"x\"\nplanning = 3\n");
+        assert!(
+            err.contains("`planning`: invalid type: integer `3`, expected a table"),
+            "{err}"
+        );
+        assert!(!err.contains("struct"), "{err}");
+        let err = message("name = \"x\"\n[arm]\nname = \"a\"\n");
+        assert!(
+            err.contains("`arm`: invalid type: table, expected an array"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_duplicate_key_is_named_with_its_table() {
+        let err = message("name = \"x\"\nname = \"y\"\n");
+        assert!(
+            err.starts_with("s.toml:2:1: duplicate key `name` in the top level"),
+            "{err}"
+        );
+        let err = message(
+            "name = \"x\"\n[planning] # defaults\nresolution_deg = 1.0\nresolution_deg = 2.0\n",
+        );
+        assert!(
+            err.contains(":4:1: duplicate key `resolution_deg` in `[planning]`"),
+            "{err}"
+        );
+        let err = message(
+            "name = \"x\"\n[planning]\nresolution_deg = 1.0\n[planning]\nresolution_deg = 1.0\n",
+        );
+        assert!(
+            err.contains("duplicate key `planning` in the table header `[planning]`"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_missing_field_names_its_table() {
+        let err = message("[planning]\nresolution_deg = 1.0\n");
+        assert!(
+            err.contains("missing field `name` in the top level"),
+            "{err}"
+        );
+        let err = message("name = \"x\"\n[[arm]]\nname = \"a\"\n");
+        assert!(
+            err.contains(":2:1: missing field `start_deg` in `[[arm]]`"),
+            "{err}"
+        );
     }
 }

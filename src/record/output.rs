@@ -10,6 +10,7 @@
 
 use std::fs::File;
 use std::io::Write as _;
+use std::os::unix::ffi::OsStrExt as _;
 use std::os::unix::fs::{FileTypeExt as _, MetadataExt as _, OpenOptionsExt as _};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -45,6 +46,8 @@ pub enum OutputError {
     IsDirectory { flag: String, path: PathBuf },
     #[error("{flag} `{}`: names no file (empty or ending in `..`); expected a file path", path.display())]
     NoFileName { flag: String, path: PathBuf },
+    #[error("{flag} `{}`: ends in `/` or `/.`, which names a directory; expected a file path (drop the trailing `/`)", path.display())]
+    EndsAsDirectory { flag: String, path: PathBuf },
     #[error("{flag} {}: is a {kind}; expected a directory (it receives one file per arm)", path.display())]
     NotDirectory {
         flag: String,
@@ -229,6 +232,12 @@ pub fn install_interrupt_cleanup() -> std::io::Result<()> {
     Ok(())
 }
 
+/// Whether the text of `path` ends the way only a directory can be named: `/` or `/.`.
+fn ends_as_directory(path: &Path) -> bool {
+    let bytes = path.as_os_str().as_bytes();
+    bytes.ends_with(b"/") || bytes.ends_with(b"/.") || bytes == b"."
+}
+
 fn parent_dir(path: &Path) -> &Path {
     match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
@@ -372,6 +381,14 @@ impl OutputSet {
     /// Validates one output file named by `flag`. Opens a device or FIFO target right away (so
     /// a FIFO without a reader is reported before any work).
     pub fn add(&mut self, flag: &str, path: &Path) -> Result<OutputId, OutputError> {
+        // `Path` drops a trailing `/` or `/.` (`file_name("p.json/")` is `p.json`), so without
+        // this a path the user wrote as a directory would be created as a file.
+        if ends_as_directory(path) {
+            return Err(OutputError::EndsAsDirectory {
+                flag: flag.into(),
+                path: path.into(),
+            });
+        }
         let err_open = |source| OutputError::Open {
             flag: flag.into(),
             path: path.into(),

@@ -12,6 +12,9 @@
 //! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
 //!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
 //!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
+//! - `hostile_rt1`: red-team regressions for `check`, `inspect`, `plan`, `compare` and `run`'s
+//!   planning half: TOML errors naming their field, output paths ending as a directory, URDF
+//!   constructs we cannot model (mimic, xacro) refused, numbers echoed short.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
@@ -30,6 +33,7 @@ mod grazing;
 mod hostile_fuzz;
 mod hostile_io;
 mod hostile_limits;
+mod hostile_rt1;
 mod independent;
 mod plan_independent;
 mod planner;

@@ -1,0 +1,265 @@
+//! Red-team regressions for issue 7 on the inputs of `check`, `inspect`, `plan`, `compare` and
+//! `run`'s planning half: one case per defect found, each through the real binary under a 20 s
+//! kill timer, asserting the exit code, the message (file, line:column, field, value, what is
+//! allowed), that every input file is byte-for-byte unchanged and that no file appeared (no
+//! temporary, no partial output). The bugs each test guards are named in its doc comment.
+
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use sha2::{Digest as _, Sha256};
+
+/// Every spawned process is killed after this long; a hang fails the test.
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+/// Runs the binary in `dir` with a deadline, draining both pipes on threads.
+fn workcell(dir: &Path, args: &[&str]) -> Run {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_workcell"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the workcell binary starts");
+    let mut out = child.stdout.take().expect("stdout piped");
+    let mut err = child.stderr.take().expect("stderr piped");
+    let out_reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = out.read_to_string(&mut s);
+        s
+    });
+    let err_reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    let deadline = Instant::now() + TIMEOUT;
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for the child") {
+            break status;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("workcell {args:?} still running after {TIMEOUT:?}: killed");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Run {
+        code: status.code(),
+        stdout: out_reader.join().unwrap_or_default(),
+        stderr: err_reader.join().unwrap_or_default(),
+    }
+}
+
+/// A fresh directory `hostile_rt1/<test>` holding copies of the shipped robots and scene.
+fn workdir(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("hostile_rt1")
+        .join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for sub in ["robots", "scenes", "out"] {
+        std::fs::create_dir_all(dir.join(sub)).expect("work dir");
+    }
+    for file in [
+        "robots/kuka_kr.dh.toml",
+        "robots/kuka_kr.urdf",
+        "scenes/paper_workcell.toml",
+    ] {
+        std::fs::copy(shipped.join(file), dir.join(file)).expect("copy shipped file");
+    }
+    dir
+}
+
+fn read(dir: &Path, rel: &str) -> String {
+    std::fs::read_to_string(dir.join(rel)).expect("read shipped copy")
+}
+
+/// Writes `text` as `rel` under `dir` and returns `rel`.
+fn write<'a>(dir: &Path, rel: &'a str, text: &str) -> &'a str {
+    std::fs::write(dir.join(rel), text).expect("write case file");
+    rel
+}
+
+/// `text` with `from` replaced once; the test fails if `from` is absent, so a changed shipped
+/// file cannot silently turn a case into a copy of the valid one.
+fn edit(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "{from:?} not in the file");
+    text.replacen(from, to, 1)
+}
+
+/// SHA-256 of every file under `dir`, by relative path, sorted.
+fn snapshot(dir: &Path) -> Vec<(String, String)> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
+        for entry in std::fs::read_dir(dir).expect("read dir") {
+            let path = entry.expect("dir entry").path();
+            if path.is_dir() {
+                walk(root, &path, out);
+            } else {
+                let bytes = std::fs::read(&path).expect("read file");
+                let rel = path.strip_prefix(root).expect("under root");
+                out.push((
+                    rel.display().to_string(),
+                    format!("{:x}", Sha256::digest(&bytes)),
+                ));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+/// Runs `args` in `dir` and asserts exit `code`, every needle in stderr, no panic, no file
+/// changed and no file added (so no temporary or partial output).
+#[track_caller]
+fn expect(dir: &Path, args: &[&str], code: i32, needles: &[&str]) -> Run {
+    let before = snapshot(dir);
+    let run = workcell(dir, args);
+    let shown = format!(
+        "workcell {args:?}\nexit {:?}\nstdout:\n{}\nstderr:\n{}",
+        run.code, run.stdout, run.stderr
+    );
+    assert_eq!(run.code, Some(code), "{shown}");
+    assert!(!run.stderr.contains("panicked"), "{shown}");
+    for n in needles {
+        assert!(run.stderr.contains(n), "stderr lacks {n:?}: {shown}");
+    }
+    assert_eq!(snapshot(dir), before, "files changed or appeared: {shown}");
+    run
+}
+
+const JOINTS: &str = "0,-40,-180,0,-135,0";
+
+/// toml's own messages named neither the field of a wrong type (`invalid type: string "20",
+/// expected f64`) nor the repeated key (`duplicate key`), and leaked serde's type names
+/// (`expected struct PlanningFile`).
+#[test]
+fn toml_type_and_duplicate_errors_name_the_field() {
+    let dir = workdir("toml_field_names");
+    let scene = read(&dir, "scenes/paper_workcell.toml");
+    let cases = [
+        (
+            edit(
+                &scene,
+                "safety_margin_mm = 20.0",
+                "safety_margin_mm = 20.0\nsafety_margin_mm = 30.0",
+            ),
+            vec![
+                ":13:1:",
+                "duplicate key `safety_margin_mm` in the top level",
+            ],
+        ),
+        (
+            edit(
+                &scene,
+                "resolution_deg = 1.0",
+                "resolution_deg = 1.0\nresolution_deg = 2.0",
+            ),
+            vec![":17:1:", "duplicate key `resolution_deg` in `[planning]`"],
+        ),
+        (
+            edit(
+                &scene,
+                "safety_margin_mm = 20.0",
+                "safety_margin_mm = \"20\"",
+            ),
+            vec![
+                ":12:20:",
+                "`safety_margin_mm`: invalid type: string \"20\", expected a number",
+            ],
+        ),
+        (
+            edit(&scene, "-120.0, 0.0]", "-120.0, \"x\"]"),
+            vec!["`arm[0].start_deg[5]`: invalid type: string \"x\""],
+        ),
+        (
+            edit(&scene, "joints = [1, 2, 3]", "joints = [1, 2, 3.5]"),
+            vec!["`planning.joints[2]`: invalid type: floating point `3.5`, expected an integer"],
+        ),
+        (
+            edit(
+                &scene,
+                "[[arm]]\nname = \"R1\"",
+                "[[arm]]\nplanning = 3\nname = \"R1\"",
+            ),
+            vec!["`arm[0].planning`: invalid type: integer `3`, expected a table"],
+        ),
+        (
+            edit(&scene, "radius_mm = 80.0", ""),
+            vec![":36:1:", "missing field `radius_mm` in `[[sphere]]`"],
+        ),
+    ];
+    for (text, needles) in &cases {
+        let s = write(&dir, "scenes/case.toml", text);
+        let mut all = vec!["scenes/case.toml"];
+        all.extend(needles.iter().copied());
+        for command in ["check", "compare"] {
+            let run = expect(&dir, &[command, s], 1, &all);
+            assert!(!run.stderr.contains("struct"), "{}", run.stderr);
+        }
+        expect(&dir, &["plan", s, "--out", "out/p.json"], 1, &all);
+    }
+    let dh = read(&dir, "robots/kuka_kr.dh.toml");
+    let robot = write(
+        &dir,
+        "robots/dup.dh.toml",
+        &edit(&dh, "d_mm = 715.0", "d_mm = 715.0\nd_mm = 700.0"),
+    );
+    expect(
+        &dir,
+        &["inspect", robot, "--joints-deg", JOINTS],
+        1,
+        &["robots/dup.dh.toml:", "duplicate key `d_mm` in `[[joint]]`"],
+    );
+    let robot = write(
+        &dir,
+        "robots/typed.dh.toml",
+        &edit(&dh, "a_mm = 615.0", "a_mm = true"),
+    );
+    expect(
+        &dir,
+        &["inspect", robot, "--joints-deg", JOINTS],
+        1,
+        &["`joint[1].a_mm`: invalid type: boolean `true`, expected a number"],
+    );
+}
+
+/// `--out out/p.json/` (or `/.`) was written as the file `out/p.json`: `Path` drops the
+/// trailing `/`, so a path the user wrote as a directory became a file.
+#[test]
+fn an_output_path_ending_as_a_directory_is_refused() {
+    let dir = workdir("trailing_slash");
+    for out in ["out/p.json/", "out/p.json/.", "."] {
+        for command in ["plan", "run"] {
+            expect(
+                &dir,
+                &[command, "scenes/paper_workcell.toml", "--out", out],
+                1,
+                &[
+                    &format!("--out `{out}`"),
+                    "names a directory; expected a file path",
+                ],
+            );
+        }
+    }
+    // An existing file named with the slash: still refused, still unchanged.
+    write(&dir, "out/p.json", "keep");
+    expect(
+        &dir,
+        &["plan", "scenes/paper_workcell.toml", "--out", "out/p.json/"],
+        1,
+        &["names a directory"],
+    );
+}
