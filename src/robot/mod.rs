@@ -175,6 +175,17 @@ pub enum RobotError {
         detail: String,
     },
 
+    /// Something in the URDF that the model would otherwise silently ignore and so get wrong:
+    /// a `<mimic>` joint (it would be planned as an independent joint) or unexpanded xacro
+    /// (`<xacro:...>` elements, `${...}` or `$(...)` in attributes).
+    #[error("{}: {construct}: {allowed}", at(path, location))]
+    UnsupportedConstruct {
+        path: PathBuf,
+        location: Option<Location>,
+        construct: String,
+        allowed: &'static str,
+    },
+
     /// A collision geometry we cannot represent as an SSV.
     #[error(
         "{}: link `{link}` collision {index} is a {geometry} (allowed: sphere, capsule, box)",
@@ -220,7 +231,8 @@ impl RobotError {
             | RobotError::UnsupportedJoint { path, .. }
             | RobotError::MissingLimit { path, .. }
             | RobotError::NotSerialChain { path, .. }
-            | RobotError::UnsupportedGeometry { path, .. } => Some(path),
+            | RobotError::UnsupportedGeometry { path, .. }
+            | RobotError::UnsupportedConstruct { path, .. } => Some(path),
             RobotError::JointCount { .. } => None,
         }
     }

@@ -18,6 +18,7 @@ use quick_xml::events::{BytesStart, Event};
 
 use crate::files::{FileError, Location};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+use crate::human::Num;
 
 use super::{AllowedPair, Joint, LinkShape, Robot, RobotError};
 
@@ -213,6 +214,7 @@ impl<'t> Index<'t> {
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     let index = Index::scan(path, text)?;
     let robot_element = index.elements.first();
+    check_constructs(&index)?;
     check_limits_present(&index)?;
     let model = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
         path: path.to_path_buf(),
@@ -383,7 +385,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             return Err(index.invalid(
                 axis_at.or(at),
                 axis_field,
-                format!("{} {} {}", axis.x, axis.y, axis.z),
+                format!("{} {} {}", Num(axis.x), Num(axis.y), Num(axis.z)),
                 "a finite, non-zero direction",
             ));
         }
@@ -613,6 +615,44 @@ fn missing_limit(
 
 /// Revolute joints need `<limit lower upper velocity>`. Checked on the text before urdf-rs
 /// sees it, because urdf-rs reports a missing `velocity` without saying where.
+/// urdf-rs ignores elements it does not know, which for these two would give a wrong model
+/// that loads: a `<mimic>` joint planned as if it moved on its own, or a xacro file whose
+/// macros, includes and properties were never expanded. (A bare `xmlns:xacro` declaration is
+/// fine: xacro keeps it in the URDF it prints.)
+fn check_constructs(index: &Index<'_>) -> Result<(), RobotError> {
+    const XACRO: &str = "unexpanded xacro; run `xacro` first and give the plain URDF it prints";
+    for e in &index.elements {
+        let construct = if e.tag.starts_with("xacro:") {
+            Some((format!("element <{}>", e.tag), XACRO))
+        } else if e.tag == "mimic" {
+            let joint = e.owner.as_ref().map_or("", |(_, n)| n.as_str());
+            Some((
+                format!("joint `{joint}` has a <mimic>"),
+                "only independent revolute joints are supported (a mimic joint would be planned as if it moved on its own)",
+            ))
+        } else {
+            e.attrs
+                .iter()
+                .find(|(_, v)| v.contains("${") || v.contains("$("))
+                .map(|(k, v)| {
+                    (
+                        format!("<{}> attribute {k}=\"{}\"", e.tag, crate::human::echo(v)),
+                        XACRO,
+                    )
+                })
+        };
+        if let Some((construct, allowed)) = construct {
+            return Err(RobotError::UnsupportedConstruct {
+                path: index.path.to_path_buf(),
+                location: index.at(Some(e)),
+                construct,
+                allowed,
+            });
+        }
+    }
+    Ok(())
+}
+
 fn check_limits_present(index: &Index<'_>) -> Result<(), RobotError> {
     let revolute = index
         .elements
@@ -652,7 +692,7 @@ fn pose(
             return Err(index.invalid(
                 at,
                 format!("{field}.{key}"),
-                format!("{} {} {}", v[0], v[1], v[2]),
+                format!("{} {} {}", Num(v[0]), Num(v[1]), Num(v[2])),
                 format!("three finite numbers within ±{MAX_URDF_LENGTH_M} (m or rad)"),
             ));
         }

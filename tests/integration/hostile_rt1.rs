@@ -263,3 +263,103 @@ fn an_output_path_ending_as_a_directory_is_refused() {
         &["names a directory"],
     );
 }
+
+/// urdf-rs ignores elements it does not know, so a `<mimic>` joint loaded as an independent
+/// joint (planned and verified as if it moved on its own) and unexpanded xacro loaded with its
+/// properties, macros and includes dropped: wrong models that loaded with exit 0.
+#[test]
+fn urdf_mimic_joints_and_unexpanded_xacro_are_refused() {
+    let dir = workdir("urdf_constructs");
+    let urdf = read(&dir, "robots/kuka_kr.urdf");
+    let robot_open = "<robot name=\"kuka_kr\">";
+    let xacro_ns = "<robot name=\"kuka_kr\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">";
+    let cases = [
+        (
+            edit(
+                &urdf,
+                "<child link=\"link3\"/>",
+                "<child link=\"link3\"/>\n    <mimic joint=\"a2\" multiplier=\"1\"/>",
+            ),
+            "joint `a3` has a <mimic>: only independent revolute joints are supported",
+        ),
+        (
+            edit(
+                &urdf,
+                robot_open,
+                &format!("{xacro_ns}\n<xacro:property name=\"r\" value=\"0.1\"/>"),
+            ),
+            "element <xacro:property>: unexpanded xacro; run `xacro` first",
+        ),
+        (
+            edit(
+                &urdf,
+                "<link name=\"flange\"/>",
+                "<link name=\"flange\"/>\n  <xacro:include filename=\"$(find kuka)/tool.xacro\"/>",
+            ),
+            "element <xacro:include>",
+        ),
+        (
+            edit(
+                &urdf,
+                "<sphere radius=\"0.1\"/>",
+                "<sphere radius=\"${r}\"/>",
+            ),
+            "<sphere> attribute radius=\"${r}\": unexpanded xacro",
+        ),
+    ];
+    let scene = edit(
+        &read(&dir, "scenes/paper_workcell.toml"),
+        "../robots/kuka_kr.urdf",
+        "../robots/case.urdf",
+    );
+    let scene = write(&dir, "scenes/case.toml", &scene);
+    for (text, needle) in &cases {
+        let robot = write(&dir, "robots/case.urdf", text);
+        expect(
+            &dir,
+            &["inspect", robot, "--joints-deg", JOINTS],
+            1,
+            &["robots/case.urdf:", needle],
+        );
+        for args in [
+            vec!["check", scene],
+            vec!["compare", scene],
+            vec!["plan", scene, "--out", "out/p.json"],
+            vec!["run", scene, "--out", "out/p.json"],
+        ] {
+            expect(&dir, &args, 1, &["robots/case.urdf:", "arm `R2`", needle]);
+        }
+    }
+    // The namespace declaration alone is what xacro leaves in the URDF it prints: still fine.
+    let plain = write(&dir, "robots/ns.urdf", &edit(&urdf, robot_open, xacro_ns));
+    let run = workcell(&dir, &["inspect", plain, "--joints-deg", JOINTS]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+}
+
+/// A huge URDF vector was echoed with every digit (`1000000...0 0 0`, 301 digits), against the
+/// rule that numbers in messages print short.
+#[test]
+fn urdf_vectors_in_messages_print_short() {
+    let dir = workdir("urdf_vector_echo");
+    let urdf = read(&dir, "robots/kuka_kr.urdf");
+    let cases = [
+        (
+            edit(&urdf, "xyz=\"0.615 0 0\"", "xyz=\"1e300 0 0\""),
+            "`joint[a3].origin.xyz` = 1e300 0 0: three finite numbers within ±1000",
+        ),
+        (
+            edit(&urdf, "<axis xyz=\"0 0 1\"/>", "<axis xyz=\"1e-300 0 0\"/>"),
+            "`joint[a1].axis.xyz` = 1e-300 0 0: a finite, non-zero direction",
+        ),
+    ];
+    for (text, needle) in &cases {
+        let robot = write(&dir, "robots/case.urdf", text);
+        let run = expect(
+            &dir,
+            &["inspect", robot, "--joints-deg", JOINTS],
+            1,
+            &["robots/case.urdf:", needle],
+        );
+        assert!(!run.stderr.contains("00000000"), "{}", run.stderr);
+    }
+}
