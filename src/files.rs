@@ -74,7 +74,8 @@ pub enum FileError {
     },
 }
 
-fn at(path: &Path, location: &Option<Location>) -> String {
+/// `path:line:column`, or the path alone when the position is unknown.
+pub(crate) fn at(path: &Path, location: &Option<Location>) -> String {
     match location {
         Some(l) => format!("{}:{}", path.display(), l),
         None => path.display().to_string(),

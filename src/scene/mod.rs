@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::files::{FileError, TomlSource};
+use crate::files::{FileError, Location, TomlSource, at};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
 use crate::robot::{Robot, RobotError};
 
@@ -50,9 +50,16 @@ pub const MAX_ANGLE_DEG: f64 = 360.0;
 pub enum SceneError {
     #[error(transparent)]
     File(#[from] FileError),
-    #[error("{}: arm `{arm}`: cannot load robot model", scene.display())]
+    /// `location` and `field` point at the arm's `robot` key, so a missing or unreadable robot
+    /// file is named where the scene names it (the source names the resolved path).
+    #[error(
+        "{}: `{field}` of arm `{arm}`: cannot load robot model",
+        at(scene, location)
+    )]
     Robot {
         scene: PathBuf,
+        location: Option<Location>,
+        field: String,
         arm: String,
         #[source]
         source: Box<RobotError>,
@@ -205,18 +212,21 @@ impl Scene {
             let f = |k: &str| format!("arm[{i}].{k}");
             let name = v.name(&f("name"), &a.name)?;
             unique(f("name"), &name)?;
-            if a.robot.trim().is_empty() {
+            // A control character (NUL, newline) would reach the path and the terminal raw.
+            if a.robot.trim().is_empty() || a.robot.chars().any(char::is_control) {
                 return Err(source
                     .invalid(
                         &f("robot"),
-                        "\"\"",
-                        "a path to a .dh.toml or .urdf robot file",
+                        format!("{:?}", a.robot),
+                        "a path to a .dh.toml or .urdf robot file, without control characters",
                     )
                     .into());
             }
             let robot_path = dir.join(&a.robot);
             let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
                 scene: source.path.clone(),
+                location: source.locate(&f("robot")),
+                field: f("robot"),
                 arm: name.clone(),
                 source: Box::new(e),
             })?;

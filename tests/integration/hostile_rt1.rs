@@ -363,3 +363,53 @@ fn urdf_vectors_in_messages_print_short() {
         assert!(!run.stderr.contains("00000000"), "{}", run.stderr);
     }
 }
+
+/// A robot file that is missing, a directory or of an unknown kind was reported as
+/// `scene.toml: arm `R1`: cannot load robot model: ...` without the line and column of the
+/// scene's `robot` key; a NUL in the path reached the message (and the terminal) raw.
+#[test]
+fn a_bad_robot_path_is_named_at_the_scene_key() {
+    let dir = workdir("robot_path_key");
+    std::fs::create_dir_all(dir.join("robots/dir.urdf")).expect("dir");
+    let scene = read(&dir, "scenes/paper_workcell.toml");
+    let key = "robot = \"../robots/kuka_kr.dh.toml\"";
+    for (robot, needle) in [
+        (
+            "../robots/nope.dh.toml",
+            "cannot read scenes/../robots/nope.dh.toml",
+        ),
+        (
+            "../robots/dir.urdf",
+            "is a directory; expected a regular file",
+        ),
+        (
+            "../robots/kuka_kr.txt",
+            "unsupported robot file extension \"txt\"",
+        ),
+        ("../robots/kuka_kr.urdf/", "kuka_kr.urdf/"),
+    ] {
+        let text = edit(&scene, key, &format!("robot = \"{robot}\""));
+        let s = write(&dir, "scenes/case.toml", &text);
+        let field = "scenes/case.toml:21:9: `arm[0].robot` of arm `R1`: cannot load robot model";
+        for args in [
+            vec!["check", s],
+            vec!["compare", s],
+            vec!["plan", s, "--out", "out/p.json"],
+            vec!["run", s, "--out", "out/p.json"],
+        ] {
+            expect(&dir, &args, 1, &[field, needle]);
+        }
+    }
+    let text = edit(&scene, key, "robot = \"../robots/kuka_kr.urdf\\u0000x\"");
+    let s = write(&dir, "scenes/case.toml", &text);
+    let run = expect(
+        &dir,
+        &["check", s],
+        1,
+        &[
+            "scenes/case.toml:21:9: `arm[0].robot` = \"../robots/kuka_kr.urdf\\0x\"",
+            "without control characters",
+        ],
+    );
+    assert!(!run.stderr.contains('\0'), "{:?}", run.stderr);
+}
