@@ -407,7 +407,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         let max_rad = super::MAX_JOINT_LIMIT_DEG.to_radians();
         for (attr, v) in [("lower", l.lower), ("upper", l.upper)] {
             if v.abs() > max_rad {
-                let allowed = format!("a limit within ±{max_rad:.6} rad (ten turns)");
+                let allowed = format!("a limit within ±{} rad (ten turns)", Num(max_rad));
                 return Err(index.invalid(limit, field(attr), v, allowed));
             }
         }

@@ -11,6 +11,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::files::{FileError, Location, TomlSource, at};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+use crate::human::Num;
 use crate::robot::{Robot, RobotError};
 
 pub use clearance::{
@@ -500,8 +501,10 @@ impl Validator<'_> {
                     &f,
                     d,
                     format!(
-                        "an angle within the limits of joint `{}`: [{lo:.6}, {hi:.6}] deg",
-                        joint.name
+                        "an angle within the limits of joint `{}`: [{}, {}] deg",
+                        joint.name,
+                        Num(lo),
+                        Num(hi)
                     ),
                 ));
             }
@@ -529,12 +532,12 @@ impl Validator<'_> {
                     &format!("{field}[{j}]"),
                     q[j].to_degrees(),
                     format!(
-                        "a value on the planning lattice of joint `{}` (lower limit {:.6} deg plus a multiple of {:.6} deg, e.g. {:.6} or {:.6})",
+                        "a value on the planning lattice of joint `{}` (lower limit {} deg plus a multiple of {} deg, e.g. {} or {})",
                         robot.joints[j].name,
-                        lower.to_degrees(),
-                        step.to_degrees(),
-                        below.to_degrees(),
-                        (below + step).to_degrees()
+                        Num(lower.to_degrees()),
+                        Num(step.to_degrees()),
+                        Num(below.to_degrees()),
+                        Num((below + step).to_degrees())
                     ),
                 ));
             }
@@ -724,7 +727,7 @@ mod tests {
             source = e.source();
         }
         assert!(
-            message.starts_with("/nonexistent/dir/s.toml: arm `R1`"),
+            message.starts_with("/nonexistent/dir/s.toml:21:9: `arm[0].robot` of arm `R1`"),
             "{message}"
         );
         assert!(

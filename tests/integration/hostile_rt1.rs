@@ -413,3 +413,39 @@ fn a_bad_robot_path_is_named_at_the_scene_key() {
     );
     assert!(!run.stderr.contains('\0'), "{:?}", run.stderr);
 }
+
+/// Joint limits and lattice values in scene messages were printed with six decimals
+/// (`[-180.000000, 150.000000] deg`, `e.g. 59.400000 or 60.100000`), not in the short form every
+/// other message uses.
+#[test]
+fn limit_and_lattice_messages_print_short_numbers() {
+    let dir = workdir("short_limits");
+    let scene = read(&dir, "scenes/paper_workcell.toml");
+    let start = "start_deg = [60.0, -40.0, -180.0, -30.0, -120.0, 0.0]";
+    for (text, needles) in [
+        (
+            edit(
+                &scene,
+                start,
+                "start_deg = [160.0, -40.0, -180.0, -30.0, -120.0, 0.0]",
+            ),
+            vec![
+                "scenes/case.toml:24:14: `arm[0].start_deg[0]` = 160",
+                "within the limits of joint `a1`: [-180, 150] deg",
+            ],
+        ),
+        (
+            edit(&scene, "resolution_deg = 1.0", "resolution_deg = 0.7"),
+            vec![
+                "scenes/case.toml:24:14: `arm[0].start_deg[0]` = 60",
+                "lower limit -180 deg plus a multiple of 0.7 deg, e.g. 59.4 or 60.1",
+            ],
+        ),
+    ] {
+        let s = write(&dir, "scenes/case.toml", &text);
+        for args in [vec!["check", s], vec!["plan", s, "--out", "out/p.json"]] {
+            let run = expect(&dir, &args, 1, &needles);
+            assert!(!run.stderr.contains("00000"), "{}", run.stderr);
+        }
+    }
+}
