@@ -232,6 +232,29 @@ pub fn install_interrupt_cleanup() -> std::io::Result<()> {
     Ok(())
 }
 
+/// The longest file name most file systems take (`NAME_MAX`).
+const NAME_MAX: usize = 255;
+
+/// `.NAME.PID.tmp` beside `file`. A name near [`NAME_MAX`] would make the temp name too long
+/// only at commit, after all the work, so a long name is cut (on a character boundary) and
+/// the output's index `i` keeps two cut names of one command apart.
+fn temp_name(file: &Path, i: usize) -> String {
+    let name = file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let pid = std::process::id();
+    let whole = format!(".{name}.{pid}.tmp");
+    if whole.len() <= NAME_MAX {
+        return whole;
+    }
+    let mut cut = NAME_MAX - 40;
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!(".{}.{pid}.{i}.tmp", &name[..cut])
+}
+
 /// Whether the text of `path` ends the way only a directory can be named: `/` or `/.`.
 fn ends_as_directory(path: &Path) -> bool {
     let bytes = path.as_os_str().as_bytes();
@@ -574,11 +597,7 @@ impl OutputSet {
             let (Target::Replace { file }, Some(b)) = (&o.target, b) else {
                 continue;
             };
-            let name = file
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "out".into());
-            let tmp = parent_dir(file).join(format!(".{name}.{}.tmp", std::process::id()));
+            let tmp = parent_dir(file).join(temp_name(file, i));
             let write_err = |source| OutputError::Write {
                 flag: o.flag.clone(),
                 path: o.path.clone(),

@@ -47,6 +47,10 @@ pub const MAX_LENGTH_MM: f64 = 1e6;
 /// Largest magnitude of an angle in a scene file (deg).
 pub const MAX_ANGLE_DEG: f64 = 360.0;
 
+/// Longest scene, arm or obstacle name: an arm's name becomes a file name (`--cspace-out
+/// DIR/<arm>.ply`), which most file systems cap at 255 bytes, and every message quotes it.
+pub const MAX_NAME_LEN: usize = 64;
+
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error(transparent)]
@@ -398,18 +402,29 @@ struct Validator<'a> {
 impl Validator<'_> {
     fn name(&self, field: &str, value: &str) -> Result<String, FileError> {
         let ok = !value.is_empty()
+            && value.len() <= MAX_NAME_LEN
             && value
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if ok {
-            Ok(value.to_string())
-        } else {
-            Err(self.source.invalid(
-                field,
-                format!("\"{value}\""),
-                "a non-empty name of ASCII letters, digits, '_' and '-'",
-            ))
+            return Ok(value.to_string());
         }
+        // A name of thousands of characters is shown by its start and its length.
+        let shown = match value.char_indices().nth(MAX_NAME_LEN) {
+            Some((cut, _)) => format!(
+                "\"{}...\" ({} characters)",
+                &value[..cut],
+                value.chars().count()
+            ),
+            None => format!("{value:?}"),
+        };
+        Err(self.source.invalid(
+            field,
+            shown,
+            format!(
+                "a non-empty name of at most {MAX_NAME_LEN} ASCII letters, digits, '_' and '-'"
+            ),
+        ))
     }
 
     fn finite(&self, field: &str, value: f64) -> Result<f64, FileError> {

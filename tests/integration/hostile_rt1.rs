@@ -449,3 +449,50 @@ fn limit_and_lattice_messages_print_short_numbers() {
         }
     }
 }
+
+/// A valid 250-byte output name failed only at commit, after the planning, because its temp
+/// file `.NAME.PID.tmp` exceeded the 255-byte name limit; a 300-character arm name did the same
+/// for `--cspace-out DIR/<arm>.ply`, and a 5000-character name was echoed whole.
+#[test]
+fn long_names_are_written_or_refused_before_work() {
+    let dir = workdir("long_names");
+    let long = format!("out/{}.json", "a".repeat(250));
+    let run = workcell(
+        &dir,
+        &[
+            "plan",
+            "scenes/paper_workcell.toml",
+            "--out",
+            &long,
+            "--quiet",
+        ],
+    );
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let written = std::fs::read_to_string(dir.join(&long)).expect("the long-named plan");
+    assert!(written.contains("workcell-plan/1"));
+    let listing: Vec<String> = std::fs::read_dir(dir.join("out"))
+        .expect("out")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(listing.len(), 1, "a temp file left: {listing:?}");
+    std::fs::remove_file(dir.join(&long)).expect("remove");
+
+    let scene = read(&dir, "scenes/paper_workcell.toml");
+    let arm = "R".repeat(300);
+    let s = write(
+        &dir,
+        "scenes/case.toml",
+        &edit(&scene, "name = \"R1\"", &format!("name = \"{arm}\"")),
+    );
+    let needles = [
+        "scenes/case.toml:20:8: `arm[0].name` = \"RRRR",
+        "...\" (300 characters): a non-empty name of at most 64 ASCII letters",
+    ];
+    for args in [
+        vec!["check", s],
+        vec!["plan", s, "--out", "out/p.json", "--cspace-out", "out/c"],
+    ] {
+        let run = expect(&dir, &args, 1, &needles);
+        assert!(!run.stderr.contains(&arm), "echoed whole: {}", run.stderr);
+    }
+}
