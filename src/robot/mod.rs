@@ -245,6 +245,12 @@ impl Robot {
         match extension.as_str() {
             "toml" => dh::read(path),
             "urdf" | "xml" => urdf::read(path),
+            // A directory (`robots/`) has no extension either; say what it is, not that its
+            // extension is wrong.
+            _ if path.is_dir() => Err(RobotError::File(FileError::NotRegular {
+                path: path.to_path_buf(),
+                kind: "directory",
+            })),
             _ => Err(RobotError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension,

@@ -366,7 +366,8 @@ fn urdf_vectors_in_messages_print_short() {
 
 /// A robot file that is missing, a directory or of an unknown kind was reported as
 /// `scene.toml: arm `R1`: cannot load robot model: ...` without the line and column of the
-/// scene's `robot` key; a NUL in the path reached the message (and the terminal) raw.
+/// scene's `robot` key; a directory was called an "unsupported robot file extension"; a NUL
+/// in the path reached the message (and the terminal) raw.
 #[test]
 fn a_bad_robot_path_is_named_at_the_scene_key() {
     let dir = workdir("robot_path_key");
@@ -412,6 +413,12 @@ fn a_bad_robot_path_is_named_at_the_scene_key() {
         ],
     );
     assert!(!run.stderr.contains('\0'), "{:?}", run.stderr);
+    expect(
+        &dir,
+        &["inspect", "robots", "--joints-deg", JOINTS],
+        1,
+        &["robots: is a directory; expected a regular file"],
+    );
 }
 
 /// Joint limits and lattice values in scene messages were printed with six decimals
