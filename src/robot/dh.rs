@@ -98,6 +98,28 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
             .invalid("joint", "[]", "at least one [[joint]] (one per DH row)")
             .into());
     }
+    // Every name in the file, checked once before anything uses it.
+    let names = std::iter::once(("name".to_string(), &file.name))
+        .chain(std::iter::once(("base_link".to_string(), &file.base_link)))
+        .chain(file.joints.iter().enumerate().flat_map(|(i, j)| {
+            [
+                (format!("joint[{i}].name"), &j.name),
+                (format!("joint[{i}].link"), &j.link),
+            ]
+        }))
+        .chain(
+            file.shapes
+                .iter()
+                .enumerate()
+                .map(|(k, s)| (format!("shape[{k}].name"), &s.name)),
+        );
+    for (field, name) in names {
+        if !super::model_name_ok(name) {
+            return Err(src
+                .invalid(&field, format!("{name:?}"), super::MODEL_NAME_RULE)
+                .into());
+        }
+    }
     let mut links = vec![file.base_link.clone()];
     let mut joint_names = BTreeSet::new();
     let mut rows = Vec::with_capacity(file.joints.len());

@@ -238,6 +238,22 @@ impl RobotError {
     }
 }
 
+/// Longest robot, link, joint or shape name in a robot file.
+pub const MAX_MODEL_NAME_LEN: usize = 128;
+
+/// What a name in a robot file must be, for messages.
+pub const MODEL_NAME_RULE: &str =
+    "a non-empty name of at most 128 characters without control characters";
+
+/// Whether `name` may name a robot, link, joint or shape. Names reach the terminal, the plan
+/// file and the trace: an empty one is unreadable in messages (`one of the links base, ,
+/// link2`), and a control character (newline, ESC) would forge lines or recolour the terminal.
+pub fn model_name_ok(name: &str) -> bool {
+    !name.trim().is_empty()
+        && name.chars().count() <= MAX_MODEL_NAME_LEN
+        && !name.chars().any(char::is_control)
+}
+
 impl Robot {
     /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF.
     pub fn from_file(path: &Path) -> Result<Robot, RobotError> {

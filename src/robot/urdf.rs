@@ -223,6 +223,35 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     })?;
 
     // Names.
+    let name_error = |element: Option<&Element>, field: String, name: &str| {
+        index.invalid(element, field, format!("{name:?}"), super::MODEL_NAME_RULE)
+    };
+    if !super::model_name_ok(&model.name) {
+        return Err(name_error(robot_element, "robot.name".into(), &model.name));
+    }
+    for link in &model.links {
+        let at = index.top("link", &link.name);
+        if !super::model_name_ok(&link.name) {
+            let field = format!("link[{}]", link.name.escape_debug());
+            return Err(name_error(at, field, &link.name));
+        }
+        for (k, c) in link.collision.iter().enumerate() {
+            // An empty collision name means "unnamed" (a default name is made below).
+            let bad = |n: &&str| !n.is_empty() && !super::model_name_ok(n);
+            if let Some(name) = c.name.as_deref().filter(bad) {
+                let at = index.inside(("link", &link.name), "collision", k).or(at);
+                let field = format!("link[{}].collision[{k}].name", link.name.escape_debug());
+                return Err(name_error(at, field, name));
+            }
+        }
+    }
+    for joint in &model.joints {
+        if !super::model_name_ok(&joint.name) {
+            let at = index.top("joint", &joint.name);
+            let field = format!("joint[{}]", joint.name.escape_debug());
+            return Err(name_error(at, field, &joint.name));
+        }
+    }
     let mut link_of: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
     for link in &model.links {
         if link_of.insert(link.name.as_str(), link).is_some() {

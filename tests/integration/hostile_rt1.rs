@@ -503,3 +503,78 @@ fn long_names_are_written_or_refused_before_work() {
         assert!(!run.stderr.contains(&arm), "echoed whole: {}", run.stderr);
     }
 }
+
+/// Names in robot files were not checked at all: an empty joint, link, shape or robot name
+/// loaded (and read `one of the links base, , link2` in later messages), and a newline or an
+/// ESC sequence in a name went raw into `inspect`'s output, forging lines or recolouring the
+/// terminal.
+#[test]
+fn robot_file_names_are_non_empty_and_free_of_control_characters() {
+    let dir = workdir("robot_names");
+    let rule = "a non-empty name of at most 128 characters without control characters";
+    let dh = read(&dir, "robots/kuka_kr.dh.toml");
+    for (from, to, needle) in [
+        (
+            "name = \"a1\"",
+            "name = \"\"",
+            "robots/case.dh.toml:31:8: `joint[0].name` = \"\"",
+        ),
+        (
+            "name = \"a1\"",
+            "name = \"a\\n1\"",
+            "`joint[0].name` = \"a\\n1\"",
+        ),
+        ("link = \"link1\"", "link = \"\"", "`joint[0].link` = \"\""),
+        (
+            "base_link = \"base\"",
+            "base_link = \" \"",
+            "`base_link` = \" \"",
+        ),
+        (
+            "name = \"base_column\"",
+            "name = \"\"",
+            "`shape[0].name` = \"\"",
+        ),
+        (
+            "name = \"kuka_kr\"",
+            "name = \"k\\u001b[31mred\"",
+            "`name` = \"k\\u{1b}[31mred\"",
+        ),
+    ] {
+        let robot = write(&dir, "robots/case.dh.toml", &edit(&dh, from, to));
+        let run = expect(
+            &dir,
+            &["inspect", robot, "--joints-deg", JOINTS],
+            1,
+            &[needle, rule],
+        );
+        assert!(!run.stderr.contains('\u{1b}'), "{:?}", run.stderr);
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+    }
+    let urdf = read(&dir, "robots/kuka_kr.urdf");
+    for (from, to, needle) in [
+        (
+            "<robot name=\"kuka_kr\">",
+            "<robot name=\"\">",
+            "`robot.name` = \"\"",
+        ),
+        (
+            "<joint name=\"a2\"",
+            "<joint name=\"a&#10;2\"",
+            "`joint[a\\n2]` = \"a\\n2\"",
+        ),
+        (
+            "<collision name=\"link5_wrist\">",
+            "<collision name=\"w&#9;rist\">",
+            "`link[link5].collision[0].name` = \"w\\trist\"",
+        ),
+    ] {
+        let robot = write(&dir, "robots/case.urdf", &edit(&urdf, from, to));
+        expect(
+            &dir,
+            &["inspect", robot, "--joints-deg", JOINTS],
+            1,
+            &["robots/case.urdf:", needle, rule],
+        );
+    }
+}
