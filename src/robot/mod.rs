@@ -175,6 +175,17 @@ pub enum RobotError {
         detail: String,
     },
 
+    /// Something in the URDF that the model would otherwise silently ignore and so get wrong:
+    /// a `<mimic>` joint (it would be planned as an independent joint) or unexpanded xacro
+    /// (`<xacro:...>` elements, `${...}` or `$(...)` in attributes).
+    #[error("{}: {construct}: {allowed}", at(path, location))]
+    UnsupportedConstruct {
+        path: PathBuf,
+        location: Option<Location>,
+        construct: String,
+        allowed: &'static str,
+    },
+
     /// A collision geometry we cannot represent as an SSV.
     #[error(
         "{}: link `{link}` collision {index} is a {geometry} (allowed: sphere, capsule, box)",
@@ -220,10 +231,27 @@ impl RobotError {
             | RobotError::UnsupportedJoint { path, .. }
             | RobotError::MissingLimit { path, .. }
             | RobotError::NotSerialChain { path, .. }
-            | RobotError::UnsupportedGeometry { path, .. } => Some(path),
+            | RobotError::UnsupportedGeometry { path, .. }
+            | RobotError::UnsupportedConstruct { path, .. } => Some(path),
             RobotError::JointCount { .. } => None,
         }
     }
+}
+
+/// Longest robot, link, joint or shape name in a robot file.
+pub const MAX_MODEL_NAME_LEN: usize = 128;
+
+/// What a name in a robot file must be, for messages.
+pub const MODEL_NAME_RULE: &str =
+    "a non-empty name of at most 128 characters without control characters";
+
+/// Whether `name` may name a robot, link, joint or shape. Names reach the terminal, the plan
+/// file and the trace: an empty one is unreadable in messages (`one of the links base, ,
+/// link2`), and a control character (newline, ESC) would forge lines or recolour the terminal.
+pub fn model_name_ok(name: &str) -> bool {
+    !name.trim().is_empty()
+        && name.chars().count() <= MAX_MODEL_NAME_LEN
+        && !name.chars().any(char::is_control)
 }
 
 impl Robot {
@@ -233,6 +261,12 @@ impl Robot {
         match extension.as_str() {
             "toml" => dh::read(path),
             "urdf" | "xml" => urdf::read(path),
+            // A directory (`robots/`) has no extension either; say what it is, not that its
+            // extension is wrong.
+            _ if path.is_dir() => Err(RobotError::File(FileError::NotRegular {
+                path: path.to_path_buf(),
+                kind: "directory",
+            })),
             _ => Err(RobotError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension,

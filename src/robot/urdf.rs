@@ -18,6 +18,7 @@ use quick_xml::events::{BytesStart, Event};
 
 use crate::files::{FileError, Location};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+use crate::human::Num;
 
 use super::{AllowedPair, Joint, LinkShape, Robot, RobotError};
 
@@ -213,6 +214,7 @@ impl<'t> Index<'t> {
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     let index = Index::scan(path, text)?;
     let robot_element = index.elements.first();
+    check_constructs(&index)?;
     check_limits_present(&index)?;
     let model = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
         path: path.to_path_buf(),
@@ -221,6 +223,35 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     })?;
 
     // Names.
+    let name_error = |element: Option<&Element>, field: String, name: &str| {
+        index.invalid(element, field, format!("{name:?}"), super::MODEL_NAME_RULE)
+    };
+    if !super::model_name_ok(&model.name) {
+        return Err(name_error(robot_element, "robot.name".into(), &model.name));
+    }
+    for link in &model.links {
+        let at = index.top("link", &link.name);
+        if !super::model_name_ok(&link.name) {
+            let field = format!("link[{}]", link.name.escape_debug());
+            return Err(name_error(at, field, &link.name));
+        }
+        for (k, c) in link.collision.iter().enumerate() {
+            // An empty collision name means "unnamed" (a default name is made below).
+            let bad = |n: &&str| !n.is_empty() && !super::model_name_ok(n);
+            if let Some(name) = c.name.as_deref().filter(bad) {
+                let at = index.inside(("link", &link.name), "collision", k).or(at);
+                let field = format!("link[{}].collision[{k}].name", link.name.escape_debug());
+                return Err(name_error(at, field, name));
+            }
+        }
+    }
+    for joint in &model.joints {
+        if !super::model_name_ok(&joint.name) {
+            let at = index.top("joint", &joint.name);
+            let field = format!("joint[{}]", joint.name.escape_debug());
+            return Err(name_error(at, field, &joint.name));
+        }
+    }
     let mut link_of: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
     for link in &model.links {
         if link_of.insert(link.name.as_str(), link).is_some() {
@@ -383,7 +414,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             return Err(index.invalid(
                 axis_at.or(at),
                 axis_field,
-                format!("{} {} {}", axis.x, axis.y, axis.z),
+                format!("{} {} {}", Num(axis.x), Num(axis.y), Num(axis.z)),
                 "a finite, non-zero direction",
             ));
         }
@@ -405,7 +436,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         let max_rad = super::MAX_JOINT_LIMIT_DEG.to_radians();
         for (attr, v) in [("lower", l.lower), ("upper", l.upper)] {
             if v.abs() > max_rad {
-                let allowed = format!("a limit within ±{max_rad:.6} rad (ten turns)");
+                let allowed = format!("a limit within ±{} rad (ten turns)", Num(max_rad));
                 return Err(index.invalid(limit, field(attr), v, allowed));
             }
         }
@@ -613,6 +644,44 @@ fn missing_limit(
 
 /// Revolute joints need `<limit lower upper velocity>`. Checked on the text before urdf-rs
 /// sees it, because urdf-rs reports a missing `velocity` without saying where.
+/// urdf-rs ignores elements it does not know, which for these two would give a wrong model
+/// that loads: a `<mimic>` joint planned as if it moved on its own, or a xacro file whose
+/// macros, includes and properties were never expanded. (A bare `xmlns:xacro` declaration is
+/// fine: xacro keeps it in the URDF it prints.)
+fn check_constructs(index: &Index<'_>) -> Result<(), RobotError> {
+    const XACRO: &str = "unexpanded xacro; run `xacro` first and give the plain URDF it prints";
+    for e in &index.elements {
+        let construct = if e.tag.starts_with("xacro:") {
+            Some((format!("element <{}>", e.tag), XACRO))
+        } else if e.tag == "mimic" {
+            let joint = e.owner.as_ref().map_or("", |(_, n)| n.as_str());
+            Some((
+                format!("joint `{joint}` has a <mimic>"),
+                "only independent revolute joints are supported (a mimic joint would be planned as if it moved on its own)",
+            ))
+        } else {
+            e.attrs
+                .iter()
+                .find(|(_, v)| v.contains("${") || v.contains("$("))
+                .map(|(k, v)| {
+                    (
+                        format!("<{}> attribute {k}=\"{}\"", e.tag, crate::human::echo(v)),
+                        XACRO,
+                    )
+                })
+        };
+        if let Some((construct, allowed)) = construct {
+            return Err(RobotError::UnsupportedConstruct {
+                path: index.path.to_path_buf(),
+                location: index.at(Some(e)),
+                construct,
+                allowed,
+            });
+        }
+    }
+    Ok(())
+}
+
 fn check_limits_present(index: &Index<'_>) -> Result<(), RobotError> {
     let revolute = index
         .elements
@@ -652,7 +721,7 @@ fn pose(
             return Err(index.invalid(
                 at,
                 format!("{field}.{key}"),
-                format!("{} {} {}", v[0], v[1], v[2]),
+                format!("{} {} {}", Num(v[0]), Num(v[1]), Num(v[2])),
                 format!("three finite numbers within ±{MAX_URDF_LENGTH_M} (m or rad)"),
             ));
         }

@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::files::{FileError, TomlSource};
+use crate::files::{FileError, Location, TomlSource, at};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
+use crate::human::Num;
 use crate::robot::{Robot, RobotError};
 
 pub use clearance::{
@@ -46,13 +47,24 @@ pub const MAX_LENGTH_MM: f64 = 1e6;
 /// Largest magnitude of an angle in a scene file (deg).
 pub const MAX_ANGLE_DEG: f64 = 360.0;
 
+/// Longest scene, arm or obstacle name: an arm's name becomes a file name (`--cspace-out
+/// DIR/<arm>.ply`), which most file systems cap at 255 bytes, and every message quotes it.
+pub const MAX_NAME_LEN: usize = 64;
+
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error(transparent)]
     File(#[from] FileError),
-    #[error("{}: arm `{arm}`: cannot load robot model", scene.display())]
+    /// `location` and `field` point at the arm's `robot` key, so a missing or unreadable robot
+    /// file is named where the scene names it (the source names the resolved path).
+    #[error(
+        "{}: `{field}` of arm `{arm}`: cannot load robot model",
+        at(scene, location)
+    )]
     Robot {
         scene: PathBuf,
+        location: Option<Location>,
+        field: String,
         arm: String,
         #[source]
         source: Box<RobotError>,
@@ -205,18 +217,21 @@ impl Scene {
             let f = |k: &str| format!("arm[{i}].{k}");
             let name = v.name(&f("name"), &a.name)?;
             unique(f("name"), &name)?;
-            if a.robot.trim().is_empty() {
+            // A control character (NUL, newline) would reach the path and the terminal raw.
+            if a.robot.trim().is_empty() || a.robot.chars().any(char::is_control) {
                 return Err(source
                     .invalid(
                         &f("robot"),
-                        "\"\"",
-                        "a path to a .dh.toml or .urdf robot file",
+                        format!("{:?}", a.robot),
+                        "a path to a .dh.toml or .urdf robot file, without control characters",
                     )
                     .into());
             }
             let robot_path = dir.join(&a.robot);
             let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
                 scene: source.path.clone(),
+                location: source.locate(&f("robot")),
+                field: f("robot"),
                 arm: name.clone(),
                 source: Box::new(e),
             })?;
@@ -387,18 +402,29 @@ struct Validator<'a> {
 impl Validator<'_> {
     fn name(&self, field: &str, value: &str) -> Result<String, FileError> {
         let ok = !value.is_empty()
+            && value.len() <= MAX_NAME_LEN
             && value
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if ok {
-            Ok(value.to_string())
-        } else {
-            Err(self.source.invalid(
-                field,
-                format!("\"{value}\""),
-                "a non-empty name of ASCII letters, digits, '_' and '-'",
-            ))
+            return Ok(value.to_string());
         }
+        // A name of thousands of characters is shown by its start and its length.
+        let shown = match value.char_indices().nth(MAX_NAME_LEN) {
+            Some((cut, _)) => format!(
+                "\"{}...\" ({} characters)",
+                &value[..cut],
+                value.chars().count()
+            ),
+            None => format!("{value:?}"),
+        };
+        Err(self.source.invalid(
+            field,
+            shown,
+            format!(
+                "a non-empty name of at most {MAX_NAME_LEN} ASCII letters, digits, '_' and '-'"
+            ),
+        ))
     }
 
     fn finite(&self, field: &str, value: f64) -> Result<f64, FileError> {
@@ -490,8 +516,10 @@ impl Validator<'_> {
                     &f,
                     d,
                     format!(
-                        "an angle within the limits of joint `{}`: [{lo:.6}, {hi:.6}] deg",
-                        joint.name
+                        "an angle within the limits of joint `{}`: [{}, {}] deg",
+                        joint.name,
+                        Num(lo),
+                        Num(hi)
                     ),
                 ));
             }
@@ -519,12 +547,12 @@ impl Validator<'_> {
                     &format!("{field}[{j}]"),
                     q[j].to_degrees(),
                     format!(
-                        "a value on the planning lattice of joint `{}` (lower limit {:.6} deg plus a multiple of {:.6} deg, e.g. {:.6} or {:.6})",
+                        "a value on the planning lattice of joint `{}` (lower limit {} deg plus a multiple of {} deg, e.g. {} or {})",
                         robot.joints[j].name,
-                        lower.to_degrees(),
-                        step.to_degrees(),
-                        below.to_degrees(),
-                        (below + step).to_degrees()
+                        Num(lower.to_degrees()),
+                        Num(step.to_degrees()),
+                        Num(below.to_degrees()),
+                        Num((below + step).to_degrees())
                     ),
                 ));
             }
@@ -714,7 +742,7 @@ mod tests {
             source = e.source();
         }
         assert!(
-            message.starts_with("/nonexistent/dir/s.toml: arm `R1`"),
+            message.starts_with("/nonexistent/dir/s.toml:21:9: `arm[0].robot` of arm `R1`"),
             "{message}"
         );
         assert!(

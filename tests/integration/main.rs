@@ -12,6 +12,9 @@
 //! - `hostile_limits`: refused models and scenes (planning joints, per-joint vectors, huge or
 //!   non-finite numbers, arm and obstacle counts) and bounded work (`--max-nodes`,
 //!   `--max-steps`, `--max-trace-mb`), each under a timeout, inputs unchanged, no temp files.
+//! - `hostile_rt1`: red-team regressions for `check`, `inspect`, `plan`, `compare` and `run`'s
+//!   planning half: TOML errors naming their field, output paths ending as a directory, URDF
+//!   constructs we cannot model (mimic, xacro) refused, numbers echoed short.
 //! - `hostile_rt2`: red team of `verify`/`run`: adversarial plans (zig-zag, one arm holding,
 //!   wrist-only, elbow folding, arms towards each other, joint limits, duplicated ticks,
 //!   one-tick plans, tiny and large `--dt`, servo) must FAIL with the required clearance just
@@ -34,6 +37,7 @@ mod grazing;
 mod hostile_fuzz;
 mod hostile_io;
 mod hostile_limits;
+mod hostile_rt1;
 mod hostile_rt2;
 mod independent;
 mod plan_independent;
