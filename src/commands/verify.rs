@@ -305,10 +305,17 @@ pub fn finish(
         }
     } else {
         print_out(&text)?;
+        let speed = if report.duration_s > 0.0 {
+            format!(
+                "{:.0}x real time",
+                report.duration_s / elapsed.as_secs_f64().max(1e-9)
+            )
+        } else {
+            "the plan does not move".to_string()
+        };
         print_err(&format!(
-            "replay took {:.0} ms ({:.0}x real time)\n",
-            elapsed.as_secs_f64() * 1e3,
-            report.duration_s / elapsed.as_secs_f64().max(1e-9)
+            "replay took {:.0} ms ({speed})\n",
+            elapsed.as_secs_f64() * 1e3
         ));
     }
     Ok(if report.passed() {

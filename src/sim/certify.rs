@@ -255,6 +255,10 @@ impl<'a> Certifier<'a> {
         depth: u32,
     ) -> Flow {
         if b.tick <= a.tick {
+            // A piece without motion (the last sample, or a plan that never moves): its
+            // clearance is the exact one at its ends.
+            let exact: Vec<f64> = a.d.iter().zip(&b.d).map(|(x, y)| x.min(*y)).collect();
+            self.record(monitor, a, b, &exact);
             return Flow::Go;
         }
         let required = monitor.required_m();

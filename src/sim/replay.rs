@@ -439,7 +439,20 @@ pub fn replay_with(
                 );
                 Some(plan_next)
             }
-            None => None,
+            None => {
+                // The last sample: certified as a piece without motion, so a plan that never
+                // moves still reports its (exact) certified clearance.
+                certifier.step(
+                    &mut monitor,
+                    current.tick,
+                    current.time_s,
+                    &plan_now,
+                    current.tick,
+                    current.time_s,
+                    &plan_now,
+                );
+                None
+            }
         };
         for a in 0..n {
             match (options.mode, &next) {
