@@ -9,69 +9,14 @@
 //! `verify --dt 1e-7` ran 42 M steps with no cap; `check` called a scene usable whose start its
 //! C-space blocks (so `plan` could not start) and accepted six planning joints.
 
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use sha2::{Digest as _, Sha256};
+use crate::process::{Run, snapshot, workcell_in as workcell};
 
-/// Every spawned process is killed after this long.
-const TIMEOUT: Duration = Duration::from_secs(20);
 /// A refusal must come before any real work: well under the timeout even on a loaded machine
 /// (measured: 10 ms or less).
 const FAST: Duration = Duration::from_secs(5);
-
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-    elapsed: Duration,
-}
-
-/// Runs the binary in `dir` with a timeout; a process still running after [`TIMEOUT`] is
-/// killed and the test fails.
-fn workcell(dir: &Path, args: &[&str]) -> Run {
-    let started = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_workcell"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the workcell binary starts");
-    // Drain both pipes on threads so a chatty child cannot block on a full pipe.
-    let mut out = child.stdout.take().expect("stdout piped");
-    let mut err = child.stderr.take().expect("stderr piped");
-    let out_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait for the child") {
-            break status;
-        }
-        if started.elapsed() > TIMEOUT {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("workcell {args:?} did not finish within {TIMEOUT:?}: killed");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    Run {
-        code: status.code(),
-        stdout: out_reader.join().expect("stdout reader"),
-        stderr: err_reader.join().expect("stderr reader"),
-        elapsed: started.elapsed(),
-    }
-}
 
 const ONE_DOF_DH: &str = r#"name = "one"
 base_link = "base"
@@ -181,29 +126,6 @@ fn write_scene(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join("scenes").join(name);
     std::fs::write(&path, text).expect("write scene");
     format!("scenes/{name}")
-}
-
-/// SHA-256 of every file under `dir`, by relative path, sorted.
-fn snapshot(dir: &Path) -> Vec<(String, String)> {
-    fn walk(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
-        for entry in std::fs::read_dir(dir).expect("read dir") {
-            let path = entry.expect("dir entry").path();
-            if path.is_dir() {
-                walk(root, &path, out);
-            } else {
-                let bytes = std::fs::read(&path).expect("read file");
-                let rel = path.strip_prefix(root).expect("under root");
-                out.push((
-                    rel.display().to_string(),
-                    format!("{:x}", Sha256::digest(&bytes)),
-                ));
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(dir, dir, &mut out);
-    out.sort();
-    out
 }
 
 /// Runs `args` in `dir` and asserts: exit `code`, every needle in stderr, no panic, every file

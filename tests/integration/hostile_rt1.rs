@@ -4,62 +4,9 @@
 //! allowed), that every input file is byte-for-byte unchanged and that no file appeared (no
 //! temporary, no partial output). The bugs each test guards are named in its doc comment.
 
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
-use sha2::{Digest as _, Sha256};
-
-/// Every spawned process is killed after this long; a hang fails the test.
-const TIMEOUT: Duration = Duration::from_secs(20);
-
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-/// Runs the binary in `dir` with a deadline, draining both pipes on threads.
-fn workcell(dir: &Path, args: &[&str]) -> Run {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_workcell"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the workcell binary starts");
-    let mut out = child.stdout.take().expect("stdout piped");
-    let mut err = child.stderr.take().expect("stderr piped");
-    let out_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    let deadline = Instant::now() + TIMEOUT;
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait for the child") {
-            break status;
-        }
-        if Instant::now() >= deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("workcell {args:?} still running after {TIMEOUT:?}: killed");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
-    Run {
-        code: status.code(),
-        stdout: out_reader.join().unwrap_or_default(),
-        stderr: err_reader.join().unwrap_or_default(),
-    }
-}
+use crate::process::{Run, snapshot, workcell_in as workcell};
 
 /// A fresh directory `hostile_rt1/<test>` holding copies of the shipped robots and scene.
 fn workdir(test: &str) -> PathBuf {
@@ -96,29 +43,6 @@ fn write<'a>(dir: &Path, rel: &'a str, text: &str) -> &'a str {
 fn edit(text: &str, from: &str, to: &str) -> String {
     assert!(text.contains(from), "{from:?} not in the file");
     text.replacen(from, to, 1)
-}
-
-/// SHA-256 of every file under `dir`, by relative path, sorted.
-fn snapshot(dir: &Path) -> Vec<(String, String)> {
-    fn walk(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
-        for entry in std::fs::read_dir(dir).expect("read dir") {
-            let path = entry.expect("dir entry").path();
-            if path.is_dir() {
-                walk(root, &path, out);
-            } else {
-                let bytes = std::fs::read(&path).expect("read file");
-                let rel = path.strip_prefix(root).expect("under root");
-                out.push((
-                    rel.display().to_string(),
-                    format!("{:x}", Sha256::digest(&bytes)),
-                ));
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(dir, dir, &mut out);
-    out.sort();
-    out
 }
 
 /// Runs `args` in `dir` and asserts exit `code`, every needle in stderr, no panic, no file

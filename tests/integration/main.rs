@@ -25,6 +25,8 @@
 //!   code: hash, limits, endpoints, lattice steps, velocities, singularities and clearances at
 //!   and between ticks; a corrupted plan must be caught.
 //! - `planner`: C-space, two-step coordination, plan files, Table 2, no-path exit code.
+//! - `process`: the hostile tests' shared helpers: the binary under a kill timeout, directory
+//!   hashes before and after.
 //! - `reference`: the independent Table 1 kinematics, Jacobian, determinant, SSV shapes, scene
 //!   reading and distances that `independent` and `plan_independent` use (no crate code).
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
@@ -42,6 +44,7 @@ mod hostile_rt2;
 mod independent;
 mod plan_independent;
 mod planner;
+mod process;
 mod reference;
 mod robot;
 mod shipped;
