@@ -167,7 +167,7 @@ pub(super) fn prepare(
     })
 }
 
-/// Every arm of `scene` through [`prepare`]: one [`Problem`] per arm whose C-space cannot be
+/// Every arm of `scene` through `prepare`: one [`Problem`] per arm whose C-space cannot be
 /// built at all (too large, start or goal off the lattice), and one per start or goal node
 /// that its C-space would block, so the planner could not start from it or reach it.
 pub fn preflight_scene(scene: &Scene, max_nodes: u64) -> Vec<Problem> {

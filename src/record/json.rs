@@ -14,7 +14,7 @@ pub struct SsvJson {
     pub name: String,
     /// `point`, `line` or `rect`.
     pub kind: &'static str,
-    /// point: [center]; line: [a, b]; rect: its four corners, counter-clockwise about axes[0]×axes[1].
+    /// point: `[center]`; line: `[a, b]`; rect: its four corners, counter-clockwise about `axes[0] × axes[1]`.
     pub points_m: Vec<[f64; 3]>,
     pub radius_m: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
