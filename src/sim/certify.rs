@@ -93,7 +93,7 @@ struct Leaf {
 
 /// Per channel: the lowest pieces (a max-heap by bound, at most `keep_lowest`), the lowest bound
 /// of the pieces dropped from it, and the least clearance evaluated.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct ChannelLeaves {
     kept: Vec<Leaf>,
     dropped_lower: f64,

@@ -46,20 +46,9 @@ pub struct PlanJump {
 /// the replay reports a model mismatch (m).
 pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
 
-/// An angle in degrees for messages: at most six decimals, trailing zeros dropped (`60`, not
-/// `59.99999999999999`; `0.000573`).
+/// An angle in degrees for messages (`60`, not `59.99999999999999`): [`crate::human::num`].
 pub(crate) fn degrees_text(rad: f64) -> String {
-    let d = rad.to_degrees();
-    if !d.is_finite() || d.abs() >= 1e9 {
-        return format!("{d:e}");
-    }
-    let t = format!("{d:.6}");
-    let t = t.trim_end_matches('0').trim_end_matches('.');
-    if t == "-0" {
-        "0".to_string()
-    } else {
-        t.to_string()
-    }
+    crate::human::num(rad.to_degrees())
 }
 
 /// Default physics step (s): 240 Hz.

@@ -657,6 +657,100 @@ fn mcap_trace_junit_and_report_read_back() {
     );
 }
 
+/// The MCAP metadata record, read by hand from the MCAP byte layout (magic, then records of
+/// opcode u8 + length u64 LE; Metadata = opcode 0x0C: name, then a map as a u32 byte length
+/// of (u32-length key, u32-length value) pairs), not by the crate that wrote it.
+fn mcap_metadata_by_hand(bytes: &[u8]) -> std::collections::BTreeMap<String, String> {
+    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+    assert!(bytes.starts_with(MAGIC), "not an MCAP file");
+    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
+    let string_at = |b: &[u8], i: usize| {
+        let n = u32_at(b, i);
+        (
+            String::from_utf8(b[i + 4..i + 4 + n].to_vec()).unwrap(),
+            i + 4 + n,
+        )
+    };
+    let mut out = std::collections::BTreeMap::new();
+    let mut i = MAGIC.len();
+    while i + 9 <= bytes.len() - MAGIC.len() {
+        let opcode = bytes[i];
+        let len = u64::from_le_bytes(bytes[i + 1..i + 9].try_into().unwrap()) as usize;
+        let body = &bytes[i + 9..i + 9 + len];
+        if opcode == 0x0C {
+            let (name, mut j) = string_at(body, 0);
+            assert_eq!(name, "verify");
+            let end = j + 4 + u32_at(body, j);
+            j += 4;
+            while j < end {
+                let (k, next) = string_at(body, j);
+                let (v, next) = string_at(body, next);
+                out.insert(k, v);
+                j = next;
+            }
+        }
+        i += 9 + len;
+    }
+    out
+}
+
+/// The trace carries the same certified and sampled figures and the same plan digest as the
+/// report of the same command (read independently of the `mcap` crate).
+#[test]
+fn mcap_metadata_matches_the_report() {
+    let p = paper();
+    let plan = write_plan("sim_mcap_metadata", &p.planned);
+    let dir = plan.parent().expect("scratch dir").to_path_buf();
+    let (mcap, report) = (dir.join("m.mcap"), dir.join("m.json"));
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--mcap",
+        mcap.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
+    let meta = mcap_metadata_by_hand(&std::fs::read(&mcap).expect("mcap"));
+    let number = |k: &str| -> f64 {
+        meta[k]
+            .parse()
+            .unwrap_or_else(|_| panic!("{k}: {}", meta[k]))
+    };
+    assert_eq!(
+        meta["plan_sha256"],
+        json["plan"]["sha256"].as_str().expect("sha")
+    );
+    assert_eq!(meta["passed"], "true");
+    assert_eq!(
+        number("certified_min_m"),
+        json["certified_min"]["lower_bound_m"]
+            .as_f64()
+            .expect("bound")
+    );
+    assert_eq!(
+        number("sampled_min_m"),
+        json["min_clearance"]["distance_m"]
+            .as_f64()
+            .expect("sampled")
+    );
+    assert_eq!(
+        number("R1.arm.certified_min_m"),
+        json["arms"][0]["certified_arm"]["lower_bound_m"]
+            .as_f64()
+            .expect("R1 arm")
+    );
+    assert!(number("certified_min_m") >= number("required_clearance_m"));
+    assert!(run.stdout.contains(&format!(
+        "certified min clearance {:.3} mm",
+        number("certified_min_m") * 1e3
+    )));
+}
+
 /// `workcell run`: plans the paper scene with LPA*, writes the plan where asked and verifies it.
 #[test]
 fn run_plans_and_verifies_the_paper_scene() {
