@@ -1,5 +1,7 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `golden`: the shipped scene's plan, report, JUnit, check JSON, human summary and MCAP/plot
+//!   digests byte for byte against `tests/golden/` (`UPDATE_GOLDEN=1` regenerates them).
 //! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
 //!   just under or over the margin between physics samples: FAIL below, PASS above.
 //! - `hostile_io`: the I/O boundary under hostile use: closed pipes and `/dev/full` on stdout,
@@ -35,6 +37,7 @@
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
+mod golden;
 mod grazing;
 mod hostile_fuzz;
 mod hostile_io;
