@@ -74,10 +74,14 @@ const CULL_SLACK_M: f64 = 1e-6;
 /// it dwarfs the rounding of the distances, measures and summed bounds.
 const SWEEP_SLACK: f64 = 1e-6;
 
-/// `available_parallelism`, capped at 2 (the machines we target have two cores).
+/// Every core the process may use (`available_parallelism`, which honours cgroup quotas and
+/// CPU affinity), at most [`MAX_THREADS`]; 1 when it cannot be told.
 pub fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_THREADS))
 }
+
+/// Most worker threads a build uses (`--threads` accepts no more).
+pub const MAX_THREADS: usize = 1024;
 
 /// Why a node is blocked; `Free` when it is not. The first failing check, in this order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,7 +115,8 @@ pub(super) fn build(
     }
     // Validates the size before any work.
     let nodes = Lattice::new(dims)?.len();
-    let threads = options.threads.max(1);
+    // More workers than work units (values of the first planning joint) would only idle.
+    let threads = options.threads.clamp(1, dims[0].max(1));
 
     let setup = Setup::new(scene, arm, &rule, &axes, &margins);
     let next_unit = AtomicUsize::new(0);

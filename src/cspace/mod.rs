@@ -38,7 +38,7 @@ use nalgebra::Point3;
 use crate::scene::Scene;
 use crate::search::{Lattice, LatticeError};
 
-pub use build::default_threads;
+pub use build::{MAX_THREADS, default_threads};
 pub use preflight::{
     BYTES_PER_NODE, BYTES_PER_UNIT, DEFAULT_MAX_NODES, Estimate, MAX_PLAN_TICKS, preflight_scene,
 };

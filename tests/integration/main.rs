@@ -34,6 +34,7 @@
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
 //! - `sim`: `verify` in Rapier: the paper plan passes, step-1 paths fail with an arm–arm contact,
 //!   obstacle clearance, plan/scene mismatches, determinism, the narrow-phase lag.
+//! - `threads`: `plan` with 1, 2, 3 and 8 C-space threads writes byte-identical plans and PLYs.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 mod cli;
@@ -52,3 +53,4 @@ mod reference;
 mod robot;
 mod shipped;
 mod sim;
+mod threads;
