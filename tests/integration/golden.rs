@@ -16,11 +16,25 @@ fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
 
-fn scene() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes/paper_workcell.toml")
-        .display()
-        .to_string()
+/// The scene as the outputs name it: relative, inside a scratch copy of `scenes/` and
+/// `robots/`, so the golden bytes do not depend on where the checkout lives.
+const SCENE: &str = "scenes/paper_workcell.toml";
+
+/// A scratch directory holding copies of `scenes/` and `robots/`.
+fn scratch_with_models(what: &str) -> PathBuf {
+    let dir = tempfile_dir(what);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for sub in ["scenes", "robots"] {
+        std::fs::create_dir_all(dir.join(sub)).expect("create a model dir");
+        for entry in std::fs::read_dir(root.join(sub)).expect("list the shipped models") {
+            let path = entry.expect("a directory entry").path();
+            if path.is_file() {
+                let name = path.file_name().expect("a file name");
+                std::fs::copy(&path, dir.join(sub).join(name)).expect("copy a model");
+            }
+        }
+    }
+    dir
 }
 
 fn updating() -> bool {
@@ -95,13 +109,13 @@ fn mask_wall_clock(text: &str) -> String {
 
 #[test]
 fn golden_run_on_the_shipped_scene() {
-    let dir = tempfile_dir("run");
-    let scene = scene();
+    let dir = scratch_with_models("run");
+    let scene = SCENE;
     let run = workcell_in(
         &dir,
         &[
             "run",
-            &scene,
+            scene,
             "--out",
             "plan.json",
             "--report",
@@ -126,21 +140,17 @@ fn golden_run_on_the_shipped_scene() {
     let digests =
         digest_line("plan.mcap", &read("plan.mcap")) + &digest_line("plot.svg", &read("plot.svg"));
     check_golden("paper_workcell.digests.txt", digests.as_bytes());
-    let stdout = mask_wall_clock(&run.stdout.replace(&scene, "<scene>"));
+    let stdout = mask_wall_clock(&run.stdout);
     check_golden("paper_workcell.run.stdout.txt", stdout.as_bytes());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn golden_check_json_on_the_shipped_scene() {
-    let dir = tempfile_dir("check");
-    let scene = scene();
-    let run = workcell_in(&dir, &["check", &scene, "--json"]);
+    let dir = scratch_with_models("check");
+    let run = workcell_in(&dir, &["check", SCENE, "--json"]);
     assert_eq!(run.code, Some(0), "check failed:\n{}", run.stderr);
-    check_golden(
-        "paper_workcell.check.json",
-        run.stdout.replace(&scene, "<scene>").as_bytes(),
-    );
+    check_golden("paper_workcell.check.json", run.stdout.as_bytes());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
