@@ -211,22 +211,54 @@ impl<'t> Index<'t> {
     }
 }
 
+/// Reads a URDF document into a [`Robot`], in four phases: XML (positions, refused constructs,
+/// the urdf-rs model) → names and joint types → the serial chain (fixed joints merged) →
+/// collision geometry as SSVs, then the allowed pairs.
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
+    let (index, model) = parse_xml(path, text)?;
+    let link_of = check_names(&index, &model)?;
+    let order = serial_order(&index, &model)?;
+    let chain = walk_chain(&index, &order)?;
+    let shapes = collision_shapes(&index, &link_of, &order, &chain)?;
+    let allowed_pairs = allowed_pairs(&index, &link_of, &chain)?;
+    Ok(Robot::assemble(
+        model.name.clone(),
+        path.to_path_buf(),
+        chain.joints,
+        chain.links,
+        shapes,
+        allowed_pairs,
+        chain.link_n_from_flange,
+    ))
+}
+
+/// XML phase: takes the text and returns the position index and the urdf-rs model, after
+/// refusing what urdf-rs would silently ignore (mimic, xacro) or report without a position
+/// (missing limits).
+fn parse_xml<'t>(path: &'t Path, text: &'t str) -> Result<(Index<'t>, urdf_rs::Robot), RobotError> {
     let index = Index::scan(path, text)?;
-    let robot_element = index.elements.first();
     check_constructs(&index)?;
     check_limits_present(&index)?;
     let model = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
         path: path.to_path_buf(),
-        location: index.at(robot_element),
+        location: index.at(index.elements.first()),
         message: e.to_string(),
     })?;
+    Ok((index, model))
+}
 
-    // Names.
+/// Names phase: takes the model and checks every robot, link, collision and joint name, that
+/// link and joint names are unique, that joints name defined links and are revolute or fixed.
+/// Returns the links by name.
+fn check_names<'m>(
+    index: &Index<'_>,
+    model: &'m urdf_rs::Robot,
+) -> Result<BTreeMap<&'m str, &'m urdf_rs::Link>, RobotError> {
     let name_error = |element: Option<&Element>, field: String, name: &str| {
         index.invalid(element, field, format!("{name:?}"), super::MODEL_NAME_RULE)
     };
     if !super::model_name_ok(&model.name) {
+        let robot_element = index.elements.first();
         return Err(name_error(robot_element, "robot.name".into(), &model.name));
     }
     for link in &model.links {
@@ -236,7 +268,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             return Err(name_error(at, field, &link.name));
         }
         for (k, c) in link.collision.iter().enumerate() {
-            // An empty collision name means "unnamed" (a default name is made below).
+            // An empty collision name means "unnamed" (a default name is made later).
             let bad = |n: &&str| !n.is_empty() && !super::model_name_ok(n);
             if let Some(name) = c.name.as_deref().filter(bad) {
                 let at = index.inside(("link", &link.name), "collision", k).or(at);
@@ -277,7 +309,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
             if !link_of.contains_key(link.as_str()) {
                 return Err(RobotError::MissingLink {
-                    path: path.to_path_buf(),
+                    path: index.path.to_path_buf(),
                     location: index.at(at),
                     joint: joint.name.clone(),
                     role,
@@ -289,7 +321,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             urdf_rs::JointType::Revolute | urdf_rs::JointType::Fixed => {}
             ref other => {
                 return Err(RobotError::UnsupportedJoint {
-                    path: path.to_path_buf(),
+                    path: index.path.to_path_buf(),
                     location: index.at(at),
                     joint: joint.name.clone(),
                     joint_type: format!("{other:?}").to_ascii_lowercase(),
@@ -297,18 +329,47 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             }
         }
     }
+    Ok(link_of)
+}
 
-    // The chain: one root, each link with at most one parent and one child joint.
-    let chain_error = |location: Option<Location>, detail: String| RobotError::NotSerialChain {
-        path: path.to_path_buf(),
+/// The joints of a serial chain in order from its root link.
+#[derive(Debug)]
+struct SerialOrder<'m> {
+    /// The one link that no joint moves.
+    root: &'m str,
+    /// Every joint of the model, root first; joint `k`'s child is joint `k + 1`'s parent.
+    joints: Vec<&'m urdf_rs::Joint>,
+}
+
+impl SerialOrder<'_> {
+    /// The root and then each joint's child link, in chain order.
+    fn links(&self) -> impl Iterator<Item = &str> {
+        std::iter::once(self.root).chain(self.joints.iter().map(|j| j.child.link.as_str()))
+    }
+}
+
+/// A [`RobotError::NotSerialChain`] for this file.
+fn not_serial(index: &Index<'_>, location: Option<Location>, detail: String) -> RobotError {
+    RobotError::NotSerialChain {
+        path: index.path.to_path_buf(),
         location,
         detail,
-    };
+    }
+}
+
+/// Chain phase, topology: takes the model (names already checked) and returns its joints in
+/// order from the one root link, refusing two parents, several or no roots, branches, cycles
+/// and joints off the chain.
+fn serial_order<'m>(
+    index: &Index<'_>,
+    model: &'m urdf_rs::Robot,
+) -> Result<SerialOrder<'m>, RobotError> {
     let mut parent_joint: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
     let mut child_joints: BTreeMap<&str, Vec<&urdf_rs::Joint>> = BTreeMap::new();
     for joint in &model.joints {
         if let Some(other) = parent_joint.insert(joint.child.link.as_str(), joint) {
-            return Err(chain_error(
+            return Err(not_serial(
+                index,
                 index.at(index.top("joint", &joint.name)),
                 format!(
                     "link `{}` is the child of both joint `{}` and joint `{}`",
@@ -330,13 +391,15 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     let root = match roots.as_slice() {
         [root] => *root,
         [] => {
-            return Err(chain_error(
-                index.at(robot_element),
+            return Err(not_serial(
+                index,
+                index.at(index.elements.first()),
                 "every link is the child of a joint: the joints form a cycle".to_string(),
             ));
         }
         [first, rest @ ..] => {
-            return Err(chain_error(
+            return Err(not_serial(
+                index,
                 index.at(index.top("link", rest.first().copied().unwrap_or(first))),
                 format!(
                     "several root links (links that no joint moves): {}",
@@ -354,7 +417,8 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
                 path_joints.push(joint);
                 current = joint.child.link.as_str();
                 if path_joints.len() > model.joints.len() {
-                    return Err(chain_error(
+                    return Err(not_serial(
+                        index,
                         index.at(index.top("joint", &joint.name)),
                         "the joints form a cycle".to_string(),
                     ));
@@ -362,7 +426,8 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             }
             Some(several) => {
                 let names: Vec<&str> = several.iter().map(|j| j.name.as_str()).collect();
-                return Err(chain_error(
+                return Err(not_serial(
+                    index,
                     index.at(index.top("link", current)),
                     format!(
                         "link `{current}` has {} child joints ({}): branches are not supported",
@@ -380,22 +445,47 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             .iter()
             .find(|j| !on_path.contains(&j.name.as_str()));
         let name = stray.map_or("", |j| j.name.as_str());
-        return Err(chain_error(
+        return Err(not_serial(
+            index,
             index.at(index.top("joint", name)),
             format!("joint `{name}` is not on the chain from the root link `{root}` (a cycle?)"),
         ));
     }
+    Ok(SerialOrder {
+        root,
+        joints: path_joints,
+    })
+}
 
-    // Walk the chain: revolute joints become `Joint`s, fixed joints are merged.
-    let mut links = vec![root.to_string()];
+/// The kinematic chain after fixed joints are merged into their parent bodies.
+#[derive(Debug)]
+struct MergedChain<'m> {
+    /// Body names: the root, then the child link of each revolute joint.
+    links: Vec<String>,
+    /// Every URDF link (merged ones too) → its body index and `body_from_link`.
+    body_of: BTreeMap<&'m str, (usize, Isometry3<f64>)>,
+    /// The revolute joints, root first.
+    joints: Vec<Joint>,
+    /// The fixed joints after the last revolute one: the flange.
+    link_n_from_flange: Isometry3<f64>,
+}
+
+/// Chain phase, kinematics: takes the joints in chain order and returns the bodies, with each
+/// revolute joint's origin, axis and limits validated and fixed joints merged into their
+/// parent body.
+fn walk_chain<'m>(
+    index: &Index<'_>,
+    order: &SerialOrder<'m>,
+) -> Result<MergedChain<'m>, RobotError> {
+    let mut links = vec![order.root.to_string()];
     let mut body_of: BTreeMap<&str, (usize, Isometry3<f64>)> = BTreeMap::new();
-    body_of.insert(root, (0, Isometry3::identity()));
+    body_of.insert(order.root, (0, Isometry3::identity()));
     let mut joints: Vec<Joint> = Vec::new();
     let mut body_from_current = Isometry3::identity();
-    for joint in &path_joints {
+    for joint in &order.joints {
         let at = index.top("joint", &joint.name);
         let origin = pose(
-            &index,
+            index,
             at,
             &format!("joint[{}].origin", joint.name),
             &joint.origin,
@@ -406,155 +496,140 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             body_of.insert(child, (links.len() - 1, body_from_current));
             continue;
         }
-        let axis_at = index.inside(("joint", &joint.name), "axis", 0);
-        let axis = joint.axis.xyz.0;
-        let axis_field = format!("joint[{}].axis.xyz", joint.name);
-        let axis = Vector3::new(axis[0], axis[1], axis[2]);
-        if !axis.iter().all(|v| v.is_finite()) || axis.norm() < 1e-9 {
-            return Err(index.invalid(
-                axis_at.or(at),
-                axis_field,
-                format!("{} {} {}", Num(axis.x), Num(axis.y), Num(axis.z)),
-                "a finite, non-zero direction",
-            ));
-        }
-        let limit = index.inside(("joint", &joint.name), "limit", 0);
-        let Some(limit_element) = limit else {
-            return Err(missing_limit(&index, at, &joint.name, "<limit>"));
-        };
-        let field = |attr: &str| format!("joint[{}].limit.{attr}", joint.name);
-        let l = &joint.limit;
-        for (attr, v) in [
-            ("lower", l.lower),
-            ("upper", l.upper),
-            ("velocity", l.velocity),
-        ] {
-            if !v.is_finite() {
-                return Err(index.invalid(limit, field(attr), v, "a finite number"));
-            }
-        }
-        let max_rad = super::MAX_JOINT_LIMIT_DEG.to_radians();
-        for (attr, v) in [("lower", l.lower), ("upper", l.upper)] {
-            if v.abs() > max_rad {
-                let allowed = format!("a limit within ±{} rad (ten turns)", Num(max_rad));
-                return Err(index.invalid(limit, field(attr), v, allowed));
-            }
-        }
-        if l.lower > l.upper {
-            return Err(index.invalid(
-                limit,
-                field("upper"),
-                l.upper,
-                format!("at least lower = {} (rad)", l.lower),
-            ));
-        }
-        if l.velocity <= 0.0 {
-            return Err(index.invalid(limit, field("velocity"), l.velocity, "a speed > 0 (rad/s)"));
-        }
-        let effort = match limit_element.attr("effort") {
-            None => None,
-            Some(_) if l.effort.is_finite() && l.effort >= 0.0 => Some(l.effort),
-            Some(_) => {
-                return Err(index.invalid(
-                    limit,
-                    field("effort"),
-                    l.effort,
-                    "a finite torque >= 0 (N·m)",
-                ));
-            }
-        };
-        let acceleration = match limit_element.attr("acceleration") {
-            None => None,
-            Some(text) => match text.trim().parse::<f64>() {
-                Ok(v) if v.is_finite() && v > 0.0 => Some(v),
-                _ => {
-                    return Err(index.invalid(
-                        limit,
-                        field("acceleration"),
-                        format!("{text:?}"),
-                        "a finite acceleration > 0 (rad/s²)",
-                    ));
-                }
-            },
-        };
-        joints.push(Joint {
-            name: joint.name.clone(),
-            parent_from_joint: body_from_current * origin,
-            axis: Unit::new_normalize(axis),
-            offset_rad: 0.0,
-            lower_rad: l.lower,
-            upper_rad: l.upper,
-            velocity_rad_s: l.velocity,
-            acceleration_rad_s2: acceleration,
-            effort_nm: effort,
-        });
+        joints.push(revolute_joint(index, joint, body_from_current * origin)?);
         links.push(child.to_string());
         body_from_current = Isometry3::identity();
         body_of.insert(child, (links.len() - 1, body_from_current));
     }
     if joints.is_empty() {
-        return Err(chain_error(
-            index.at(robot_element),
+        return Err(not_serial(
+            index,
+            index.at(index.elements.first()),
             "the chain has no revolute joint".to_string(),
         ));
     }
-    let link_n_from_flange = body_from_current;
+    Ok(MergedChain {
+        links,
+        body_of,
+        joints,
+        link_n_from_flange: body_from_current,
+    })
+}
 
-    // Shapes, in chain order.
+/// Takes one revolute URDF joint and its origin in the parent body, and returns the [`Joint`]
+/// after checking its axis and `<limit>` (finite, within ten turns, ordered, positive speed,
+/// optional effort and URDF 1.2 acceleration).
+fn revolute_joint(
+    index: &Index<'_>,
+    joint: &urdf_rs::Joint,
+    parent_from_joint: Isometry3<f64>,
+) -> Result<Joint, RobotError> {
+    let at = index.top("joint", &joint.name);
+    let axis_at = index.inside(("joint", &joint.name), "axis", 0);
+    let axis = joint.axis.xyz.0;
+    let axis_field = format!("joint[{}].axis.xyz", joint.name);
+    let axis = Vector3::new(axis[0], axis[1], axis[2]);
+    if !axis.iter().all(|v| v.is_finite()) || axis.norm() < 1e-9 {
+        return Err(index.invalid(
+            axis_at.or(at),
+            axis_field,
+            format!("{} {} {}", Num(axis.x), Num(axis.y), Num(axis.z)),
+            "a finite, non-zero direction",
+        ));
+    }
+    let limit = index.inside(("joint", &joint.name), "limit", 0);
+    let Some(limit_element) = limit else {
+        return Err(missing_limit(index, at, &joint.name, "<limit>"));
+    };
+    let field = |attr: &str| format!("joint[{}].limit.{attr}", joint.name);
+    let l = &joint.limit;
+    for (attr, v) in [
+        ("lower", l.lower),
+        ("upper", l.upper),
+        ("velocity", l.velocity),
+    ] {
+        if !v.is_finite() {
+            return Err(index.invalid(limit, field(attr), v, "a finite number"));
+        }
+    }
+    let max_rad = super::MAX_JOINT_LIMIT_DEG.to_radians();
+    for (attr, v) in [("lower", l.lower), ("upper", l.upper)] {
+        if v.abs() > max_rad {
+            let allowed = format!("a limit within ±{} rad (ten turns)", Num(max_rad));
+            return Err(index.invalid(limit, field(attr), v, allowed));
+        }
+    }
+    if l.lower > l.upper {
+        return Err(index.invalid(
+            limit,
+            field("upper"),
+            l.upper,
+            format!("at least lower = {} (rad)", l.lower),
+        ));
+    }
+    if l.velocity <= 0.0 {
+        return Err(index.invalid(limit, field("velocity"), l.velocity, "a speed > 0 (rad/s)"));
+    }
+    let effort = match limit_element.attr("effort") {
+        None => None,
+        Some(_) if l.effort.is_finite() && l.effort >= 0.0 => Some(l.effort),
+        Some(_) => {
+            return Err(index.invalid(
+                limit,
+                field("effort"),
+                l.effort,
+                "a finite torque >= 0 (N·m)",
+            ));
+        }
+    };
+    let acceleration = match limit_element.attr("acceleration") {
+        None => None,
+        Some(text) => match text.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Some(v),
+            _ => {
+                return Err(index.invalid(
+                    limit,
+                    field("acceleration"),
+                    format!("{text:?}"),
+                    "a finite acceleration > 0 (rad/s²)",
+                ));
+            }
+        },
+    };
+    Ok(Joint {
+        name: joint.name.clone(),
+        parent_from_joint,
+        axis: Unit::new_normalize(axis),
+        offset_rad: 0.0,
+        lower_rad: l.lower,
+        upper_rad: l.upper,
+        velocity_rad_s: l.velocity,
+        acceleration_rad_s2: acceleration,
+        effort_nm: effort,
+    })
+}
+
+/// Collision phase: takes the links and the merged chain and returns every `<collision>` of
+/// the chain's links as an SSV in its body frame, in chain order, with unique names (an
+/// unnamed one becomes `<link>_collision<k>`).
+fn collision_shapes(
+    index: &Index<'_>,
+    link_of: &BTreeMap<&str, &urdf_rs::Link>,
+    order: &SerialOrder<'_>,
+    chain: &MergedChain<'_>,
+) -> Result<Vec<LinkShape>, RobotError> {
     let mut shapes: Vec<LinkShape> = Vec::new();
-    for link_name in std::iter::once(root).chain(path_joints.iter().map(|j| j.child.link.as_str()))
-    {
+    for link_name in order.links() {
         let (Some(link), Some(&(body, body_from_link))) =
-            (link_of.get(link_name), body_of.get(link_name))
+            (link_of.get(link_name), chain.body_of.get(link_name))
         else {
             continue;
         };
         for (k, collision) in link.collision.iter().enumerate() {
             let at = index.inside(("link", link_name), "collision", k);
             let f = |key: &str| format!("link[{link_name}].collision[{k}].{key}");
-            let link_from_shape = pose(&index, at, &f("origin"), &collision.origin)?;
-            let positive = |key: &str, v: f64| -> Result<f64, RobotError> {
-                if v.is_finite() && v > 0.0 && v <= MAX_URDF_LENGTH_M {
-                    Ok(v)
-                } else {
-                    let allowed = format!("a finite length in (0, {MAX_URDF_LENGTH_M}] m");
-                    Err(index.invalid(at, f(key), v, allowed))
-                }
-            };
-            let local = match &collision.geometry {
-                urdf_rs::Geometry::Sphere { radius } => Ssv::Point(PointSsv {
-                    center: Point3::origin(),
-                    radius: positive("geometry.sphere.radius", *radius)?,
-                }),
-                urdf_rs::Geometry::Capsule { radius, length } => {
-                    let radius = positive("geometry.capsule.radius", *radius)?;
-                    let half = positive("geometry.capsule.length", *length)? / 2.0;
-                    Ssv::Line(LineSsv {
-                        a: Point3::new(0.0, 0.0, -half),
-                        b: Point3::new(0.0, 0.0, half),
-                        radius,
-                    })
-                }
-                urdf_rs::Geometry::Box { size } => {
-                    for (c, axis) in ["x", "y", "z"].iter().enumerate() {
-                        positive(&format!("geometry.box.size.{axis}"), size.0[c])?;
-                    }
-                    box_to_rect(size.0)
-                }
-                urdf_rs::Geometry::Cylinder { .. } | urdf_rs::Geometry::Mesh { .. } => {
-                    let geometry = match collision.geometry {
-                        urdf_rs::Geometry::Cylinder { .. } => "cylinder",
-                        _ => "mesh",
-                    };
-                    return Err(RobotError::UnsupportedGeometry {
-                        path: path.to_path_buf(),
-                        location: index.at(at),
-                        link: link_name.to_string(),
-                        index: k,
-                        geometry,
-                    });
-                }
-            };
+            let link_from_shape = pose(index, at, &f("origin"), &collision.origin)?;
+            let local = collision_ssv(index, at, link_name, k, &collision.geometry)?;
             let name = match &collision.name {
                 Some(n) if !n.is_empty() => n.clone(),
                 _ => format!("{link_name}_collision{k}"),
@@ -574,8 +649,71 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             });
         }
     }
+    Ok(shapes)
+}
 
-    // Allowed pairs: <disable_collisions link1 link2 reason/> under <robot>.
+/// SSV phase: takes the `k`-th collision geometry of `link_name` and returns its SSV in the
+/// collision's own frame (sphere → point, capsule → line along z, box → covering rect);
+/// sizes must be finite and positive, cylinders and meshes are refused.
+fn collision_ssv(
+    index: &Index<'_>,
+    at: Option<&Element>,
+    link_name: &str,
+    k: usize,
+    geometry: &urdf_rs::Geometry,
+) -> Result<Ssv, RobotError> {
+    let positive = |key: &str, v: f64| -> Result<f64, RobotError> {
+        if v.is_finite() && v > 0.0 && v <= MAX_URDF_LENGTH_M {
+            Ok(v)
+        } else {
+            let allowed = format!("a finite length in (0, {MAX_URDF_LENGTH_M}] m");
+            let field = format!("link[{link_name}].collision[{k}].{key}");
+            Err(index.invalid(at, field, v, allowed))
+        }
+    };
+    Ok(match geometry {
+        urdf_rs::Geometry::Sphere { radius } => Ssv::Point(PointSsv {
+            center: Point3::origin(),
+            radius: positive("geometry.sphere.radius", *radius)?,
+        }),
+        urdf_rs::Geometry::Capsule { radius, length } => {
+            let radius = positive("geometry.capsule.radius", *radius)?;
+            let half = positive("geometry.capsule.length", *length)? / 2.0;
+            Ssv::Line(LineSsv {
+                a: Point3::new(0.0, 0.0, -half),
+                b: Point3::new(0.0, 0.0, half),
+                radius,
+            })
+        }
+        urdf_rs::Geometry::Box { size } => {
+            for (c, axis) in ["x", "y", "z"].iter().enumerate() {
+                positive(&format!("geometry.box.size.{axis}"), size.0[c])?;
+            }
+            box_to_rect(size.0)
+        }
+        urdf_rs::Geometry::Cylinder { .. } | urdf_rs::Geometry::Mesh { .. } => {
+            let geometry = match geometry {
+                urdf_rs::Geometry::Cylinder { .. } => "cylinder",
+                _ => "mesh",
+            };
+            return Err(RobotError::UnsupportedGeometry {
+                path: index.path.to_path_buf(),
+                location: index.at(at),
+                link: link_name.to_string(),
+                index: k,
+                geometry,
+            });
+        }
+    })
+}
+
+/// Allowed-pairs phase: takes the `<disable_collisions link1 link2 reason/>` elements under
+/// `<robot>` and returns them as pairs of body names (a merged link names its body).
+fn allowed_pairs(
+    index: &Index<'_>,
+    link_of: &BTreeMap<&str, &urdf_rs::Link>,
+    chain: &MergedChain<'_>,
+) -> Result<Vec<AllowedPair>, RobotError> {
     let mut allowed_pairs = Vec::new();
     for (k, e) in index
         .elements
@@ -587,7 +725,7 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         let mut bodies = [0usize; 2];
         for (slot, attr) in ["link1", "link2"].iter().enumerate() {
             let name = e.attr(attr).unwrap_or("");
-            let Some(&(body, _)) = body_of.get(name) else {
+            let Some(&(body, _)) = chain.body_of.get(name) else {
                 let known: Vec<&str> = link_of.keys().copied().collect();
                 return Err(index.invalid(
                     Some(e),
@@ -611,21 +749,12 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
             return Err(index.invalid(Some(e), f("reason"), "\"\"", "a non-empty reason"));
         }
         allowed_pairs.push(AllowedPair {
-            a: links[bodies[0]].clone(),
-            b: links[bodies[1]].clone(),
+            a: chain.links[bodies[0]].clone(),
+            b: chain.links[bodies[1]].clone(),
             reason: reason.to_string(),
         });
     }
-
-    Ok(Robot::assemble(
-        model.name,
-        path.to_path_buf(),
-        joints,
-        links,
-        shapes,
-        allowed_pairs,
-        link_n_from_flange,
-    ))
+    Ok(allowed_pairs)
 }
 
 fn missing_limit(
@@ -1100,5 +1229,90 @@ mod tests {
         assert_eq!(r.axes, [Vector3::z(), Vector3::x()]);
         assert_eq!(r.half_extents, [0.15, 0.05]);
         assert_eq!(r.radius, 0.01);
+    }
+    /// One revolute joint, a capsule on its link and a trailing fixed flange: small enough
+    /// that each phase's result can be written down by hand.
+    const ONE_JOINT: &str = r#"<robot name="one">
+  <link name="base"/>
+  <link name="arm">
+    <collision name="stick"><origin xyz="0 0 0.5"/><geometry><capsule radius="0.05" length="0.8"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="arm"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 2"/>
+    <limit lower="-1" upper="1" velocity="2" effort="10"/>
+  </joint>
+  <link name="tool"/>
+  <joint name="flange" type="fixed"><parent link="arm"/><child link="tool"/><origin xyz="0 0 1"/></joint>
+</robot>
+"#;
+
+    #[test]
+    fn the_xml_phase_indexes_elements_with_owner_and_position() {
+        let (index, model) = parse_xml(Path::new("one.urdf"), ONE_JOINT).expect("parses");
+        assert_eq!(model.name, "one");
+        assert_eq!(model.joints.len(), 2);
+        assert_eq!(model.links.len(), 3);
+        let root = index.elements.first().expect("the robot element");
+        assert_eq!((root.tag.as_str(), root.depth), ("robot", 0));
+        // `<limit` is on line 9, after four spaces.
+        let limit = index.inside(("joint", "j1"), "limit", 0).expect("limit");
+        assert_eq!(limit.attr("velocity"), Some("2"));
+        assert_eq!(index.at(Some(limit)), Some(Location { line: 9, column: 5 }));
+        let arm = index.top("link", "arm").expect("link arm");
+        assert_eq!(index.at(Some(arm)), Some(Location { line: 3, column: 3 }));
+        assert!(index.inside(("joint", "flange"), "limit", 0).is_none());
+    }
+
+    #[test]
+    fn the_chain_phases_order_joints_and_merge_the_fixed_flange() {
+        let (index, model) = parse_xml(Path::new("one.urdf"), ONE_JOINT).expect("parses");
+        let order = serial_order(&index, &model).expect("serial");
+        assert_eq!(order.root, "base");
+        let names: Vec<&str> = order.joints.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["j1", "flange"]);
+        assert_eq!(order.links().collect::<Vec<_>>(), ["base", "arm", "tool"]);
+
+        let chain = walk_chain(&index, &order).expect("chain");
+        assert_eq!(chain.links, ["base", "arm"]);
+        assert_eq!(chain.joints.len(), 1);
+        let j1 = &chain.joints[0];
+        assert_eq!(j1.parent_from_joint, Isometry3::translation(0.0, 0.0, 0.1));
+        // The axis `0 0 2` is normalised; limits stay in radians.
+        assert_eq!(j1.axis.into_inner(), Vector3::z());
+        assert_eq!(
+            (j1.lower_rad, j1.upper_rad, j1.velocity_rad_s),
+            (-1.0, 1.0, 2.0)
+        );
+        assert_eq!(j1.effort_nm, Some(10.0));
+        assert_eq!(
+            chain.link_n_from_flange,
+            Isometry3::translation(0.0, 0.0, 1.0)
+        );
+        // The tool is merged into the arm's body, 1 m along its z.
+        let (body, body_from_tool) = chain.body_of["tool"];
+        assert_eq!(body, 1);
+        assert_eq!(body_from_tool, Isometry3::translation(0.0, 0.0, 1.0));
+    }
+
+    /// The capsule's cylinder part (0.8 m) is centred on its origin 0.5 m up the link: a line
+    /// SSV from z = 0.1 to z = 0.9.
+    #[test]
+    fn the_collision_phase_places_the_capsule_in_its_body() {
+        let (index, model) = parse_xml(Path::new("one.urdf"), ONE_JOINT).expect("parses");
+        let link_of = check_names(&index, &model).expect("names");
+        let order = serial_order(&index, &model).expect("serial");
+        let chain = walk_chain(&index, &order).expect("chain");
+        let shapes = collision_shapes(&index, &link_of, &order, &chain).expect("shapes");
+        assert_eq!(shapes.len(), 1);
+        assert_eq!((shapes[0].name.as_str(), shapes[0].link), ("stick", 1));
+        let Ssv::Line(l) = shapes[0].ssv else {
+            panic!("a capsule is a line SSV");
+        };
+        assert!((l.a - Point3::new(0.0, 0.0, 0.1)).norm() < 1e-15, "{l:?}");
+        assert!((l.b - Point3::new(0.0, 0.0, 0.9)).norm() < 1e-15, "{l:?}");
+        assert_eq!(l.radius, 0.05);
+        let robot = load(ONE_JOINT).expect("the whole loader agrees");
+        assert_eq!(robot.shapes, shapes);
     }
 }
