@@ -81,24 +81,45 @@ pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
     from_source(&source)
 }
 
+/// Reads a DH robot file into a [`Robot`], in phases: TOML (typed, unknown keys refused) →
+/// names → validated joint rows → chain (DH origins, flange) → link shapes as SSVs → allowed
+/// pairs.
 pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
     let file: DhFile = src.deserialize()?;
-    // Every number read through here is a length (mm), an angle (deg) or a speed (deg/s).
-    let finite = |field: String, v: f64| -> Result<f64, RobotError> {
-        if v.is_finite() && v.abs() <= super::MAX_ROBOT_NUMBER {
-            Ok(v)
-        } else {
-            let allowed = format!("a finite number within ±{}", super::MAX_ROBOT_NUMBER);
-            Err(src.invalid(&field, v, allowed).into())
-        }
-    };
-
     if file.joints.is_empty() {
         return Err(src
             .invalid("joint", "[]", "at least one [[joint]] (one per DH row)")
             .into());
     }
-    // Every name in the file, checked once before anything uses it.
+    check_names(src, &file)?;
+    let chain = dh_chain(src, &file.base_link, &file.joints)?;
+    let shapes = link_shapes(src, &file.shapes, &chain.links)?;
+    let allowed_pairs = allowed_pairs(src, &file.allowed_pairs, &chain.links)?;
+    Ok(Robot::assemble(
+        file.name,
+        src.path.clone(),
+        chain.joints,
+        chain.links,
+        shapes,
+        allowed_pairs,
+        chain.link_n_from_flange,
+    ))
+}
+
+/// `v` if it is finite and within the robot-file bound. Every number read through here is a
+/// length (mm), an angle (deg) or a speed (deg/s).
+fn finite(src: &TomlSource, field: String, v: f64) -> Result<f64, RobotError> {
+    if v.is_finite() && v.abs() <= super::MAX_ROBOT_NUMBER {
+        Ok(v)
+    } else {
+        let allowed = format!("a finite number within ±{}", super::MAX_ROBOT_NUMBER);
+        Err(src.invalid(&field, v, allowed).into())
+    }
+}
+
+/// Names phase: checks every name in the file (robot, base link, joints, their links,
+/// shapes) against the model-name rule, once, before anything uses them.
+fn check_names(src: &TomlSource, file: &DhFile) -> Result<(), RobotError> {
     let names = std::iter::once(("name".to_string(), &file.name))
         .chain(std::iter::once(("base_link".to_string(), &file.base_link)))
         .chain(file.joints.iter().enumerate().flat_map(|(i, j)| {
@@ -120,11 +141,37 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
                 .into());
         }
     }
-    let mut links = vec![file.base_link.clone()];
+    Ok(())
+}
+
+/// One DH row in SI units: `a` and `d` in metres, `alpha` in radians.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DhRow {
+    a: f64,
+    alpha: f64,
+    d: f64,
+}
+
+/// The joints and bodies of a DH table.
+#[derive(Debug)]
+struct DhChain {
+    /// `base_link`, then the link each joint moves.
+    links: Vec<String>,
+    /// One per row, with `parent_from_joint` from the previous row.
+    joints: Vec<Joint>,
+    /// The last row's transform.
+    link_n_from_flange: Isometry3<f64>,
+}
+
+/// Chain phase: takes the base link and the `[[joint]]` rows, refuses repeated joint or link
+/// names, validates each row and returns the chain with `origin_1 = identity`,
+/// `origin_{i+1} = Tz(d_i) Tx(a_i) Rx(α_i)` and flange `Tz(d_n) Tx(a_n) Rx(α_n)`.
+fn dh_chain(src: &TomlSource, base_link: &str, entries: &[DhJoint]) -> Result<DhChain, RobotError> {
+    let mut links = vec![base_link.to_string()];
     let mut joint_names = BTreeSet::new();
-    let mut rows = Vec::with_capacity(file.joints.len());
-    let mut joints: Vec<Joint> = Vec::with_capacity(file.joints.len());
-    for (i, j) in file.joints.iter().enumerate() {
+    let mut rows = Vec::with_capacity(entries.len());
+    let mut joints: Vec<Joint> = Vec::with_capacity(entries.len());
+    for (i, j) in entries.iter().enumerate() {
         let f = |key: &str| format!("joint[{i}].{key}");
         if !joint_names.insert(j.name.as_str()) {
             return Err(src
@@ -145,79 +192,101 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
                 .into());
         }
         links.push(j.link.clone());
-        let a = finite(f("a_mm"), j.a_mm)? * MM;
-        let alpha = finite(f("alpha_deg"), j.alpha_deg)?.to_radians();
-        let d = finite(f("d_mm"), j.d_mm)? * MM;
-        let offset = finite(f("theta_offset_deg"), j.theta_offset_deg)?.to_radians();
-        let lower = finite(f("lower_deg"), j.lower_deg)?;
-        let upper = finite(f("upper_deg"), j.upper_deg)?;
-        for (key, v) in [("lower_deg", lower), ("upper_deg", upper)] {
-            if v.abs() > super::MAX_JOINT_LIMIT_DEG {
-                let allowed = format!(
-                    "a limit within ±{} deg (ten turns)",
-                    super::MAX_JOINT_LIMIT_DEG
-                );
-                return Err(src.invalid(&f(key), v, allowed).into());
-            }
-        }
-        if lower > upper {
-            return Err(src
-                .invalid(
-                    &f("upper_deg"),
-                    upper,
-                    format!("at least lower_deg = {lower} (store ranges as [low, high])"),
-                )
-                .into());
-        }
-        let velocity = finite(f("velocity_deg_s"), j.velocity_deg_s)?;
-        if velocity <= 0.0 {
-            return Err(src
-                .invalid(&f("velocity_deg_s"), velocity, "a speed > 0")
-                .into());
-        }
-        let acceleration = match j.acceleration_deg_s2 {
-            Some(v) if !(v.is_finite() && v > 0.0) => {
-                return Err(src
-                    .invalid(&f("acceleration_deg_s2"), v, "a finite acceleration > 0")
-                    .into());
-            }
-            v => v.map(f64::to_radians),
-        };
-        let effort = match j.effort_nm {
-            Some(v) if !(v.is_finite() && v >= 0.0) => {
-                return Err(src
-                    .invalid(&f("effort_nm"), v, "a finite torque >= 0")
-                    .into());
-            }
-            v => v,
-        };
-        rows.push((a, alpha, d));
-        joints.push(Joint {
-            name: j.name.clone(),
-            // Filled below once the previous row is known.
-            parent_from_joint: Isometry3::identity(),
-            axis: Vector3::z_axis(),
-            offset_rad: offset,
-            lower_rad: lower.to_radians(),
-            upper_rad: upper.to_radians(),
-            velocity_rad_s: velocity.to_radians(),
-            acceleration_rad_s2: acceleration,
-            effort_nm: effort,
-        });
+        let (row, joint) = dh_joint(src, i, j)?;
+        rows.push(row);
+        joints.push(joint);
     }
-    // origin_1 = identity; origin_{i+1} = Tz(d_i) Tx(a_i) Rx(α_i); flange = Tz(d_n) Tx(a_n) Rx(α_n).
     for i in 1..joints.len() {
-        let (a, alpha, d) = rows[i - 1];
+        let DhRow { a, alpha, d } = rows[i - 1];
         joints[i].parent_from_joint = dh_row(a, alpha, d);
     }
     let link_n_from_flange = match rows.last() {
-        Some(&(a, alpha, d)) => dh_row(a, alpha, d),
+        Some(&DhRow { a, alpha, d }) => dh_row(a, alpha, d),
         None => Isometry3::identity(),
     };
+    Ok(DhChain {
+        links,
+        joints,
+        link_n_from_flange,
+    })
+}
 
-    let mut shapes = Vec::with_capacity(file.shapes.len());
+/// Joint phase: takes row `i` of the file and returns its DH row and its [`Joint`] in SI
+/// units (the joint's `parent_from_joint` is left at identity for [`dh_chain`] to fill),
+/// after checking every number, the limits' order and bound, speed, acceleration, effort.
+fn dh_joint(src: &TomlSource, i: usize, j: &DhJoint) -> Result<(DhRow, Joint), RobotError> {
+    let f = |key: &str| format!("joint[{i}].{key}");
+    let a = finite(src, f("a_mm"), j.a_mm)? * MM;
+    let alpha = finite(src, f("alpha_deg"), j.alpha_deg)?.to_radians();
+    let d = finite(src, f("d_mm"), j.d_mm)? * MM;
+    let offset = finite(src, f("theta_offset_deg"), j.theta_offset_deg)?.to_radians();
+    let lower = finite(src, f("lower_deg"), j.lower_deg)?;
+    let upper = finite(src, f("upper_deg"), j.upper_deg)?;
+    for (key, v) in [("lower_deg", lower), ("upper_deg", upper)] {
+        if v.abs() > super::MAX_JOINT_LIMIT_DEG {
+            let allowed = format!(
+                "a limit within ±{} deg (ten turns)",
+                super::MAX_JOINT_LIMIT_DEG
+            );
+            return Err(src.invalid(&f(key), v, allowed).into());
+        }
+    }
+    if lower > upper {
+        return Err(src
+            .invalid(
+                &f("upper_deg"),
+                upper,
+                format!("at least lower_deg = {lower} (store ranges as [low, high])"),
+            )
+            .into());
+    }
+    let velocity = finite(src, f("velocity_deg_s"), j.velocity_deg_s)?;
+    if velocity <= 0.0 {
+        return Err(src
+            .invalid(&f("velocity_deg_s"), velocity, "a speed > 0")
+            .into());
+    }
+    let acceleration = match j.acceleration_deg_s2 {
+        Some(v) if !(v.is_finite() && v > 0.0) => {
+            return Err(src
+                .invalid(&f("acceleration_deg_s2"), v, "a finite acceleration > 0")
+                .into());
+        }
+        v => v.map(f64::to_radians),
+    };
+    let effort = match j.effort_nm {
+        Some(v) if !(v.is_finite() && v >= 0.0) => {
+            return Err(src
+                .invalid(&f("effort_nm"), v, "a finite torque >= 0")
+                .into());
+        }
+        v => v,
+    };
+    let joint = Joint {
+        name: j.name.clone(),
+        // Filled by `dh_chain` once the previous row is known.
+        parent_from_joint: Isometry3::identity(),
+        axis: Vector3::z_axis(),
+        offset_rad: offset,
+        lower_rad: lower.to_radians(),
+        upper_rad: upper.to_radians(),
+        velocity_rad_s: velocity.to_radians(),
+        acceleration_rad_s2: acceleration,
+        effort_nm: effort,
+    };
+    Ok((DhRow { a, alpha, d }, joint))
+}
+
+/// Shapes phase: takes the `[[shape]]` entries and the chain's link names and returns each
+/// shape on its link, refusing repeated names and unknown links.
+fn link_shapes(
+    src: &TomlSource,
+    entries: &[ShapeEntry],
+    links: &[String],
+) -> Result<Vec<LinkShape>, RobotError> {
+    let mut shapes = Vec::with_capacity(entries.len());
     let mut shape_names = BTreeSet::new();
-    for (k, s) in file.shapes.iter().enumerate() {
+    for (k, s) in entries.iter().enumerate() {
         let f = |key: &str| format!("shape[{k}].{key}");
         if !shape_names.insert(s.name.as_str()) {
             return Err(src
@@ -237,143 +306,174 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
                 )
                 .into());
         };
-        let radius = finite(f("radius_mm"), s.radius_mm)?;
-        if radius <= 0.0 {
-            return Err(src.invalid(&f("radius_mm"), radius, "a radius > 0").into());
-        }
-        let radius = radius * MM;
-        let point = |key: &str, v: Option<[f64; 3]>| -> Result<Point3<f64>, RobotError> {
-            let Some(v) = v else {
-                return Err(src
-                    .invalid(
-                        &f("kind"),
-                        format!("{:?}", s.kind),
-                        format!("a {} shape also needs `{key}`", s.kind),
-                    )
-                    .into());
-            };
-            for (c, x) in v.iter().enumerate() {
-                finite(f(&format!("{key}[{c}]")), *x)?;
-            }
-            Ok(Point3::new(v[0], v[1], v[2]) * MM)
-        };
-        let unused = |keys: &[(&str, bool)]| -> Result<(), RobotError> {
-            match keys.iter().find(|(_, present)| *present) {
-                Some((key, _)) => Err(src
-                    .invalid(&f(key), "given", format!("not used by a {} shape", s.kind))
-                    .into()),
-                None => Ok(()),
-            }
-        };
-        let ssv = match s.kind.as_str() {
-            "point" => {
-                unused(&[
-                    ("from_mm", s.from_mm.is_some()),
-                    ("to_mm", s.to_mm.is_some()),
-                    ("axis_u", s.axis_u.is_some()),
-                    ("axis_v", s.axis_v.is_some()),
-                    ("half_extents_mm", s.half_extents_mm.is_some()),
-                ])?;
-                Ssv::Point(PointSsv {
-                    center: point("center_mm", s.center_mm)?,
-                    radius,
-                })
-            }
-            "line" => {
-                unused(&[
-                    ("center_mm", s.center_mm.is_some()),
-                    ("axis_u", s.axis_u.is_some()),
-                    ("axis_v", s.axis_v.is_some()),
-                    ("half_extents_mm", s.half_extents_mm.is_some()),
-                ])?;
-                let a = point("from_mm", s.from_mm)?;
-                let b = point("to_mm", s.to_mm)?;
-                if (b - a).norm() == 0.0 {
-                    return Err(src
-                        .invalid(
-                            &f("to_mm"),
-                            format!("{:?} (same as from_mm)", s.to_mm.unwrap_or_default()),
-                            "a point different from from_mm (use kind = \"point\" for a ball)",
-                        )
-                        .into());
-                }
-                Ssv::Line(LineSsv { a, b, radius })
-            }
-            "rect" => {
-                unused(&[
-                    ("from_mm", s.from_mm.is_some()),
-                    ("to_mm", s.to_mm.is_some()),
-                ])?;
-                let center = point("center_mm", s.center_mm)?;
-                let u = point("axis_u", s.axis_u)?.coords;
-                let v = point("axis_v", s.axis_v)?.coords;
-                if u.norm() == 0.0 {
-                    return Err(src
-                        .invalid(&f("axis_u"), "[0, 0, 0]", "a non-zero direction")
-                        .into());
-                }
-                if v.norm() == 0.0 {
-                    return Err(src
-                        .invalid(&f("axis_v"), "[0, 0, 0]", "a non-zero direction")
-                        .into());
-                }
-                let (u, v) = (u.normalize(), v.normalize());
-                if u.dot(&v).abs() > 1e-9 {
-                    return Err(src
-                        .invalid(
-                            &f("axis_v"),
-                            format!("{:?}", s.axis_v.unwrap_or_default()),
-                            "a direction orthogonal to axis_u",
-                        )
-                        .into());
-                }
-                let Some(h) = s.half_extents_mm else {
-                    return Err(src
-                        .invalid(
-                            &f("kind"),
-                            "\"rect\"",
-                            "a rect shape also needs `half_extents_mm`",
-                        )
-                        .into());
-                };
-                for (c, x) in h.iter().enumerate() {
-                    let x = finite(f(&format!("half_extents_mm[{c}]")), *x)?;
-                    if x < 0.0 {
-                        return Err(src
-                            .invalid(
-                                &f(&format!("half_extents_mm[{c}]")),
-                                x,
-                                "a half extent >= 0",
-                            )
-                            .into());
-                    }
-                }
-                Ssv::Rect(RectSsv {
-                    center,
-                    axes: [u, v],
-                    half_extents: [h[0] * MM, h[1] * MM],
-                    radius,
-                })
-            }
-            other => {
-                return Err(src
-                    .invalid(
-                        &f("kind"),
-                        format!("{other:?}"),
-                        "one of \"point\", \"line\", \"rect\"",
-                    )
-                    .into());
-            }
-        };
         shapes.push(LinkShape {
             name: s.name.clone(),
             link,
-            ssv,
+            ssv: shape_ssv(src, k, s)?,
         });
     }
+    Ok(shapes)
+}
 
-    let mut allowed_pairs = Vec::with_capacity(file.allowed_pairs.len());
-    for (k, p) in file.allowed_pairs.iter().enumerate() {
+/// SSV phase: takes shape `k` and returns its SSV in metres in the link-body frame: `point`
+/// (center), `line` (two distinct ends) or `rect` (orthogonal axes, normalised; half extents
+/// >= 0); keys another kind uses are refused, so are missing ones.
+fn shape_ssv(src: &TomlSource, k: usize, s: &ShapeEntry) -> Result<Ssv, RobotError> {
+    let f = |key: &str| format!("shape[{k}].{key}");
+    let radius = finite(src, f("radius_mm"), s.radius_mm)?;
+    if radius <= 0.0 {
+        return Err(src.invalid(&f("radius_mm"), radius, "a radius > 0").into());
+    }
+    let radius = radius * MM;
+    let point = |key: &str, v: Option<[f64; 3]>| -> Result<Point3<f64>, RobotError> {
+        let Some(v) = v else {
+            return Err(src
+                .invalid(
+                    &f("kind"),
+                    format!("{:?}", s.kind),
+                    format!("a {} shape also needs `{key}`", s.kind),
+                )
+                .into());
+        };
+        for (c, x) in v.iter().enumerate() {
+            finite(src, f(&format!("{key}[{c}]")), *x)?;
+        }
+        Ok(Point3::new(v[0], v[1], v[2]) * MM)
+    };
+    let unused = |keys: &[(&str, bool)]| -> Result<(), RobotError> {
+        match keys.iter().find(|(_, present)| *present) {
+            Some((key, _)) => Err(src
+                .invalid(&f(key), "given", format!("not used by a {} shape", s.kind))
+                .into()),
+            None => Ok(()),
+        }
+    };
+    Ok(match s.kind.as_str() {
+        "point" => {
+            unused(&[
+                ("from_mm", s.from_mm.is_some()),
+                ("to_mm", s.to_mm.is_some()),
+                ("axis_u", s.axis_u.is_some()),
+                ("axis_v", s.axis_v.is_some()),
+                ("half_extents_mm", s.half_extents_mm.is_some()),
+            ])?;
+            Ssv::Point(PointSsv {
+                center: point("center_mm", s.center_mm)?,
+                radius,
+            })
+        }
+        "line" => {
+            unused(&[
+                ("center_mm", s.center_mm.is_some()),
+                ("axis_u", s.axis_u.is_some()),
+                ("axis_v", s.axis_v.is_some()),
+                ("half_extents_mm", s.half_extents_mm.is_some()),
+            ])?;
+            let a = point("from_mm", s.from_mm)?;
+            let b = point("to_mm", s.to_mm)?;
+            if (b - a).norm() == 0.0 {
+                return Err(src
+                    .invalid(
+                        &f("to_mm"),
+                        format!("{:?} (same as from_mm)", s.to_mm.unwrap_or_default()),
+                        "a point different from from_mm (use kind = \"point\" for a ball)",
+                    )
+                    .into());
+            }
+            Ssv::Line(LineSsv { a, b, radius })
+        }
+        "rect" => {
+            unused(&[
+                ("from_mm", s.from_mm.is_some()),
+                ("to_mm", s.to_mm.is_some()),
+            ])?;
+            let center = point("center_mm", s.center_mm)?;
+            let u = point("axis_u", s.axis_u)?.coords;
+            let v = point("axis_v", s.axis_v)?.coords;
+            rect_ssv(src, k, s, center, [u, v], radius)?
+        }
+        other => {
+            return Err(src
+                .invalid(
+                    &f("kind"),
+                    format!("{other:?}"),
+                    "one of \"point\", \"line\", \"rect\"",
+                )
+                .into());
+        }
+    })
+}
+
+/// The `rect` kind of [`shape_ssv`]: takes the centre and the two axes as read (scaled like
+/// points, so only their directions matter) and returns the rect after checking the axes are
+/// non-zero and orthogonal and the half extents finite and >= 0.
+fn rect_ssv(
+    src: &TomlSource,
+    k: usize,
+    s: &ShapeEntry,
+    center: Point3<f64>,
+    [u, v]: [Vector3<f64>; 2],
+    radius: f64,
+) -> Result<Ssv, RobotError> {
+    let f = |key: &str| format!("shape[{k}].{key}");
+    if u.norm() == 0.0 {
+        return Err(src
+            .invalid(&f("axis_u"), "[0, 0, 0]", "a non-zero direction")
+            .into());
+    }
+    if v.norm() == 0.0 {
+        return Err(src
+            .invalid(&f("axis_v"), "[0, 0, 0]", "a non-zero direction")
+            .into());
+    }
+    let (u, v) = (u.normalize(), v.normalize());
+    if u.dot(&v).abs() > 1e-9 {
+        return Err(src
+            .invalid(
+                &f("axis_v"),
+                format!("{:?}", s.axis_v.unwrap_or_default()),
+                "a direction orthogonal to axis_u",
+            )
+            .into());
+    }
+    let Some(h) = s.half_extents_mm else {
+        return Err(src
+            .invalid(
+                &f("kind"),
+                "\"rect\"",
+                "a rect shape also needs `half_extents_mm`",
+            )
+            .into());
+    };
+    for (c, x) in h.iter().enumerate() {
+        let x = finite(src, f(&format!("half_extents_mm[{c}]")), *x)?;
+        if x < 0.0 {
+            return Err(src
+                .invalid(
+                    &f(&format!("half_extents_mm[{c}]")),
+                    x,
+                    "a half extent >= 0",
+                )
+                .into());
+        }
+    }
+    Ok(Ssv::Rect(RectSsv {
+        center,
+        axes: [u, v],
+        half_extents: [h[0] * MM, h[1] * MM],
+        radius,
+    }))
+}
+
+/// Allowed-pairs phase: takes the `[[allowed_pair]]` entries and returns them, each naming
+/// two different links of the chain and a non-empty reason.
+fn allowed_pairs(
+    src: &TomlSource,
+    entries: &[AllowedPairEntry],
+    links: &[String],
+) -> Result<Vec<AllowedPair>, RobotError> {
+    let mut allowed_pairs = Vec::with_capacity(entries.len());
+    for (k, p) in entries.iter().enumerate() {
         for (key, name) in [("a", &p.a), ("b", &p.b)] {
             if !links.contains(name) {
                 return Err(src
@@ -409,16 +509,7 @@ pub(super) fn from_source(src: &TomlSource) -> Result<Robot, RobotError> {
             reason: p.reason.clone(),
         });
     }
-
-    Ok(Robot::assemble(
-        file.name,
-        src.path.clone(),
-        joints,
-        links,
-        shapes,
-        allowed_pairs,
-        link_n_from_flange,
-    ))
+    Ok(allowed_pairs)
 }
 
 /// `Tz(d) Tx(a) Rx(α)`: translation `(a, 0, d)`, then roll `α`.
@@ -685,5 +776,50 @@ mod tests {
             "{err:?}"
         );
         assert!(err.to_string().contains("robots/none.dh.toml"), "{err}");
+    }
+    /// Two rows worked by hand: joint 2's origin is row 1 (`a` 100 mm, `α` 90°, `d` 200 mm),
+    /// i.e. a translation (0.1, 0, 0.2) m then a quarter turn about x; the flange is row 2.
+    #[test]
+    fn the_chain_phase_places_each_joint_at_the_previous_row() {
+        let text = "name = \"two\"\nbase_link = \"base\"\n\
+            [[joint]]\nname = \"j1\"\nlink = \"l1\"\na_mm = 100.0\nalpha_deg = 90.0\nd_mm = 200.0\n\
+            lower_deg = -90.0\nupper_deg = 90.0\nvelocity_deg_s = 180.0\n\
+            [[joint]]\nname = \"j2\"\nlink = \"l2\"\na_mm = 0.0\nalpha_deg = 0.0\nd_mm = 50.0\n\
+            theta_offset_deg = -90.0\nlower_deg = 0.0\nupper_deg = 45.0\nvelocity_deg_s = 90.0\n";
+        let src = TomlSource::from_text(Path::new("two.toml"), text);
+        let file: DhFile = src.deserialize().expect("parses");
+        let chain = dh_chain(&src, &file.base_link, &file.joints).expect("chain");
+        assert_eq!(chain.links, ["base", "l1", "l2"]);
+        assert_eq!(chain.joints[0].parent_from_joint, Isometry3::identity());
+        let p = chain.joints[1].parent_from_joint;
+        assert!((p.translation.vector - Vector3::new(0.1, 0.0, 0.2)).norm() < 1e-15);
+        // Rx(90°) takes y to z.
+        assert!((p.rotation * Vector3::y() - Vector3::z()).norm() < 1e-15);
+        let flange = chain.link_n_from_flange.translation.vector;
+        assert!((flange - Vector3::new(0.0, 0.0, 0.05)).norm() < 1e-15);
+        let pi = std::f64::consts::PI;
+        let j2 = &chain.joints[1];
+        assert!((j2.offset_rad + pi / 2.0).abs() < 1e-15);
+        assert!((j2.upper_rad - pi / 4.0).abs() < 1e-15 && j2.lower_rad == 0.0);
+        assert!((j2.velocity_rad_s - pi / 2.0).abs() < 1e-15);
+    }
+
+    /// A rect's axes are normalised (only their direction is read) and its sizes are metres.
+    #[test]
+    fn the_ssv_phase_normalises_rect_axes() {
+        let text = "name = \"r\"\nlink = \"l1\"\nkind = \"rect\"\nradius_mm = 10.0\n\
+            center_mm = [0.0, 0.0, 100.0]\naxis_u = [2.0, 0.0, 0.0]\naxis_v = [0.0, 0.0, -3.0]\n\
+            half_extents_mm = [50.0, 20.0]\n";
+        let src = TomlSource::from_text(Path::new("shape.toml"), text);
+        let entry: ShapeEntry = src.deserialize().expect("parses");
+        let Ssv::Rect(r) = shape_ssv(&src, 0, &entry).expect("rect") else {
+            panic!("a rect");
+        };
+        assert_eq!(r.axes, [Vector3::x(), -Vector3::z()]);
+        assert!((r.center - Point3::new(0.0, 0.0, 0.1)).norm() < 1e-15);
+        assert!(
+            (r.half_extents[0] - 0.05).abs() < 1e-15 && (r.half_extents[1] - 0.02).abs() < 1e-15
+        );
+        assert!((r.radius - 0.01).abs() < 1e-15);
     }
 }
