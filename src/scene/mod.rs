@@ -150,6 +150,9 @@ impl Scene {
         Self::from_source(&TomlSource::from_text(path, text))
     }
 
+    /// Validates a parsed scene file into a [`Scene`], in phases: scene-wide values → counts
+    /// of arms and obstacles → each arm (its robot file loaded) → each obstacle kind, in file
+    /// order, so the first bad value in that order is the one reported.
     pub fn from_source(source: &TomlSource) -> Result<Scene, SceneError> {
         let file: SceneFile = source.deserialize()?;
         let v = Validator { source };
@@ -157,197 +160,13 @@ impl Scene {
         let safety_margin_m = mm(v.non_negative("safety_margin_mm", file.safety_margin_mm)?);
         let defaults = v.planning("planning", &file.planning, None)?;
         let dir = source.path.parent().unwrap_or_else(|| Path::new("."));
-
-        let mut names: Vec<(String, String)> = Vec::new();
-        let mut unique = |field: String, value: &str| -> Result<(), FileError> {
-            if let Some((first, _)) = names.iter().find(|(_, n)| n == value) {
-                return Err(source.invalid(
-                    &field,
-                    format!("\"{value}\""),
-                    format!("a name not used before (already used by `{first}`)"),
-                ));
-            }
-            names.push((field, value.to_string()));
-            Ok(())
-        };
-
-        if file.arm.is_empty() {
-            return Err(source
-                .invalid("arm", "none", "at least one [[arm]] table")
-                .into());
-        }
-        if file.arm.len() > MAX_ARMS {
-            return Err(source
-                .invalid(
-                    &format!("arm[{MAX_ARMS}]"),
-                    format!("{} [[arm]] tables", file.arm.len()),
-                    format!(
-                        "at most {MAX_ARMS} arms (every pair of arms is checked at every tick)"
-                    ),
-                )
-                .into());
-        }
-        let kinds = [
-            ("sphere", file.sphere.len()),
-            ("capsule", file.capsule.len()),
-            ("platform", file.platform.len()),
-            ("box", file.boxes.len()),
-        ];
-        let obstacle_count: usize = kinds.iter().map(|(_, n)| n).sum();
-        if obstacle_count > MAX_OBSTACLES {
-            // Point at the first obstacle over the limit, in the order they are read.
-            let (mut before, mut field) = (0, String::new());
-            for (kind, n) in kinds {
-                if before + n > MAX_OBSTACLES {
-                    field = format!("{kind}[{}]", MAX_OBSTACLES - before);
-                    break;
-                }
-                before += n;
-            }
-            return Err(source
-                .invalid(
-                    &field,
-                    format!("{obstacle_count} obstacles (spheres, capsules, platforms and boxes together)"),
-                    format!("at most {MAX_OBSTACLES} obstacles (every C-space node is checked against each)"),
-                )
-                .into());
-        }
+        let mut names = UniqueNames::default();
+        check_counts(source, &file)?;
         let mut arms = Vec::with_capacity(file.arm.len());
         for (i, a) in file.arm.iter().enumerate() {
-            let f = |k: &str| format!("arm[{i}].{k}");
-            let name = v.name(&f("name"), &a.name)?;
-            unique(f("name"), &name)?;
-            // A control character (NUL, newline) would reach the path and the terminal raw.
-            if a.robot.trim().is_empty() || a.robot.chars().any(char::is_control) {
-                return Err(source
-                    .invalid(
-                        &f("robot"),
-                        format!("{:?}", a.robot),
-                        "a path to a .dh.toml or .urdf robot file, without control characters",
-                    )
-                    .into());
-            }
-            let robot_path = dir.join(&a.robot);
-            let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
-                scene: source.path.clone(),
-                location: source.locate(&f("robot")),
-                field: f("robot"),
-                arm: name.clone(),
-                source: Box::new(e),
-            })?;
-            let xyz = v.length3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
-            let rpy = v.angle3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
-            let world_from_base = pose(xyz, rpy);
-            let start_rad = v.joint_vector(&f("start_deg"), &a.start_deg, &robot)?;
-            let goal_rad = v.joint_vector(&f("goal_deg"), &a.goal_deg, &robot)?;
-            let planning = match &a.planning {
-                Some(p) => v.planning(&f("planning"), p, Some((&defaults, robot.dof(), &f(""))))?,
-                None => v.planning(
-                    "planning",
-                    &file.planning,
-                    Some((&defaults, robot.dof(), &f(""))),
-                )?,
-            };
-            for (key, q) in [("start_deg", &start_rad), ("goal_deg", &goal_rad)] {
-                v.on_lattice(&f(key), q, &robot, &planning)?;
-            }
-            arms.push(Arm {
-                name,
-                robot,
-                robot_file: a.robot.clone(),
-                robot_path,
-                world_from_base,
-                start_rad,
-                goal_rad,
-                planning,
-            });
+            arms.push(v.arm(i, a, dir, &file.planning, &defaults, &mut names)?);
         }
-
-        let mut obstacles = Vec::new();
-        for (i, s) in file.sphere.iter().enumerate() {
-            let f = |k: &str| format!("sphere[{i}].{k}");
-            let name = v.name(&f("name"), &s.name)?;
-            unique(f("name"), &name)?;
-            let c = v.length3(&f("center_mm"), s.center_mm)?;
-            let radius = mm(v.positive(&f("radius_mm"), s.radius_mm)?);
-            obstacles.push(Obstacle {
-                name,
-                kind: ObstacleKind::Sphere,
-                ssv: Ssv::Point(PointSsv {
-                    center: point_mm(c),
-                    radius,
-                }),
-            });
-        }
-        for (i, c) in file.capsule.iter().enumerate() {
-            let f = |k: &str| format!("capsule[{i}].{k}");
-            let name = v.name(&f("name"), &c.name)?;
-            unique(f("name"), &name)?;
-            let a = v.length3(&f("a_mm"), c.a_mm)?;
-            let b = v.length3(&f("b_mm"), c.b_mm)?;
-            if a == b {
-                return Err(source
-                    .invalid(
-                        &f("b_mm"),
-                        format!("{b:?}"),
-                        "an end point different from a_mm (use a [[sphere]] for a ball)",
-                    )
-                    .into());
-            }
-            let radius = mm(v.positive(&f("radius_mm"), c.radius_mm)?);
-            obstacles.push(Obstacle {
-                name,
-                kind: ObstacleKind::Capsule,
-                ssv: Ssv::Line(LineSsv {
-                    a: point_mm(a),
-                    b: point_mm(b),
-                    radius,
-                }),
-            });
-        }
-        for (i, p) in file.platform.iter().enumerate() {
-            let f = |k: &str| format!("platform[{i}].{k}");
-            let name = v.name(&f("name"), &p.name)?;
-            unique(f("name"), &name)?;
-            let c = v.length3(&f("center_mm"), p.center_mm)?;
-            let rpy = v.angle3(&f("rpy_deg"), p.rpy_deg.unwrap_or([0.0; 3]))?;
-            let hx = v.non_negative(&f("half_extents_mm[0]"), p.half_extents_mm[0])?;
-            let hy = v.non_negative(&f("half_extents_mm[1]"), p.half_extents_mm[1])?;
-            let radius = mm(v.positive(&f("radius_mm"), p.radius_mm)?);
-            let world_from_rect = pose(c, rpy);
-            obstacles.push(Obstacle {
-                name,
-                kind: ObstacleKind::Platform,
-                ssv: Ssv::Rect(RectSsv {
-                    center: Point3::origin(),
-                    axes: [Vector3::x(), Vector3::y()],
-                    half_extents: [mm(hx), mm(hy)],
-                    radius,
-                })
-                .transformed(&world_from_rect),
-            });
-        }
-        for (i, b) in file.boxes.iter().enumerate() {
-            let f = |k: &str| format!("box[{i}].{k}");
-            let name = v.name(&f("name"), &b.name)?;
-            unique(f("name"), &name)?;
-            let c = v.length3(&f("center_mm"), b.center_mm)?;
-            let rpy = v.angle3(&f("rpy_deg"), b.rpy_deg.unwrap_or([0.0; 3]))?;
-            let mut size_m = [0.0; 3];
-            for (k, s) in b.size_mm.iter().enumerate() {
-                size_m[k] = mm(v.positive(&f(&format!("size_mm[{k}]")), *s)?);
-            }
-            let world_from_box = pose(c, rpy);
-            obstacles.push(Obstacle {
-                name,
-                kind: ObstacleKind::Box {
-                    world_from_box,
-                    size_m,
-                },
-                ssv: Ssv::Rect(box_rect(size_m)).transformed(&world_from_box),
-            });
-        }
-
+        let obstacles = v.obstacles(&file, &mut names)?;
         Ok(Scene {
             name,
             path: source.path.clone(),
@@ -357,6 +176,68 @@ impl Scene {
             obstacles,
         })
     }
+}
+
+/// Arm and obstacle names seen so far, with the field that used each first.
+#[derive(Debug, Default)]
+struct UniqueNames {
+    names: Vec<(String, String)>,
+}
+
+impl UniqueNames {
+    /// Records `value` for `field`, or refuses it when an earlier field used the same name.
+    fn insert(&mut self, source: &TomlSource, field: String, value: &str) -> Result<(), FileError> {
+        if let Some((first, _)) = self.names.iter().find(|(_, n)| n == value) {
+            return Err(source.invalid(
+                &field,
+                format!("\"{value}\""),
+                format!("a name not used before (already used by `{first}`)"),
+            ));
+        }
+        self.names.push((field, value.to_string()));
+        Ok(())
+    }
+}
+
+/// Counts phase: at least one and at most [`MAX_ARMS`] arms, at most [`MAX_OBSTACLES`]
+/// obstacles; checked before any robot file is read.
+fn check_counts(source: &TomlSource, file: &SceneFile) -> Result<(), FileError> {
+    if file.arm.is_empty() {
+        return Err(source.invalid("arm", "none", "at least one [[arm]] table"));
+    }
+    if file.arm.len() > MAX_ARMS {
+        return Err(source.invalid(
+            &format!("arm[{MAX_ARMS}]"),
+            format!("{} [[arm]] tables", file.arm.len()),
+            format!("at most {MAX_ARMS} arms (every pair of arms is checked at every tick)"),
+        ));
+    }
+    let kinds = [
+        ("sphere", file.sphere.len()),
+        ("capsule", file.capsule.len()),
+        ("platform", file.platform.len()),
+        ("box", file.boxes.len()),
+    ];
+    let obstacle_count: usize = kinds.iter().map(|(_, n)| n).sum();
+    if obstacle_count > MAX_OBSTACLES {
+        // Point at the first obstacle over the limit, in the order they are read.
+        let (mut before, mut field) = (0, String::new());
+        for (kind, n) in kinds {
+            if before + n > MAX_OBSTACLES {
+                field = format!("{kind}[{}]", MAX_OBSTACLES - before);
+                break;
+            }
+            before += n;
+        }
+        return Err(source.invalid(
+            &field,
+            format!("{obstacle_count} obstacles (spheres, capsules, platforms and boxes together)"),
+            format!(
+                "at most {MAX_OBSTACLES} obstacles (every C-space node is checked against each)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The rectangle SSV enclosing a box of full edge lengths `size_m`, in the box frame: the
@@ -400,6 +281,198 @@ struct Validator<'a> {
 }
 
 impl Validator<'_> {
+    /// Arm phase: takes `[[arm]]` number `i`, loads its robot (relative to `dir`) and returns
+    /// the arm with its base pose, start and goal in radians (within the limits, planning
+    /// joints on the lattice) and its planning options (its own table or the scene's).
+    fn arm(
+        &self,
+        i: usize,
+        a: &file::ArmFile,
+        dir: &Path,
+        scene_planning: &file::PlanningFile,
+        defaults: &Planning,
+        names: &mut UniqueNames,
+    ) -> Result<Arm, SceneError> {
+        let source = self.source;
+        let f = |k: &str| format!("arm[{i}].{k}");
+        let name = self.name(&f("name"), &a.name)?;
+        names.insert(source, f("name"), &name)?;
+        // A control character (NUL, newline) would reach the path and the terminal raw.
+        if a.robot.trim().is_empty() || a.robot.chars().any(char::is_control) {
+            return Err(source
+                .invalid(
+                    &f("robot"),
+                    format!("{:?}", a.robot),
+                    "a path to a .dh.toml or .urdf robot file, without control characters",
+                )
+                .into());
+        }
+        let robot_path = dir.join(&a.robot);
+        let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
+            scene: source.path.clone(),
+            location: source.locate(&f("robot")),
+            field: f("robot"),
+            arm: name.clone(),
+            source: Box::new(e),
+        })?;
+        let xyz = self.length3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
+        let rpy = self.angle3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
+        let world_from_base = pose(xyz, rpy);
+        let start_rad = self.joint_vector(&f("start_deg"), &a.start_deg, &robot)?;
+        let goal_rad = self.joint_vector(&f("goal_deg"), &a.goal_deg, &robot)?;
+        let prefix = f("");
+        let inherit = Some((defaults, robot.dof(), prefix.as_str()));
+        let planning = match &a.planning {
+            Some(p) => self.planning(&f("planning"), p, inherit)?,
+            None => self.planning("planning", scene_planning, inherit)?,
+        };
+        for (key, q) in [("start_deg", &start_rad), ("goal_deg", &goal_rad)] {
+            self.on_lattice(&f(key), q, &robot, &planning)?;
+        }
+        Ok(Arm {
+            name,
+            robot,
+            robot_file: a.robot.clone(),
+            robot_path,
+            world_from_base,
+            start_rad,
+            goal_rad,
+            planning,
+        })
+    }
+
+    /// Obstacles phase: every `[[sphere]]`, `[[capsule]]`, `[[platform]]` and `[[box]]`, in
+    /// that order, as world-frame SSVs in metres.
+    fn obstacles(
+        &self,
+        file: &SceneFile,
+        names: &mut UniqueNames,
+    ) -> Result<Vec<Obstacle>, FileError> {
+        let mut obstacles = Vec::new();
+        for (i, s) in file.sphere.iter().enumerate() {
+            obstacles.push(self.sphere(i, s, names)?);
+        }
+        for (i, c) in file.capsule.iter().enumerate() {
+            obstacles.push(self.capsule(i, c, names)?);
+        }
+        for (i, p) in file.platform.iter().enumerate() {
+            obstacles.push(self.platform(i, p, names)?);
+        }
+        for (i, b) in file.boxes.iter().enumerate() {
+            obstacles.push(self.box_obstacle(i, b, names)?);
+        }
+        Ok(obstacles)
+    }
+
+    /// `[[sphere]]` number `i` as a point SSV.
+    fn sphere(
+        &self,
+        i: usize,
+        s: &file::SphereFile,
+        names: &mut UniqueNames,
+    ) -> Result<Obstacle, FileError> {
+        let f = |k: &str| format!("sphere[{i}].{k}");
+        let name = self.name(&f("name"), &s.name)?;
+        names.insert(self.source, f("name"), &name)?;
+        let c = self.length3(&f("center_mm"), s.center_mm)?;
+        let radius = mm(self.positive(&f("radius_mm"), s.radius_mm)?);
+        Ok(Obstacle {
+            name,
+            kind: ObstacleKind::Sphere,
+            ssv: Ssv::Point(PointSsv {
+                center: point_mm(c),
+                radius,
+            }),
+        })
+    }
+
+    /// `[[capsule]]` number `i` as a line SSV between two distinct ends.
+    fn capsule(
+        &self,
+        i: usize,
+        c: &file::CapsuleFile,
+        names: &mut UniqueNames,
+    ) -> Result<Obstacle, FileError> {
+        let f = |k: &str| format!("capsule[{i}].{k}");
+        let name = self.name(&f("name"), &c.name)?;
+        names.insert(self.source, f("name"), &name)?;
+        let a = self.length3(&f("a_mm"), c.a_mm)?;
+        let b = self.length3(&f("b_mm"), c.b_mm)?;
+        if a == b {
+            return Err(self.source.invalid(
+                &f("b_mm"),
+                format!("{b:?}"),
+                "an end point different from a_mm (use a [[sphere]] for a ball)",
+            ));
+        }
+        let radius = mm(self.positive(&f("radius_mm"), c.radius_mm)?);
+        Ok(Obstacle {
+            name,
+            kind: ObstacleKind::Capsule,
+            ssv: Ssv::Line(LineSsv {
+                a: point_mm(a),
+                b: point_mm(b),
+                radius,
+            }),
+        })
+    }
+
+    /// `[[platform]]` number `i` as a rect SSV in its local x-y plane, posed in the world.
+    fn platform(
+        &self,
+        i: usize,
+        p: &file::PlatformFile,
+        names: &mut UniqueNames,
+    ) -> Result<Obstacle, FileError> {
+        let f = |k: &str| format!("platform[{i}].{k}");
+        let name = self.name(&f("name"), &p.name)?;
+        names.insert(self.source, f("name"), &name)?;
+        let c = self.length3(&f("center_mm"), p.center_mm)?;
+        let rpy = self.angle3(&f("rpy_deg"), p.rpy_deg.unwrap_or([0.0; 3]))?;
+        let hx = self.non_negative(&f("half_extents_mm[0]"), p.half_extents_mm[0])?;
+        let hy = self.non_negative(&f("half_extents_mm[1]"), p.half_extents_mm[1])?;
+        let radius = mm(self.positive(&f("radius_mm"), p.radius_mm)?);
+        let world_from_rect = pose(c, rpy);
+        Ok(Obstacle {
+            name,
+            kind: ObstacleKind::Platform,
+            ssv: Ssv::Rect(RectSsv {
+                center: Point3::origin(),
+                axes: [Vector3::x(), Vector3::y()],
+                half_extents: [mm(hx), mm(hy)],
+                radius,
+            })
+            .transformed(&world_from_rect),
+        })
+    }
+
+    /// `[[box]]` number `i` as the rect SSV of [`box_rect`], posed in the world.
+    fn box_obstacle(
+        &self,
+        i: usize,
+        b: &file::BoxFile,
+        names: &mut UniqueNames,
+    ) -> Result<Obstacle, FileError> {
+        let f = |k: &str| format!("box[{i}].{k}");
+        let name = self.name(&f("name"), &b.name)?;
+        names.insert(self.source, f("name"), &name)?;
+        let c = self.length3(&f("center_mm"), b.center_mm)?;
+        let rpy = self.angle3(&f("rpy_deg"), b.rpy_deg.unwrap_or([0.0; 3]))?;
+        let mut size_m = [0.0; 3];
+        for (k, s) in b.size_mm.iter().enumerate() {
+            size_m[k] = mm(self.positive(&f(&format!("size_mm[{k}]")), *s)?);
+        }
+        let world_from_box = pose(c, rpy);
+        Ok(Obstacle {
+            name,
+            kind: ObstacleKind::Box {
+                world_from_box,
+                size_m,
+            },
+            ssv: Ssv::Rect(box_rect(size_m)).transformed(&world_from_box),
+        })
+    }
+
     fn name(&self, field: &str, value: &str) -> Result<String, FileError> {
         let ok = !value.is_empty()
             && value.len() <= MAX_NAME_LEN
@@ -749,5 +822,194 @@ mod tests {
             message.contains("/nonexistent/dir/../robots/kuka_kr.dh.toml"),
             "{message}"
         );
+    }
+    /// A scene written here line by line, so the tests below know each key's line and column.
+    /// Line numbers (1-based) are noted where a test relies on them.
+    fn minimal_scene(sphere_radius: &str) -> String {
+        let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.dh.toml");
+        [
+            "name = \"cell\"".to_string(),                                    // 1
+            "safety_margin_mm = 25.0".to_string(),                            // 2
+            "[[arm]]".to_string(),                                            // 3
+            "name = \"R1\"".to_string(),                                      // 4
+            format!("robot = \"{}\"", robot.display()),                       // 5
+            "base_xyz_mm = [1000.0, -500.0, 250.0]".to_string(),              // 6
+            "base_rpy_deg = [90.0, 0.0, 90.0]".to_string(),                   // 7
+            "start_deg = [0.0, -40.0, -180.0, 0.0, -135.0, 0.0]".to_string(), // 8
+            "goal_deg = [60.0, -40.0, -180.0, 0.0, -135.0, 0.0]".to_string(), // 9
+            "[[sphere]]".to_string(),                                         // 10
+            "name = \"ball\"".to_string(),                                    // 11
+            "center_mm = [100.0, 200.0, 300.0]".to_string(),                  // 12
+            format!("radius_mm = {sphere_radius}"),                           // 13
+            "[[capsule]]".to_string(),                                        // 14
+            "name = \"rod\"".to_string(),                                     // 15
+            "a_mm = [0.0, 0.0, 0.0]".to_string(),                             // 16
+            "b_mm = [0.0, 0.0, 1000.0]".to_string(),                          // 17
+            "radius_mm = 10.0".to_string(),                                   // 18
+            "[[platform]]".to_string(),                                       // 19
+            "name = \"table\"".to_string(),                                   // 20
+            "center_mm = [0.0, 0.0, -20.0]".to_string(),                      // 21
+            "rpy_deg = [0.0, 90.0, 0.0]".to_string(),                         // 22
+            "half_extents_mm = [300.0, 200.0]".to_string(),                   // 23
+            "radius_mm = 20.0".to_string(),                                   // 24
+            "[[box]]".to_string(),                                            // 25
+            "name = \"block\"".to_string(),                                   // 26
+            "center_mm = [0.0, 0.0, 500.0]".to_string(),                      // 27
+            "size_mm = [400.0, 200.0, 100.0]".to_string(),                    // 28
+        ]
+        .join("\n")
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12
+    }
+
+    fn close_point(p: &Point3<f64>, q: [f64; 3]) -> bool {
+        (p - Point3::from(q)).norm() <= 1e-12
+    }
+
+    /// Every millimetre becomes a metre and every degree a radian exactly once: the values
+    /// below are the file's numbers divided by 1000 or times π/180, worked by hand.
+    #[test]
+    fn a_minimal_scene_loads_in_si_units() {
+        let scene = load(&minimal_scene("50.0")).expect("loads");
+        assert_eq!(scene.name, "cell");
+        assert!(close(scene.safety_margin_m, 0.025));
+        assert_eq!(scene.arms.len(), 1);
+        let arm = &scene.arms[0];
+        assert_eq!(arm.name, "R1");
+        assert_eq!(arm.robot.dof(), 6);
+        // -40° = -2π/9, -135° = -3π/4, 60° = π/3.
+        let pi = std::f64::consts::PI;
+        let start = [0.0, -2.0 * pi / 9.0, -pi, 0.0, -3.0 * pi / 4.0, 0.0];
+        for (got, want) in arm.start_rad.iter().zip(start) {
+            assert!(close(*got, want), "{:?}", arm.start_rad);
+        }
+        assert!(close(arm.goal_rad[0], pi / 3.0));
+        // The defaults: joints 1, 2, 3 (0-based 0, 1, 2), a 1° step, threshold 0.01.
+        assert_eq!(arm.planning.joints, vec![0, 1, 2]);
+        assert!(close(arm.planning.resolution_rad, pi / 180.0));
+        assert_eq!(arm.planning.singularity_threshold, 0.01);
+
+        let kinds: Vec<&str> = scene.obstacles.iter().map(|o| o.kind.as_str()).collect();
+        assert_eq!(kinds, ["sphere", "capsule", "platform", "box"]);
+        let Ssv::Point(ball) = scene.obstacles[0].ssv else {
+            panic!("the sphere is a point SSV");
+        };
+        assert!(close_point(&ball.center, [0.1, 0.2, 0.3]) && close(ball.radius, 0.05));
+        let Ssv::Line(rod) = scene.obstacles[1].ssv else {
+            panic!("the capsule is a line SSV");
+        };
+        assert!(close_point(&rod.a, [0.0; 3]) && close_point(&rod.b, [0.0, 0.0, 1.0]));
+        assert!(close(rod.radius, 0.01));
+        // Ry(90°) takes x to -z and keeps y: the table stands on edge, 2 cm below the origin.
+        let Ssv::Rect(table) = scene.obstacles[2].ssv else {
+            panic!("the platform is a rect SSV");
+        };
+        assert!(close_point(&table.center, [0.0, 0.0, -0.02]));
+        assert!((table.axes[0] - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+        assert!((table.axes[1] - Vector3::y()).norm() < 1e-12);
+        assert!(close(table.half_extents[0], 0.3) && close(table.half_extents[1], 0.2));
+        assert!(close(table.radius, 0.02));
+        // A 400 × 200 × 100 mm block: the rect spans x and y (half 0.2 m, 0.1 m), radius 0.05 m.
+        let Ssv::Rect(block) = scene.obstacles[3].ssv else {
+            panic!("the box is a rect SSV");
+        };
+        assert!(close_point(&block.center, [0.0, 0.0, 0.5]));
+        assert_eq!(block.axes, [Vector3::x(), Vector3::y()]);
+        assert!(close(block.half_extents[0], 0.2) && close(block.half_extents[1], 0.1));
+        assert!(close(block.radius, 0.05));
+        let ObstacleKind::Box { size_m, .. } = &scene.obstacles[3].kind else {
+            panic!("a box kind");
+        };
+        assert!(close(size_m[0], 0.4) && close(size_m[1], 0.2) && close(size_m[2], 0.1));
+    }
+
+    /// `base_rpy_deg = [90, 0, 90]` is `Rz(90°)·Rx(90°)`: x → y, y → z, z → x (worked by hand:
+    /// Rx(90°) takes y to z and z to -y, then Rz(90°) takes x to y and -y to x), and
+    /// `base_xyz_mm = [1000, -500, 250]` is the translation (1, -0.5, 0.25) m.
+    #[test]
+    fn world_from_base_is_the_hand_computed_transform() {
+        let scene = load(&minimal_scene("50.0")).expect("loads");
+        let world_from_base = scene.arms[0].world_from_base;
+        let p = world_from_base * Point3::new(0.1, 0.2, 0.3);
+        assert!(close_point(&p, [1.0 + 0.3, -0.5 + 0.1, 0.25 + 0.2]), "{p}");
+        let rotation = world_from_base.rotation.to_rotation_matrix();
+        let want = nalgebra::Matrix3::new(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        assert!((rotation.matrix() - want).norm() < 1e-12, "{rotation}");
+        assert!(
+            (world_from_base.translation.vector - Vector3::new(1.0, -0.5, 0.25)).norm() < 1e-12
+        );
+    }
+
+    /// The error for a bad value names the field and where it is written.
+    fn invalid_at(text: &str) -> (String, Option<Location>, String) {
+        match load(text) {
+            Err(SceneError::File(FileError::Invalid {
+                field,
+                location,
+                value,
+                ..
+            })) => (field, location, value),
+            other => panic!("expected an invalid field, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_their_field_line_and_column() {
+        // `radius_mm = ` is 12 characters: the value starts in column 13 of line 13.
+        for bad in ["-5.0", "0.0", "nan", "2e6"] {
+            let (field, location, value) = invalid_at(&minimal_scene(bad));
+            assert_eq!(field, "sphere[0].radius_mm", "{bad}");
+            assert_eq!(
+                location,
+                Some(Location {
+                    line: 13,
+                    column: 13
+                }),
+                "{bad}"
+            );
+            if bad == "-5.0" {
+                assert_eq!(value, "-5");
+            }
+        }
+        // An array element: `base_xyz_mm = [1000.0, ` is 23 characters, element 1 in column 24.
+        let text = minimal_scene("50.0").replace("-500.0", "inf");
+        let (field, location, _) = invalid_at(&text);
+        assert_eq!(field, "arm[0].base_xyz_mm[1]");
+        assert_eq!(
+            location,
+            Some(Location {
+                line: 6,
+                column: 24
+            })
+        );
+        // A negative margin, line 2, after `safety_margin_mm = ` (19 characters).
+        let text = minimal_scene("50.0").replace("25.0", "-1.0");
+        let (field, location, _) = invalid_at(&text);
+        assert_eq!(field, "safety_margin_mm");
+        assert_eq!(
+            location,
+            Some(Location {
+                line: 2,
+                column: 20
+            })
+        );
+        // A capsule whose ends coincide; a name used twice is named where it is used again.
+        let text = minimal_scene("50.0").replace("[0.0, 0.0, 1000.0]", "[0.0, 0.0, 0.0]");
+        let (field, location, _) = invalid_at(&text);
+        assert_eq!(field, "capsule[0].b_mm");
+        assert_eq!(location.map(|l| l.line), Some(17));
+        let text = minimal_scene("50.0").replace("name = \"block\"", "name = \"ball\"");
+        let (field, location, value) = invalid_at(&text);
+        assert_eq!(field, "box[0].name");
+        assert_eq!(location.map(|l| l.line), Some(26));
+        assert_eq!(value, "\"ball\"");
+        // A start off the joint limits of joint 2 ([-55, -30] deg).
+        let text =
+            minimal_scene("50.0").replace("start_deg = [0.0, -40.0", "start_deg = [0.0, -60.0");
+        let (field, location, _) = invalid_at(&text);
+        assert_eq!(field, "arm[0].start_deg[1]");
+        assert_eq!(location.map(|l| l.line), Some(8));
     }
 }
