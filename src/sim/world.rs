@@ -198,202 +198,284 @@ fn common(
         .density(LINK_DENSITY_KG_M3)
 }
 
-impl SimWorld {
-    /// Builds the world with every arm at `configurations[arm]` (rad) and the physics step `dt_s`.
-    pub fn new(
-        scene: &Scene,
-        configurations: &[Vec<f64>],
-        drive: Drive,
-        dt_s: f64,
-    ) -> Result<SimWorld, SimError> {
-        let mut physics = PhysicsWorld {
-            gravity: match drive {
-                Drive::Kinematic => Vector::ZERO,
-                Drive::Servo(_) => Vector::new(0.0, 0.0, -9.81),
-            },
-            ..PhysicsWorld::default()
-        };
-        physics.integration_parameters.dt = dt_s;
-        physics.integration_parameters.contact_recycling = false;
-        if drive == Drive::Kinematic {
-            // Nothing is solved: the joints are kinematic and every contact is monitor-only, so
-            // one solver iteration does. The monitor reads only manifold points with
-            // `dist <= 0`; a 2 mm prediction distance (default 2 cm) keeps fewer near pairs in
-            // the narrow phase without losing any touching one. Together 50 -> 15 µs per step.
-            physics.integration_parameters.num_solver_iterations = 1;
-            physics
-                .integration_parameters
-                .num_internal_stabilization_iterations = 0;
-            physics
-                .integration_parameters
-                .normalized_prediction_distance = 0.002;
-        }
+/// Integration-parameters phase of [`SimWorld::new`]: an empty world with gravity only in
+/// servo mode, the step `dt_s`, and in kinematic mode the cheap solver settings below.
+fn physics_world(drive: Drive, dt_s: f64) -> PhysicsWorld {
+    let mut physics = PhysicsWorld {
+        gravity: match drive {
+            Drive::Kinematic => Vector::ZERO,
+            Drive::Servo(_) => Vector::new(0.0, 0.0, -9.81),
+        },
+        ..PhysicsWorld::default()
+    };
+    physics.integration_parameters.dt = dt_s;
+    physics.integration_parameters.contact_recycling = false;
+    if drive == Drive::Kinematic {
+        // Nothing is solved: the joints are kinematic and every contact is monitor-only, so
+        // one solver iteration does. The monitor reads only manifold points with
+        // `dist <= 0`; a 2 mm prediction distance (default 2 cm) keeps fewer near pairs in
+        // the narrow phase without losing any touching one. Together 50 -> 15 µs per step.
+        physics.integration_parameters.num_solver_iterations = 1;
+        physics
+            .integration_parameters
+            .num_internal_stabilization_iterations = 0;
+        physics
+            .integration_parameters
+            .normalized_prediction_distance = 0.002;
+    }
+    physics
+}
 
+/// Contact filtering: one collision-group bit per link of every arm, in arm order, while they
+/// fit below [`OBSTACLE_BIT`] (see the module doc).
+struct LinkGroups {
+    /// The first bit of each arm's link 0.
+    first_bit: Vec<usize>,
+    /// Whether every link has its own bit, so Rapier can compute our checked self pairs.
+    rapier_self_contacts: bool,
+}
+
+impl LinkGroups {
+    fn new(scene: &Scene) -> LinkGroups {
         let total_links: usize = scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
-        let rapier_self_contacts = total_links <= 31;
         let mut first_bit = Vec::with_capacity(scene.arms.len());
         let mut next = 0usize;
         for arm in &scene.arms {
             first_bit.push(next);
             next += arm.robot.dof() + 1;
         }
-        let bit = |arm: usize, link: usize| -> u32 {
-            let b = first_bit[arm] + link;
-            if b < 31 { 1 << b } else { 0 }
-        };
-        let all_arm_bits: u32 = !OBSTACLE_BIT;
-
-        for (o, obstacle) in scene.obstacles.iter().enumerate() {
-            let groups = InteractionGroups::new(
-                Group::from_bits_truncate(OBSTACLE_BIT),
-                Group::from_bits_truncate(all_arm_bits),
-                InteractionTestMode::And,
-            );
-            let c = common(
-                collider(&obstacle.ssv),
-                ColliderOwner::Obstacle { index: o },
-                groups,
-            );
-            physics.colliders.insert(c);
+        LinkGroups {
+            first_bit,
+            rapier_self_contacts: total_links <= 31,
         }
+    }
 
+    /// The bit of `link` of `arm`, or none past the 31 arm bits.
+    fn bit(&self, arm: usize, link: usize) -> u32 {
+        let b = self.first_bit[arm] + link;
+        if b < 31 { 1 << b } else { 0 }
+    }
+
+    /// The groups of `link` of arm `a`: it meets the obstacles, every link of the other arms
+    /// and, with Rapier self-contacts on, the links of its own arm joined to it by a checked
+    /// shape pair in `pairs`.
+    fn link(
+        &self,
+        scene: &Scene,
+        a: usize,
+        link: usize,
+        pairs: &[(usize, usize)],
+    ) -> InteractionGroups {
+        let robot = &scene.arms[a].robot;
+        let mut filter = OBSTACLE_BIT;
+        for (b, other) in scene.arms.iter().enumerate().filter(|(b, _)| *b != a) {
+            for l in 0..=other.robot.dof() {
+                filter |= self.bit(b, l);
+            }
+        }
+        if self.rapier_self_contacts {
+            for &(i, j) in pairs {
+                let (li, lj) = (robot.shapes[i].link, robot.shapes[j].link);
+                if li == link {
+                    filter |= self.bit(a, lj);
+                } else if lj == link {
+                    filter |= self.bit(a, li);
+                }
+            }
+        }
+        InteractionGroups::new(
+            Group::from_bits_truncate(self.bit(a, link)),
+            Group::from_bits_truncate(filter),
+            InteractionTestMode::And,
+        )
+    }
+}
+
+/// Obstacles phase of [`SimWorld::new`]: one fixed collider per obstacle, meeting every arm
+/// link and no other obstacle.
+fn add_obstacles(physics: &mut PhysicsWorld, scene: &Scene) {
+    let all_arm_bits: u32 = !OBSTACLE_BIT;
+    for (o, obstacle) in scene.obstacles.iter().enumerate() {
+        let groups = InteractionGroups::new(
+            Group::from_bits_truncate(OBSTACLE_BIT),
+            Group::from_bits_truncate(all_arm_bits),
+            InteractionTestMode::And,
+        );
+        let c = common(
+            collider(&obstacle.ssv),
+            ColliderOwner::Obstacle { index: o },
+            groups,
+        );
+        physics.colliders.insert(c);
+    }
+}
+
+/// Bodies-and-colliders phase of [`SimWorld::new`] for arm `a` at `q0`: inserts its
+/// `dof + 1` link bodies at their forward-kinematics poses (link 0 fixed), each followed by
+/// its shapes' colliders, and returns the body handles in link order.
+fn add_links(
+    physics: &mut PhysicsWorld,
+    scene: &Scene,
+    groups: &LinkGroups,
+    a: usize,
+    q0: &[f64],
+) -> Result<Vec<RigidBodyHandle>, SimError> {
+    let arm = &scene.arms[a];
+    let robot = &arm.robot;
+    let dof = robot.dof();
+    let kin = robot
+        .forward_kinematics(&arm.world_from_base, q0)
+        .map_err(|_| SimError::PlanMismatch {
+            field: format!("arms[{a}].joints_rad[0]"),
+            found: format!("{} values", q0.len()),
+            expected: format!("{dof} joints"),
+        })?;
+    // Link-level self filter: links i and j collide iff some checked shape pair joins them.
+    let pairs = robot.self_collision_pairs();
+    let mut bodies = Vec::with_capacity(dof + 1);
+    for link in 0..=dof {
+        let builder = if link == 0 {
+            RigidBodyBuilder::fixed()
+        } else {
+            // A small extra mass keeps shapeless links well defined for the solver.
+            RigidBodyBuilder::dynamic()
+                .additional_mass(0.1)
+                .can_sleep(false)
+        };
+        let handle = physics
+            .bodies
+            .insert(builder.pose(pose_from_isometry(&kin.world_from_link[link])));
+        bodies.push(handle);
+        let link_groups = groups.link(scene, a, link, &pairs);
+        for (s, shape) in robot
+            .shapes
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.link == link)
+        {
+            let c = common(
+                collider(&shape.ssv),
+                ColliderOwner::Arm { arm: a, shape: s },
+                link_groups,
+            );
+            physics
+                .colliders
+                .insert_with_parent(c, handle, &mut physics.bodies);
+        }
+    }
+    Ok(bodies)
+}
+
+/// Joints phase of [`SimWorld::new`]: one revolute multibody joint per joint of `arm`
+/// between consecutive `bodies` (frames as in the module doc, adjacent contacts off),
+/// kinematic or with a position motor held at `q0`.
+fn add_joints(
+    physics: &mut PhysicsWorld,
+    arm: &crate::scene::Arm,
+    drive: Drive,
+    bodies: &[RigidBodyHandle],
+    q0: &[f64],
+) -> Result<(), SimError> {
+    for (j, joint) in arm.robot.joints.iter().enumerate() {
+        let f = x_to(joint.axis.as_ref());
+        let frame1 = joint.parent_from_joint * Isometry3::from_parts(Translation3::identity(), f);
+        let frame2 = Isometry3::from_parts(Translation3::identity(), f);
+        let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(pose_from_isometry(&frame1))
+            .local_frame2(pose_from_isometry(&frame2))
+            .contacts_enabled(false);
+        let inserted = match drive {
+            Drive::Kinematic => physics.multibody_joints.insert_kinematic(
+                bodies[j],
+                bodies[j + 1],
+                builder.build(),
+                true,
+            ),
+            Drive::Servo(g) => {
+                let max_force = g
+                    .max_force
+                    .or(joint.effort_nm.map(|e| e * g.effort_scale))
+                    .unwrap_or(f64::MAX);
+                builder = builder
+                    .motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
+                    .motor_position(
+                        JointAxis::AngX,
+                        q0[j] + joint.offset_rad,
+                        g.stiffness,
+                        g.damping,
+                    )
+                    .motor_max_force(JointAxis::AngX, max_force);
+                physics
+                    .multibody_joints
+                    .insert(bodies[j], bodies[j + 1], builder.build(), true)
+            }
+        };
+        if inserted.is_none() {
+            return Err(SimError::JointRejected {
+                arm: arm.name.clone(),
+                joint: j + 1,
+            });
+        }
+    }
+    Ok(())
+}
+
+impl SimWorld {
+    /// Builds the world with every arm at `configurations[arm]` (rad) and the physics step `dt_s`.
+    ///
+    /// Phases, in the order Rapier sees them (insertion order fixes the handles, and with them
+    /// the replay's bit-for-bit results): the integration parameters, the obstacle colliders,
+    /// then per arm its link bodies with their colliders and its joints, and last each arm's
+    /// multibody settled at its configuration.
+    pub fn new(
+        scene: &Scene,
+        configurations: &[Vec<f64>],
+        drive: Drive,
+        dt_s: f64,
+    ) -> Result<SimWorld, SimError> {
+        let mut physics = physics_world(drive, dt_s);
+        let groups = LinkGroups::new(scene);
+        add_obstacles(&mut physics, scene);
         let mut arms = Vec::with_capacity(scene.arms.len());
         for (a, arm) in scene.arms.iter().enumerate() {
-            let robot = &arm.robot;
-            let dof = robot.dof();
+            let dof = arm.robot.dof();
             let q0 = configurations
                 .get(a)
                 .cloned()
                 .unwrap_or_else(|| vec![0.0; dof]);
-            let kin = robot
-                .forward_kinematics(&arm.world_from_base, &q0)
-                .map_err(|_| SimError::PlanMismatch {
-                    field: format!("arms[{a}].joints_rad[0]"),
-                    found: format!("{} values", q0.len()),
-                    expected: format!("{dof} joints"),
-                })?;
-            // Link-level self filter: links i and j collide iff some checked shape pair joins them.
-            let pairs = robot.self_collision_pairs();
-            let mut bodies = Vec::with_capacity(dof + 1);
-            for link in 0..=dof {
-                let builder = if link == 0 {
-                    RigidBodyBuilder::fixed()
-                } else {
-                    // A small extra mass keeps shapeless links well defined for the solver.
-                    RigidBodyBuilder::dynamic()
-                        .additional_mass(0.1)
-                        .can_sleep(false)
-                };
-                let handle = physics
-                    .bodies
-                    .insert(builder.pose(pose_from_isometry(&kin.world_from_link[link])));
-                bodies.push(handle);
-                let mut filter = OBSTACLE_BIT;
-                for (b, other) in scene.arms.iter().enumerate().filter(|(b, _)| *b != a) {
-                    for l in 0..=other.robot.dof() {
-                        filter |= bit(b, l);
-                    }
-                }
-                if rapier_self_contacts {
-                    for &(i, j) in &pairs {
-                        let (li, lj) = (robot.shapes[i].link, robot.shapes[j].link);
-                        if li == link {
-                            filter |= bit(a, lj);
-                        } else if lj == link {
-                            filter |= bit(a, li);
-                        }
-                    }
-                }
-                let groups = InteractionGroups::new(
-                    Group::from_bits_truncate(bit(a, link)),
-                    Group::from_bits_truncate(filter),
-                    InteractionTestMode::And,
-                );
-                for (s, shape) in robot
-                    .shapes
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, s)| s.link == link)
-                {
-                    let c = common(
-                        collider(&shape.ssv),
-                        ColliderOwner::Arm { arm: a, shape: s },
-                        groups,
-                    );
-                    physics
-                        .colliders
-                        .insert_with_parent(c, handle, &mut physics.bodies);
-                }
-            }
-            for (j, joint) in robot.joints.iter().enumerate() {
-                let f = x_to(joint.axis.as_ref());
-                let frame1 =
-                    joint.parent_from_joint * Isometry3::from_parts(Translation3::identity(), f);
-                let frame2 = Isometry3::from_parts(Translation3::identity(), f);
-                let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                    .local_frame1(pose_from_isometry(&frame1))
-                    .local_frame2(pose_from_isometry(&frame2))
-                    .contacts_enabled(false);
-                let inserted = match drive {
-                    Drive::Kinematic => physics.multibody_joints.insert_kinematic(
-                        bodies[j],
-                        bodies[j + 1],
-                        builder.build(),
-                        true,
-                    ),
-                    Drive::Servo(g) => {
-                        let max_force = g
-                            .max_force
-                            .or(joint.effort_nm.map(|e| e * g.effort_scale))
-                            .unwrap_or(f64::MAX);
-                        builder = builder
-                            .motor_model(JointAxis::AngX, MotorModel::AccelerationBased)
-                            .motor_position(
-                                JointAxis::AngX,
-                                q0[j] + joint.offset_rad,
-                                g.stiffness,
-                                g.damping,
-                            )
-                            .motor_max_force(JointAxis::AngX, max_force);
-                        physics.multibody_joints.insert(
-                            bodies[j],
-                            bodies[j + 1],
-                            builder.build(),
-                            true,
-                        )
-                    }
-                };
-                if inserted.is_none() {
-                    return Err(SimError::JointRejected {
-                        arm: arm.name.clone(),
-                        joint: j + 1,
-                    });
-                }
-            }
+            let bodies = add_links(&mut physics, scene, &groups, a, &q0)?;
+            add_joints(&mut physics, arm, drive, &bodies, &q0)?;
             arms.push(SimArm {
                 bodies,
-                offsets_rad: robot.joints.iter().map(|j| j.offset_rad).collect(),
+                offsets_rad: arm.robot.joints.iter().map(|j| j.offset_rad).collect(),
             });
         }
         let mut world = SimWorld {
             physics,
             arms,
-            rapier_self_contacts,
+            rapier_self_contacts: groups.rapier_self_contacts,
         };
-        for a in 0..world.arms.len() {
-            if let Some(mb) = world.multibody_mut(a) {
-                mb.set_self_contacts_enabled(rapier_self_contacts);
+        world.settle(configurations);
+        Ok(world)
+    }
+
+    /// Last phase of [`SimWorld::new`]: sets Rapier self-contacts on each multibody, fixes its
+    /// number of dofs and poses it at `configurations[arm]` (zeros when not given).
+    fn settle(&mut self, configurations: &[Vec<f64>]) {
+        let self_contacts = self.rapier_self_contacts;
+        for a in 0..self.arms.len() {
+            if let Some(mb) = self.multibody_mut(a) {
+                mb.set_self_contacts_enabled(self_contacts);
             }
             // Fixes the number of dofs (a fresh fixed-root multibody reports 12).
-            world.forward_kinematics(a);
-            let dof = world.arms[a].offsets_rad.len();
+            self.forward_kinematics(a);
+            let dof = self.arms[a].offsets_rad.len();
             let q0 = configurations
                 .get(a)
                 .cloned()
                 .unwrap_or_else(|| vec![0.0; dof]);
-            world.set_configuration(a, &q0);
+            self.set_configuration(a, &q0);
         }
-        Ok(world)
     }
 
     /// Number of arms.
