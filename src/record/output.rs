@@ -412,12 +412,22 @@ impl OutputSet {
                 path: path.into(),
             });
         }
-        let err_open = |source| OutputError::Open {
+        let (identity, target) = self.target(flag, path)?;
+        self.check_unshared(flag, path, &identity, &target)?;
+        self.outputs.push(Output {
             flag: flag.into(),
             path: path.into(),
-            source,
-        };
-        let (identity, target) = match std::fs::metadata(path) {
+            identity,
+            target,
+        });
+        Ok(OutputId(self.outputs.len() - 1))
+    }
+
+    /// What writing `path` means: a new file (its directory must exist and be writable), or
+    /// for an existing path, the target of [`existing_target`]; with the identity that
+    /// finds the same file named twice.
+    fn target(&self, flag: &str, path: &Path) -> Result<(Identity, Target), OutputError> {
+        match std::fs::metadata(path) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 if let Ok(link) = std::fs::read_link(path) {
                     return Err(OutputError::DanglingLink {
@@ -431,67 +441,38 @@ impl OutputSet {
                     dev_ino: None,
                     canonical: Some(canonical.clone()),
                 };
-                (identity, Target::Replace { file: canonical })
+                Ok((identity, Target::Replace { file: canonical }))
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => {
                 // Some ancestor is a file: report the nearest missing or non-directory parent.
-                return Err(self.new_path(flag, path).err().unwrap_or_else(|| {
-                    OutputError::MissingDir {
+                Err(self
+                    .new_path(flag, path)
+                    .err()
+                    .unwrap_or_else(|| OutputError::MissingDir {
                         flag: flag.into(),
                         path: path.into(),
                         dir: parent_dir(path).into(),
-                    }
-                }));
+                    }))
             }
-            Err(e) => return Err(err_open(e)),
-            Ok(meta) => {
-                let ft = meta.file_type();
-                let identity = Identity {
-                    dev_ino: Some((meta.dev(), meta.ino())),
-                    canonical: std::fs::canonicalize(path).ok(),
-                };
-                if ft.is_dir() {
-                    return Err(OutputError::IsDirectory {
-                        flag: flag.into(),
-                        path: path.into(),
-                    });
-                } else if identity.dev_ino.is_some() && identity.dev_ino == stdout_dev_ino() {
-                    (identity, Target::Stdout)
-                } else if ft.is_char_device() || ft.is_fifo() {
-                    let file = open_through(path).map_err(|e| {
-                        if e.raw_os_error() == Some(libc::ENXIO) && ft.is_fifo() {
-                            OutputError::NoReader {
-                                flag: flag.into(),
-                                path: path.into(),
-                            }
-                        } else {
-                            err_open(e)
-                        }
-                    })?;
-                    (identity, Target::Through { file })
-                } else if ft.is_file() {
-                    let file = identity.canonical.clone().ok_or_else(|| {
-                        err_open(std::io::Error::other("cannot resolve the path"))
-                    })?;
-                    let dir = parent_dir(&file);
-                    check_writable(dir).map_err(|source| OutputError::NotWritable {
-                        flag: flag.into(),
-                        path: path.into(),
-                        dir: dir.into(),
-                        source,
-                    })?;
-                    (identity, Target::Replace { file })
-                } else {
-                    return Err(OutputError::Unsupported {
-                        flag: flag.into(),
-                        path: path.into(),
-                        kind: file_kind(&ft),
-                    });
-                }
-            }
-        };
-        if let Some((what, input_path, _)) =
-            self.inputs.iter().find(|(_, _, id)| id.same(&identity))
+            Err(source) => Err(OutputError::Open {
+                flag: flag.into(),
+                path: path.into(),
+                source,
+            }),
+            Ok(meta) => existing_target(flag, path, &meta),
+        }
+    }
+
+    /// Refuses an output that is one of the inputs, or the same file as an earlier output
+    /// (two outputs through one character device, `/dev/null` twice, are fine).
+    fn check_unshared(
+        &self,
+        flag: &str,
+        path: &Path,
+        identity: &Identity,
+        target: &Target,
+    ) -> Result<(), OutputError> {
+        if let Some((what, input_path, _)) = self.inputs.iter().find(|(_, _, id)| id.same(identity))
         {
             return Err(OutputError::OverwritesInput {
                 flag: flag.into(),
@@ -502,7 +483,7 @@ impl OutputSet {
         }
         // Two outputs through one character device (`/dev/null` twice) cannot mix up files;
         // anything else shared would leave only one of them.
-        let shareable = match &target {
+        let shareable = match target {
             Target::Through { file } => file
                 .metadata()
                 .is_ok_and(|m| m.file_type().is_char_device()),
@@ -510,7 +491,7 @@ impl OutputSet {
             Target::Replace { .. } => false,
         };
         if !shareable {
-            if let Some(other) = self.outputs.iter().find(|o| o.identity.same(&identity)) {
+            if let Some(other) = self.outputs.iter().find(|o| o.identity.same(identity)) {
                 return Err(OutputError::SameOutput {
                     flag: flag.into(),
                     path: path.into(),
@@ -519,13 +500,7 @@ impl OutputSet {
                 });
             }
         }
-        self.outputs.push(Output {
-            flag: flag.into(),
-            path: path.into(),
-            identity,
-            target,
-        });
-        Ok(OutputId(self.outputs.len() - 1))
+        Ok(())
     }
 
     /// The path an output was named with.
@@ -670,6 +645,65 @@ impl OutputSet {
             live.temps.retain(|t| t != tmp);
         }
         Ok(())
+    }
+}
+
+/// The target of an output `path` that exists with metadata `meta`: our stdout, a device or
+/// FIFO opened now and written through, or a regular file replaced in its writable
+/// directory; a directory or another kind of file is refused.
+fn existing_target(
+    flag: &str,
+    path: &Path,
+    meta: &std::fs::Metadata,
+) -> Result<(Identity, Target), OutputError> {
+    let err_open = |source| OutputError::Open {
+        flag: flag.into(),
+        path: path.into(),
+        source,
+    };
+    let ft = meta.file_type();
+    let identity = Identity {
+        dev_ino: Some((meta.dev(), meta.ino())),
+        canonical: std::fs::canonicalize(path).ok(),
+    };
+    if ft.is_dir() {
+        Err(OutputError::IsDirectory {
+            flag: flag.into(),
+            path: path.into(),
+        })
+    } else if identity.dev_ino.is_some() && identity.dev_ino == stdout_dev_ino() {
+        Ok((identity, Target::Stdout))
+    } else if ft.is_char_device() || ft.is_fifo() {
+        let file = open_through(path).map_err(|e| {
+            if e.raw_os_error() == Some(libc::ENXIO) && ft.is_fifo() {
+                OutputError::NoReader {
+                    flag: flag.into(),
+                    path: path.into(),
+                }
+            } else {
+                err_open(e)
+            }
+        })?;
+        Ok((identity, Target::Through { file }))
+    } else if ft.is_file() {
+        let file = identity
+            .canonical
+            .clone()
+            .ok_or_else(|| err_open(std::io::Error::other("cannot resolve the path")))?;
+        let dir = parent_dir(&file);
+        check_writable(dir).map_err(|source| OutputError::NotWritable {
+            flag: flag.into(),
+            path: path.into(),
+            dir: dir.into(),
+            source,
+        })?;
+        Ok((identity, Target::Replace { file }))
+    } else {
+        Err(OutputError::Unsupported {
+            flag: flag.into(),
+            path: path.into(),
+            kind: file_kind(&ft),
+        })
     }
 }
 
