@@ -229,6 +229,85 @@ fn bfs_finds_fewest_steps() {
     }
 }
 
+/// The nodes one repair round removes: one to three interior nodes of the current `path`
+/// (when it has any), plus up to ten random nodes of the `len`-node lattice (which may hit an
+/// endpoint or an already blocked node).
+fn nodes_to_remove(rng: &mut ChaCha8Rng, path: Option<Path>, len: usize) -> Vec<u32> {
+    let mut remove = Vec::new();
+    if let Some(path) = path {
+        if path.nodes.len() > 2 {
+            for _ in 0..rng.random_range(1..=3) {
+                remove.push(path.nodes[rng.random_range(1..path.nodes.len() - 1)]);
+            }
+        }
+    }
+    for _ in 0..rng.random_range(0..=10) {
+        remove.push(rng.random_range(0..len as u32));
+    }
+    remove
+}
+
+/// Checks one `repaired` LPA* outcome against A* and a fresh LPA* on the `changed` lattice:
+/// the same found-ness, the same path as a fresh LPA*, a valid path as cheap as A*'s. Returns
+/// the nodes expanded by the repair, the fresh LPA* and A* when there was a path to compare.
+fn check_repair(
+    seed: u64,
+    round: usize,
+    case: &Case,
+    repaired: &SearchOutcome,
+    changed: &Lattice,
+) -> Option<[u64; 3]> {
+    let fresh = astar(
+        changed,
+        case.start,
+        case.goal,
+        case.cost(),
+        case.heuristic(),
+    );
+    let mut fresh_lpa = LpaStar::new(
+        changed.clone(),
+        case.start,
+        case.goal,
+        case.cost(),
+        case.heuristic(),
+    );
+    let fresh_l = fresh_lpa.compute_shortest_path();
+    assert_eq!(
+        repaired.is_found(),
+        fresh.is_found(),
+        "seed {seed} round {round}: found after repair"
+    );
+    assert_eq!(
+        repaired.path(),
+        fresh_l.path(),
+        "seed {seed} round {round}: \
+        repaired and fresh LPA* disagree"
+    );
+    let (Some(rp), Some(fp)) = (repaired.path(), fresh.path()) else {
+        return None;
+    };
+    check_path(
+        seed,
+        "repaired LPA*",
+        changed,
+        rp,
+        case.start,
+        case.goal,
+        case.cost(),
+    );
+    assert!(
+        close(rp.cost, fp.cost),
+        "seed {seed} round {round}: repaired {} vs A* {}",
+        rp.cost,
+        fp.cost
+    );
+    Some([
+        repaired.stats().nodes_expanded,
+        fresh_l.stats().nodes_expanded,
+        fresh.stats().nodes_expanded,
+    ])
+}
+
 #[test]
 fn lpastar_repair_matches_astar_from_scratch() {
     let mut repair_expanded = 0u64;
@@ -247,18 +326,7 @@ fn lpastar_repair_matches_astar_from_scratch() {
         );
         let _ = lpa.compute_shortest_path();
         for round in 0..5 {
-            let mut remove = Vec::new();
-            // Interior nodes of the current path, plus random ones (which may hit an endpoint).
-            if let Some(path) = lpa.path() {
-                if path.nodes.len() > 2 {
-                    for _ in 0..rng.random_range(1..=3) {
-                        remove.push(path.nodes[rng.random_range(1..path.nodes.len() - 1)]);
-                    }
-                }
-            }
-            for _ in 0..rng.random_range(0..=10) {
-                remove.push(rng.random_range(0..case.lattice.len() as u32));
-            }
+            let remove = nodes_to_remove(&mut rng, lpa.path(), case.lattice.len());
             let changes = remove.iter().any(|&n| lpa.lattice().is_free(n));
             lpa.remove_nodes(&remove);
             if changes {
@@ -275,52 +343,13 @@ fn lpastar_repair_matches_astar_from_scratch() {
                     "seed {seed} round {round}: not blocked"
                 );
             }
-            let fresh = astar(
-                &changed,
-                case.start,
-                case.goal,
-                case.cost(),
-                case.heuristic(),
-            );
-            let mut fresh_lpa = LpaStar::new(
-                changed.clone(),
-                case.start,
-                case.goal,
-                case.cost(),
-                case.heuristic(),
-            );
-            let fresh_l = fresh_lpa.compute_shortest_path();
-            assert_eq!(
-                repaired.is_found(),
-                fresh.is_found(),
-                "seed {seed} round {round}: found after repair"
-            );
-            assert_eq!(
-                repaired.path(),
-                fresh_l.path(),
-                "seed {seed} round {round}: \
-                repaired and fresh LPA* disagree"
-            );
-            if let (Some(rp), Some(fp)) = (repaired.path(), fresh.path()) {
-                check_path(
-                    seed,
-                    "repaired LPA*",
-                    &changed,
-                    rp,
-                    case.start,
-                    case.goal,
-                    case.cost(),
-                );
-                assert!(
-                    close(rp.cost, fp.cost),
-                    "seed {seed} round {round}: repaired {} vs A* {}",
-                    rp.cost,
-                    fp.cost
-                );
+            if let Some([repair, scratch, astar]) =
+                check_repair(seed, round, &case, &repaired, &changed)
+            {
                 rounds_checked += 1;
-                repair_expanded += repaired.stats().nodes_expanded;
-                scratch_expanded += fresh_l.stats().nodes_expanded;
-                astar_expanded += fresh.stats().nodes_expanded;
+                repair_expanded += repair;
+                scratch_expanded += scratch;
+                astar_expanded += astar;
             }
         }
     }
