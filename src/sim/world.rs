@@ -758,4 +758,34 @@ mod tests {
         }
         assert_eq!(ColliderOwner::decode(0), None);
     }
+    /// The paper scene has two 6-joint arms: 7 links each, bits 0..=6 for R1 and 7..=13 for
+    /// R2, well within the 31 arm bits. A link of R1 meets the obstacles and every link of R2
+    /// (mask 0x3f80), never itself nor its neighbours (adjacent links are never checked).
+    #[test]
+    fn link_groups_give_each_link_one_bit_and_filter_by_arm() {
+        let scene = paper();
+        let groups = LinkGroups::new(&scene);
+        assert!(groups.rapier_self_contacts);
+        assert_eq!(groups.first_bit, [0, 7]);
+        assert_eq!(groups.bit(1, 0), 1 << 7);
+        let pairs = scene.arms[0].robot.self_collision_pairs();
+        for link in 0..=6 {
+            let g = groups.link(&scene, 0, link, &pairs);
+            assert_eq!(g.memberships, Group::from_bits_truncate(1 << link));
+            let filter = g.filter.bits();
+            assert_eq!(filter & !0x7f, OBSTACLE_BIT | 0x3f80, "link {link}");
+            let neighbours = (link.saturating_sub(1)..=(link + 1).min(6)).map(|l| 1u32 << l);
+            for own in neighbours {
+                assert_eq!(filter & own, 0, "link {link} meets itself or a neighbour");
+            }
+        }
+        // Past 31 links the arm bits run out: those links get none (and self-contacts are
+        // judged by the SSV monitor alone).
+        let crowded = LinkGroups {
+            first_bit: vec![0, 28],
+            rapier_self_contacts: false,
+        };
+        assert_eq!(crowded.bit(1, 2), 1 << 30);
+        assert_eq!(crowded.bit(1, 3), 0);
+    }
 }
