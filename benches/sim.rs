@@ -17,9 +17,9 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
-use workcell::coordination::{Algorithm, Options, Outcome, coordinate};
+use workcell::coordination::{Algorithm, Options, coordinate};
 use workcell::cspace::{BuildOptions, CSpace};
-use workcell::record::plan::{PlanFile, plan_file};
+use workcell::plan::Plan;
 use workcell::scene::Scene;
 use workcell::sim::{self, Drive, Mode, Monitor, ReplayOptions, SimWorld, Trajectory};
 
@@ -28,7 +28,7 @@ fn scene() -> Scene {
         .expect("paper scene")
 }
 
-fn plan(scene: &Scene) -> PlanFile {
+fn plan(scene: &Scene) -> Plan {
     let options = BuildOptions {
         threads: 2,
         progress: false,
@@ -38,26 +38,12 @@ fn plan(scene: &Scene) -> PlanFile {
         .map(|i| CSpace::build(scene, i, &options).expect("C-space"))
         .collect();
     let report = coordinate(scene, &spaces, Algorithm::LpaStar, &Options::default());
-    let Outcome::Planned {
-        paths,
-        initial_conflicts,
-        rounds,
-        ..
-    } = report.outcome
-    else {
-        panic!("the paper scene plans");
-    };
-    plan_file(
-        scene,
-        "lpastar",
-        &paths,
-        &report.stats,
-        rounds,
-        &initial_conflicts,
-    )
+    workcell::coordination::plan(scene, &report)
+        .expect("the planned paths form a plan")
+        .expect("the paper scene plans")
 }
 
-fn real_time_factor(scene: &Scene, plan: &PlanFile, mode: Mode) -> (f64, usize, f64) {
+fn real_time_factor(scene: &Scene, plan: &Plan, mode: Mode) -> (f64, usize, f64) {
     let options = ReplayOptions {
         mode,
         ..ReplayOptions::default()

@@ -2,11 +2,12 @@
 
 use std::fmt::Write as _;
 
+use anyhow::Context as _;
+
 use crate::cli::PlanArgs;
 use crate::coordination::{self, Algorithm, Options, Outcome as Coordination, Report};
 use crate::cspace::CSpace;
 use crate::record::output::OutputSet;
-use crate::record::plan::plan_file;
 use crate::scene::Scene;
 
 use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, scene_inputs};
@@ -73,27 +74,10 @@ pub fn plan_in_memory(
     };
     let report = coordination::coordinate(scene, &cspaces, algorithm, &options);
     let summary = render_plan(scene, &cspaces, &report);
-    let plan = match &report.outcome {
-        Coordination::Planned {
-            paths,
-            initial_conflicts,
-            rounds,
-            ..
-        } => {
-            let file = plan_file(
-                scene,
-                algorithm.as_str(),
-                paths,
-                &report.stats,
-                *rounds,
-                initial_conflicts,
-            );
-            let mut text = serde_json::to_string_pretty(&file)?;
-            text.push('\n');
-            Some(text.into_bytes())
-        }
-        Coordination::NoPath { .. } | Coordination::Unresolved { .. } => None,
-    };
+    let plan = coordination::plan(scene, &report)
+        .context("the planner's paths do not form a valid plan")?
+        .map(|plan| plan.to_json_bytes())
+        .transpose()?;
     Ok(Planned {
         cspaces,
         summary,

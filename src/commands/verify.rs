@@ -10,8 +10,8 @@ use anyhow::Context as _;
 
 use crate::cli::{ReplayArgs, VerifyArgs};
 use crate::human::Num;
+use crate::plan::{Plan, PlanFile, sha256_hex};
 use crate::record::output::{OutputId, OutputSet};
-use crate::record::plan::{PlanFile, sha256_hex};
 use crate::scene::Scene;
 use crate::sim::{
     self, CertifiedBound, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport,
@@ -51,7 +51,7 @@ impl PlanInput {
     /// A plan held in memory (`run` verifies the bytes it planned, never a re-read file);
     /// `path` only names it in messages.
     pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Self> {
-        let file = serde_json::from_slice(&bytes)
+        let file = PlanFile::from_json_bytes(&bytes)
             .with_context(|| format!("not a workcell plan: {}", path.display()))?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -127,15 +127,13 @@ impl ReplayOutputs {
 /// the in-loop step cap lowered so that the records of subdivided steps also fit.
 fn replay_budget(
     scene: &Scene,
-    plan: &PlanFile,
+    plan: &Plan,
     plan_path: &Path,
     options: &ReplayOptions,
     ids: &ReplayOutputs,
 ) -> anyhow::Result<(f64, ReplayOptions)> {
     let mut capped = options.clone();
     let context = || format!("cannot verify the plan {}", plan_path.display());
-    // The trajectory indexes the plan by the scene's arms and joints: validate first.
-    sim::validate_plan(scene, plan).with_context(context)?;
     let duration_s = sim::Trajectory::new(scene, plan).duration_s();
     if options.dt_s.is_finite() && options.dt_s > 0.0 {
         let estimate = sim::ReplayEstimate::new(scene, duration_s, options.dt_s);
@@ -171,8 +169,10 @@ pub fn replay(
     ids: &ReplayOutputs,
     quiet: bool,
 ) -> anyhow::Result<Verified> {
-    let plan = &plan_input.file;
     let plan_path = plan_input.path.as_path();
+    // Checked once here; the replay and everything after it take the checked plan.
+    let plan = &Plan::from_file(plan_input.file.clone(), scene)
+        .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     let (duration_s, options) = replay_budget(scene, plan, plan_path, options, ids)?;
     let options = &options;
     let started = std::time::Instant::now();
@@ -240,7 +240,7 @@ pub fn replay(
     if let (Some(id), Some(trace)) = (ids.mcap, trace) {
         files.push((
             id,
-            trace.finish(&report, &plan.scene.sha256, &plan_input.sha256)?,
+            trace.finish(&report, &plan.scene().sha256, &plan_input.sha256)?,
         ));
     }
     if let Some(id) = ids.plot {
@@ -260,8 +260,12 @@ pub fn replay(
         files.push((id, render_junit(scene, &report).into_bytes()));
     }
     if let Some(id) = ids.report {
-        let mut json =
-            serde_json::to_string_pretty(&report_json(scene, plan, &plan_input.sha256, &report))?;
+        let mut json = serde_json::to_string_pretty(&report_json(
+            scene,
+            &plan_input.file,
+            &plan_input.sha256,
+            &report,
+        ))?;
         json.push('\n');
         files.push((id, json.into_bytes()));
     }

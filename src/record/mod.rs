@@ -4,7 +4,6 @@
 
 pub mod json;
 pub mod output;
-pub mod plan;
 pub mod plot;
 mod write;
 

@@ -20,101 +20,24 @@ pub use monitor::{
     ArmSummary, CertifiedBound, Clearance, ContactEvent, FirstFailure, Monitor, PairClass,
     StepClearances, Summary, TimedClearance,
 };
-pub use replay::{
-    Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with, validate_plan,
-};
+pub use replay::{Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with};
 pub use trace::McapTrace;
 pub use trajectory::{Sample, Trajectory};
 pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
-
-/// Two consecutive ticks of one arm further apart than the plan's interpolation allows.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "plan field `{field}`: joint `{joint}` of arm `{arm}` moves {step_deg}° from tick {from_tick} to the next, but {rule} allows at most {allowed_deg}° per tick"
-)]
-pub struct PlanJump {
-    pub field: String,
-    pub arm: String,
-    pub joint: String,
-    pub from_tick: usize,
-    pub step_deg: String,
-    pub allowed_deg: String,
-    pub rule: String,
-}
 
 /// Kinematic-mode residual between Rapier's link poses and our forward kinematics above which
 /// the replay reports a model mismatch (m).
 pub const MODEL_MISMATCH_TOLERANCE_M: f64 = 1e-5;
 
-/// An angle in degrees for messages (`60`, not `59.99999999999999`): [`crate::human::num`].
-pub(crate) fn degrees_text(rad: f64) -> String {
-    crate::human::num(rad.to_degrees())
-}
-
 /// Default physics step (s): 240 Hz.
 pub const DEFAULT_DT_S: f64 = 1.0 / 240.0;
 
-/// Why a plan cannot be replayed against a scene. Every variant names the plan field.
+/// Why a checked plan cannot be replayed against a scene.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A plan field disagrees with the scene (hash, arm names, joint counts, tick counts).
-    #[error(
-        "plan field `{field}` is {}, but the scene has {}",
-        crate::human::echo(found),
-        crate::human::echo(expected)
-    )]
-    PlanMismatch {
-        field: String,
-        found: String,
-        expected: String,
-    },
-    /// A planned joint value is outside its limits.
-    #[error(
-        "plan field `{field}` is {value_deg:.4}° but joint `{joint}` of arm `{arm}` allows [{lower_deg:.4}°, {upper_deg:.4}°]"
-    )]
-    JointOutOfLimits {
-        field: String,
-        arm: String,
-        joint: String,
-        value_deg: f64,
-        lower_deg: f64,
-        upper_deg: f64,
-    },
-    /// An arm's first tick is not the scene's start or its last tick is not the scene's goal.
-    #[error(
-        "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}°, {} rad apart where at most 1e-9 rad is allowed (a plan must start at the scene's start and end at its goal)",
-        degrees_text(*value_rad),
-        degrees_text(*expected_rad),
-        crate::limits::short((*value_rad - *expected_rad).abs())
-    )]
-    PlanEndpoint {
-        field: String,
-        arm: String,
-        joint: String,
-        endpoint: &'static str,
-        value_rad: f64,
-        expected_rad: f64,
-    },
-    /// Two consecutive ticks further apart than the plan's own interpolation allows.
-    #[error("{0}")]
-    PlanJump(Box<PlanJump>),
-    /// Two fields of the plan disagree with each other (a row count against `ticks`).
-    #[error("plan field `{field}` has {found}, but the plan's `ticks` is {ticks}")]
-    PlanInconsistent {
-        field: String,
-        found: String,
-        ticks: usize,
-    },
-    /// A plan value that is not a finite number or not positive where it must be.
-    #[error(
-        "plan field `{field}` is {}, expected {expected}",
-        crate::human::echo(value)
-    )]
-    InvalidValue {
-        field: String,
-        value: String,
-        expected: &'static str,
-    },
+    /// The plan breaks a rule for this scene (kept for the world's own joint-count check).
+    #[error(transparent)]
+    Plan(#[from] crate::plan::PlanError),
     /// A replay option out of range.
     #[error(
         "option `{option}` is {}, expected {expected}",

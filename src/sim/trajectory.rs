@@ -10,7 +10,7 @@
 //! velocity limit and, where the robot file gives one, its acceleration limit. Holding ticks
 //! (no joint moves) take no time.
 
-use crate::record::plan::PlanFile;
+use crate::plan::Plan;
 use crate::scene::Scene;
 
 /// `sin²` of the largest angle between two tick displacements merged into one segment.
@@ -100,17 +100,23 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl Trajectory {
-    /// The trajectory of a plan already checked against `scene` (see `validate_plan`).
-    pub fn new(scene: &Scene, plan: &PlanFile) -> Trajectory {
-        let n = plan.ticks.max(1);
-        let ticks: Vec<Vec<Vec<f64>>> = (0..n)
+    /// The trajectory of a plan (checked against `scene` when it was made).
+    pub fn new(scene: &Scene, plan: &Plan) -> Trajectory {
+        let ticks: Vec<Vec<Vec<f64>>> = (0..plan.ticks())
             .map(|t| {
-                plan.arms
+                plan.arms()
                     .iter()
-                    .map(|a| a.joints_rad[t.min(a.joints_rad.len().saturating_sub(1))].clone())
+                    .map(|a| a.joints_rad()[t].clone())
                     .collect()
             })
             .collect();
+        Trajectory::from_ticks(scene, ticks)
+    }
+
+    /// The trajectory through `ticks` (`[tick][arm][joint]`, at least one tick, each with the
+    /// scene's arms and joint counts), timed by the scene's joint limits.
+    fn from_ticks(scene: &Scene, ticks: Vec<Vec<Vec<f64>>>) -> Trajectory {
+        let n = ticks.len();
         // Per stacked joint: velocity and acceleration limits.
         let limits: Vec<(f64, Option<f64>)> = scene
             .arms
@@ -295,48 +301,11 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::plan::{PlanArm, PlanFile, PlanScene, PlanStatistics};
 
     fn scene() -> Scene {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
         Scene::load(&path).expect("paper scene loads")
-    }
-
-    pub(crate) fn plan_from(scene: &Scene, ticks: Vec<Vec<Vec<f64>>>) -> PlanFile {
-        PlanFile {
-            format: crate::record::plan::PLAN_FORMAT.to_string(),
-            scene: PlanScene {
-                name: scene.name.clone(),
-                path: scene.path.display().to_string(),
-                sha256: crate::record::plan::sha256_hex(scene.text.as_bytes()),
-            },
-            algorithm: "test".into(),
-            safety_margin_m: scene.safety_margin_m,
-            tick_duration_s: 0.01,
-            interpolation: "linear".into(),
-            ticks: ticks.len(),
-            arms: scene
-                .arms
-                .iter()
-                .enumerate()
-                .map(|(a, arm)| PlanArm {
-                    name: arm.name.clone(),
-                    robot: arm.robot.name.clone(),
-                    joint_names: arm.robot.joints.iter().map(|j| j.name.clone()).collect(),
-                    planning_joints: vec![1, 2, 3],
-                    resolution_rad: 0.01,
-                    steps: ticks.len() - 1,
-                    path_length_m: 0.0,
-                    joints_rad: ticks.iter().map(|t| t[a].clone()).collect(),
-                })
-                .collect(),
-            statistics: PlanStatistics {
-                rounds: 0,
-                initial_conflicts: vec![],
-                arms: vec![],
-            },
-        }
     }
 
     /// Guards the time scaling: sampled densely, no joint exceeds its velocity or acceleration
@@ -361,8 +330,7 @@ mod tests {
             bent.clone(),
             bent.clone(),
         ];
-        let plan = plan_from(&scene, ticks.clone());
-        let tr = Trajectory::new(&scene, &plan);
+        let tr = Trajectory::from_ticks(&scene, ticks.clone());
         assert_eq!(
             tr.segments.len(),
             2,

@@ -267,10 +267,12 @@ impl SimWorld {
                 .unwrap_or_else(|| vec![0.0; dof]);
             let kin = robot
                 .forward_kinematics(&arm.world_from_base, &q0)
-                .map_err(|_| SimError::PlanMismatch {
-                    field: format!("arms[{a}].joints_rad[0]"),
-                    found: format!("{} values", q0.len()),
-                    expected: format!("{dof} joints"),
+                .map_err(|_| {
+                    SimError::Plan(crate::plan::PlanError::Mismatch {
+                        field: format!("arms[{a}].joints_rad[0]"),
+                        found: format!("{} values", q0.len()),
+                        expected: format!("{dof} joints"),
+                    })
                 })?;
             // Link-level self filter: links i and j collide iff some checked shape pair joins them.
             let pairs = robot.self_collision_pairs();

@@ -13,12 +13,17 @@
 use std::path::PathBuf;
 
 use workcell::coordination::ArmPath;
-use workcell::record::plan::{PlanFile, plan_file};
+use workcell::plan::{Plan, PlanFile};
 use workcell::scene::Scene;
 use workcell::sim::{self, ReplayOptions};
 
 use crate::cli::{repo, scratch_file, workcell};
 use crate::reference::*;
+
+/// `file` checked against `scene` (the replay takes only checked plans).
+fn checked(scene: &Scene, file: &PlanFile) -> Plan {
+    Plan::from_file(file.clone(), scene).expect("the plan is valid for its scene")
+}
 
 const MARGIN_M: f64 = 0.020;
 
@@ -309,7 +314,7 @@ fn sweep_plan(scene: &Scene) -> PlanFile {
         });
     }
     let stats = vec![Default::default(); scene.arms.len()];
-    plan_file(scene, "grazing", &paths, &stats, 0, &[])
+    PlanFile::build(scene, "grazing", &paths, &stats, 0, &[])
 }
 
 struct Case {
@@ -373,8 +378,12 @@ fn grazing_plans_below_the_margin_fail_and_above_it_pass() {
         for target in TARGETS {
             for eps in EPSILONS_M {
                 let c = case("grazing", sweep, target, -eps);
-                let report =
-                    sim::replay(&c.scene, &c.plan, &ReplayOptions::default()).expect("replays");
+                let report = sim::replay(
+                    &c.scene,
+                    &checked(&c.scene, &c.plan),
+                    &ReplayOptions::default(),
+                )
+                .expect("replays");
                 runs += 1;
                 assert!(
                     !report.passed(),
@@ -400,8 +409,12 @@ fn grazing_plans_below_the_margin_fail_and_above_it_pass() {
                 }
             }
             let c = case("grazing", sweep, target, 0.5e-3);
-            let report =
-                sim::replay(&c.scene, &c.plan, &ReplayOptions::default()).expect("replays");
+            let report = sim::replay(
+                &c.scene,
+                &checked(&c.scene, &c.plan),
+                &ReplayOptions::default(),
+            )
+            .expect("replays");
             assert!(
                 report.passed(),
                 "{}: true minimum 0.5 mm over the margin, yet {:?}",
@@ -484,7 +497,7 @@ fn an_undecided_piece_fails_the_replay() {
         },
         ..Default::default()
     };
-    let report = sim::replay(&c.scene, &c.plan, &options).expect("replays");
+    let report = sim::replay(&c.scene, &checked(&c.scene, &c.plan), &options).expect("replays");
     assert!(
         matches!(
             report.summary.first_failure,
@@ -514,7 +527,7 @@ fn an_undecided_piece_fails_the_replay() {
             certify,
             ..Default::default()
         };
-        let report = sim::replay(&c.scene, &c.plan, &options).expect("replays");
+        let report = sim::replay(&c.scene, &checked(&c.scene, &c.plan), &options).expect("replays");
         assert!(
             matches!(
                 report.summary.first_failure,

@@ -17,10 +17,10 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
-use workcell::record::plan::PlanFile;
+use workcell::plan::{Plan, PlanFile};
 use workcell::robot::Robot;
 use workcell::scene::{Scene, endpoint_reports};
-use workcell::sim::{Trajectory, validate_plan};
+use workcell::sim::Trajectory;
 
 use crate::cli::repo;
 
@@ -422,7 +422,7 @@ fn load(kind: Kind, text: &str) -> Result<(), String> {
         Kind::Plan => {
             let plan: PlanFile = serde_json::from_str(text).map_err(|e| format!("{e:#}"))?;
             let scene = shipped_scene();
-            validate_plan(scene, &plan).map_err(|e| format!("{e:#}"))?;
+            let plan = Plan::from_file(plan, scene).map_err(|e| format!("{e:#}"))?;
             let trajectory = Trajectory::new(scene, &plan);
             let d = trajectory.duration_s();
             for t in [0.0, 0.5 * d, d] {

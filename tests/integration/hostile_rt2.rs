@@ -17,12 +17,17 @@
 //! SIGTERM at random times, two concurrent `run`s on one `--out`.
 
 use workcell::coordination::ArmPath;
-use workcell::record::plan::{PlanFile, plan_file};
+use workcell::plan::{Plan, PlanFile};
 use workcell::scene::Scene;
 use workcell::sim::{self, ReplayOptions};
 
 use crate::cli::{repo, scratch_file};
 use crate::reference::*;
+
+/// `file` checked against `scene` (the replay takes only checked plans).
+fn checked(scene: &Scene, file: &PlanFile) -> Plan {
+    Plan::from_file(file.clone(), scene).expect("the plan is valid for its scene")
+}
 
 // ---------------------------------------------------------------------------------------------
 // Part 1: adversarial plans.
@@ -204,7 +209,7 @@ fn adversarial_case(label: &str, arms: &[AdvArm], obstacles: bool) -> (String, S
         })
         .collect();
     let stats = vec![Default::default(); arms.len()];
-    let mut plan = plan_file(&scene, "adversarial", &paths, &stats, 0, &[]);
+    let mut plan = PlanFile::build(&scene, "adversarial", &paths, &stats, 0, &[]);
     // A plan may declare any lattice step: one that moves further than the scene's declares
     // it, so the jump rule lets a whole sweep be one tick.
     let widest = paths
@@ -238,7 +243,7 @@ fn probe(label: &str, arms: &mut [AdvArm], obstacles: bool, options: &ReplayOpti
             min_clearance_m: Some(required),
             ..options.clone()
         };
-        let report = sim::replay(&scene, &plan, &opts)
+        let report = sim::replay(&scene, &checked(&scene, &plan), &opts)
             .unwrap_or_else(|e| panic!("{label}: the plan is refused: {e}"));
         assert!(
             !report.passed(),
@@ -251,7 +256,7 @@ fn probe(label: &str, arms: &mut [AdvArm], obstacles: bool, options: &ReplayOpti
         min_clearance_m: Some((m - 2e-3).max(0.0)),
         ..options.clone()
     };
-    let report = sim::replay(&scene, &plan, &opts).expect("replays");
+    let report = sim::replay(&scene, &checked(&scene, &plan), &opts).expect("replays");
     eprintln!(
         "{label}: dense min {:.6} mm at tick {at:.3}; at min − 2 mm: {} ({:?})",
         m * 1e3,
@@ -521,7 +526,7 @@ fn snapshot(dir: &Path) -> (Vec<(PathBuf, String)>, Vec<String>) {
                 stack.push(p);
             } else if p.is_file() {
                 let bytes = std::fs::read(&p).expect("read");
-                files.push((p, workcell::record::plan::sha256_hex(&bytes)));
+                files.push((p, workcell::plan::sha256_hex(&bytes)));
             }
         }
     }

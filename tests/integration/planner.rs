@@ -181,7 +181,7 @@ fn plan_command_writes_a_reproducible_plan() {
     let text = std::fs::read_to_string(repo("scenes/paper_workcell.toml")).expect("scene");
     assert_eq!(
         doc["scene"]["sha256"],
-        workcell::record::plan::sha256_hex(text.as_bytes())
+        workcell::plan::sha256_hex(text.as_bytes())
     );
 }
 

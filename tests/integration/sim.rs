@@ -11,11 +11,16 @@ use std::sync::OnceLock;
 use workcell::coordination::{Algorithm, ArmPath, Options, Outcome, coordinate};
 use workcell::cspace::{BuildOptions, CSpace};
 use workcell::geometry::{Ssv, distance_ssv_ssv};
-use workcell::record::plan::{PlanConflict, PlanFile, plan_file};
+use workcell::plan::{Plan, PlanConflict, PlanFile};
 use workcell::scene::{PosedArm, Scene};
 use workcell::sim::{self, Drive, FirstFailure, PairClass, ReplayOptions, SimWorld};
 
 use crate::cli::{base_scene, repo, scratch_file, workcell};
+
+/// `file` checked against `scene` (the replay takes only checked plans).
+fn checked(scene: &Scene, file: &PlanFile) -> Plan {
+    Plan::from_file(file.clone(), scene).expect("the plan is valid for its scene")
+}
 
 struct Paper {
     scene: Scene,
@@ -54,7 +59,7 @@ fn paper() -> &'static Paper {
         else {
             panic!("the paper scene plans");
         };
-        let planned = plan_file(
+        let planned = PlanFile::build(
             &scene,
             "lpastar",
             &paths,
@@ -62,7 +67,7 @@ fn paper() -> &'static Paper {
             rounds,
             &initial_conflicts,
         );
-        let step1 = plan_file(
+        let step1 = PlanFile::build(
             &scene,
             "lpastar",
             &initial,
@@ -121,7 +126,12 @@ fn arm_arm(scene: &Scene, paths: &[ArmPath], s: f64) -> Vec<(String, String, f64
 #[test]
 fn planned_paper_plan_passes_with_exact_kinematic_replay() {
     let p = paper();
-    let report = sim::replay(&p.scene, &p.planned, &ReplayOptions::default()).expect("replays");
+    let report = sim::replay(
+        &p.scene,
+        &checked(&p.scene, &p.planned),
+        &ReplayOptions::default(),
+    )
+    .expect("replays");
     assert!(report.passed(), "{:?}", report.summary.first_failure);
     assert!(report.summary.contacts.is_empty());
     assert!(
@@ -174,7 +184,7 @@ fn step1_paths_fail_with_an_arm_arm_contact_at_the_right_time_and_links() {
         min_clearance_m: Some(0.0),
         ..ReplayOptions::default()
     };
-    let report = sim::replay(&p.scene, &p.step1, &options).expect("replays");
+    let report = sim::replay(&p.scene, &checked(&p.scene, &p.step1), &options).expect("replays");
     assert!(!report.passed());
     let contact = report
         .summary
@@ -227,7 +237,12 @@ fn step1_paths_fail_with_an_arm_arm_contact_at_the_right_time_and_links() {
 
     // With the scene's margin the first violation is the clearance, at the planner's first
     // conflicting tick (times tick duration on the plan's clock).
-    let report = sim::replay(&p.scene, &p.step1, &ReplayOptions::default()).expect("replays");
+    let report = sim::replay(
+        &p.scene,
+        &checked(&p.scene, &p.step1),
+        &ReplayOptions::default(),
+    )
+    .expect("replays");
     let Some(FirstFailure::Clearance { at, .. }) = &report.summary.first_failure else {
         panic!(
             "expected a clearance failure, got {:?}",
@@ -302,14 +317,15 @@ fn straight_plan(scene: &Scene) -> PlanFile {
         })
         .collect();
     let stats = vec![Default::default(); scene.arms.len()];
-    plan_file(scene, "hand", &paths, &stats, 0, &[])
+    PlanFile::build(scene, "hand", &paths, &stats, 0, &[])
 }
 
 #[test]
 fn passing_an_obstacle_closer_than_the_margin_fails_on_clearance() {
     let (path, scene) = obstacle_scene("sim_obstacle_close", 0.010);
     let plan = straight_plan(&scene);
-    let report = sim::replay(&scene, &plan, &ReplayOptions::default()).expect("replays");
+    let report =
+        sim::replay(&scene, &checked(&scene, &plan), &ReplayOptions::default()).expect("replays");
     assert!(
         report.summary.contacts.is_empty(),
         "10 mm away is no contact"
@@ -558,14 +574,14 @@ fn servo_replay_tracks_the_paper_plan_and_still_catches_step1() {
         mode: sim::Mode::Servo,
         ..ReplayOptions::default()
     };
-    let report = sim::replay(&p.scene, &p.planned, &options).expect("replays");
+    let report = sim::replay(&p.scene, &checked(&p.scene, &p.planned), &options).expect("replays");
     assert!(report.passed(), "{:?}", report.summary.first_failure);
     for arm in &report.summary.arms {
         assert!(arm.max_joint_error_rad > 0.0, "servo is not exact");
         assert!(arm.max_joint_error_rad <= options.tracking_tolerance.0);
         assert!(arm.max_tool_error_m <= options.tracking_tolerance.1);
     }
-    let report = sim::replay(&p.scene, &p.step1, &options).expect("replays");
+    let report = sim::replay(&p.scene, &checked(&p.scene, &p.step1), &options).expect("replays");
     assert!(
         report
             .summary

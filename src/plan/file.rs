@@ -1,14 +1,16 @@
 //! The plan file (`workcell plan --out PLAN.json`, documented in README.md): per arm the full
 //! joint vector at every tick of the common clock, the tick duration, the scene it belongs to
 //! (path and SHA-256 of its bytes), the algorithm and the statistics of both steps. No wall-clock
-//! times, so the same inputs give a byte-identical file.
+//! times, so the same inputs give a byte-identical file. This module is the serde codec only:
+//! the rules a plan must meet are [`super::Plan::from_file`]'s.
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::coordination::{ArmPath, ArmStats, Conflict};
+use super::stats::{ArmStats, Conflict};
 use crate::scene::Scene;
 
+/// The `format` every plan file of this build declares and accepts.
 pub const PLAN_FORMAT: &str = "workcell-plan/1";
 
 /// The one interpolation between ticks that plans declare and `verify` certifies; a plan file
@@ -105,16 +107,17 @@ pub struct PlanArmStatistics {
     pub removed_static: u32,
 }
 
+/// SHA-256 of `bytes`, lower-case hex: the scene and plan digests.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     let digest = Sha256::digest(bytes);
     digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Time per tick so that no joint exceeds its velocity limit on any step of any arm.
-pub fn tick_duration_s(scene: &Scene, paths: &[ArmPath]) -> f64 {
+pub fn tick_duration_s<P: AsRef<[Vec<f64>]>>(scene: &Scene, paths: &[P]) -> f64 {
     let mut t: f64 = 0.0;
     for (arm, path) in scene.arms.iter().zip(paths) {
-        for w in path.configurations.windows(2) {
+        for w in path.as_ref().windows(2) {
             for ((a, b), joint) in w[0].iter().zip(&w[1]).zip(&arm.robot.joints) {
                 t = t.max((b - a).abs() / joint.velocity_rad_s);
             }
@@ -123,70 +126,88 @@ pub fn tick_duration_s(scene: &Scene, paths: &[ArmPath]) -> f64 {
     t
 }
 
-pub fn plan_file(
-    scene: &Scene,
-    algorithm: &str,
-    paths: &[ArmPath],
-    stats: &[ArmStats],
-    rounds: usize,
-    initial_conflicts: &[Conflict],
-) -> PlanFile {
-    let ticks = paths
-        .iter()
-        .map(|p| p.configurations.len())
-        .max()
-        .unwrap_or(0);
-    PlanFile {
-        format: PLAN_FORMAT.to_string(),
-        scene: PlanScene {
-            name: scene.name.clone(),
-            path: scene.path.display().to_string(),
-            sha256: sha256_hex(scene.text.as_bytes()),
-        },
-        algorithm: algorithm.to_string(),
-        safety_margin_m: scene.safety_margin_m,
-        tick_duration_s: tick_duration_s(scene, paths),
-        interpolation: INTERPOLATION.to_string(),
-        ticks,
-        arms: scene
-            .arms
-            .iter()
-            .zip(paths)
-            .zip(stats)
-            .map(|((arm, path), st)| PlanArm {
-                name: arm.name.clone(),
-                robot: arm.robot.name.clone(),
-                joint_names: arm.robot.joints.iter().map(|j| j.name.clone()).collect(),
-                planning_joints: arm.planning.joints.iter().map(|j| j + 1).collect(),
-                resolution_rad: arm.planning.resolution_rad,
-                steps: st.final_steps,
-                path_length_m: st.final_length_m,
-                joints_rad: (0..ticks)
-                    .map(|t| path.configurations[t.min(path.configurations.len() - 1)].clone())
-                    .collect(),
-            })
-            .collect(),
-        statistics: PlanStatistics {
-            rounds,
-            initial_conflicts: initial_conflicts.iter().map(Into::into).collect(),
+impl PlanFile {
+    /// The file of paths found by the planner, not checked (see [`super::Plan::new`] for the
+    /// checked plan): `paths[arm]` holds that arm's configurations from start to goal (rad); an arm
+    /// that arrives early holds its goal for the remaining ticks. Tests use it to build plans that
+    /// break the rules on purpose.
+    pub fn build<P: AsRef<[Vec<f64>]>>(
+        scene: &Scene,
+        algorithm: &str,
+        paths: &[P],
+        stats: &[ArmStats],
+        rounds: usize,
+        initial_conflicts: &[Conflict],
+    ) -> PlanFile {
+        let ticks = paths.iter().map(|p| p.as_ref().len()).max().unwrap_or(0);
+        PlanFile {
+            format: PLAN_FORMAT.to_string(),
+            scene: PlanScene {
+                name: scene.name.clone(),
+                path: scene.path.display().to_string(),
+                sha256: sha256_hex(scene.text.as_bytes()),
+            },
+            algorithm: algorithm.to_string(),
+            safety_margin_m: scene.safety_margin_m,
+            tick_duration_s: tick_duration_s(scene, paths),
+            interpolation: INTERPOLATION.to_string(),
+            ticks,
             arms: scene
                 .arms
                 .iter()
+                .zip(paths)
                 .zip(stats)
-                .map(|(arm, s)| PlanArmStatistics {
+                .map(|((arm, path), st)| PlanArm {
                     name: arm.name.clone(),
-                    step1_nodes_expanded: s.initial_nodes_expanded,
-                    step1_nodes_generated: s.initial_nodes_generated,
-                    step1_steps: s.initial_steps,
-                    step1_length_m: s.initial_length_m,
-                    step2_final_nodes_expanded: s.final_nodes_expanded,
-                    step2_total_nodes_expanded: s.step2_nodes_expanded,
-                    step2_total_nodes_generated: s.step2_nodes_generated,
-                    replanning_cycles: s.replanning_cycles,
-                    removed_dynamic: s.removed_dynamic,
-                    removed_static: s.removed_static,
+                    robot: arm.robot.name.clone(),
+                    joint_names: arm.robot.joints.iter().map(|j| j.name.clone()).collect(),
+                    planning_joints: arm.planning.joints.iter().map(|j| j + 1).collect(),
+                    resolution_rad: arm.planning.resolution_rad,
+                    steps: st.final_steps,
+                    path_length_m: st.final_length_m,
+                    joints_rad: {
+                        let path = path.as_ref();
+                        (0..ticks)
+                            .map(|t| path[t.min(path.len() - 1)].clone())
+                            .collect()
+                    },
                 })
                 .collect(),
-        },
+            statistics: PlanStatistics {
+                rounds,
+                initial_conflicts: initial_conflicts.iter().map(Into::into).collect(),
+                arms: scene
+                    .arms
+                    .iter()
+                    .zip(stats)
+                    .map(|(arm, s)| PlanArmStatistics {
+                        name: arm.name.clone(),
+                        step1_nodes_expanded: s.initial_nodes_expanded,
+                        step1_nodes_generated: s.initial_nodes_generated,
+                        step1_steps: s.initial_steps,
+                        step1_length_m: s.initial_length_m,
+                        step2_final_nodes_expanded: s.final_nodes_expanded,
+                        step2_total_nodes_expanded: s.step2_nodes_expanded,
+                        step2_total_nodes_generated: s.step2_nodes_generated,
+                        replanning_cycles: s.replanning_cycles,
+                        removed_dynamic: s.removed_dynamic,
+                        removed_static: s.removed_static,
+                    })
+                    .collect(),
+            },
+        }
+    }
+
+    /// The file's exact bytes: pretty JSON and a final newline (what `plan --out` writes).
+    pub fn to_json_bytes(&self) -> Result<Vec<u8>, serde_json::Error> {
+        let mut text = serde_json::to_string_pretty(self)?;
+        text.push('\n');
+        Ok(text.into_bytes())
+    }
+
+    /// Parses a plan file's bytes; nothing is checked against a scene yet
+    /// ([`super::Plan::from_file`] does that).
+    pub fn from_json_bytes(bytes: &[u8]) -> Result<PlanFile, serde_json::Error> {
+        serde_json::from_slice(bytes)
     }
 }
