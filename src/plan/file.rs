@@ -18,41 +18,56 @@ pub const PLAN_FORMAT: &str = "workcell-plan/1";
 pub const INTERPOLATION: &str =
     "linear in joint space between consecutive ticks; an arm that has arrived holds its goal";
 
+/// A plan file as written and read (the serde DTO); [`super::Plan`] is the checked plan.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanFile {
+    /// [`PLAN_FORMAT`].
     pub format: String,
+    /// The scene the plan was made for.
     pub scene: PlanScene,
     /// `bfs`, `astar` or `lpastar`.
     pub algorithm: String,
+    /// The scene's safety margin when the plan was made (m).
     pub safety_margin_m: f64,
     /// Time between ticks: the least that keeps every joint of every arm within its velocity
     /// limit on every step.
     pub tick_duration_s: f64,
     /// How to move between ticks.
     pub interpolation: String,
+    /// Ticks of the common clock: rows of every arm's `joints_rad`.
     pub ticks: usize,
+    /// One entry per scene arm, in the scene's order.
     pub arms: Vec<PlanArm>,
+    /// How the plan was found.
     pub statistics: PlanStatistics,
 }
 
+/// The scene a plan belongs to.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanScene {
+    /// The scene's `name`.
     pub name: String,
+    /// The scene file's path as given when planning (for people; the digest decides).
     pub path: String,
     /// SHA-256 of the scene file's bytes, lower-case hex.
     pub sha256: String,
 }
 
+/// One arm of a plan file.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanArm {
+    /// The arm's scene name.
     pub name: String,
+    /// The robot's name.
     pub robot: String,
+    /// The robot's joint names, in order.
     pub joint_names: Vec<String>,
     /// 1-based joints searched on the lattice; the others follow the C-space rule.
     pub planning_joints: Vec<usize>,
+    /// The lattice step (rad): the most a planning joint moves per tick.
     pub resolution_rad: f64,
     /// Lattice steps of this arm's path (it holds its goal for the remaining ticks).
     pub steps: usize,
@@ -62,21 +77,29 @@ pub struct PlanArm {
     pub joints_rad: Vec<Vec<f64>>,
 }
 
+/// How a plan was found: both steps of the coordination, as recorded.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanStatistics {
+    /// Step-2 rounds until no conflict was left.
     pub rounds: usize,
     /// Conflicts between the uncoordinated step-1 paths.
     pub initial_conflicts: Vec<PlanConflict>,
+    /// Per arm, in the scene's order.
     pub arms: Vec<PlanArmStatistics>,
 }
 
+/// A recorded conflict ([`Conflict`]): two shapes, by name, closer than the margin at a tick.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanConflict {
+    /// The tick of the common clock.
     pub tick: usize,
+    /// One shape, `arm/shape`.
     pub a: String,
+    /// The other shape, `arm/shape`.
     pub b: String,
+    /// Their SSV distance (m).
     pub distance_m: f64,
 }
 
@@ -91,19 +114,31 @@ impl From<&Conflict> for PlanConflict {
     }
 }
 
+/// One arm's recorded search figures (see [`ArmStats`] for each).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlanArmStatistics {
+    /// The arm's scene name.
     pub name: String,
+    /// [`ArmStats::initial_nodes_expanded`].
     pub step1_nodes_expanded: u64,
+    /// [`ArmStats::initial_nodes_generated`].
     pub step1_nodes_generated: u64,
+    /// [`ArmStats::initial_steps`].
     pub step1_steps: usize,
+    /// [`ArmStats::initial_length_m`].
     pub step1_length_m: f64,
+    /// [`ArmStats::final_nodes_expanded`].
     pub step2_final_nodes_expanded: u64,
+    /// [`ArmStats::step2_nodes_expanded`].
     pub step2_total_nodes_expanded: u64,
+    /// [`ArmStats::step2_nodes_generated`].
     pub step2_total_nodes_generated: u64,
+    /// [`ArmStats::replanning_cycles`].
     pub replanning_cycles: u32,
+    /// [`ArmStats::removed_dynamic`].
     pub removed_dynamic: u32,
+    /// [`ArmStats::removed_static`].
     pub removed_static: u32,
 }
 
