@@ -1,5 +1,5 @@
 //! Plan JSON: any bytes parsed as a plan and checked against the shipped scene
-//! (`scenes/paper_workcell.toml`) with `sim::validate_plan` must give an error with a message
+//! (`scenes/paper_workcell.toml`) with `plan::Plan::from_file` must give an error with a message
 //! or a plan from which a `Trajectory` is built and sampled, never a panic. The scene's hash is
 //! written into every parsed plan first: a seed plan keeps it anyway, and without that nearly
 //! every mutation of the hash would stop at the first check.
@@ -9,9 +9,9 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use libfuzzer_sys::fuzz_target;
-use workcell::record::plan::{PlanFile, sha256_hex};
+use workcell::plan::{Plan, PlanFile, sha256_hex};
 use workcell::scene::Scene;
-use workcell::sim::{Trajectory, validate_plan};
+use workcell::sim::Trajectory;
 
 fn scene() -> &'static Scene {
     static SCENE: OnceLock<Scene> = OnceLock::new();
@@ -36,8 +36,8 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     plan.scene.sha256 = sha256_hex(scene.text.as_bytes());
-    match validate_plan(scene, &plan) {
-        Ok(()) => {
+    match Plan::from_file(plan, scene) {
+        Ok(plan) => {
             let trajectory = Trajectory::new(scene, &plan);
             let d = trajectory.duration_s();
             for t in [0.0, 0.25 * d, 0.5 * d, d, d + 1.0] {
