@@ -2,11 +2,13 @@
 //! workcell (Chiddarwar & Babu), and the checks that prove a plan safe.
 //!
 //! Layers, bottom to top: [`geometry`] (SSV primitives and distances), [`robot`] (DH and URDF
-//! models, kinematics, link SSVs), [`scene`] (files to validated types, clearances),
+//! models, kinematics, link SSVs), [`scene`] (files to validated types), [`collision`] (posed
+//! arms, nearest pairs, certified steps, clearances),
 //! [`search`] (graph search), [`cspace`] (one arm's free lattice and TCPs). `commands` is the
 //! only layer that combines them.
 
 pub mod cli;
+pub mod collision;
 pub mod commands;
 pub mod coordination;
 pub mod cspace;

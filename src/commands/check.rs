@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use crate::cli::CheckArgs;
+use crate::collision::{EndpointReport, PairClearance, Problem};
 use crate::record::json::check_json;
-use crate::scene::{DEFAULT_SCENE, EndpointReport, PairClearance, Problem, Scene};
+use crate::scene::{DEFAULT_SCENE, Scene};
 
 use super::Outcome;
 
@@ -47,7 +48,7 @@ fn deg(v: &[f64]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
-fn pair_line(out: &mut String, label: &str, p: &PairClearance, margin_m: f64) {
+fn pair_line(out: &mut String, scene: &Scene, label: &str, p: &PairClearance, margin_m: f64) {
     let flag = if p.distance_m < margin_m {
         "  < margin"
     } else {
@@ -57,8 +58,8 @@ fn pair_line(out: &mut String, label: &str, p: &PairClearance, margin_m: f64) {
         out,
         "    {label:<22} {:>9.1} mm  {} <-> {}{flag}",
         p.distance_m * 1e3,
-        p.a,
-        p.b
+        p.a.name(scene),
+        p.b.name(scene)
     );
 }
 
@@ -138,7 +139,8 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
         for c in &r.clearance.obstacles {
             pair_line(
                 &mut out,
-                &format!("obstacle {}", c.b),
+                scene,
+                &format!("obstacle {}", c.b.name(scene)),
                 c,
                 scene.safety_margin_m,
             );
@@ -150,10 +152,10 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
             .zip(scene.arms.iter().enumerate().filter(|(j, _)| *j != r.arm))
         {
             let label = format!("arm {} ({})", other.1.name, r.endpoint.as_str());
-            pair_line(&mut out, &label, c, scene.safety_margin_m);
+            pair_line(&mut out, scene, &label, c, scene.safety_margin_m);
         }
         if let Some(c) = &r.clearance.self_collision {
-            pair_line(&mut out, "self", c, scene.safety_margin_m);
+            pair_line(&mut out, scene, "self", c, scene.safety_margin_m);
         }
         let Some(s) = &r.singularity else {
             let _ = writeln!(out, "    singularity: not available (no spherical wrist)");

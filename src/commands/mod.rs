@@ -103,10 +103,10 @@ pub(crate) fn readiness(
     scene: &crate::scene::Scene,
     max_nodes: u64,
 ) -> anyhow::Result<(
-    Vec<crate::scene::EndpointReport>,
-    Vec<crate::scene::Problem>,
+    Vec<crate::collision::EndpointReport>,
+    Vec<crate::collision::Problem>,
 )> {
-    let (reports, mut problems) = crate::scene::endpoint_reports(scene)?;
+    let (reports, mut problems) = crate::collision::endpoint_reports(scene)?;
     for b in crate::cspace::preflight_scene(scene, max_nodes) {
         if !problems.iter().any(|p| p.at() == b.at()) {
             problems.push(b);

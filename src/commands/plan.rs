@@ -168,7 +168,7 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
                 initial_conflicts.len(),
                 initial_conflicts
                     .first()
-                    .map_or(String::new(), |c| format!(" (first: {c})")),
+                    .map_or(String::new(), |c| format!(" (first: {})", c.display(scene))),
                 rounds,
                 scene.safety_margin_m * 1e3
             );
@@ -190,7 +190,7 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
                 }
             );
             for c in remaining.iter().take(10) {
-                let _ = writeln!(out, "    {c}");
+                let _ = writeln!(out, "    {}", c.display(scene));
             }
         }
         Coordination::Unresolved {
@@ -202,7 +202,7 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
                 remaining.len()
             );
             for c in remaining.iter().take(10) {
-                let _ = writeln!(out, "    {c}");
+                let _ = writeln!(out, "    {}", c.display(scene));
             }
         }
     }

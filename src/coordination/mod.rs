@@ -9,13 +9,14 @@
 use std::fmt;
 use std::time::{Duration, Instant};
 
+use crate::collision::{
+    ArmCollider, PosedArm, ShapeRef, Shapes, any_closer_than, arm_arm_clearance, certify_pair,
+};
 use crate::cspace::CSpace;
-use crate::geometry::Ssv;
+use crate::geometry::{BoundingBall, Ssv};
 use crate::robot::Kinematics;
-use crate::scene::{Scene, nearest_pair};
+use crate::scene::Scene;
 use crate::search::{Lattice, LpaStar, SearchOutcome, SearchStats, astar, bfs};
-
-use crate::robot::motion::{MotionBound, certified, lerp};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Algorithm {
@@ -100,20 +101,37 @@ pub struct ArmStats {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Conflict {
     pub tick: usize,
-    pub a: String,
-    pub b: String,
+    /// The nearest pair at that tick: a shape of the lower-indexed arm, then of the other.
+    pub a: ShapeRef,
+    pub b: ShapeRef,
     pub distance_m: f64,
 }
 
-impl fmt::Display for Conflict {
+impl Conflict {
+    /// Renders as ``tick T: `arm/shape` and `arm/shape` at D mm`` with the names of `scene`.
+    pub fn display<'s>(&'s self, scene: &'s Scene) -> impl fmt::Display + 's {
+        ConflictDisplay {
+            conflict: self,
+            scene,
+        }
+    }
+}
+
+struct ConflictDisplay<'s> {
+    conflict: &'s Conflict,
+    scene: &'s Scene,
+}
+
+impl fmt::Display for ConflictDisplay<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let c = self.conflict;
         write!(
             f,
             "tick {}: `{}` and `{}` at {:.1} mm",
-            self.tick,
-            self.a,
-            self.b,
-            self.distance_m * 1e3
+            c.tick,
+            c.a.name(self.scene),
+            c.b.name(self.scene),
+            c.distance_m * 1e3
         )
     }
 }
@@ -287,79 +305,51 @@ fn add(stats: &mut SearchStats, s: &SearchStats) {
     stats.elapsed += s.elapsed;
 }
 
-/// An arm's posed shapes at every configuration of a path.
+/// An arm's posed shapes, with their bounding balls, at every configuration of a path.
 struct PosedPath {
     ssvs: Vec<Vec<Ssv>>,
+    balls: Vec<Vec<BoundingBall>>,
 }
 
-/// Static clearances at one configuration: to the obstacles, and per self-collision pair.
-struct StaticEnds {
-    obstacle: f64,
-    pairs: Vec<f64>,
+impl PosedPath {
+    /// The shapes at tick `t`; the arm holds its last configuration after its path ends.
+    fn at(&self, t: usize) -> Shapes<'_> {
+        let k = t.min(self.ssvs.len() - 1);
+        Shapes {
+            ssvs: &self.ssvs[k],
+            balls: &self.balls[k],
+        }
+    }
 }
 
-/// Everything needed to pose one arm.
+/// Everything needed to pose one arm and certify its steps (the geometry is `collision`'s).
 struct ArmModel<'a> {
     scene: &'a Scene,
     index: usize,
-    bound: MotionBound,
-    self_pairs: Vec<(usize, usize)>,
+    collider: ArmCollider<'a>,
 }
 
 impl ArmModel<'_> {
-    fn pose(&self, q: &[f64], kin: &mut Kinematics, out: &mut Vec<Ssv>) {
-        let arm = &self.scene.arms[self.index];
-        out.clear();
-        // Joint counts were validated with the scene; a failure here cannot happen, and an
-        // empty shape list would only make checks pass, so poses keep the previous frames.
-        if arm
-            .robot
-            .forward_kinematics_into(&arm.world_from_base, q, kin)
-            .is_ok()
-        {
-            arm.robot.posed_shapes(kin, out);
-        }
-    }
-
     fn posed(&self, path: &ArmPath) -> PosedPath {
-        let mut kin = Kinematics::new(self.scene.arms[self.index].robot.dof());
-        let ssvs = path
-            .configurations
-            .iter()
-            .map(|q| {
-                let mut v = Vec::new();
-                self.pose(q, &mut kin, &mut v);
-                v
-            })
-            .collect();
-        PosedPath { ssvs }
-    }
-
-    fn shape_name(&self, k: usize) -> String {
-        let arm = &self.scene.arms[self.index];
-        format!("{}/{}", arm.name, arm.robot.shapes[k].name)
-    }
-
-    /// Clearance to the static obstacles, with the pair's names.
-    fn obstacle_clearance(&self, ssvs: &[Ssv]) -> (f64, String, String) {
-        let mut best = (f64::INFINITY, String::new(), String::new());
-        for o in &self.scene.obstacles {
-            let one = std::slice::from_ref(&o.ssv);
-            if let Some((i, _, d)) = nearest_pair(ssvs, one, (0..ssvs.len()).map(|i| (i, 0)))
-                && d.distance < best.0
-            {
-                best = (d.distance, self.shape_name(i), o.name.clone());
-            }
+        let mut posed = self.collider.posed_buffer();
+        let (mut ssvs, mut balls) = (Vec::new(), Vec::new());
+        for q in &path.configurations {
+            self.collider.pose(q, &mut posed);
+            ssvs.push(posed.ssvs.clone());
+            balls.push(posed.balls.clone());
         }
-        best
+        PosedPath { ssvs, balls }
     }
 
-    /// Distances of every self-collision pair, in `self_pairs` order.
-    fn self_distances(&self, ssvs: &[Ssv]) -> Vec<f64> {
-        self.self_pairs
-            .iter()
-            .map(|&(i, k)| crate::geometry::distance_ssv_ssv(&ssvs[i], &ssvs[k]).distance)
-            .collect()
+    /// Whether the posed arm is closer than `obstacle` to any obstacle or than `own` on any
+    /// self-collision pair.
+    fn statically_closer_than(&self, posed: &PosedArm, obstacle: f64, own: f64) -> bool {
+        self.collider.obstacle_clearance(posed.shapes()) < obstacle
+            || self
+                .collider
+                .self_distances(&posed.ssvs)
+                .iter()
+                .any(|d| *d < own)
     }
 
     fn det_sign(&self, q: &[f64], kin: &mut Kinematics) -> f64 {
@@ -376,77 +366,16 @@ impl ArmModel<'_> {
             .map_or(1.0, |s| s.det.signum())
     }
 
-    /// Certifies the step `q0 → q1` against obstacles and self-collision, subdividing as needed.
-    fn certify_static(&self, q0: &[f64], q1: &[f64], depth_left: u32) -> bool {
-        let mut kin = Kinematics::new(q0.len());
-        let (mut s0, mut s1) = (Vec::new(), Vec::new());
-        self.pose(q0, &mut kin, &mut s0);
-        self.pose(q1, &mut kin, &mut s1);
-        let e0 = StaticEnds {
-            obstacle: self.obstacle_clearance(&s0).0,
-            pairs: self.self_distances(&s0),
-        };
-        let e1 = StaticEnds {
-            obstacle: self.obstacle_clearance(&s1).0,
-            pairs: self.self_distances(&s1),
-        };
-        self.certify_static_with(q0, q1, &e0, &e1, depth_left, &mut kin)
-    }
-
-    fn certify_static_with(
-        &self,
-        q0: &[f64],
-        q1: &[f64],
-        e0: &StaticEnds,
-        e1: &StaticEnds,
-        depth_left: u32,
-        kin: &mut Kinematics,
-    ) -> bool {
-        let margin = self.scene.safety_margin_m;
-        // Obstacles do not move, so only this arm's displacement counts; self pairs only move
-        // relative to each other through the joints between their links.
-        let obstacle_ok = certified(
-            e0.obstacle,
-            e1.obstacle,
-            self.bound.displacement(q0, q1),
-            margin,
-        );
-        let pairs_ok = self.self_pairs.iter().enumerate().all(|(p, &(i, k))| {
-            certified(
-                e0.pairs[p],
-                e1.pairs[p],
-                self.bound.relative_displacement(i, k, q0, q1),
-                margin,
-            )
-        });
-        if obstacle_ok && pairs_ok {
-            return true;
-        }
-        let ends_ok = e0.obstacle >= margin
-            && e1.obstacle >= margin
-            && e0.pairs.iter().chain(&e1.pairs).all(|d| *d >= margin);
-        if depth_left == 0 || !ends_ok {
-            return false;
-        }
-        let mid = lerp(q0, q1, 0.5);
-        let mut sm = Vec::new();
-        self.pose(&mid, kin, &mut sm);
-        let em = StaticEnds {
-            obstacle: self.obstacle_clearance(&sm).0,
-            pairs: self.self_distances(&sm),
-        };
-        self.certify_static_with(q0, &mid, e0, &em, depth_left - 1, kin)
-            && self.certify_static_with(&mid, q1, &em, e1, depth_left - 1, kin)
-    }
-
     /// The largest relative displacement bound of any self pair over the steps of `path`.
     fn max_self_displacement(&self, path: &ArmPath) -> f64 {
         path.configurations
             .windows(2)
             .flat_map(|w| {
-                self.self_pairs
+                let bound = &self.collider.bound;
+                self.collider
+                    .self_pairs
                     .iter()
-                    .map(move |&(i, k)| self.bound.relative_displacement(i, k, &w[0], &w[1]))
+                    .map(move |&(i, k)| bound.relative_displacement(i, k, &w[0], &w[1]))
             })
             .fold(0.0, f64::max)
     }
@@ -455,7 +384,7 @@ impl ArmModel<'_> {
     fn max_step_displacement(&self, path: &ArmPath) -> f64 {
         path.configurations
             .windows(2)
-            .map(|w| self.bound.displacement(&w[0], &w[1]))
+            .map(|w| self.collider.bound.displacement(&w[0], &w[1]))
             .fold(0.0, f64::max)
     }
 
@@ -466,38 +395,12 @@ impl ArmModel<'_> {
         let mut bad = Vec::new();
         for (i, w) in path.configurations.windows(2).enumerate() {
             let crosses = self.det_sign(&w[0], &mut kin) * self.det_sign(&w[1], &mut kin) < 0.0;
-            if crosses || !self.certify_static(&w[0], &w[1], depth) {
+            if crosses || !self.collider.certify_static(&w[0], &w[1], depth) {
                 bad.push(i);
             }
         }
         bad
     }
-}
-
-type Ball = crate::geometry::BoundingBall;
-
-/// Whether any pair of `a` × `b` is closer than `threshold`. The ball test only skips pairs
-/// whose enclosing balls are farther apart than the threshold, whose exact distance is then
-/// larger too, so the answer equals the exhaustive one.
-fn any_closer_than(a: &[Ssv], b_balls: &[Ball], b: &[Ssv], threshold: f64) -> bool {
-    a.iter().any(|x| {
-        let bx = x.bounding_ball();
-        b.iter().zip(b_balls).any(|(y, by)| {
-            // The slack keeps rounding in the ball radii from skipping a pair at the threshold.
-            let reach = bx.radius + by.radius + threshold + 1e-9;
-            (bx.center - by.center).norm_squared() < reach * reach
-                && crate::geometry::distance_ssv_ssv(x, y).distance < threshold
-        })
-    })
-}
-
-fn arm_arm_clearance(a: &[Ssv], b: &[Ssv]) -> Option<(usize, usize, f64)> {
-    nearest_pair(
-        a,
-        b,
-        (0..a.len()).flat_map(|i| (0..b.len()).map(move |j| (i, j))),
-    )
-    .map(|(i, j, d)| (i, j, d.distance))
 }
 
 /// Configuration of a path at tick `t`: the arm holds its goal once it has arrived.
@@ -520,21 +423,17 @@ fn conflicts(
         .configurations
         .len()
         .max(paths[b].configurations.len());
-    let shapes = |i: usize, t: usize| -> &[Ssv] {
-        let s = &posed[i].ssvs;
-        &s[t.min(s.len() - 1)]
-    };
     let mut out = Vec::new();
     let mut prev: Option<f64> = None;
     for t in 0..ticks {
-        let Some((i, j, d)) = arm_arm_clearance(shapes(a, t), shapes(b, t)) else {
+        let Some((i, j, d)) = arm_arm_clearance(posed[a].at(t), posed[b].at(t)) else {
             return out;
         };
         let mut bad = d < margin;
         if !bad && let Some(d0) = prev {
             bad = !certify_pair(
-                &models[a],
-                &models[b],
+                &models[a].collider,
+                &models[b].collider,
                 (at(&paths[a], t - 1), at(&paths[a], t)),
                 (at(&paths[b], t - 1), at(&paths[b], t)),
                 d0,
@@ -545,45 +444,14 @@ fn conflicts(
         if bad {
             out.push(Conflict {
                 tick: t,
-                a: models[a].shape_name(i),
-                b: models[b].shape_name(j),
+                a: ShapeRef { arm: a, shape: i },
+                b: ShapeRef { arm: b, shape: j },
                 distance_m: d,
             });
         }
         prev = Some(d);
     }
     out
-}
-
-/// Certifies one common-clock step of two arms against each other, subdividing both motions.
-fn certify_pair(
-    ma: &ArmModel<'_>,
-    mb: &ArmModel<'_>,
-    (a0, a1): (&[f64], &[f64]),
-    (b0, b1): (&[f64], &[f64]),
-    d0: f64,
-    d1: f64,
-    depth_left: u32,
-) -> bool {
-    let margin = ma.scene.safety_margin_m;
-    let delta = ma.bound.displacement(a0, a1) + mb.bound.displacement(b0, b1);
-    if certified(d0, d1, delta, margin) {
-        return true;
-    }
-    if depth_left == 0 || d0 < margin || d1 < margin {
-        return false;
-    }
-    let (am, bm) = (lerp(a0, a1, 0.5), lerp(b0, b1, 0.5));
-    let mut kin_a = Kinematics::new(am.len());
-    let mut kin_b = Kinematics::new(bm.len());
-    let (mut sa, mut sb) = (Vec::new(), Vec::new());
-    ma.pose(&am, &mut kin_a, &mut sa);
-    mb.pose(&bm, &mut kin_b, &mut sb);
-    let Some((_, _, dm)) = arm_arm_clearance(&sa, &sb) else {
-        return true;
-    };
-    certify_pair(ma, mb, (a0, &am), (b0, &bm), d0, dm, depth_left - 1)
-        && certify_pair(ma, mb, (&am, a1), (&bm, b1), dm, d1, depth_left - 1)
 }
 
 /// Searches until the path passes static certification, removing the far end of every failing
@@ -610,19 +478,15 @@ fn certified_search(
         let threshold = model.scene.safety_margin_m + 0.5 * model.max_step_displacement(&path);
         let self_threshold = model.scene.safety_margin_m + 0.5 * model.max_self_displacement(&path);
         let cs = search.cspace;
-        let mut kin = Kinematics::new(model.scene.arms[model.index].robot.dof());
-        let (mut q, mut ssvs) = (vec![0.0; kin.dof()], Vec::new());
+        let mut posed = model.collider.posed_buffer();
+        let mut q = vec![0.0; posed.q.len()];
         let mut victims = Vec::new();
         for &i in &bad {
             let seeds = [path.nodes[i], path.nodes[i + 1]];
             let region = flood(search, &seeds, FLOOD_CAP, |m| {
                 cs.configuration_into(m, &mut q);
-                model.pose(&q, &mut kin, &mut ssvs);
-                model.obstacle_clearance(&ssvs).0 < threshold
-                    || model
-                        .self_distances(&ssvs)
-                        .iter()
-                        .any(|d| *d < self_threshold)
+                model.collider.pose(&q, &mut posed);
+                model.statically_closer_than(&posed, threshold, self_threshold)
             });
             victims.extend(region);
             let next = path.nodes[i + 1];
@@ -655,8 +519,7 @@ pub fn coordinate(
         .map(|i| ArmModel {
             scene,
             index: i,
-            bound: MotionBound::new(&scene.arms[i].robot),
-            self_pairs: scene.arms[i].robot.self_collision_pairs(),
+            collider: ArmCollider::new(scene, i),
         })
         .collect();
     let mut searches: Vec<ArmSearch<'_>> = cspaces
@@ -713,8 +576,8 @@ pub fn coordinate(
             let mut found: Vec<Conflict> = Vec::new();
             let mut victims: Vec<u32> = Vec::new();
             let cs = searches[a].cspace;
-            let mut kin = Kinematics::new(scene.arms[a].robot.dof());
-            let (mut q, mut ssvs) = (vec![0.0; kin.dof()], Vec::new());
+            let mut mine = models[a].collider.posed_buffer();
+            let mut q = vec![0.0; mine.q.len()];
             for b in (0..n).filter(|&b| b != a) {
                 // Configurations of `a` closer than the margin to `b`'s pose at a conflicting tick
                 // are the conflicting ones; steps near the region's edge are certified (or
@@ -724,12 +587,11 @@ pub fn coordinate(
                     let last = paths[a].nodes.len() - 1;
                     let k = c.tick.min(last);
                     let seeds = [paths[a].nodes[k], paths[a].nodes[k.saturating_sub(1)]];
-                    let other = &posed[b].ssvs[c.tick.min(posed[b].ssvs.len() - 1)];
-                    let other_balls: Vec<Ball> = other.iter().map(Ssv::bounding_ball).collect();
+                    let other = posed[b].at(c.tick);
                     let region = flood(&searches[a], &seeds, FLOOD_CAP, |m| {
                         cs.configuration_into(m, &mut q);
-                        models[a].pose(&q, &mut kin, &mut ssvs);
-                        any_closer_than(&ssvs, &other_balls, other, threshold)
+                        models[a].collider.pose(&q, &mut mine);
+                        any_closer_than(mine.shapes(), other, threshold)
                     });
                     victims.extend(region);
                     victims.push(paths[a].nodes[k]);
@@ -835,12 +697,20 @@ fn all_conflicts(
     depth: u32,
 ) -> Vec<Conflict> {
     let n = paths.len();
+    let Some(scene) = models.first().map(|m| m.scene) else {
+        return Vec::new();
+    };
     let mut out = Vec::new();
     for a in 0..n {
         for b in a + 1..n {
             out.extend(conflicts(models, paths, posed, a, b, depth));
         }
     }
-    out.sort_by(|x, y| x.tick.cmp(&y.tick).then_with(|| x.a.cmp(&y.a)));
+    // By tick, then by the name of `a` as a string (the order the plan file has always had).
+    out.sort_by(|x, y| {
+        x.tick
+            .cmp(&y.tick)
+            .then_with(|| x.a.cmp_by_name(y.a, scene))
+    });
     out
 }

@@ -55,11 +55,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 
 use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
 use crate::robot::motion::MotionBound;
-use crate::robot::{Kinematics, Robot};
+use crate::robot::{Kinematics, Robot, joint_turned};
 use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
 
@@ -484,14 +484,7 @@ impl<'a> Setup<'a> {
             d
         });
 
-        let axis_is_z = robot
-            .joints
-            .iter()
-            .map(|joint| {
-                let a = joint.axis.as_ref();
-                a.x == 0.0 && a.y == 0.0 && a.z == 1.0
-            })
-            .collect();
+        let axis_is_z = robot.joints.iter().map(|joint| joint.axis_is_z()).collect();
 
         let sweepable_radii = |a: f64, b: f64, margin: f64| -(a + b) < margin - SWEEP_SLACK;
         let mut sweepable = Vec::new();
@@ -587,10 +580,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         let shapes: Vec<Ssv> = robot
             .shapes
             .iter()
-            .map(|s| match kin.world_from_link.get(s.link) {
-                Some(world_from_link) => s.ssv.transformed(world_from_link),
-                None => s.ssv,
-            })
+            .map(|s| s.posed(&kin.world_from_link))
             .collect();
         let ns = shapes.len();
         let np = setup.pairs.len();
@@ -742,11 +732,7 @@ impl<'s, 'a> Checker<'s, 'a> {
     #[inline]
     fn pose(&mut self, k: usize) {
         if !self.posed[k] {
-            let shape = &self.setup.robot.shapes[k];
-            self.shapes[k] = match self.kin.world_from_link.get(shape.link) {
-                Some(world_from_link) => shape.ssv.transformed(world_from_link),
-                None => shape.ssv,
-            };
+            self.shapes[k] = self.setup.robot.shapes[k].posed(&self.kin.world_from_link);
             self.balls[k] = bounding_ball(&self.shapes[k]);
             self.posed[k] = true;
         }
@@ -952,22 +938,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                     (cached.1, cached.2)
                 }
             };
-            let r = world_from_joint.rotation.as_ref();
-            let rotation = if setup.axis_is_z[i] {
-                Quaternion::new(
-                    r.w * c - r.k * s,
-                    r.i * c + r.j * s,
-                    r.j * c - r.i * s,
-                    r.k * c + r.w * s,
-                )
-            } else {
-                let a = joint.axis.as_ref();
-                r * Quaternion::new(c, a.x * s, a.y * s, a.z * s)
-            };
-            world_from_link = Isometry3::from_parts(
-                world_from_joint.translation,
-                UnitQuaternion::new_unchecked(rotation),
-            );
+            world_from_link = joint_turned(&world_from_joint, joint, setup.axis_is_z[i], (s, c));
             self.kin.world_from_link[i + 1] = world_from_link;
         }
         // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.

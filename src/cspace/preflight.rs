@@ -6,10 +6,11 @@
 
 use std::fmt;
 
-use crate::geometry::{Ssv, distance_ssv_ssv};
+use crate::collision::{PosedArm, Problem, Shapes, all_pairs, nearest_pair};
+use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
 use crate::limits::{bytes, count, short};
 use crate::robot::RobotError;
-use crate::scene::{Arm, PosedArm, Problem, Scene, nearest_pair};
+use crate::scene::{Arm, Scene};
 
 use super::build::{LatticeOf, Verdict, lattice_of};
 use super::{Axis, CSpaceError, Margins, Rule};
@@ -229,10 +230,14 @@ pub(super) fn check_node(
         })
     };
     let obstacles: Vec<Ssv> = scene.obstacles.iter().map(|o| o.ssv).collect();
-    for (i, shape) in posed.ssvs.iter().enumerate() {
-        let one = std::slice::from_ref(shape);
-        let all = (0..obstacles.len()).map(|j| (0, j));
-        if let Some((_, j, d)) = nearest_pair(one, &obstacles, all)
+    let balls: Vec<BoundingBall> = obstacles.iter().map(Ssv::bounding_ball).collect();
+    let obstacles = Shapes {
+        ssvs: &obstacles,
+        balls: &balls,
+    };
+    for (i, (shape, ball)) in posed.ssvs.iter().zip(&posed.balls).enumerate() {
+        let one = Shapes::one(shape, ball);
+        if let Some((_, j, d)) = nearest_pair(one, obstacles, all_pairs(1, obstacles.len()))
             && d.distance < margins.obstacle_m[i]
         {
             let reason = format!(

@@ -1,5 +1,5 @@
 //! The fast builder against a straightforward per-node reference (full forward kinematics and
-//! every distance through `scene::PosedArm` / `nearest_pair`), the rule at its ends,
+//! every distance through `collision::PosedArm` / `nearest_pair`), the rule at its ends,
 //! determinism across thread counts, the PLY output and the cost/heuristic contracts.
 
 use std::path::PathBuf;

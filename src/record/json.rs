@@ -5,9 +5,10 @@
 use nalgebra::{Isometry3, Matrix6, Point3};
 use serde::Serialize;
 
+use crate::collision::PairClearance;
 use crate::geometry::Ssv;
 use crate::robot::{Kinematics, Robot, Singularity};
-use crate::scene::{PairClearance, Scene};
+use crate::scene::Scene;
 
 #[derive(Debug, Serialize)]
 pub struct SsvJson {
@@ -99,11 +100,12 @@ pub struct ClearanceJson {
     pub witness_b_m: [f64; 3],
 }
 
-impl From<&PairClearance> for ClearanceJson {
-    fn from(p: &PairClearance) -> Self {
+impl ClearanceJson {
+    /// `p` with its volumes named as in `scene`.
+    pub fn new(p: &PairClearance, scene: &Scene) -> Self {
         ClearanceJson {
-            a: p.a.clone(),
-            b: p.b.clone(),
+            a: p.a.name(scene).to_string(),
+            b: p.b.name(scene).to_string(),
             distance_m: p.distance_m,
             witness_a_m: p3(&p.witness_a),
             witness_b_m: p3(&p.witness_b),
@@ -269,8 +271,8 @@ pub struct EndpointJson {
 
 pub fn check_json(
     scene: &Scene,
-    reports: &[crate::scene::EndpointReport],
-    problems: &[crate::scene::Problem],
+    reports: &[crate::collision::EndpointReport],
+    problems: &[crate::collision::Problem],
 ) -> CheckJson {
     use crate::scene::ObstacleKind;
     CheckJson {
@@ -325,9 +327,23 @@ pub fn check_json(
                     endpoint: r.endpoint.as_str(),
                     joints_rad: r.posed.q.clone(),
                     pose: PoseJson::new(&arm.robot, &r.posed.kin, &r.posed.ssvs),
-                    obstacle_clearances: r.clearance.obstacles.iter().map(Into::into).collect(),
-                    arm_clearances: r.clearance.other_arms.iter().map(Into::into).collect(),
-                    self_clearance: r.clearance.self_collision.as_ref().map(Into::into),
+                    obstacle_clearances: r
+                        .clearance
+                        .obstacles
+                        .iter()
+                        .map(|p| ClearanceJson::new(p, scene))
+                        .collect(),
+                    arm_clearances: r
+                        .clearance
+                        .other_arms
+                        .iter()
+                        .map(|p| ClearanceJson::new(p, scene))
+                        .collect(),
+                    self_clearance: r
+                        .clearance
+                        .self_collision
+                        .as_ref()
+                        .map(|p| ClearanceJson::new(p, scene)),
                     singularity: r
                         .singularity
                         .as_ref()

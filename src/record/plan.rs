@@ -78,12 +78,13 @@ pub struct PlanConflict {
     pub distance_m: f64,
 }
 
-impl From<&Conflict> for PlanConflict {
-    fn from(c: &Conflict) -> Self {
+impl PlanConflict {
+    /// `c` with its shapes named as in `scene` (`arm/shape`).
+    pub fn new(c: &Conflict, scene: &Scene) -> Self {
         PlanConflict {
             tick: c.tick,
-            a: c.a.clone(),
-            b: c.b.clone(),
+            a: c.a.name(scene).to_string(),
+            b: c.b.name(scene).to_string(),
             distance_m: c.distance_m,
         }
     }
@@ -168,7 +169,10 @@ pub fn plan_file(
             .collect(),
         statistics: PlanStatistics {
             rounds,
-            initial_conflicts: initial_conflicts.iter().map(Into::into).collect(),
+            initial_conflicts: initial_conflicts
+                .iter()
+                .map(|c| PlanConflict::new(c, scene))
+                .collect(),
             arms: scene
                 .arms
                 .iter()

@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix6, Quaternion, UnitQuaternion, Vector3};
 
-use super::{Robot, RobotError};
+use super::{Joint, Robot, RobotError};
 
 /// Poses of one configuration, all in the world frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +30,49 @@ impl Kinematics {
     /// Number of joints these poses are for.
     pub fn dof(&self) -> usize {
         self.world_from_link.len().saturating_sub(1)
+    }
+}
+
+/// One step of the chain: the child link's body frame `world_from_link_{i+1}` from joint `i`'s
+/// frame `world_from_joint` (at `q = 0`) turned about the joint's axis by `q + offset`, given
+/// `half = (0.5·(q + offset)).sin_cos()` and whether the axis is exactly `z` (every DH joint:
+/// the quaternion product written out, half the multiplications). The one place this is
+/// computed: [`Robot::forward_kinematics_into`] and the C-space builder's incremental chain
+/// both call it, so their frames are bit-identical by construction.
+#[inline]
+pub fn joint_turned(
+    world_from_joint: &Isometry3<f64>,
+    joint: &Joint,
+    axis_is_z: bool,
+    (s, c): (f64, f64),
+) -> Isometry3<f64> {
+    // Rot(axis, q) as a unit quaternion; the axis is unit length by construction.
+    let r = world_from_joint.rotation.as_ref();
+    let rotation = if axis_is_z {
+        // r ⊗ (c, 0, 0, s) written out.
+        Quaternion::new(
+            r.w * c - r.k * s,
+            r.i * c + r.j * s,
+            r.j * c - r.i * s,
+            r.k * c + r.w * s,
+        )
+    } else {
+        let a = joint.axis.as_ref();
+        r * Quaternion::new(c, a.x * s, a.y * s, a.z * s)
+    };
+    Isometry3::from_parts(
+        world_from_joint.translation,
+        UnitQuaternion::new_unchecked(rotation),
+    )
+}
+
+impl Joint {
+    /// Whether the axis is exactly `z` (every DH joint), the case [`joint_turned`] computes
+    /// with half the multiplications.
+    #[inline]
+    pub fn axis_is_z(&self) -> bool {
+        let a = self.axis.as_ref();
+        a.x == 0.0 && a.y == 0.0 && a.z == 1.0
     }
 }
 
@@ -70,25 +113,8 @@ impl Robot {
         for (i, (joint, &qi)) in self.joints.iter().zip(q).enumerate() {
             let world_from_joint = world_from_link * joint.parent_from_joint;
             kin.world_from_dh[i] = world_from_joint;
-            // Rot(axis, q) as a unit quaternion; the axis is unit length by construction.
-            let (s, c) = (0.5 * (qi + joint.offset_rad)).sin_cos();
-            let a = joint.axis.as_ref();
-            let r = world_from_joint.rotation.as_ref();
-            let rotation = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
-                // Every DH joint: r ⊗ (c, 0, 0, s) written out, half the multiplications.
-                Quaternion::new(
-                    r.w * c - r.k * s,
-                    r.i * c + r.j * s,
-                    r.j * c - r.i * s,
-                    r.k * c + r.w * s,
-                )
-            } else {
-                r * Quaternion::new(c, a.x * s, a.y * s, a.z * s)
-            };
-            world_from_link = Isometry3::from_parts(
-                world_from_joint.translation,
-                UnitQuaternion::new_unchecked(rotation),
-            );
+            let half = (0.5 * (qi + joint.offset_rad)).sin_cos();
+            world_from_link = joint_turned(&world_from_joint, joint, joint.axis_is_z(), half);
             kin.world_from_link[i + 1] = world_from_link;
         }
         let world_from_flange = world_from_link * self.link_n_from_flange;

@@ -25,7 +25,7 @@ pub const MAX_JOINT_LIMIT_DEG: f64 = 3600.0;
 /// file; 1000 m or rad in a URDF): a link of `1e308` mm overflows the kinematics to infinity.
 pub const MAX_ROBOT_NUMBER: f64 = 1e6;
 
-pub use chain::Kinematics;
+pub use chain::{Kinematics, joint_turned};
 pub use singularity::{
     DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,
 };
@@ -87,6 +87,18 @@ pub struct LinkShape {
     pub link: usize,
     /// The volume in that link's body frame (m).
     pub ssv: Ssv,
+}
+
+impl LinkShape {
+    /// The volume in the world frame, for link body frames `world_from_link` (`[0]` the base);
+    /// unmoved when its link has no frame there.
+    #[inline]
+    pub fn posed(&self, world_from_link: &[Isometry3<f64>]) -> Ssv {
+        match world_from_link.get(self.link) {
+            Some(world_from_link) => self.ssv.transformed(world_from_link),
+            None => self.ssv,
+        }
+    }
 }
 
 /// Two links whose shapes are not checked against each other, and why.
@@ -330,15 +342,14 @@ impl Robot {
     /// Writes the world-frame SSVs of all shapes, in [`Robot::shapes`] order, into `out`
     /// (cleared first; no allocation once `out` has the capacity).
     pub fn posed_shapes(&self, kin: &Kinematics, out: &mut Vec<Ssv>) {
+        self.posed_shapes_at(&kin.world_from_link, out);
+    }
+
+    /// As [`Robot::posed_shapes`] for link body frames `world_from_link` (`[0]` the base)
+    /// given directly, e.g. the poses a physics engine reports.
+    pub fn posed_shapes_at(&self, world_from_link: &[Isometry3<f64>], out: &mut Vec<Ssv>) {
         out.clear();
-        out.extend(
-            self.shapes
-                .iter()
-                .map(|s| match kin.world_from_link.get(s.link) {
-                    Some(world_from_link) => s.ssv.transformed(world_from_link),
-                    None => s.ssv,
-                }),
-        );
+        out.extend(self.shapes.iter().map(|s| s.posed(world_from_link)));
     }
 
     /// Shape-index pairs `(i, j)`, `i < j`, that need a self-collision check: shapes on two

@@ -1,8 +1,7 @@
 //! Scenes: the workcell file (arms, obstacles, safety margin, planning options) loaded once into
-//! validated types, and the clearances between arms, obstacles and each arm's own links.
+//! validated types. Clearances between them are `collision`'s.
 //! Downstream code trusts a `Scene`: every value in it is finite, in range and in SI units.
 
-mod clearance;
 mod file;
 
 use std::path::{Path, PathBuf};
@@ -14,9 +13,6 @@ use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
 use crate::human::Num;
 use crate::robot::{Robot, RobotError};
 
-pub use clearance::{
-    ArmClearance, EndpointReport, PairClearance, PosedArm, Problem, endpoint_reports, nearest_pair,
-};
 pub use file::SceneFile;
 
 /// The scene `workcell` uses when none is given.

@@ -5,10 +5,12 @@
 
 use nalgebra::{Isometry3, Point3};
 
-use crate::geometry::Ssv;
 use std::sync::Arc;
 
-use crate::geometry::{SsvDistance, distance_ssv_ssv};
+use crate::collision::{
+    PosedArm, ShapeRef, Shapes, arm_arm_nearest, arm_obstacle_nearest, arm_self_nearest,
+};
+use crate::geometry::BoundingBall;
 use crate::scene::Scene;
 
 use super::world::{ColliderOwner, RapierContact};
@@ -58,38 +60,6 @@ pub struct Clearance {
     pub distance_m: f64,
     pub witness_a: Point3<f64>,
     pub witness_b: Point3<f64>,
-}
-
-type Bound = crate::geometry::BoundingBall;
-
-fn bound(ssv: &Ssv) -> Bound {
-    ssv.bounding_ball()
-}
-
-/// As `scene::nearest_pair` (same result, same tie-break: the first strictly nearest in `pairs`
-/// order), skipping pairs whose enclosing spheres are already farther apart than the best.
-fn nearest_culled(
-    a: (&[Ssv], &[Bound]),
-    b: (&[Ssv], &[Bound]),
-    pairs: impl IntoIterator<Item = (usize, usize)>,
-) -> Option<(usize, usize, SsvDistance)> {
-    let mut best: Option<(usize, usize, SsvDistance)> = None;
-    for (i, j) in pairs {
-        if let Some((_, _, d)) = &best {
-            let (x, y) = (&a.1[i], &b.1[j]);
-            if (x.center - y.center).norm() - x.radius - y.radius >= d.distance {
-                continue;
-            }
-        }
-        let d = distance_ssv_ssv(&a.0[i], &b.0[j]);
-        if best
-            .as_ref()
-            .is_none_or(|(_, _, bd)| d.distance < bd.distance)
-        {
-            best = Some((i, j, d));
-        }
-    }
-    best
 }
 
 /// Whether clearance `d` fails `required`; a NaN clearance fails (it is never a pass).
@@ -253,18 +223,13 @@ pub struct Monitor<'a> {
     mismatch_tolerance_m: Option<f64>,
     touching: Vec<(ColliderOwner, ColliderOwner)>,
     summary: Summary,
-    posed: Vec<Vec<Ssv>>,
-    planned: Vec<Vec<Ssv>>,
-    posed_bounds: Vec<Vec<Bound>>,
-    planned_bounds: Vec<Vec<Bound>>,
-    obstacle_bounds: Vec<Bound>,
+    /// Each arm's shapes on Rapier's poses (b) and on our FK of the plan (c).
+    posed: Vec<PosedArm>,
+    planned: Vec<PosedArm>,
+    obstacle_bounds: Vec<BoundingBall>,
     /// `[arm][shape]`: (`arm/shape`, `arm/link`).
     shape_names: Vec<Vec<(Arc<str>, Arc<str>)>>,
     obstacle_names: Vec<Arc<str>>,
-}
-
-fn all_pairs(n: usize, m: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..n).flat_map(move |i| (0..m).map(move |j| (i, j)))
 }
 
 impl<'a> Monitor<'a> {
@@ -332,21 +297,26 @@ impl<'a> Monitor<'a> {
                 first_model_failure: None,
                 first_failure: None,
             },
-            posed: vec![Vec::new(); n],
-            planned: vec![Vec::new(); n],
-            posed_bounds: vec![Vec::new(); n],
-            planned_bounds: vec![Vec::new(); n],
-            obstacle_bounds: scene.obstacles.iter().map(|o| bound(&o.ssv)).collect(),
+            posed: scene.arms.iter().map(PosedArm::empty).collect(),
+            planned: scene.arms.iter().map(PosedArm::empty).collect(),
+            obstacle_bounds: scene
+                .obstacles
+                .iter()
+                .map(|o| o.ssv.bounding_ball())
+                .collect(),
+            // Rendered once: every sample's clearances carry them.
             shape_names: scene
                 .arms
                 .iter()
-                .map(|a| {
+                .enumerate()
+                .map(|(arm, a)| {
                     a.robot
                         .shapes
                         .iter()
-                        .map(|s| {
+                        .enumerate()
+                        .map(|(shape, s)| {
                             (
-                                Arc::from(format!("{}/{}", a.name, s.name)),
+                                Arc::from(ShapeRef { arm, shape }.name(scene).to_string()),
                                 Arc::from(format!("{}/{}", a.name, a.robot.links[s.link])),
                             )
                         })
@@ -364,12 +334,8 @@ impl<'a> Monitor<'a> {
     fn owner_names(&self, o: ColliderOwner) -> (String, String) {
         match o {
             ColliderOwner::Arm { arm, shape } => {
-                let a = &self.scene.arms[arm];
-                let s = &a.robot.shapes[shape];
-                (
-                    format!("{}/{}", a.name, s.name),
-                    format!("{}/{}", a.name, a.robot.links[s.link]),
-                )
+                let (name, link) = self.shape_names(arm, shape);
+                (name.to_string(), link.to_string())
             }
             ColliderOwner::Obstacle { index } => {
                 let name = self.scene.obstacles[index].name.clone();
@@ -382,54 +348,42 @@ impl<'a> Monitor<'a> {
         self.shape_names[arm][shape].clone()
     }
 
-    /// The clearance of every channel for world-frame shapes `ssvs[arm]` with their enclosing
-    /// spheres `bounds[arm]`.
-    fn clearances(&self, ssvs: &[Vec<Ssv>], bounds: &[Vec<Bound>]) -> StepClearances {
+    /// The clearance of every channel for the posed arms `arms` (all of the scene's).
+    fn clearances(&self, arms: &[PosedArm]) -> StepClearances {
+        let shapes: Vec<Shapes<'_>> = arms.iter().map(PosedArm::shapes).collect();
         let mut out = Vec::with_capacity(self.channels.len());
         for (channel, ch) in self.channels.iter().enumerate() {
             let c = match *ch {
-                Channel::Arms(a, b) => nearest_culled(
-                    (&ssvs[a], &bounds[a]),
-                    (&ssvs[b], &bounds[b]),
-                    all_pairs(ssvs[a].len(), ssvs[b].len()),
-                )
-                .map(|(i, j, d)| {
+                Channel::Arms(a, b) => arm_arm_nearest(shapes[a], shapes[b]).map(|(i, j, d)| {
                     let (na, la) = self.shape_names(a, i);
                     let (nb, lb) = self.shape_names(b, j);
                     (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
                 }),
                 Channel::Obstacle(a, o) => {
-                    let one = std::slice::from_ref(&self.scene.obstacles[o].ssv);
-                    let one_bound = std::slice::from_ref(&self.obstacle_bounds[o]);
-                    nearest_culled(
-                        (&ssvs[a], &bounds[a]),
-                        (one, one_bound),
-                        all_pairs(ssvs[a].len(), 1),
+                    let obstacle = &self.scene.obstacles[o].ssv;
+                    arm_obstacle_nearest(shapes[a], obstacle, &self.obstacle_bounds[o]).map(
+                        |(i, d)| {
+                            let (na, la) = self.shape_names(a, i);
+                            let name = self.obstacle_names[o].clone();
+                            (
+                                PairClass::ArmObstacle,
+                                (a, None),
+                                na,
+                                name.clone(),
+                                la,
+                                name,
+                                d,
+                            )
+                        },
                     )
-                    .map(|(i, _, d)| {
+                }
+                Channel::Own(a) => {
+                    arm_self_nearest(shapes[a], &self.self_pairs[a]).map(|(i, j, d)| {
                         let (na, la) = self.shape_names(a, i);
-                        let name = self.obstacle_names[o].clone();
-                        (
-                            PairClass::ArmObstacle,
-                            (a, None),
-                            na,
-                            name.clone(),
-                            la,
-                            name,
-                            d,
-                        )
+                        let (nb, lb) = self.shape_names(a, j);
+                        (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
                     })
                 }
-                Channel::Own(a) => nearest_culled(
-                    (&ssvs[a], &bounds[a]),
-                    (&ssvs[a], &bounds[a]),
-                    self.self_pairs[a].iter().copied(),
-                )
-                .map(|(i, j, d)| {
-                    let (na, la) = self.shape_names(a, i);
-                    let (nb, lb) = self.shape_names(a, j);
-                    (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
-                }),
             };
             if let Some((class, (arm_a, arm_b), a, b, link_a, link_b, d)) = c {
                 out.push(Clearance {
@@ -667,22 +621,30 @@ impl<'a> Monitor<'a> {
 
     /// (c): the clearances of every channel for our FK of the planned configuration.
     pub fn planned_clearances(&mut self, planned_links: &[Vec<Isometry3<f64>>]) -> StepClearances {
-        for (a, arm) in self.scene.arms.iter().enumerate() {
-            pose_shapes(arm, &planned_links[a], &mut self.planned[a]);
-            self.planned_bounds[a].clear();
-            self.planned_bounds[a].extend(self.planned[a].iter().map(bound));
+        for ((arm, posed), links) in self
+            .scene
+            .arms
+            .iter()
+            .zip(&mut self.planned)
+            .zip(planned_links)
+        {
+            posed.set_links(arm, links);
         }
-        self.clearances(&self.planned, &self.planned_bounds)
+        self.clearances(&self.planned)
     }
 
     /// (b): the clearances of every channel on the link poses Rapier reports.
     pub fn measure(&mut self, rapier_links: &[Vec<Isometry3<f64>>]) -> StepClearances {
-        for (a, arm) in self.scene.arms.iter().enumerate() {
-            pose_shapes(arm, &rapier_links[a], &mut self.posed[a]);
-            self.posed_bounds[a].clear();
-            self.posed_bounds[a].extend(self.posed[a].iter().map(bound));
+        for ((arm, posed), links) in self
+            .scene
+            .arms
+            .iter()
+            .zip(&mut self.posed)
+            .zip(rapier_links)
+        {
+            posed.set_links(arm, links);
         }
-        self.clearances(&self.posed, &self.posed_bounds)
+        self.clearances(&self.posed)
     }
 
     /// Servo mode: records the tracking error of `arm` at one sample and fails beyond the
@@ -721,13 +683,4 @@ impl<'a> Monitor<'a> {
         });
         self.summary
     }
-}
-
-/// World-frame SSVs of `arm` for the given link poses (shape order).
-fn pose_shapes(arm: &crate::scene::Arm, links: &[Isometry3<f64>], out: &mut Vec<Ssv>) {
-    out.clear();
-    out.extend(arm.robot.shapes.iter().map(|s| match links.get(s.link) {
-        Some(world_from_link) => s.ssv.transformed(world_from_link),
-        None => s.ssv,
-    }));
 }

@@ -17,9 +17,10 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
+use workcell::collision::endpoint_reports;
 use workcell::record::plan::PlanFile;
 use workcell::robot::Robot;
-use workcell::scene::{Scene, endpoint_reports};
+use workcell::scene::Scene;
 use workcell::sim::{Trajectory, validate_plan};
 
 use crate::cli::repo;

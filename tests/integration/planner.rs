@@ -4,10 +4,11 @@
 
 use std::path::Path;
 
+use workcell::collision::PosedArm;
 use workcell::coordination::{Algorithm, ArmPath, Options, Outcome, coordinate};
 use workcell::cspace::{BuildOptions, CSpace};
 use workcell::geometry::distance_ssv_ssv;
-use workcell::scene::{PosedArm, Scene};
+use workcell::scene::Scene;
 
 use crate::cli::{repo, scratch_file, workcell};
 

@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
+use workcell::collision::endpoint_reports;
 use workcell::robot::Robot;
-use workcell::scene::{Scene, endpoint_reports};
+use workcell::scene::Scene;
 
 fn files_in(dir: &str) -> Vec<std::path::PathBuf> {
     let mut v: Vec<_> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir))

@@ -8,11 +8,12 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use workcell::collision::PosedArm;
 use workcell::coordination::{Algorithm, ArmPath, Options, Outcome, coordinate};
 use workcell::cspace::{BuildOptions, CSpace};
 use workcell::geometry::{Ssv, distance_ssv_ssv};
 use workcell::record::plan::{PlanConflict, PlanFile, plan_file};
-use workcell::scene::{PosedArm, Scene};
+use workcell::scene::Scene;
 use workcell::sim::{self, Drive, FirstFailure, PairClass, ReplayOptions, SimWorld};
 
 use crate::cli::{base_scene, repo, scratch_file, workcell};
