@@ -180,3 +180,163 @@ pub fn certify_pair(
     certify_pair(ma, mb, (a0, &am), (b0, &bm), d0, dm, depth_left - 1)
         && certify_pair(ma, mb, (&am, a1), (&bm, b1), dm, d1, depth_left - 1)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{PointSsv, distance_ssv_ssv};
+    use crate::scene::{Obstacle, ObstacleKind};
+
+    fn paper_scene() -> Scene {
+        let path =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        Scene::load(&path).expect("paper scene loads")
+    }
+
+    /// Arm 0 of the paper scene alone with one sphere obstacle.
+    fn with_sphere(center: nalgebra::Point3<f64>, radius: f64) -> Scene {
+        let mut scene = paper_scene();
+        scene.arms.truncate(1);
+        scene.obstacles = vec![Obstacle {
+            name: "probe".into(),
+            kind: ObstacleKind::Sphere,
+            ssv: Ssv::Point(PointSsv { center, radius }),
+        }];
+        scene
+    }
+
+    /// The smallest clearance (obstacle and self pairs) over 257 evenly spaced configurations
+    /// of the step, from the robot's FK and the exact distances (no culling, no bound).
+    fn dense_minimum(scene: &Scene, q0: &[f64], q1: &[f64]) -> (f64, f64, f64) {
+        let arm = &scene.arms[0];
+        let pairs = arm.robot.self_collision_pairs();
+        let clearance = |q: &[f64]| {
+            let kin = arm
+                .robot
+                .forward_kinematics(&arm.world_from_base, q)
+                .expect("fk");
+            let mut ssvs = Vec::new();
+            arm.robot.posed_shapes(&kin, &mut ssvs);
+            let mut d = f64::INFINITY;
+            for s in &ssvs {
+                for o in &scene.obstacles {
+                    d = d.min(distance_ssv_ssv(s, &o.ssv).distance);
+                }
+            }
+            for &(i, k) in &pairs {
+                d = d.min(distance_ssv_ssv(&ssvs[i], &ssvs[k]).distance);
+            }
+            d
+        };
+        let min = (0..=256)
+            .map(|k| clearance(&lerp(q0, q1, k as f64 / 256.0)))
+            .fold(f64::INFINITY, f64::min);
+        (clearance(q0), clearance(q1), min)
+    }
+
+    /// A one-joint swing of arm 0 from its start: 1 rad on joint 1, within its limits.
+    fn swing(scene: &Scene) -> (Vec<f64>, Vec<f64>) {
+        let arm = &scene.arms[0];
+        let q0 = arm.start_rad.clone();
+        let mut q1 = q0.clone();
+        let j = &arm.robot.joints[0];
+        q1[0] = if q0[0] + 1.0 <= j.upper_rad {
+            q0[0] + 1.0
+        } else {
+            q0[0] - 1.0
+        };
+        (q0, q1)
+    }
+
+    /// Far from the probe, the sampled minimum is well above the margin: certified.
+    #[test]
+    fn certify_static_accepts_a_step_that_stays_well_clear() {
+        let scene = with_sphere(nalgebra::Point3::new(0.0, 0.0, 20.0), 0.1);
+        let (q0, q1) = swing(&scene);
+        let margin = scene.safety_margin_m;
+        let (_, _, min) = dense_minimum(&scene, &q0, &q1);
+        // The nearest self pair (not moved by joint 1) stays at twice the margin.
+        assert!(min > margin + 0.015, "precondition: sampled minimum {min}");
+        let collider = ArmCollider::new(&scene, 0);
+        assert!(collider.certify_static(&q0, &q1, 6));
+    }
+
+    /// The probe sits where the tool is halfway through the swing: both ends are clear by the
+    /// margin but the motion runs through it, so the step must not be certified.
+    #[test]
+    fn certify_static_rejects_a_step_that_dips_below_the_margin_between_clear_ends() {
+        let scene = paper_scene();
+        let (q0, q1) = swing(&scene);
+        let arm = &scene.arms[0];
+        let mid = PosedArm::new(arm, &lerp(&q0, &q1, 0.5)).expect("poses");
+        let tool = mid.balls.last().expect("a tool shape").center;
+        let scene = with_sphere(tool, 0.05);
+        let margin = scene.safety_margin_m;
+        let (d0, d1, min) = dense_minimum(&scene, &q0, &q1);
+        assert!(
+            d0 >= margin && d1 >= margin && min < margin,
+            "precondition: ends {d0}, {d1}, sampled minimum {min}"
+        );
+        let collider = ArmCollider::new(&scene, 0);
+        assert!(!collider.certify_static(&q0, &q1, 6));
+        // Not for lack of subdivision: no depth certifies it.
+        assert!(!collider.certify_static(&q0, &q1, 12));
+    }
+
+    /// Arm–arm clearances of arm 0 at configurations `qa` against arm 1 held at `qb`, by every
+    /// pair's exact distance: (start, end, minimum over 257 samples of the step).
+    fn dense_pair(scene: &Scene, q0: &[f64], q1: &[f64], qb: &[f64]) -> (f64, f64, f64) {
+        let pb = PosedArm::new(&scene.arms[1], qb).expect("poses");
+        let clearance = |qa: &[f64]| {
+            let pa = PosedArm::new(&scene.arms[0], qa).expect("poses");
+            let mut d = f64::INFINITY;
+            for x in &pa.ssvs {
+                for y in &pb.ssvs {
+                    d = d.min(distance_ssv_ssv(x, y).distance);
+                }
+            }
+            d
+        };
+        let min = (0..=256)
+            .map(|k| clearance(&lerp(q0, q1, k as f64 / 256.0)))
+            .fold(f64::INFINITY, f64::min);
+        (clearance(q0), clearance(q1), min)
+    }
+
+    /// Arm 0 swings while arm 1 (at its start, about 1.45 m away) holds: certified.
+    #[test]
+    fn certify_pair_accepts_a_step_that_stays_well_clear() {
+        let scene = paper_scene();
+        let (q0, q1) = swing(&scene);
+        let qb = scene.arms[1].start_rad.clone();
+        let (d0, d1, min) = dense_pair(&scene, &q0, &q1, &qb);
+        assert!(min > 1.0, "precondition: sampled minimum {min}");
+        let (a, b) = (ArmCollider::new(&scene, 0), ArmCollider::new(&scene, 1));
+        assert!(certify_pair(&a, &b, (&q0, &q1), (&qb, &qb), d0, d1, 8));
+    }
+
+    /// Arm 1 is moved so that its tool stands where arm 0's tool is halfway through the swing:
+    /// both ends are clear, the motion is not, so no depth certifies the step.
+    #[test]
+    fn certify_pair_rejects_a_step_that_dips_below_the_margin_between_clear_ends() {
+        let mut scene = paper_scene();
+        let (q0, q1) = swing(&scene);
+        let qb = scene.arms[1].start_rad.clone();
+        let mid = PosedArm::new(&scene.arms[0], &lerp(&q0, &q1, 0.5)).expect("poses");
+        let other = PosedArm::new(&scene.arms[1], &qb).expect("poses");
+        let (want, have) = (mid.balls.last(), other.balls.last());
+        let shift = want.expect("a tool").center - have.expect("a tool").center;
+        let base = &mut scene.arms[1].world_from_base;
+        base.translation.vector += shift;
+        let (d0, d1, min) = dense_pair(&scene, &q0, &q1, &qb);
+        let margin = scene.safety_margin_m;
+        assert!(
+            d0 >= margin && d1 >= margin && min < margin,
+            "precondition: ends {d0}, {d1}, sampled minimum {min}"
+        );
+        let (a, b) = (ArmCollider::new(&scene, 0), ArmCollider::new(&scene, 1));
+        for depth in [0, 6, 12] {
+            assert!(!certify_pair(&a, &b, (&q0, &q1), (&qb, &qb), d0, d1, depth));
+        }
+    }
+}

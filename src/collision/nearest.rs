@@ -105,3 +105,154 @@ pub fn any_closer_than(a: Shapes<'_>, b: Shapes<'_>, threshold: f64) -> bool {
         })
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::robot::Robot;
+
+    /// The robot's shapes at a random configuration and a random base within `spread_m`.
+    fn random_posed(robot: &Robot, rng: &mut ChaCha8Rng, spread_m: f64) -> Vec<Ssv> {
+        let q: Vec<f64> = robot
+            .joints
+            .iter()
+            .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+            .collect();
+        let mut t = || rng.random_range(-spread_m..=spread_m);
+        let base = Isometry3::from_parts(
+            Translation3::new(t(), t(), t()),
+            UnitQuaternion::from_euler_angles(t(), t(), t()),
+        );
+        let kin = robot.forward_kinematics(&base, &q).expect("fk");
+        let mut out = Vec::new();
+        robot.posed_shapes(&kin, &mut out);
+        out
+    }
+
+    fn balls(ssvs: &[Ssv]) -> Vec<BoundingBall> {
+        ssvs.iter().map(Ssv::bounding_ball).collect()
+    }
+
+    /// The exhaustive answer: every pair's exact distance, the first strictly smallest kept.
+    fn brute_nearest(
+        a: &[Ssv],
+        b: &[Ssv],
+        pairs: &[(usize, usize)],
+    ) -> Option<(usize, usize, f64)> {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for &(i, j) in pairs {
+            let d = distance_ssv_ssv(&a[i], &b[j]).distance;
+            if best.is_none_or(|(_, _, bd)| d < bd) {
+                best = Some((i, j, d));
+            }
+        }
+        best
+    }
+
+    /// Guards the culling: a pair skipped by its balls must never be the exhaustive answer,
+    /// ties included (the second arm repeats its shapes, so every distance occurs twice and the
+    /// first of the two must win).
+    #[test]
+    fn culled_nearest_pair_equals_brute_force_on_random_posed_arms() {
+        let robot = Robot::from_file(&crate::robot::test_support::kuka_toml()).expect("robot");
+        let self_pairs = robot.self_collision_pairs();
+        let seed = 0x00c0_11de_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut culled_any = 0usize;
+        for case in 0..400 {
+            let spread = if case % 2 == 0 { 0.5 } else { 2.0 };
+            let a = random_posed(&robot, &mut rng, spread);
+            let mut b = random_posed(&robot, &mut rng, spread);
+            b.extend_from_slice(&b.clone());
+            let (ba, bb) = (balls(&a), balls(&b));
+            let sa = Shapes {
+                ssvs: &a,
+                balls: &ba,
+            };
+            let sb = Shapes {
+                ssvs: &b,
+                balls: &bb,
+            };
+            let pairs: Vec<(usize, usize)> = all_pairs(a.len(), b.len()).collect();
+            let got =
+                nearest_pair(sa, sb, pairs.iter().copied()).map(|(i, j, d)| (i, j, d.distance));
+            let want = brute_nearest(&a, &b, &pairs);
+            assert_eq!(got, want, "seed {seed:#x} case {case}: arm against arm");
+            let got = nearest_pair(sa, sa, self_pairs.iter().copied())
+                .map(|(i, j, d)| (i, j, d.distance));
+            let want = brute_nearest(&a, &a, &self_pairs);
+            assert_eq!(got, want, "seed {seed:#x} case {case}: self pairs");
+            if let Some((_, _, best)) = want {
+                culled_any += pairs
+                    .iter()
+                    .filter(|&&(i, j)| ball_gap(&ba[i], &bb[j]) >= best + CULL_SLACK_M)
+                    .count();
+            }
+        }
+        // The test is only worth something if culling actually skipped pairs.
+        assert!(
+            culled_any > 1000,
+            "seed {seed:#x}: only {culled_any} pairs culled"
+        );
+    }
+
+    /// `any_closer_than` against every pair's exact distance, at thresholds just below, at
+    /// and just above the true minimum (where a culling error would show).
+    #[test]
+    fn any_closer_than_equals_the_exhaustive_test() {
+        let robot = Robot::from_file(&crate::robot::test_support::kuka_toml()).expect("robot");
+        let seed = 0x0a11_c105_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for case in 0..300 {
+            let a = random_posed(&robot, &mut rng, 1.5);
+            let b = random_posed(&robot, &mut rng, 1.5);
+            let (ba, bb) = (balls(&a), balls(&b));
+            let sa = Shapes {
+                ssvs: &a,
+                balls: &ba,
+            };
+            let sb = Shapes {
+                ssvs: &b,
+                balls: &bb,
+            };
+            let all: Vec<f64> = all_pairs(a.len(), b.len())
+                .map(|(i, j)| distance_ssv_ssv(&a[i], &b[j]).distance)
+                .collect();
+            let min = all.iter().copied().fold(f64::INFINITY, f64::min);
+            let offset = rng.random_range(-0.3..=0.3);
+            for threshold in [min - 1e-6, min, min + 1e-12, min + 1e-6, min + offset, 0.02] {
+                let want = all.iter().any(|d| *d < threshold);
+                assert_eq!(
+                    any_closer_than(sa, sb, threshold),
+                    want,
+                    "seed {seed:#x} case {case}: threshold {threshold} (min {min})"
+                );
+            }
+        }
+    }
+
+    /// Hand-worked: a 2 m segment along x (ball: radius 1 at the origin) and a unit sphere at
+    /// y = 3 are 2 m apart, their balls 1 m; below a gap of 1 m the gap is returned, else the
+    /// exact distance.
+    #[test]
+    fn distance_or_gap_returns_the_gap_only_at_or_above_the_limit() {
+        let a = Ssv::Line(crate::geometry::LineSsv {
+            a: nalgebra::Point3::new(-1.0, 0.0, 0.0),
+            b: nalgebra::Point3::new(1.0, 0.0, 0.0),
+            radius: 0.0,
+        });
+        let b = Ssv::Point(crate::geometry::PointSsv {
+            center: nalgebra::Point3::new(0.0, 3.0, 0.0),
+            radius: 1.0,
+        });
+        let (ba, bb) = (a.bounding_ball(), b.bounding_ball());
+        assert_eq!(ball_gap(&ba, &bb), 1.0);
+        assert_eq!(distance_or_gap(&a, &ba, &b, &bb, 1.5), 2.0);
+        assert_eq!(distance_or_gap(&a, &ba, &b, &bb, 1.0), 1.0);
+        assert_eq!(distance_or_gap(&a, &ba, &b, &bb, 0.5), 1.0);
+    }
+}

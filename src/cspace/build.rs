@@ -57,7 +57,8 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
+use crate::collision::distance_or_gap;
+use crate::geometry::{BoundingBall, Ssv};
 use crate::robot::motion::MotionBound;
 use crate::robot::{Kinematics, Robot, joint_turned};
 use crate::scene::{Arm, Scene};
@@ -317,12 +318,6 @@ fn bounding_ball(ssv: &Ssv) -> Ball {
 #[inline]
 fn still_clear(moved: f64, until: f64) -> bool {
     moved <= until
-}
-
-/// The gap between two balls (m), a lower bound on the distance of the volumes inside.
-#[inline]
-fn ball_gap(a: &Ball, b: &Ball) -> f64 {
-    (a.center - b.center).norm() - a.radius - b.radius
 }
 
 /// Everything the workers share: the arm, its obstacles, the half-angle tables and the motion
@@ -780,12 +775,13 @@ impl<'s, 'a> Checker<'s, 'a> {
         for o in 0..no {
             let idx = k * no + o;
             if !still_clear(m, self.obstacle_until[idx]) {
-                let gap = ball_gap(&self.balls[k], &setup.obstacle_balls[o]);
-                let d = if gap >= margin + CULL_SLACK_M {
-                    gap
-                } else {
-                    distance_ssv_ssv(&self.shapes[k], &setup.obstacles[o]).distance
-                };
+                let d = distance_or_gap(
+                    &self.shapes[k],
+                    &self.balls[k],
+                    &setup.obstacles[o],
+                    &setup.obstacle_balls[o],
+                    margin + CULL_SLACK_M,
+                );
                 let sweep = setup.sweepable[idx];
                 if d < margin {
                     self.blocked_until[k] = if sweep {
@@ -841,12 +837,13 @@ impl<'s, 'a> Checker<'s, 'a> {
             self.pose(i);
             self.pose(j);
             let margin = setup.pair_margins[p];
-            let gap = ball_gap(&self.balls[i], &self.balls[j]);
-            let d = if gap >= margin + CULL_SLACK_M {
-                gap
-            } else {
-                distance_ssv_ssv(&self.shapes[i], &self.shapes[j]).distance
-            };
+            let d = distance_or_gap(
+                &self.shapes[i],
+                &self.balls[i],
+                &self.shapes[j],
+                &self.balls[j],
+                margin + CULL_SLACK_M,
+            );
             let sweep = setup.sweepable[setup.obstacles.len() * self.shapes.len() + p];
             if d < margin {
                 self.blocked_until[s] = if sweep {
