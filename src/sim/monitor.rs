@@ -684,3 +684,116 @@ impl<'a> Monitor<'a> {
         self.summary
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Point3, Translation3};
+
+    use super::*;
+    use crate::geometry::{PointSsv, Ssv};
+    use crate::robot::Robot;
+    use crate::scene::{Obstacle, ObstacleKind};
+
+    /// A one-joint robot: link 1 carries `ball` (a point SSV at its origin) and `far` (its
+    /// second shape), both given as TOML shape tables.
+    fn robot(name: &str, shapes: &str) -> Robot {
+        let text = format!(
+            r#"
+name = "{name}"
+base_link = "base"
+
+[[joint]]
+name = "j1"
+link = "link1"
+a_mm = 0.0
+alpha_deg = 0.0
+d_mm = 0.0
+lower_deg = -90.0
+upper_deg = 90.0
+velocity_deg_s = 90.0
+effort_nm = 10.0
+{shapes}
+"#
+        );
+        Robot::from_text(std::path::Path::new("toy.dh.toml"), &text).expect("toy robot")
+    }
+
+    /// Two toy arms 1 m apart along x and one obstacle below the first. By hand:
+    /// A/ball (r 0.1 at the origin) – B/ball (r 0.2 at x = 1) are 1 − 0.3 = 0.7 m apart, the
+    /// nearest arm pair (A/ball – B/stick, the segment x = 1, z 0.5..1.5, r 0.05: √1.25 − 0.15
+    /// = 0.968; A/far at x = −2: 2.7 and farther); A/ball – the obstacle (r 0.25 at z = −1):
+    /// 1 − 0.35 = 0.65; B/ball – obstacle: √2 − 0.45 = 0.964 (B/stick 1.503).
+    fn toy_scene() -> Scene {
+        let path =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        let mut scene = Scene::load(&path).expect("paper scene loads");
+        scene.arms.truncate(2);
+        let point = |name: &str, x: f64, r: f64| {
+            format!(
+                "[[shape]]\nname = \"{name}\"\nlink = \"link1\"\nkind = \"point\"\ncenter_mm = [{x}, 0.0, 0.0]\nradius_mm = {r}\n"
+            )
+        };
+        let a = robot(
+            "a",
+            &(point("ball", 0.0, 100.0) + &point("far", -2000.0, 100.0)),
+        );
+        let b = robot(
+            "b",
+            &(point("ball", 0.0, 200.0)
+                + "[[shape]]\nname = \"stick\"\nlink = \"link1\"\nkind = \"line\"\nfrom_mm = [0.0, 0.0, 500.0]\nto_mm = [0.0, 0.0, 1500.0]\nradius_mm = 50.0\n"),
+        );
+        for (arm, (name, robot, x)) in scene.arms.iter_mut().zip([("A", a, 0.0), ("B", b, 1.0)]) {
+            arm.name = name.into();
+            arm.world_from_base = Isometry3::translation(x, 0.0, 0.0);
+            arm.start_rad = vec![0.0];
+            arm.goal_rad = vec![0.0];
+            arm.robot = robot;
+        }
+        scene.obstacles = vec![Obstacle {
+            name: "block".into(),
+            kind: ObstacleKind::Sphere,
+            ssv: Ssv::Point(PointSsv {
+                center: Point3::new(0.0, 0.0, -1.0),
+                radius: 0.25,
+            }),
+        }];
+        scene
+    }
+
+    /// The monitor names the hand-worked nearest pair of every channel with its distance and
+    /// witness points, from link poses given directly (as Rapier reports them).
+    #[test]
+    fn measure_reports_the_hand_worked_nearest_pairs() {
+        let scene = toy_scene();
+        let mut monitor = Monitor::new(&scene, 0.02, None);
+        let links: Vec<Vec<Isometry3<f64>>> = [0.0, 1.0]
+            .iter()
+            .map(|&x| {
+                vec![Isometry3::from_parts(Translation3::new(x, 0.0, 0.0), Default::default()); 2]
+            })
+            .collect();
+        let got = monitor.measure(&links);
+        let found: Vec<(PairClass, &str, &str)> = got
+            .channels
+            .iter()
+            .map(|c| (c.class, &*c.a, &*c.b))
+            .collect();
+        assert_eq!(
+            found,
+            [
+                (PairClass::ArmArm, "A/ball", "B/ball"),
+                (PairClass::ArmObstacle, "A/ball", "block"),
+                (PairClass::ArmObstacle, "B/ball", "block"),
+            ]
+        );
+        let close = |x: f64, y: f64| (x - y).abs() < 1e-12;
+        let arm_arm = &got.channels[0];
+        assert!(close(arm_arm.distance_m, 0.7), "{arm_arm:?}");
+        assert!((arm_arm.witness_a - Point3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
+        assert!((arm_arm.witness_b - Point3::new(0.8, 0.0, 0.0)).norm() < 1e-12);
+        assert_eq!((&*arm_arm.link_a, &*arm_arm.link_b), ("A/link1", "B/link1"));
+        assert!(close(got.channels[1].distance_m, 0.65));
+        assert!(close(got.channels[2].distance_m, 2f64.sqrt() - 0.45));
+        assert!(close(got.min_distance_m(), 0.65));
+    }
+}
