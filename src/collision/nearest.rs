@@ -68,7 +68,7 @@ pub fn distance_or_gap(
 
 /// The nearest of `pairs` (indices into `a` and `b`): the first strictly nearest in `pairs`
 /// order, exactly as the exhaustive scan finds it. A pair whose balls are farther apart than
-/// the best so far (plus [`CULL_SLACK_M`]) is skipped without its exact distance.
+/// the best so far (plus 1e-9 m for rounding) is skipped without its exact distance.
 pub fn nearest_pair(
     a: Shapes<'_>,
     b: Shapes<'_>,
