@@ -10,13 +10,17 @@ use crate::scene::Scene;
 use super::clearance::ArmClearance;
 use super::posed::PosedArm;
 
+/// Which end of an arm's task a report is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Endpoint {
+    /// The arm's start configuration.
     Start,
+    /// The arm's goal configuration.
     Goal,
 }
 
 impl Endpoint {
+    /// `start` or `goal`, as outputs name it.
     pub fn as_str(self) -> &'static str {
         match self {
             Endpoint::Start => "start",
@@ -28,26 +32,35 @@ impl Endpoint {
 /// Everything `check` reports about one arm at its start or goal.
 #[derive(Debug, Clone)]
 pub struct EndpointReport {
+    /// Index of the arm in the scene.
     pub arm: usize,
+    /// Start or goal.
     pub endpoint: Endpoint,
+    /// The arm posed there.
     pub posed: PosedArm,
+    /// Its clearances, the other arms posed at the same endpoint.
     pub clearance: ArmClearance,
     /// `None` when the robot has no spherical wrist (the measures are not defined).
     pub singularity: Option<Singularity>,
 }
 
-/// A reason the scene cannot be planned.
+/// A reason the scene cannot be planned. `arm` is the arm's name, `endpoint` `start` or `goal`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Problem {
     /// A pair closer than the safety margin, its volumes named (`arm/shape` or obstacle).
+    #[allow(missing_docs)]
     Collision {
         arm: String,
         endpoint: &'static str,
         a: String,
         b: String,
+        /// Signed distance (m).
         distance_m: f64,
         margin_m: f64,
     },
+    /// A singular configuration: `kind` (shoulder, elbow, wrist) has `measure` below
+    /// `threshold` (dimensionless).
+    #[allow(missing_docs)]
     Singular {
         arm: String,
         endpoint: &'static str,
@@ -57,6 +70,7 @@ pub enum Problem {
     },
     /// The arm's C-space would block this end node (its margins include half the motion bound
     /// of one lattice step), so the planner could not start from it or reach it.
+    #[allow(missing_docs)]
     BlockedNode {
         arm: String,
         endpoint: &'static str,
@@ -64,6 +78,7 @@ pub enum Problem {
     },
     /// The arm's C-space cannot be built (too many nodes, start or goal off the lattice);
     /// `reason` names the arm.
+    #[allow(missing_docs)]
     CSpace { arm: String, reason: String },
 }
 

@@ -93,3 +93,40 @@ impl fmt::Display for Named<'_, VolumeRef> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Conflicts are sorted by the name of their first shape, as the plan file's strings were:
+    /// the order must be the string order even where it differs from (arm, shape) order, e.g.
+    /// arms `R` and `R-2` (`R-2/…` < `R/…` because `-` sorts before `/`).
+    #[test]
+    fn cmp_by_name_is_the_order_of_the_rendered_names() {
+        let path =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        let mut scene = Scene::load(&path).expect("paper scene loads");
+        scene.arms[0].name = "R".into();
+        scene.arms[1].name = "R-2".into();
+        let refs: Vec<ShapeRef> = (0..2)
+            .flat_map(|arm| {
+                (0..scene.arms[arm].robot.shapes.len()).map(move |shape| ShapeRef { arm, shape })
+            })
+            .collect();
+        let mut tuple_order_differs = false;
+        for &x in &refs {
+            for &y in &refs {
+                let by_string = x.name(&scene).to_string().cmp(&y.name(&scene).to_string());
+                assert_eq!(x.cmp_by_name(y, &scene), by_string, "{x:?} vs {y:?}");
+                tuple_order_differs |= x.cmp(&y) != by_string;
+            }
+        }
+        assert!(
+            tuple_order_differs,
+            "the case the test is for did not occur"
+        );
+        assert_eq!(refs[0].name(&scene).to_string(), "R/base_column");
+        let obstacle = VolumeRef::Obstacle(ObstacleRef { index: 0 });
+        assert_eq!(obstacle.name(&scene).to_string(), scene.obstacles[0].name);
+    }
+}
