@@ -15,7 +15,7 @@ fuzz_target!(|data: &[u8]| {
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/fuzz.toml"));
     match workcell::scene::Scene::from_text(path, text) {
         Ok(scene) => {
-            let _ = workcell::scene::endpoint_reports(&scene);
+            let _ = workcell::collision::endpoint_reports(&scene);
         }
         Err(e) => assert!(!format!("{e:#}").is_empty()),
     }
