@@ -83,8 +83,8 @@ mod tests {
         let scene = paper();
         let conflict = Conflict {
             tick: 60,
-            a: "R1/link3".into(),
-            b: "R2/link3".into(),
+            a: crate::collision::ShapeRef { arm: 0, shape: 3 },
+            b: crate::collision::ShapeRef { arm: 1, shape: 3 },
             distance_m: 0.01,
         };
         let paths = vec![straight(&scene, 0), straight(&scene, 1)];

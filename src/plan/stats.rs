@@ -5,6 +5,9 @@
 use std::fmt;
 use std::time::Duration;
 
+use crate::collision::ShapeRef;
+use crate::scene::Scene;
+
 /// Search statistics of one arm.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ArmStats {
@@ -43,21 +46,42 @@ pub struct ArmStats {
 /// A conflict left when the loop stopped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Conflict {
+    /// Tick of the common clock at which the arms are too close (or the step into it is not
+    /// certified).
     pub tick: usize,
-    pub a: String,
-    pub b: String,
+    /// The nearest pair at that tick: a shape of the lower-indexed arm, then of the other.
+    pub a: ShapeRef,
+    /// The other arm's shape of the pair.
+    pub b: ShapeRef,
+    /// Their SSV distance at the tick (m).
     pub distance_m: f64,
 }
 
-impl fmt::Display for Conflict {
+impl Conflict {
+    /// Renders as ``tick T: `arm/shape` and `arm/shape` at D mm`` with the names of `scene`.
+    pub fn display<'s>(&'s self, scene: &'s Scene) -> impl fmt::Display + 's {
+        ConflictDisplay {
+            conflict: self,
+            scene,
+        }
+    }
+}
+
+struct ConflictDisplay<'s> {
+    conflict: &'s Conflict,
+    scene: &'s Scene,
+}
+
+impl fmt::Display for ConflictDisplay<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let c = self.conflict;
         write!(
             f,
             "tick {}: `{}` and `{}` at {:.1} mm",
-            self.tick,
-            self.a,
-            self.b,
-            self.distance_m * 1e3
+            c.tick,
+            c.a.name(self.scene),
+            c.b.name(self.scene),
+            c.distance_m * 1e3
         )
     }
 }

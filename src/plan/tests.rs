@@ -54,8 +54,8 @@ fn toy_paths() -> Vec<Vec<Vec<f64>>> {
 fn toy_conflict() -> Conflict {
     Conflict {
         tick: 2,
-        a: "A/link3".into(),
-        b: "B/link3".into(),
+        a: crate::collision::ShapeRef { arm: 0, shape: 3 },
+        b: crate::collision::ShapeRef { arm: 1, shape: 3 },
         distance_m: 0.0125,
     }
 }
@@ -104,7 +104,7 @@ fn a_toy_plan_is_accepted_and_round_trips_byte_identically() {
     assert_eq!(plan.interpolation(), Interpolation::LinearJoint);
     assert_eq!(plan.scene().sha256, sha256_hex(TOY.as_bytes()));
     assert_eq!(plan.statistics().rounds, 1);
-    assert_eq!(plan.statistics().initial_conflicts[0].a, "A/link3");
+    assert_eq!(plan.statistics().initial_conflicts[0].a, "A/link3_elbow");
 
     let bytes = plan.to_json_bytes().expect("encodes");
     assert_eq!(bytes, toy_file(&scene).to_json_bytes().expect("encodes"));
