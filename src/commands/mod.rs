@@ -5,6 +5,7 @@ pub mod check;
 pub mod compare;
 pub mod inspect;
 pub mod plan;
+pub mod progress;
 pub mod run;
 pub mod verify;
 

@@ -10,13 +10,17 @@ use anyhow::Context as _;
 
 use crate::cli::{ReplayArgs, VerifyArgs};
 use crate::human::Num;
+use crate::record::junit::render_junit;
+use crate::record::mcap::McapTrace;
 use crate::record::output::{OutputId, OutputSet};
 use crate::record::plan::{PlanFile, sha256_hex};
+use crate::record::plot::{ClearanceHistories, clearance_svg};
 use crate::record::report::ReportJson;
 use crate::record::text::render_verify;
 use crate::scene::Scene;
 use crate::sim::{self, ReplayOptions, VerifyReport};
 
+use super::progress::ReplayBar;
 use super::{Outcome, print_err, print_out, scene_inputs};
 
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
@@ -174,98 +178,16 @@ pub fn replay(
     let plan = &plan_input.file;
     let plan_path = plan_input.path.as_path();
     let (duration_s, options) = replay_budget(scene, plan, plan_path, options, ids)?;
-    let options = &options;
     let started = std::time::Instant::now();
-    let mut trace = match &ids.mcap {
-        Some(_) => Some(sim::McapTrace::new(scene)?),
-        None => None,
-    };
-    // Clearance histories for `--plot`: per pair class and arm, the smallest distance of each
-    // sample. A BTreeMap keeps the series in a fixed order.
-    let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
-    let want_plot = ids.plot.is_some();
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let total_s = duration_s;
-    let mut last_drawn = std::time::Duration::ZERO;
-    let mut drawn = false;
-    let report = sim::replay_with(scene, plan, options, &mut |view| {
-        let wall = started.elapsed();
-        if show_progress
-            && wall > std::time::Duration::from_secs(1)
-            && wall - last_drawn > std::time::Duration::from_millis(100)
-        {
-            const WIDTH: usize = 30;
-            let fraction = (view.time_s / total_s.max(1e-9)).clamp(0.0, 1.0);
-            let filled = (fraction * WIDTH as f64) as usize;
-            print_err(&format!(
-                "\rreplay [{}{}] {:>3.0}%  {:.2}/{:.2} s",
-                "#".repeat(filled),
-                " ".repeat(WIDTH - filled),
-                fraction * 100.0,
-                view.time_s,
-                total_s
-            ));
-            last_drawn = wall;
-            drawn = true;
-        }
-        if let Some(t) = trace.as_mut() {
-            t.sample(&view);
-        }
-        if want_plot {
-            let mut mins: std::collections::BTreeMap<String, f64> = Default::default();
-            for c in &view.clearances.channels {
-                let key = match c.class {
-                    sim::PairClass::ArmArm => "arm-arm".to_string(),
-                    sim::PairClass::ArmObstacle => {
-                        format!("{} to obstacles", scene.arms[c.arm_a].name)
-                    }
-                    sim::PairClass::ArmSelf => format!("{} self", scene.arms[c.arm_a].name),
-                };
-                let e = mins.entry(key).or_insert(f64::INFINITY);
-                *e = e.min(c.distance_m);
-            }
-            for (k, d) in mins {
-                histories.entry(k).or_default().push((view.time_s, d));
-            }
-        }
-    })
-    .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
-    if drawn {
-        print_err("\n");
-    }
+    let mut recorders = Recorders::new(scene, ids, ReplayBar::new(show_progress, duration_s))?;
+    let report = sim::replay_with(scene, plan, &options, &mut recorders)
+        .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
+    recorders.bar.finish();
     let elapsed = started.elapsed();
-    let mut files = Vec::new();
-    if let (Some(id), Some(trace)) = (ids.mcap, trace) {
-        files.push((
-            id,
-            trace.finish(&report, &plan.scene.sha256, &plan_input.sha256)?,
-        ));
-    }
-    if let Some(id) = ids.plot {
-        let series: Vec<crate::record::plot::Series> = histories
-            .into_iter()
-            .map(|(name, points)| crate::record::plot::Series { name, points })
-            .collect();
-        let title = format!(
-            "clearance histories: scene `{}`, plan {}",
-            scene.name,
-            plan_path.display()
-        );
-        let svg = crate::record::plot::clearance_svg(&title, &series, report.required_clearance_m);
-        files.push((id, svg.into_bytes()));
-    }
-    if let Some(id) = ids.junit {
-        files.push((
-            id,
-            crate::record::junit::render_junit(scene, &report).into_bytes(),
-        ));
-    }
-    if let Some(id) = ids.report {
-        let json = ReportJson::new(scene, &plan.scene.sha256, &plan_input.sha256, &report);
-        files.push((id, json.to_bytes()?));
-    }
+    let files = render_outputs(scene, plan_input, ids, &report, recorders)?;
     let text = render_verify(scene, plan_path, &report);
     Ok(Verified {
         report,
@@ -273,6 +195,76 @@ pub fn replay(
         elapsed,
         files,
     })
+}
+
+/// Everything that observes the replay: the progress bar and, when asked for, the MCAP trace
+/// and the plot's clearance histories.
+struct Recorders<'a> {
+    bar: ReplayBar,
+    trace: Option<McapTrace<'a>>,
+    histories: Option<ClearanceHistories<'a>>,
+}
+
+impl<'a> Recorders<'a> {
+    fn new(scene: &'a Scene, ids: &ReplayOutputs, bar: ReplayBar) -> anyhow::Result<Self> {
+        Ok(Recorders {
+            bar,
+            trace: match ids.mcap {
+                Some(_) => Some(McapTrace::new(scene)?),
+                None => None,
+            },
+            histories: ids.plot.map(|_| ClearanceHistories::new(scene)),
+        })
+    }
+}
+
+impl sim::ReplayObserver for Recorders<'_> {
+    fn sample(&mut self, view: &sim::SampleView<'_>) {
+        self.bar.sample(view);
+        if let Some(t) = self.trace.as_mut() {
+            t.sample(view);
+        }
+        if let Some(h) = self.histories.as_mut() {
+            h.sample(view);
+        }
+    }
+}
+
+/// The bytes of every requested output file of a finished replay, in the order trace, plot,
+/// JUnit, report.
+fn render_outputs(
+    scene: &Scene,
+    plan_input: &PlanInput,
+    ids: &ReplayOutputs,
+    report: &VerifyReport,
+    recorders: Recorders<'_>,
+) -> anyhow::Result<Vec<(OutputId, Vec<u8>)>> {
+    let scene_sha256 = &plan_input.file.scene.sha256;
+    let mut files = Vec::new();
+    if let (Some(id), Some(trace)) = (ids.mcap, recorders.trace) {
+        files.push((id, trace.finish(report, scene_sha256, &plan_input.sha256)?));
+    }
+    if let (Some(id), Some(histories)) = (ids.plot, recorders.histories) {
+        let title = format!(
+            "clearance histories: scene `{}`, plan {}",
+            scene.name,
+            plan_input.path.display()
+        );
+        let svg = clearance_svg(
+            &title,
+            &histories.into_series(),
+            report.required_clearance_m,
+        );
+        files.push((id, svg.into_bytes()));
+    }
+    if let Some(id) = ids.junit {
+        files.push((id, render_junit(scene, report).into_bytes()));
+    }
+    if let Some(id) = ids.report {
+        let json = ReportJson::new(scene, scene_sha256, &plan_input.sha256, report);
+        files.push((id, json.to_bytes()?));
+    }
+    Ok(files)
 }
 
 /// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the

@@ -5,6 +5,7 @@
 
 pub mod json;
 pub mod junit;
+pub mod mcap;
 pub mod output;
 pub mod plan;
 pub mod plot;

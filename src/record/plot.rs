@@ -1,13 +1,63 @@
 //! `--plot FILE`: the clearance histories of a replay as an SVG image, one polyline per pair
 //! class and arm, with the required clearance drawn. Pure text, fixed decimals, so the same
-//! replay gives the same bytes.
+//! replay gives the same bytes. The histories are gathered from the replay's samples.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
+
+use crate::scene::Scene;
+use crate::sim::{PairClass, ReplayObserver, SampleView};
 
 /// One named series of `(time_s, distance_m)` samples.
 pub struct Series {
+    /// The legend text.
     pub name: String,
+    /// `(time_s, distance_m)`, in time order.
     pub points: Vec<(f64, f64)>,
+}
+
+/// The `--plot` histories of a replay, gathered as a [`ReplayObserver`]: per pair class and
+/// arm (`arm-arm`, `<arm> to obstacles`, `<arm> self`), the smallest distance of each sample.
+pub struct ClearanceHistories<'a> {
+    scene: &'a Scene,
+    /// A BTreeMap keeps the series in a fixed (name) order.
+    series: BTreeMap<String, Vec<(f64, f64)>>,
+}
+
+impl<'a> ClearanceHistories<'a> {
+    /// No samples yet.
+    pub fn new(scene: &'a Scene) -> Self {
+        ClearanceHistories {
+            scene,
+            series: BTreeMap::new(),
+        }
+    }
+
+    /// The series, sorted by name.
+    pub fn into_series(self) -> Vec<Series> {
+        self.series
+            .into_iter()
+            .map(|(name, points)| Series { name, points })
+            .collect()
+    }
+}
+
+impl ReplayObserver for ClearanceHistories<'_> {
+    fn sample(&mut self, view: &SampleView<'_>) {
+        let mut mins: BTreeMap<String, f64> = BTreeMap::new();
+        for c in &view.clearances.channels {
+            let key = match c.class {
+                PairClass::ArmArm => "arm-arm".to_string(),
+                PairClass::ArmObstacle => format!("{} to obstacles", self.scene.arms[c.arm_a].name),
+                PairClass::ArmSelf => format!("{} self", self.scene.arms[c.arm_a].name),
+            };
+            let e = mins.entry(key).or_insert(f64::INFINITY);
+            *e = e.min(c.distance_m);
+        }
+        for (k, d) in mins {
+            self.series.entry(k).or_default().push((view.time_s, d));
+        }
+    }
 }
 
 const COLOURS: [&str; 6] = [

@@ -1,13 +1,13 @@
 //! Simulation co-verification: replays a plan in Rapier (f64) with the same joint frames and SSV
 //! shapes as our models, and proves it contact-free. `world` builds the Rapier scene,
 //! `trajectory` times the plan's ticks, `replay` steps the world, `monitor` judges every
-//! physics sample and `trace` records a replay as MCAP. Planning and plan files live elsewhere.
+//! physics sample; a [`ReplayObserver`] sees every sample (`record` turns them into an MCAP
+//! trace and plots). Planning, plan files and output formats live elsewhere.
 
 mod budget;
 mod certify;
 mod monitor;
 mod replay;
-mod trace;
 mod trajectory;
 mod world;
 
@@ -21,9 +21,9 @@ pub use monitor::{
     StepClearances, Summary, TimedClearance,
 };
 pub use replay::{
-    Mode, ReplayOptions, SampleView, VerifyReport, replay, replay_with, validate_plan,
+    Mode, ReplayObserver, ReplayOptions, SampleView, VerifyReport, replay, replay_with,
+    validate_plan,
 };
-pub use trace::McapTrace;
 pub use trajectory::{Sample, Trajectory};
 pub use world::{ColliderOwner, Drive, RapierContact, ServoGains, SimWorld};
 
@@ -159,9 +159,6 @@ pub enum SimError {
         steps: f64,
         limit_mb: u64,
     },
-    /// Writing the MCAP trace failed.
-    #[error("cannot write the mcap trace")]
-    Mcap(#[source] mcap::McapError),
     /// Rapier refused a multibody joint (it would close a loop).
     #[error("rapier refused joint {joint} of arm `{arm}`")]
     JointRejected { arm: String, joint: usize },

@@ -310,21 +310,34 @@ pub struct SampleView<'a> {
     pub contacts: &'a [RapierContact],
 }
 
+/// What a replay reports, sample by sample, to whoever records it (the MCAP trace, the plot
+/// histories, a progress bar): the caller implements it, as rapier's `EventHandler`. The
+/// replay never draws or writes anything itself.
+pub trait ReplayObserver {
+    /// Called once per judged physics sample, in time order, after the monitor has seen it.
+    fn sample(&mut self, view: &SampleView<'_>);
+}
+
+/// Observes nothing.
+impl ReplayObserver for () {
+    fn sample(&mut self, _view: &SampleView<'_>) {}
+}
+
 /// Replays `plan` (validated here) in Rapier and judges every physics sample.
 pub fn replay(
     scene: &Scene,
     plan: &PlanFile,
     options: &ReplayOptions,
 ) -> Result<VerifyReport, SimError> {
-    replay_with(scene, plan, options, &mut |_| {})
+    replay_with(scene, plan, options, &mut ())
 }
 
-/// As [`replay`], calling `observer` with every judged sample, in time order (for traces).
+/// As [`replay`], handing every judged sample to `observer`, in time order.
 pub fn replay_with(
     scene: &Scene,
     plan: &PlanFile,
     options: &ReplayOptions,
-    observer: &mut dyn FnMut(SampleView<'_>),
+    observer: &mut dyn ReplayObserver,
 ) -> Result<VerifyReport, SimError> {
     validate_plan(scene, plan)?;
     if !(options.dt_s.is_finite() && options.dt_s > 0.0 && options.dt_s <= 0.1) {
@@ -495,7 +508,7 @@ pub fn replay_with(
             &plan_now,
             &contacts,
         );
-        observer(SampleView {
+        observer.sample(&SampleView {
             time_s: current.time_s,
             tick: current.tick,
             rapier_links: &rapier,

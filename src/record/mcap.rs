@@ -2,7 +2,8 @@
 //! SSV as frame-locked primitives in its link frame, obstacles in `world`), `/tf`
 //! (`foxglove.FrameTransforms` of every link at every sample), `/clearance` (per-channel SSV
 //! clearances), `/contacts` (touching pairs) and a `verify` metadata record. Messages are JSON
-//! with the foxglove schema names; no compression. It owns the encoding, not the judgement.
+//! with the foxglove schema names; no compression. It owns the encoding, not the judgement: the
+//! replay hands it every sample through [`ReplayObserver`].
 //!
 //! A capsule is drawn as a cylinder and two spheres (Foxglove has no capsule primitive); a
 //! rectangle SSV as the box enclosing it (its rounded edges drawn square).
@@ -15,10 +16,15 @@ use serde_json::{Value, json};
 
 use crate::geometry::Ssv;
 use crate::scene::Scene;
+use crate::sim::{ColliderOwner, ReplayObserver, SampleView, VerifyReport};
 
-use super::SimError;
-use super::replay::{SampleView, VerifyReport};
-use super::world::ColliderOwner;
+/// Why a trace could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum McapError {
+    /// The `mcap` writer refused a record.
+    #[error("cannot write the mcap trace")]
+    Write(#[source] mcap::McapError),
+}
 
 /// A schema that names the foxglove type; Foxglove recognises JSON messages by schema name.
 fn schema_text(name: &str) -> Vec<u8> {
@@ -148,19 +154,19 @@ pub struct McapTrace<'a> {
 
 impl<'a> McapTrace<'a> {
     /// Starts a trace and writes the scene entities.
-    pub fn new(scene: &'a Scene) -> Result<McapTrace<'a>, SimError> {
+    pub fn new(scene: &'a Scene) -> Result<McapTrace<'a>, McapError> {
         let options = mcap::WriteOptions::new().compression(None).profile("");
         let mut writer = options
             .create(Cursor::new(Vec::new()))
-            .map_err(SimError::Mcap)?;
+            .map_err(McapError::Write)?;
         let no_meta = BTreeMap::new();
-        let mut channel = |schema: &str, topic: &str| -> Result<u16, SimError> {
+        let mut channel = |schema: &str, topic: &str| -> Result<u16, McapError> {
             let id = writer
                 .add_schema(schema, "jsonschema", &schema_text(schema))
-                .map_err(SimError::Mcap)?;
+                .map_err(McapError::Write)?;
             writer
                 .add_channel(id, topic, "json", &no_meta)
-                .map_err(SimError::Mcap)
+                .map_err(McapError::Write)
         };
         let scene_channel = channel("foxglove.SceneUpdate", "/scene")?;
         let channels = Channels {
@@ -213,8 +219,8 @@ impl<'a> McapTrace<'a> {
         }
     }
 
-    /// Records one judged sample.
-    pub fn sample(&mut self, view: &SampleView<'_>) {
+    /// Records one judged sample: the link frames, the clearances and any contacts.
+    fn record_sample(&mut self, view: &SampleView<'_>) {
         let scene = self.scene;
         let mut transforms = Vec::new();
         for (a, links) in view.rapier_links.iter().enumerate() {
@@ -265,7 +271,7 @@ impl<'a> McapTrace<'a> {
                         "a": owner_name(scene, c.a),
                         "b": owner_name(scene, c.b),
                         "depth_m": c.depth_m,
-                        "point": crate::record::json::p3(&c.point_in_world),
+                        "point": super::json::p3(&c.point_in_world),
                     })
                 })
                 .collect();
@@ -284,9 +290,9 @@ impl<'a> McapTrace<'a> {
         report: &VerifyReport,
         scene_sha256: &str,
         plan_sha256: &str,
-    ) -> Result<Vec<u8>, SimError> {
+    ) -> Result<Vec<u8>, McapError> {
         if let Some(e) = self.error.take() {
-            return Err(SimError::Mcap(e));
+            return Err(McapError::Write(e));
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("scene".to_string(), self.scene.name.clone());
@@ -309,9 +315,15 @@ impl<'a> McapTrace<'a> {
                 name: "verify".to_string(),
                 metadata,
             })
-            .map_err(SimError::Mcap)?;
-        self.writer.finish().map_err(SimError::Mcap)?;
+            .map_err(McapError::Write)?;
+        self.writer.finish().map_err(McapError::Write)?;
         Ok(self.writer.into_inner().into_inner())
+    }
+}
+
+impl ReplayObserver for McapTrace<'_> {
+    fn sample(&mut self, view: &SampleView<'_>) {
+        self.record_sample(view);
     }
 }
 
