@@ -46,7 +46,6 @@ fn bench_build(c: &mut Criterion) {
     for threads in [1, 2] {
         let options = BuildOptions {
             threads,
-            progress: false,
             ..BuildOptions::default()
         };
         let nodes = CSpace::build(&scene, 0, &options)

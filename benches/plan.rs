@@ -23,7 +23,6 @@ fn scene() -> Scene {
 fn build(scene: &Scene) -> Vec<CSpace> {
     let options = BuildOptions {
         threads: 2,
-        progress: false,
         ..BuildOptions::default()
     };
     (0..scene.arms.len())

@@ -31,7 +31,6 @@ fn scene() -> Scene {
 fn plan(scene: &Scene) -> PlanFile {
     let options = BuildOptions {
         threads: 2,
-        progress: false,
         ..BuildOptions::default()
     };
     let spaces: Vec<CSpace> = (0..scene.arms.len())

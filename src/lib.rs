@@ -14,6 +14,7 @@ pub mod files;
 pub mod geometry;
 pub mod human;
 pub mod limits;
+pub mod progress;
 pub mod record;
 pub mod robot;
 pub mod scene;

@@ -148,12 +148,15 @@ pub(crate) fn build_cspaces(
             .threads
             .map_or_else(crate::cspace::default_threads, usize::from)
             .max(1),
-        progress: !args.quiet && std::io::stderr().is_terminal(),
         max_nodes: args.max_nodes,
     };
+    let show_progress = !args.quiet && std::io::stderr().is_terminal();
     (0..scene.arms.len())
         .map(|i| {
-            crate::cspace::CSpace::build(scene, i, &options).with_context(|| {
+            let mut bar = progress::CSpaceBar::new(show_progress);
+            let built = crate::cspace::CSpace::build_with_progress(scene, i, &options, &mut bar);
+            bar.finish();
+            built.with_context(|| {
                 format!("cannot build the C-space of arm `{}`", scene.arms[i].name)
             })
         })

@@ -28,7 +28,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let mut contents: Vec<_> = ply_ids
         .into_iter()
         .zip(&planned.cspaces)
-        .map(|(id, cs)| (id, cs.ply_bytes()))
+        .map(|(id, cs)| (id, crate::record::ply::encode_ply(cs)))
         .collect();
     let found = planned.plan.is_some();
     if let Some(bytes) = planned.plan {

@@ -1,10 +1,12 @@
 //! Progress bars on stderr: the only place they are drawn. Library code reports progress
-//! through an observer (the replay's `sim::ReplayObserver`); a bar draws only when asked to
+//! through an observer (the C-space builder's `progress::Progress`, the replay's
+//! `sim::ReplayObserver`); a bar draws only when asked to
 //! (a terminal, no `--quiet`), only after the work has run for a second, and never fails the
 //! command (stderr errors are ignored, as by `print_err`).
 
 use std::time::{Duration, Instant};
 
+use crate::progress::Progress;
 use crate::sim::{ReplayObserver, SampleView};
 
 use super::print_err;
@@ -23,6 +25,62 @@ fn bar_line(label: &str, filled: usize, percent: &str, detail: &str) -> String {
         "#".repeat(filled),
         " ".repeat(WIDTH - filled)
     )
+}
+
+/// The C-space builder's bar: `done` of `total` lattice nodes checked (no nodes counts as
+/// done).
+pub fn render_cspace_bar(done: u64, total: u64) -> String {
+    let width = WIDTH as u64;
+    let filled = (done * width)
+        .checked_div(total)
+        .unwrap_or(width)
+        .min(width);
+    let percent = (done * 100).checked_div(total).unwrap_or(100);
+    bar_line(
+        "C-space",
+        filled as usize,
+        &format!("{percent:>3}"),
+        &format!("{done}/{total} nodes"),
+    )
+}
+
+/// One C-space build's progress, redrawn whenever the builder reports it (every 100 ms).
+pub struct CSpaceBar {
+    enabled: bool,
+    started: Instant,
+    total: u64,
+    drawn: bool,
+}
+
+impl CSpaceBar {
+    /// A bar for a build that starts now; draws nothing unless `enabled`.
+    pub fn new(enabled: bool) -> Self {
+        CSpaceBar {
+            enabled,
+            started: Instant::now(),
+            total: 0,
+            drawn: false,
+        }
+    }
+
+    /// Shows the bar full and ends its line, if one was drawn.
+    pub fn finish(&mut self) {
+        if self.drawn {
+            print_err(&render_cspace_bar(self.total, self.total));
+            print_err("\n");
+        }
+    }
+}
+
+impl Progress for CSpaceBar {
+    fn advance(&mut self, done: u64, total: u64) {
+        self.total = total;
+        if !self.enabled || self.started.elapsed() < DELAY {
+            return;
+        }
+        print_err(&render_cspace_bar(done, total));
+        self.drawn = true;
+    }
 }
 
 /// The replay's bar at replay time `time_s` of `total_s`.
@@ -79,6 +137,27 @@ impl ReplayObserver for ReplayBar {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cspace_bar_counts_nodes_in_whole_percent() {
+        // 1/3 of 30 cells is 10; 33.3 % shows as 33 (integer division, never rounded up).
+        assert_eq!(
+            render_cspace_bar(100, 300),
+            format!(
+                "\rC-space [{}{}]  33%  100/300 nodes",
+                "#".repeat(10),
+                " ".repeat(20)
+            )
+        );
+        assert_eq!(
+            render_cspace_bar(299, 300),
+            format!("\rC-space [{}{}]  99%  299/300 nodes", "#".repeat(29), " ")
+        );
+        assert_eq!(
+            render_cspace_bar(0, 0),
+            format!("\rC-space [{}] 100%  0/0 nodes", "#".repeat(30))
+        );
+    }
 
     #[test]
     fn the_replay_bar_fills_by_replay_time() {

@@ -50,7 +50,6 @@
 //!   called.
 //! - The per-unit blocks are gathered into node order with sequential writes.
 
-use std::io::Write as _;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -58,6 +57,7 @@ use std::time::{Duration, Instant};
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
+use crate::progress::Progress;
 use crate::robot::motion::MotionBound;
 use crate::robot::{Kinematics, Robot};
 use crate::scene::{Arm, Scene};
@@ -93,6 +93,7 @@ pub(super) fn build(
     scene: &Scene,
     arm_index: usize,
     options: &BuildOptions,
+    progress: &mut dyn Progress,
 ) -> Result<CSpace, CSpaceError> {
     let started = Instant::now();
     // The size estimate comes first: nothing per node is allocated before it passed.
@@ -138,7 +139,6 @@ pub(super) fn build(
             });
         }
         drop(sender);
-        let mut bar = Progress::new(options.progress, started);
         let mut finished = 0;
         while finished < threads {
             match receiver.recv_timeout(Duration::from_millis(100)) {
@@ -147,12 +147,12 @@ pub(super) fn build(
                     finished += 1;
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {
-                    bar.draw(done_nodes.load(Ordering::Relaxed), nodes);
+                    let done = done_nodes.load(Ordering::Relaxed);
+                    progress.advance(done as u64, nodes as u64);
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
-        bar.finish(nodes);
     });
 
     // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
@@ -982,49 +982,5 @@ impl<'s, 'a> Checker<'s, 'a> {
             .rotation
             .transform_vector(&robot.link_n_from_flange.translation.vector);
         self.tcp = world_from_link.translation.vector + shift;
-    }
-}
-
-/// A progress bar on stderr, drawn only when asked for and once the build has run > 1 s.
-struct Progress {
-    enabled: bool,
-    started: Instant,
-    drawn: bool,
-}
-
-impl Progress {
-    fn new(enabled: bool, started: Instant) -> Progress {
-        Progress {
-            enabled,
-            started,
-            drawn: false,
-        }
-    }
-
-    fn draw(&mut self, done: usize, total: usize) {
-        if !self.enabled || self.started.elapsed() < Duration::from_secs(1) {
-            return;
-        }
-        const WIDTH: usize = 30;
-        let filled = (done * WIDTH)
-            .checked_div(total)
-            .unwrap_or(WIDTH)
-            .min(WIDTH);
-        // A progress bar must never stop the build: stderr errors are ignored.
-        let _ = write!(
-            std::io::stderr(),
-            "\rC-space [{}{}] {:>3}%  {done}/{total} nodes",
-            "#".repeat(filled),
-            " ".repeat(WIDTH - filled),
-            (done * 100).checked_div(total).unwrap_or(100),
-        );
-        self.drawn = true;
-    }
-
-    fn finish(&mut self, total: usize) {
-        if self.drawn {
-            self.draw(total, total);
-            let _ = writeln!(std::io::stderr());
-        }
     }
 }

@@ -25,16 +25,15 @@
 //! blocked node is counted once, under the first failing check in that order.
 
 mod build;
-mod ply;
 mod preflight;
 #[cfg(test)]
 mod tests;
 
-use std::path::Path;
 use std::time::Duration;
 
 use nalgebra::Point3;
 
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::search::{Lattice, LatticeError};
 
@@ -66,20 +65,16 @@ pub struct Axis {
 pub struct BuildOptions {
     /// Worker threads (0 is treated as 1). The result does not depend on it.
     pub threads: usize,
-    /// Draw a progress bar on stderr once the build has run for more than a second. Callers
-    /// pass false for `--quiet` or when stderr is not a terminal.
-    pub progress: bool,
     /// Most lattice nodes the C-space may have; a larger one is refused before anything is
     /// allocated ([`CSpaceError::TooLarge`]). `--max-nodes`, default [`DEFAULT_MAX_NODES`].
     pub max_nodes: u64,
 }
 
 impl Default for BuildOptions {
-    /// [`default_threads`] threads, no progress bar, [`DEFAULT_MAX_NODES`].
+    /// [`default_threads`] threads, [`DEFAULT_MAX_NODES`].
     fn default() -> Self {
         BuildOptions {
             threads: default_threads(),
-            progress: false,
             max_nodes: DEFAULT_MAX_NODES,
         }
     }
@@ -307,7 +302,18 @@ impl CSpace {
     /// Builds the C-space of `scene.arms[arm]`: checks every node, records its TCP. Output is
     /// identical for every thread count.
     pub fn build(scene: &Scene, arm: usize, options: &BuildOptions) -> Result<CSpace, CSpaceError> {
-        build::build(scene, arm, options)
+        build::build(scene, arm, options, &mut ())
+    }
+
+    /// As [`CSpace::build`], telling `progress` how many of the lattice's nodes are checked
+    /// (every 100 ms while the workers run). The result does not depend on it.
+    pub fn build_with_progress(
+        scene: &Scene,
+        arm: usize,
+        options: &BuildOptions,
+        progress: &mut dyn Progress,
+    ) -> Result<CSpace, CSpaceError> {
+        build::build(scene, arm, options, progress)
     }
 
     /// The full joint vector (rad) of `node` into `q` (`q.len()` = the robot's dof). Nodes out
@@ -316,6 +322,11 @@ impl CSpace {
         if let Some(coords) = self.lattice.coords(node) {
             self.rule.configuration_into(coords, q);
         }
+    }
+
+    /// Joints of the arm's robot (the length of every configuration).
+    pub fn dof(&self) -> usize {
+        self.rule.dof
     }
 
     /// The full joint vector (rad) of `node`; empty when `node` is out of range.
@@ -378,18 +389,6 @@ impl CSpace {
             .zip(q)
             .all(|(a, b)| (a - b).abs() <= LATTICE_TOLERANCE_RAD);
         matches.then_some(node)
-    }
-
-    /// Writes the free nodes, in node order, as a binary little-endian PLY point cloud: `x y z`
-    /// (flange origin, m, world frame, float), `node` (uint) and `q1..qn` (joint values, rad,
-    /// float). Through a temporary file and a rename. Deterministic.
-    pub fn write_ply(&self, path: &Path) -> std::io::Result<()> {
-        crate::record::write_atomically(path, &self.ply_bytes())
-    }
-
-    /// The bytes [`CSpace::write_ply`] writes.
-    pub fn ply_bytes(&self) -> Vec<u8> {
-        ply::encode(self)
     }
 }
 

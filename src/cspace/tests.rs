@@ -1,6 +1,7 @@
 //! The fast builder against a straightforward per-node reference (full forward kinematics and
 //! every distance through `scene::PosedArm` / `nearest_pair`), the rule at its ends,
-//! determinism across thread counts, the PLY output and the cost/heuristic contracts.
+//! determinism across thread counts and the cost/heuristic contracts (the PLY encoding is
+//! `record::ply`).
 
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -32,7 +33,6 @@ fn paper_cspaces() -> &'static (Scene, Vec<CSpace>) {
         let scene = paper_scene();
         let options = BuildOptions {
             threads: 2,
-            progress: false,
             ..BuildOptions::default()
         };
         let spaces = (0..scene.arms.len())
@@ -195,11 +195,10 @@ fn rule_is_clamped_and_node_of_inverts_configuration() {
 /// Guards determinism: work units are claimed dynamically, so a result that depended on the
 /// claiming order would differ between 1 and 2 threads.
 #[test]
-fn one_and_two_threads_give_identical_masks_and_ply_bytes() {
+fn one_and_two_threads_give_identical_masks_and_tcps() {
     let (scene, spaces) = paper_cspaces();
     let options = BuildOptions {
         threads: 1,
-        progress: false,
         ..BuildOptions::default()
     };
     for two in spaces {
@@ -207,66 +206,7 @@ fn one_and_two_threads_give_identical_masks_and_ply_bytes() {
         assert_eq!(one.stats.threads, 1);
         assert_eq!(two.stats.threads, 2);
         assert!(one.lattice.free_mask() == two.lattice.free_mask());
-        assert!(one.ply_bytes() == two.ply_bytes());
         assert_eq!(one.tcp_m, two.tcp_m);
-    }
-}
-
-#[test]
-fn ply_parses_back() {
-    let (_, spaces) = paper_cspaces();
-    let cspace = &spaces[0];
-    let dir = std::env::temp_dir().join(format!("workcell-cspace-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("r1.ply");
-    cspace.write_ply(&path).expect("writes");
-    let bytes = std::fs::read(&path).expect("reads");
-    let _ = std::fs::remove_dir_all(&dir);
-
-    let end = b"end_header\n";
-    let at = bytes
-        .windows(end.len())
-        .position(|w| w == end)
-        .expect("header end")
-        + end.len();
-    let header = std::str::from_utf8(&bytes[..at]).expect("ascii header");
-    let mut lines = header.lines();
-    assert_eq!(lines.next(), Some("ply"));
-    assert_eq!(lines.next(), Some("format binary_little_endian 1.0"));
-    let vertices: usize = header
-        .lines()
-        .find_map(|l| l.strip_prefix("element vertex "))
-        .expect("vertex count")
-        .parse()
-        .expect("a number");
-    let properties: Vec<&str> = header
-        .lines()
-        .filter_map(|l| l.strip_prefix("property "))
-        .collect();
-    assert_eq!(vertices, cspace.stats.free);
-    assert_eq!(properties.len(), 3 + 1 + 6);
-    let stride = 4 * properties.len();
-    assert_eq!(bytes.len() - at, vertices * stride);
-
-    // The first vertex is the first free node.
-    let first = cspace
-        .lattice
-        .free_mask()
-        .iter()
-        .position(|&f| f)
-        .expect("a free node") as u32;
-    let f32_at =
-        |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
-    let node = u32::from_le_bytes(bytes[at + 12..at + 16].try_into().unwrap());
-    assert_eq!(node, first);
-    let tcp = cspace.tcp(first);
-    assert_eq!(
-        [f32_at(0), f32_at(1), f32_at(2)],
-        [tcp.x as f32, tcp.y as f32, tcp.z as f32]
-    );
-    let q = cspace.configuration(first);
-    for (j, v) in q.iter().enumerate() {
-        assert_eq!(f32_at(4 + j), *v as f32);
     }
 }
 

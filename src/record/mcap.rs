@@ -362,3 +362,101 @@ fn certified_metadata(report: &VerifyReport, metadata: &mut BTreeMap<String, Str
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::fixtures;
+    use crate::sim::{RapierContact, StepClearances};
+
+    /// One hand-made sample at 1 s (every link at the identity, one clearance, one contact)
+    /// through the observer interface, read back with the `mcap` crate's reader: one message
+    /// per topic with the JSON written out by hand, and the metadata record of the report.
+    #[test]
+    fn a_hand_made_sample_reads_back_topic_by_topic() {
+        let scene = fixtures::scene();
+        let links: Vec<Vec<Isometry3<f64>>> = scene
+            .arms
+            .iter()
+            .map(|a| vec![Isometry3::identity(); a.robot.links.len()])
+            .collect();
+        let clearances = StepClearances {
+            channels: vec![fixtures::timed(1.0, 0.03).clearance],
+        };
+        let contacts = [RapierContact {
+            a: ColliderOwner::Arm { arm: 0, shape: 0 },
+            b: ColliderOwner::Obstacle { index: 0 },
+            depth_m: 0.001,
+            point_in_world: Point3::new(0.5, 0.0, 1.0),
+        }];
+        let mut trace = McapTrace::new(&scene).expect("starts");
+        let observer: &mut dyn ReplayObserver = &mut trace;
+        observer.sample(&SampleView {
+            time_s: 1.0,
+            tick: 10.0,
+            rapier_links: &links,
+            clearances: &clearances,
+            contacts: &contacts,
+        });
+        let bytes = trace
+            .finish(&fixtures::pass_report(), "ss", "pp")
+            .expect("finishes");
+
+        let mut by_topic: BTreeMap<String, Vec<(u64, String)>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).expect("parses") {
+            let m = m.expect("reads");
+            let text = String::from_utf8(m.data.to_vec()).expect("utf-8");
+            by_topic
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, text));
+        }
+        let topics: Vec<&str> = by_topic.keys().map(String::as_str).collect();
+        assert_eq!(topics, ["/clearance", "/contacts", "/scene", "/tf"]);
+        assert_eq!(
+            by_topic["/clearance"],
+            [(
+                1_000_000_000,
+                r#"{"channels":[{"a":"R1/tool","b":"R2/upper","class":"arm-arm","distance_m":0.03}],"min_distance_m":0.03,"tick":10.0,"timestamp":{"nsec":0,"sec":1}}"#
+                    .to_string()
+            )]
+        );
+        let arm = &scene.arms[0];
+        let contact = format!(
+            r#"{{"contacts":[{{"a":"{}/{}","b":"{}","depth_m":0.001,"point":[0.5,0.0,1.0]}}],"tick":10.0,"timestamp":{{"nsec":0,"sec":1}}}}"#,
+            arm.name, arm.robot.shapes[0].name, scene.obstacles[0].name
+        );
+        assert_eq!(by_topic["/contacts"], [(1_000_000_000, contact)]);
+        let tf: Value = serde_json::from_str(&by_topic["/tf"][0].1).expect("json");
+        let frames: usize = scene.arms.iter().map(|a| a.robot.links.len()).sum();
+        assert_eq!(tf["transforms"].as_array().map(Vec::len), Some(frames));
+        assert_eq!(
+            tf["transforms"][0]["rotation"],
+            json!({ "x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0 })
+        );
+        let update: Value = serde_json::from_str(&by_topic["/scene"][0].1).expect("json");
+        let shapes: usize = scene.arms.iter().map(|a| a.robot.shapes.len()).sum();
+        assert_eq!(
+            update["entities"].as_array().map(Vec::len),
+            Some(shapes + scene.obstacles.len())
+        );
+
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary reads")
+            .expect("a summary");
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).expect("metadata");
+        assert_eq!(meta.name, "verify");
+        for (k, v) in [
+            ("scene_sha256", "ss"),
+            ("plan_sha256", "pp"),
+            ("passed", "true"),
+            ("contacts", "0"),
+            ("certified_min_m", "0.025"),
+            ("R1.arm.sampled_min_m", "0.03"),
+            ("R1.self.certified_min_m", "none"),
+        ] {
+            assert_eq!(meta.metadata.get(k).map(String::as_str), Some(v), "{k}");
+        }
+    }
+}

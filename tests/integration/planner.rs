@@ -23,7 +23,6 @@ fn cspaces(scene: &Scene) -> Vec<CSpace> {
                 i,
                 &BuildOptions {
                     threads: 2,
-                    progress: false,
                     ..BuildOptions::default()
                 },
             )

@@ -37,7 +37,6 @@ fn paper() -> &'static Paper {
                     i,
                     &BuildOptions {
                         threads: 2,
-                        progress: false,
                         ..BuildOptions::default()
                     },
                 )
