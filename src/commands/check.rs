@@ -181,3 +181,67 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> Scene {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        Scene::load(&path).expect("the shipped scene loads")
+    }
+
+    fn pair(distance_m: f64) -> PairClearance {
+        PairClearance {
+            a: "R1/tool".into(),
+            b: "block".into(),
+            distance_m,
+            witness_a: nalgebra::Point3::origin(),
+            witness_b: nalgebra::Point3::origin(),
+        }
+    }
+
+    #[test]
+    fn a_pair_below_the_margin_is_flagged() {
+        let mut out = String::new();
+        pair_line(&mut out, "obstacle block", &pair(0.0125), 0.02);
+        pair_line(&mut out, "obstacle block", &pair(0.02), 0.02);
+        assert_eq!(
+            out,
+            "    obstacle block              12.5 mm  R1/tool <-> block  < margin\n    \
+             obstacle block              20.0 mm  R1/tool <-> block\n"
+        );
+    }
+
+    #[test]
+    fn a_check_summary_opens_with_the_scene_and_ends_with_its_verdict() {
+        let scene = shipped();
+        let usable = render_check(&scene, &[], &[]);
+        let head = format!(
+            "scene `paper_workcell` ({})\nsafety margin 20.0 mm; 2 arm(s), 3 obstacle(s)\n",
+            scene.path.display()
+        );
+        assert!(usable.starts_with(&head), "{usable}");
+        assert!(usable.contains("\narm `R1`: robot `"));
+        assert!(usable.contains("\nobstacles:\n    sphere_a "));
+        assert!(usable.ends_with("\n\nscene is usable\n"));
+
+        let problems = [
+            Problem::Collision {
+                arm: "R1".into(),
+                endpoint: "start",
+                pair: pair(0.0125),
+                margin_m: 0.02,
+            },
+            Problem::CSpace {
+                arm: "R2".into(),
+                reason: "arm `R2`: too large".into(),
+            },
+        ];
+        let unusable = render_check(&scene, &[], &problems);
+        assert!(unusable.ends_with(
+            "\n\nscene is NOT usable:\n    arm `R1` at its start: `R1/tool` and `block` are 12.5 mm apart, closer than the safety margin of 20.0 mm\n    arm `R2`: too large\n"
+        ));
+    }
+}

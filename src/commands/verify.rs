@@ -267,6 +267,23 @@ fn render_outputs(
     Ok(files)
 }
 
+/// The stderr line after a replay: its wall-clock time and speed against the motion's
+/// `duration_s` (not compared by the golden test, which masks wall-clock figures).
+pub fn render_replay_time(duration_s: f64, elapsed: std::time::Duration) -> String {
+    let speed = if duration_s > 0.0 {
+        format!(
+            "{:.0}x real time",
+            duration_s / elapsed.as_secs_f64().max(1e-9)
+        )
+    } else {
+        "the plan does not move".to_string()
+    };
+    format!(
+        "replay took {:.0} ms ({speed})\n",
+        elapsed.as_secs_f64() * 1e3
+    )
+}
+
 /// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the
 /// summary and verdict: a verdict is never printed for outputs that were not written. With
 /// `list_written`, first names every file written (the verdict is known by then and stays the
@@ -298,22 +315,29 @@ pub fn finish(
         }
     } else {
         print_out(&text)?;
-        let speed = if report.duration_s > 0.0 {
-            format!(
-                "{:.0}x real time",
-                report.duration_s / elapsed.as_secs_f64().max(1e-9)
-            )
-        } else {
-            "the plan does not move".to_string()
-        };
-        print_err(&format!(
-            "replay took {:.0} ms ({speed})\n",
-            elapsed.as_secs_f64() * 1e3
-        ));
+        print_err(&render_replay_time(report.duration_s, elapsed));
     }
     Ok(if report.passed() {
         Outcome::Success
     } else {
         Outcome::VerificationFailed
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_replay_time_line_names_the_speed() {
+        let quarter = std::time::Duration::from_millis(250);
+        assert_eq!(
+            render_replay_time(4.0, quarter),
+            "replay took 250 ms (16x real time)\n"
+        );
+        assert_eq!(
+            render_replay_time(0.0, quarter),
+            "replay took 250 ms (the plan does not move)\n"
+        );
+    }
 }
