@@ -17,6 +17,7 @@ pub mod geometry;
 pub mod human;
 pub mod limits;
 pub mod plan;
+pub mod progress;
 pub mod record;
 pub mod robot;
 pub mod scene;

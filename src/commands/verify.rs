@@ -1,9 +1,9 @@
 //! `workcell verify SCENE --plan PLAN.json`: replays the plan in Rapier, prints a readable
-//! summary (pure `render_verify`) and, on request, a JSON report, JUnit, MCAP and plot. Every
+//! summary (`record::text::render_verify`) and, on request, a JSON report, JUnit, MCAP and plot
+//! (formats in `record`). Every
 //! output is rendered in memory and committed (all or none) before the verdict is printed.
 //! Exit 0 pass, 4 failed.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
@@ -11,12 +11,16 @@ use anyhow::Context as _;
 use crate::cli::{ReplayArgs, VerifyArgs};
 use crate::human::Num;
 use crate::plan::{Plan, PlanFile, sha256_hex};
+use crate::record::junit::render_junit;
+use crate::record::mcap::McapTrace;
 use crate::record::output::{OutputId, OutputSet};
+use crate::record::plot::{ClearanceHistories, clearance_svg};
+use crate::record::report::ReportJson;
+use crate::record::text::render_verify;
 use crate::scene::Scene;
-use crate::sim::{
-    self, CertifiedBound, ContactEvent, FirstFailure, ReplayOptions, TimedClearance, VerifyReport,
-};
+use crate::sim::{self, ReplayOptions, VerifyReport};
 
+use super::progress::ReplayBar;
 use super::{Outcome, print_err, print_out, scene_inputs};
 
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
@@ -174,101 +178,16 @@ pub fn replay(
     let plan = &Plan::from_file(plan_input.file.clone(), scene)
         .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     let (duration_s, options) = replay_budget(scene, plan, plan_path, options, ids)?;
-    let options = &options;
     let started = std::time::Instant::now();
-    let mut trace = match &ids.mcap {
-        Some(_) => Some(sim::McapTrace::new(scene)?),
-        None => None,
-    };
-    // Clearance histories for `--plot`: per pair class and arm, the smallest distance of each
-    // sample. A BTreeMap keeps the series in a fixed order.
-    let mut histories: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
-    let want_plot = ids.plot.is_some();
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let total_s = duration_s;
-    let mut last_drawn = std::time::Duration::ZERO;
-    let mut drawn = false;
-    let report = sim::replay_with(scene, plan, options, &mut |view| {
-        let wall = started.elapsed();
-        if show_progress
-            && wall > std::time::Duration::from_secs(1)
-            && wall - last_drawn > std::time::Duration::from_millis(100)
-        {
-            const WIDTH: usize = 30;
-            let fraction = (view.time_s / total_s.max(1e-9)).clamp(0.0, 1.0);
-            let filled = (fraction * WIDTH as f64) as usize;
-            print_err(&format!(
-                "\rreplay [{}{}] {:>3.0}%  {:.2}/{:.2} s",
-                "#".repeat(filled),
-                " ".repeat(WIDTH - filled),
-                fraction * 100.0,
-                view.time_s,
-                total_s
-            ));
-            last_drawn = wall;
-            drawn = true;
-        }
-        if let Some(t) = trace.as_mut() {
-            t.sample(&view);
-        }
-        if want_plot {
-            let mut mins: std::collections::BTreeMap<String, f64> = Default::default();
-            for c in &view.clearances.channels {
-                let key = match c.class {
-                    sim::PairClass::ArmArm => "arm-arm".to_string(),
-                    sim::PairClass::ArmObstacle => {
-                        format!("{} to obstacles", scene.arms[c.arm_a].name)
-                    }
-                    sim::PairClass::ArmSelf => format!("{} self", scene.arms[c.arm_a].name),
-                };
-                let e = mins.entry(key).or_insert(f64::INFINITY);
-                *e = e.min(c.distance_m);
-            }
-            for (k, d) in mins {
-                histories.entry(k).or_default().push((view.time_s, d));
-            }
-        }
-    })
-    .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
-    if drawn {
-        print_err("\n");
-    }
+    let mut recorders = Recorders::new(scene, ids, ReplayBar::new(show_progress, duration_s))?;
+    let report = sim::replay_with(scene, plan, &options, &mut recorders)
+        .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
+    recorders.bar.finish();
     let elapsed = started.elapsed();
-    let mut files = Vec::new();
-    if let (Some(id), Some(trace)) = (ids.mcap, trace) {
-        files.push((
-            id,
-            trace.finish(&report, &plan.scene().sha256, &plan_input.sha256)?,
-        ));
-    }
-    if let Some(id) = ids.plot {
-        let series: Vec<crate::record::plot::Series> = histories
-            .into_iter()
-            .map(|(name, points)| crate::record::plot::Series { name, points })
-            .collect();
-        let title = format!(
-            "clearance histories: scene `{}`, plan {}",
-            scene.name,
-            plan_path.display()
-        );
-        let svg = crate::record::plot::clearance_svg(&title, &series, report.required_clearance_m);
-        files.push((id, svg.into_bytes()));
-    }
-    if let Some(id) = ids.junit {
-        files.push((id, render_junit(scene, &report).into_bytes()));
-    }
-    if let Some(id) = ids.report {
-        let mut json = serde_json::to_string_pretty(&report_json(
-            scene,
-            &plan_input.file,
-            &plan_input.sha256,
-            &report,
-        ))?;
-        json.push('\n');
-        files.push((id, json.into_bytes()));
-    }
+    let files = render_outputs(scene, plan_input, ids, &report, recorders)?;
     let text = render_verify(scene, plan_path, &report);
     Ok(Verified {
         report,
@@ -276,6 +195,93 @@ pub fn replay(
         elapsed,
         files,
     })
+}
+
+/// Everything that observes the replay: the progress bar and, when asked for, the MCAP trace
+/// and the plot's clearance histories.
+struct Recorders<'a> {
+    bar: ReplayBar,
+    trace: Option<McapTrace<'a>>,
+    histories: Option<ClearanceHistories<'a>>,
+}
+
+impl<'a> Recorders<'a> {
+    fn new(scene: &'a Scene, ids: &ReplayOutputs, bar: ReplayBar) -> anyhow::Result<Self> {
+        Ok(Recorders {
+            bar,
+            trace: match ids.mcap {
+                Some(_) => Some(McapTrace::new(scene)?),
+                None => None,
+            },
+            histories: ids.plot.map(|_| ClearanceHistories::new(scene)),
+        })
+    }
+}
+
+impl sim::ReplayObserver for Recorders<'_> {
+    fn sample(&mut self, view: &sim::SampleView<'_>) {
+        self.bar.sample(view);
+        if let Some(t) = self.trace.as_mut() {
+            t.sample(view);
+        }
+        if let Some(h) = self.histories.as_mut() {
+            h.sample(view);
+        }
+    }
+}
+
+/// The bytes of every requested output file of a finished replay, in the order trace, plot,
+/// JUnit, report.
+fn render_outputs(
+    scene: &Scene,
+    plan_input: &PlanInput,
+    ids: &ReplayOutputs,
+    report: &VerifyReport,
+    recorders: Recorders<'_>,
+) -> anyhow::Result<Vec<(OutputId, Vec<u8>)>> {
+    let scene_sha256 = &plan_input.file.scene.sha256;
+    let mut files = Vec::new();
+    if let (Some(id), Some(trace)) = (ids.mcap, recorders.trace) {
+        files.push((id, trace.finish(report, scene_sha256, &plan_input.sha256)?));
+    }
+    if let (Some(id), Some(histories)) = (ids.plot, recorders.histories) {
+        let title = format!(
+            "clearance histories: scene `{}`, plan {}",
+            scene.name,
+            plan_input.path.display()
+        );
+        let svg = clearance_svg(
+            &title,
+            &histories.into_series(),
+            report.required_clearance_m,
+        );
+        files.push((id, svg.into_bytes()));
+    }
+    if let Some(id) = ids.junit {
+        files.push((id, render_junit(scene, report).into_bytes()));
+    }
+    if let Some(id) = ids.report {
+        let json = ReportJson::new(scene, scene_sha256, &plan_input.sha256, report);
+        files.push((id, json.to_bytes()?));
+    }
+    Ok(files)
+}
+
+/// The stderr line after a replay: its wall-clock time and speed against the motion's
+/// `duration_s` (not compared by the golden test, which masks wall-clock figures).
+pub fn render_replay_time(duration_s: f64, elapsed: std::time::Duration) -> String {
+    let speed = if duration_s > 0.0 {
+        format!(
+            "{:.0}x real time",
+            duration_s / elapsed.as_secs_f64().max(1e-9)
+        )
+    } else {
+        "the plan does not move".to_string()
+    };
+    format!(
+        "replay took {:.0} ms ({speed})\n",
+        elapsed.as_secs_f64() * 1e3
+    )
 }
 
 /// Commits `verified`'s files together with `extra` (the plan, for `run`), then prints the
@@ -309,18 +315,7 @@ pub fn finish(
         }
     } else {
         print_out(&text)?;
-        let speed = if report.duration_s > 0.0 {
-            format!(
-                "{:.0}x real time",
-                report.duration_s / elapsed.as_secs_f64().max(1e-9)
-            )
-        } else {
-            "the plan does not move".to_string()
-        };
-        print_err(&format!(
-            "replay took {:.0} ms ({speed})\n",
-            elapsed.as_secs_f64() * 1e3
-        ));
+        print_err(&render_replay_time(report.duration_s, elapsed));
     }
     Ok(if report.passed() {
         Outcome::Success
@@ -329,439 +324,20 @@ pub fn finish(
     })
 }
 
-fn mm(m: f64) -> String {
-    format!("{:.3} mm", m * 1e3)
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-fn at(report: &VerifyReport, time_s: f64, tick: f64) -> String {
-    format!(
-        "{time_s:.4} s (tick {tick:.2}, plan time {:.4} s)",
-        tick * report.plan_tick_duration_s
-    )
-}
-
-fn clearance_line(report: &VerifyReport, what: &str, c: &Option<TimedClearance>) -> String {
-    match c {
-        None => format!("{what}: none"),
-        Some(t) => format!(
-            "{what} {} at {}: {} – {}",
-            mm(t.clearance.distance_m),
-            at(report, t.time_s, t.tick),
-            t.clearance.a,
-            t.clearance.b
-        ),
-    }
-}
-
-fn certified_text(report: &VerifyReport, b: &CertifiedBound) -> String {
-    format!(
-        "{} over {} .. {}: {} – {}",
-        mm(b.lower_bound_m),
-        at(report, b.from_s, b.from_tick),
-        at(report, b.to_s, b.to_tick),
-        b.a,
-        b.b
-    )
-}
-
-fn certified_line(
-    report: &VerifyReport,
-    what: &str,
-    sampled: &Option<TimedClearance>,
-    certified: &Option<CertifiedBound>,
-) -> String {
-    let sampled = clearance_line(report, what, sampled);
-    match certified {
-        None => sampled,
-        Some(b) => format!(
-            "{sampled}\n      certified lower bound {}",
-            certified_text(report, b)
-        ),
-    }
-}
-
-fn contact_text(report: &VerifyReport, c: &ContactEvent) -> String {
-    format!(
-        "{} contact at {} between {} ({}) and {} ({}), depth {}",
-        c.class.as_str(),
-        at(report, c.time_s, c.tick),
-        c.link_a,
-        c.a,
-        c.link_b,
-        c.b,
-        mm(c.depth_m)
-    )
-}
-
-/// The readable summary; the last line is the verdict. Pure and deterministic (no wall-clock).
-pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> String {
-    let s = &report.summary;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "verify `{}` ({}) with plan {}: {} replay, dt {:.3} ms, {} physics steps ({} subdivided) over {:.4} s; plan {} ticks of {:.4} s",
-        scene.name,
-        scene.path.display(),
-        plan_path.display(),
-        report.mode.as_str(),
-        report.dt_s * 1e3,
-        report.physics_steps,
-        report.subdivided_steps,
-        report.duration_s,
-        report.plan_ticks,
-        report.plan_tick_duration_s
-    );
-    for (arm, steps) in s.arms.iter().zip(&report.arm_steps) {
-        let _ = writeln!(
-            out,
-            "  {}: {} plan steps, {} contact(s)",
-            arm.name, steps, arm.contacts
+    #[test]
+    fn the_replay_time_line_names_the_speed() {
+        let quarter = std::time::Duration::from_millis(250);
+        assert_eq!(
+            render_replay_time(4.0, quarter),
+            "replay took 250 ms (16x real time)\n"
         );
-        for (what, c, b) in [
-            (
-                "min clearance to other arms",
-                &arm.min_arm,
-                &arm.certified_arm,
-            ),
-            (
-                "min clearance to obstacles",
-                &arm.min_obstacle,
-                &arm.certified_obstacle,
-            ),
-            ("min self clearance", &arm.min_self, &arm.certified_self),
-        ] {
-            let _ = writeln!(out, "    {}", certified_line(report, what, c, b));
-        }
-        if report.mode == sim::Mode::Servo {
-            let _ = writeln!(
-                out,
-                "    tracking: max joint error {:.3} mrad, max tool deviation {}",
-                arm.max_joint_error_rad * 1e3,
-                mm(arm.max_tool_error_m)
-            );
-        }
-    }
-    let _ = writeln!(
-        out,
-        "  model residual (Rapier poses vs our FK of the plan): clearance {:.3e} m, link origins {:.3e} m{}",
-        s.max_clearance_residual_m,
-        s.max_pose_residual_m,
-        if report.mode == sim::Mode::Kinematic {
-            format!(" (tolerance {:.0e} m)", sim::MODEL_MISMATCH_TOLERANCE_M)
-        } else {
-            " (servo: tracking, not a mismatch)".to_string()
-        }
-    );
-    let _ = writeln!(
-        out,
-        "  Rapier self-contacts: {}",
-        if report.rapier_self_contacts {
-            "on for the checked link pairs"
-        } else {
-            "off (self judged by SSV distances only)"
-        }
-    );
-    if s.contacts.is_empty() {
-        let _ = writeln!(out, "  Rapier contacts: none");
-    } else {
-        let _ = writeln!(
-            out,
-            "  Rapier contacts: {} touching interval(s), {} sample(s) with contact; first {}:",
-            s.contacts.len(),
-            s.contact_samples,
-            s.contacts.len().min(5)
-        );
-        for c in s.contacts.iter().take(5) {
-            let _ = writeln!(out, "    {}", contact_text(report, c));
-        }
-    }
-    let _ = writeln!(
-        out,
-        "  continuous-time certificate (linear joint interpolation between ticks): {} clearance evaluations, {} bisections",
-        s.certification_evaluations, s.certification_bisections
-    );
-    let verdict = match &s.first_failure {
-        None => format!(
-            "verdict: PASS (zero contacts; certified min clearance {} >= required {}; sampled min {})",
-            s.certified_min
-                .as_ref()
-                .map_or("n/a (nothing to compare)".to_string(), |c| mm(
-                    c.lower_bound_m
-                )),
-            mm(report.required_clearance_m),
-            s.min_clearance
-                .as_ref()
-                .map_or("n/a".to_string(), |c| mm(c.clearance.distance_m)),
-        ),
-        Some(f) => format!("verdict: FAIL: {}", failure_text(report, f)),
-    };
-    let _ = writeln!(out, "{verdict}");
-    out
-}
-
-/// One line naming the first failure: time, pair, distance or depth.
-pub fn failure_text(report: &VerifyReport, f: &FirstFailure) -> String {
-    match f {
-        FirstFailure::Contact(c) => contact_text(report, c),
-        FirstFailure::Clearance { at: t, required_m } => format!(
-            "{} clearance {} below the required {} at {} between {} ({}) and {} ({})",
-            t.clearance.class.as_str(),
-            mm(t.clearance.distance_m),
-            mm(*required_m),
-            at(report, t.time_s, t.tick),
-            t.clearance.link_a,
-            t.clearance.a,
-            t.clearance.link_b,
-            t.clearance.b
-        ),
-        FirstFailure::Uncertified { bound, required_m } => format!(
-            "{} clearance cannot be certified >= the required {}: lower bound {} (undecided after the subdivision limit; no configuration below it was found)",
-            bound.class.as_str(),
-            mm(*required_m),
-            certified_text(report, bound)
-        ),
-        FirstFailure::ModelMismatch {
-            time_s,
-            tick,
-            residual_m,
-        } => format!(
-            "model mismatch at {}: Rapier's poses differ from our kinematics by {residual_m:.3e} m (tolerance {:.0e} m)",
-            at(report, *time_s, *tick),
-            sim::MODEL_MISMATCH_TOLERANCE_M
-        ),
-        FirstFailure::Tracking {
-            time_s,
-            tick,
-            arm,
-            joint_error_rad,
-            tool_error_m,
-        } => format!(
-            "servo tracking of arm `{arm}` out of tolerance at {}: joint error {:.3} mrad, tool deviation {}",
-            at(report, *time_s, *tick),
-            joint_error_rad * 1e3,
-            mm(*tool_error_m)
-        ),
-    }
-}
-
-fn timed_json(c: &Option<TimedClearance>) -> serde_json::Value {
-    match c {
-        None => serde_json::Value::Null,
-        Some(t) => serde_json::json!({
-            "time_s": t.time_s,
-            "tick": t.tick,
-            "class": t.clearance.class.as_str(),
-            "a": &*t.clearance.a,
-            "b": &*t.clearance.b,
-            "link_a": &*t.clearance.link_a,
-            "link_b": &*t.clearance.link_b,
-            "distance_m": t.clearance.distance_m,
-            "witness_a": crate::record::json::p3(&t.clearance.witness_a),
-            "witness_b": crate::record::json::p3(&t.clearance.witness_b),
-        }),
-    }
-}
-
-fn certified_json(b: &Option<CertifiedBound>) -> serde_json::Value {
-    match b {
-        None => serde_json::Value::Null,
-        Some(b) => serde_json::json!({
-            "class": b.class.as_str(),
-            "lower_bound_m": b.lower_bound_m,
-            "from_tick": b.from_tick,
-            "to_tick": b.to_tick,
-            "from_s": b.from_s,
-            "to_s": b.to_s,
-            "a": &*b.a,
-            "b": &*b.b,
-        }),
-    }
-}
-
-fn contact_json(c: &ContactEvent) -> serde_json::Value {
-    serde_json::json!({
-        "time_s": c.time_s,
-        "tick": c.tick,
-        "class": c.class.as_str(),
-        "a": c.a,
-        "b": c.b,
-        "link_a": c.link_a,
-        "link_b": c.link_b,
-        "depth_m": c.depth_m,
-        "point": crate::record::json::p3(&c.point_in_world),
-    })
-}
-
-/// The `--report` document. Deterministic: no wall-clock times.
-pub fn report_json(
-    scene: &Scene,
-    plan: &PlanFile,
-    plan_sha256: &str,
-    report: &VerifyReport,
-) -> serde_json::Value {
-    let s = &report.summary;
-    let first = s.first_failure.as_ref().map(|f| {
-        let kind = match f {
-            FirstFailure::Contact(_) => "contact",
-            FirstFailure::Clearance { .. } => "clearance",
-            FirstFailure::Uncertified { .. } => "uncertified",
-            FirstFailure::ModelMismatch { .. } => "model_mismatch",
-            FirstFailure::Tracking { .. } => "tracking",
-        };
-        serde_json::json!({
-            "kind": kind,
-            "time_s": f.time_s(),
-            "message": failure_text(report, f),
-        })
-    });
-    serde_json::json!({
-        "format": "workcell-verify/1",
-        "scene": { "name": scene.name, "sha256": plan.scene.sha256 },
-        "plan": { "sha256": plan_sha256 },
-        "mode": report.mode.as_str(),
-        "dt_s": report.dt_s,
-        "duration_s": report.duration_s,
-        "plan_ticks": report.plan_ticks,
-        "plan_tick_duration_s": report.plan_tick_duration_s,
-        "physics_steps": report.physics_steps,
-        "subdivided_steps": report.subdivided_steps,
-        "samples": s.samples,
-        "required_clearance_m": report.required_clearance_m,
-        "rapier_self_contacts": report.rapier_self_contacts,
-        "max_clearance_residual_m": s.max_clearance_residual_m,
-        "max_pose_residual_m": s.max_pose_residual_m,
-        "arms": s.arms.iter().zip(&report.arm_steps).map(|(a, steps)| serde_json::json!({
-            "name": a.name,
-            "plan_steps": steps,
-            "contacts": a.contacts,
-            "min_arm": timed_json(&a.min_arm),
-            "min_obstacle": timed_json(&a.min_obstacle),
-            "min_self": timed_json(&a.min_self),
-            "certified_arm": certified_json(&a.certified_arm),
-            "certified_obstacle": certified_json(&a.certified_obstacle),
-            "certified_self": certified_json(&a.certified_self),
-            "max_joint_error_rad": a.max_joint_error_rad,
-            "max_tool_error_m": a.max_tool_error_m,
-        })).collect::<Vec<_>>(),
-        "min_clearance": timed_json(&s.min_clearance),
-        "certified_min": certified_json(&s.certified_min),
-        "certification": {
-            "interpolation": "linear in joint space between ticks",
-            "evaluations": s.certification_evaluations,
-            "bisections": s.certification_bisections,
-        },
-        "contact_samples": s.contact_samples,
-        "contacts": s.contacts.iter().map(contact_json).collect::<Vec<_>>(),
-        "passed": report.passed(),
-        "first_failure": first,
-    })
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-/// A JUnit XML document with one test case per check. Pure and deterministic (no times).
-pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
-    let s = &report.summary;
-    let model_name = match report.mode {
-        sim::Mode::Kinematic => "model_residual",
-        sim::Mode::Servo => "servo_tracking",
-    };
-    let cases: [(&str, Option<String>); 3] = [
-        (
-            "rapier_contacts",
-            s.contacts.first().map(|c| contact_text(report, c)),
-        ),
-        (
-            "ssv_clearance",
-            s.first_violation
-                .as_ref()
-                .map(|t| {
-                    failure_text(
-                        report,
-                        &FirstFailure::Clearance {
-                            at: t.clone(),
-                            required_m: report.required_clearance_m,
-                        },
-                    )
-                })
-                .or_else(|| {
-                    s.first_uncertified.as_ref().map(|b| {
-                        failure_text(
-                            report,
-                            &FirstFailure::Uncertified {
-                                bound: b.clone(),
-                                required_m: report.required_clearance_m,
-                            },
-                        )
-                    })
-                }),
-        ),
-        (
-            model_name,
-            s.first_model_failure
-                .as_ref()
-                .map(|f| failure_text(report, f)),
-        ),
-    ];
-    let failures = cases.iter().filter(|c| c.1.is_some()).count();
-    let suite = xml_escape(&format!(
-        "workcell verify {} ({})",
-        scene.name,
-        report.mode.as_str()
-    ));
-    let mut out = String::new();
-    let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        out,
-        r#"<testsuites name="{suite}" tests="3" failures="{failures}">"#
-    );
-    let _ = writeln!(
-        out,
-        r#"  <testsuite name="{suite}" tests="3" failures="{failures}">"#
-    );
-    // The same certified and sampled figures as the summary, the report and the MCAP metadata.
-    let figure = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
-    let _ = writeln!(out, "    <properties>");
-    for (name, value) in [
-        (
-            "required_clearance_m",
-            report.required_clearance_m.to_string(),
-        ),
-        (
-            "certified_min_m",
-            figure(s.certified_min.as_ref().map(|b| b.lower_bound_m)),
-        ),
-        (
-            "sampled_min_m",
-            figure(s.min_clearance.as_ref().map(|c| c.clearance.distance_m)),
-        ),
-    ] {
-        let _ = writeln!(
-            out,
-            r#"      <property name="{name}" value="{}"/>"#,
-            xml_escape(&value)
+        assert_eq!(
+            render_replay_time(0.0, quarter),
+            "replay took 250 ms (the plan does not move)\n"
         );
     }
-    let _ = writeln!(out, "    </properties>");
-    for (name, failure) in &cases {
-        match failure {
-            None => {
-                let _ = writeln!(out, r#"    <testcase classname="{suite}" name="{name}"/>"#);
-            }
-            Some(message) => {
-                let m = xml_escape(message);
-                let _ = writeln!(out, r#"    <testcase classname="{suite}" name="{name}">"#);
-                let _ = writeln!(out, r#"      <failure message="{m}">{m}</failure>"#);
-                let _ = writeln!(out, "    </testcase>");
-            }
-        }
-    }
-    let _ = writeln!(out, "  </testsuite>");
-    let _ = writeln!(out, "</testsuites>");
-    out
 }

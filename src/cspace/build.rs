@@ -50,7 +50,6 @@
 //!   called.
 //! - The per-unit blocks are gathered into node order with sequential writes.
 
-use std::io::Write as _;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -59,6 +58,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use crate::collision::distance_or_gap;
 use crate::geometry::{BoundingBall, Ssv};
+use crate::progress::Progress;
 use crate::robot::motion::MotionBound;
 use crate::robot::{Kinematics, Robot, joint_turned};
 use crate::scene::{Arm, Scene};
@@ -98,6 +98,7 @@ pub(super) fn build(
     scene: &Scene,
     arm_index: usize,
     options: &BuildOptions,
+    progress: &mut dyn Progress,
 ) -> Result<CSpace, CSpaceError> {
     let started = Instant::now();
     // The size estimate comes first: nothing per node is allocated before it passed.
@@ -144,7 +145,6 @@ pub(super) fn build(
             });
         }
         drop(sender);
-        let mut bar = Progress::new(options.progress, started);
         let mut finished = 0;
         while finished < threads {
             match receiver.recv_timeout(Duration::from_millis(100)) {
@@ -153,12 +153,12 @@ pub(super) fn build(
                     finished += 1;
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {
-                    bar.draw(done_nodes.load(Ordering::Relaxed), nodes);
+                    let done = done_nodes.load(Ordering::Relaxed);
+                    progress.advance(done as u64, nodes as u64);
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
-        bar.finish(nodes);
     });
 
     // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
@@ -955,49 +955,5 @@ impl<'s, 'a> Checker<'s, 'a> {
             .rotation
             .transform_vector(&robot.link_n_from_flange.translation.vector);
         self.tcp = world_from_link.translation.vector + shift;
-    }
-}
-
-/// A progress bar on stderr, drawn only when asked for and once the build has run > 1 s.
-struct Progress {
-    enabled: bool,
-    started: Instant,
-    drawn: bool,
-}
-
-impl Progress {
-    fn new(enabled: bool, started: Instant) -> Progress {
-        Progress {
-            enabled,
-            started,
-            drawn: false,
-        }
-    }
-
-    fn draw(&mut self, done: usize, total: usize) {
-        if !self.enabled || self.started.elapsed() < Duration::from_secs(1) {
-            return;
-        }
-        const WIDTH: usize = 30;
-        let filled = (done * WIDTH)
-            .checked_div(total)
-            .unwrap_or(WIDTH)
-            .min(WIDTH);
-        // A progress bar must never stop the build: stderr errors are ignored.
-        let _ = write!(
-            std::io::stderr(),
-            "\rC-space [{}{}] {:>3}%  {done}/{total} nodes",
-            "#".repeat(filled),
-            " ".repeat(WIDTH - filled),
-            (done * 100).checked_div(total).unwrap_or(100),
-        );
-        self.drawn = true;
-    }
-
-    fn finish(&mut self, total: usize) {
-        if self.drawn {
-            self.draw(total, total);
-            let _ = writeln!(std::io::stderr());
-        }
     }
 }

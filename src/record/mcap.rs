@@ -2,7 +2,8 @@
 //! SSV as frame-locked primitives in its link frame, obstacles in `world`), `/tf`
 //! (`foxglove.FrameTransforms` of every link at every sample), `/clearance` (per-channel SSV
 //! clearances), `/contacts` (touching pairs) and a `verify` metadata record. Messages are JSON
-//! with the foxglove schema names; no compression. It owns the encoding, not the judgement.
+//! with the foxglove schema names; no compression. It owns the encoding, not the judgement: the
+//! replay hands it every sample through [`ReplayObserver`].
 //!
 //! A capsule is drawn as a cylinder and two spheres (Foxglove has no capsule primitive); a
 //! rectangle SSV as the box enclosing it (its rounded edges drawn square).
@@ -15,10 +16,15 @@ use serde_json::{Value, json};
 
 use crate::geometry::Ssv;
 use crate::scene::Scene;
+use crate::sim::{ColliderOwner, ReplayObserver, SampleView, VerifyReport};
 
-use super::SimError;
-use super::replay::{SampleView, VerifyReport};
-use super::world::ColliderOwner;
+/// Why a trace could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum McapError {
+    /// The `mcap` writer refused a record.
+    #[error("cannot write the mcap trace")]
+    Write(#[source] mcap::McapError),
+}
 
 /// A schema that names the foxglove type; Foxglove recognises JSON messages by schema name.
 fn schema_text(name: &str) -> Vec<u8> {
@@ -148,19 +154,19 @@ pub struct McapTrace<'a> {
 
 impl<'a> McapTrace<'a> {
     /// Starts a trace and writes the scene entities.
-    pub fn new(scene: &'a Scene) -> Result<McapTrace<'a>, SimError> {
+    pub fn new(scene: &'a Scene) -> Result<McapTrace<'a>, McapError> {
         let options = mcap::WriteOptions::new().compression(None).profile("");
         let mut writer = options
             .create(Cursor::new(Vec::new()))
-            .map_err(SimError::Mcap)?;
+            .map_err(McapError::Write)?;
         let no_meta = BTreeMap::new();
-        let mut channel = |schema: &str, topic: &str| -> Result<u16, SimError> {
+        let mut channel = |schema: &str, topic: &str| -> Result<u16, McapError> {
             let id = writer
                 .add_schema(schema, "jsonschema", &schema_text(schema))
-                .map_err(SimError::Mcap)?;
+                .map_err(McapError::Write)?;
             writer
                 .add_channel(id, topic, "json", &no_meta)
-                .map_err(SimError::Mcap)
+                .map_err(McapError::Write)
         };
         let scene_channel = channel("foxglove.SceneUpdate", "/scene")?;
         let channels = Channels {
@@ -213,8 +219,8 @@ impl<'a> McapTrace<'a> {
         }
     }
 
-    /// Records one judged sample.
-    pub fn sample(&mut self, view: &SampleView<'_>) {
+    /// Records one judged sample: the link frames, the clearances and any contacts.
+    fn record_sample(&mut self, view: &SampleView<'_>) {
         let scene = self.scene;
         let mut transforms = Vec::new();
         for (a, links) in view.rapier_links.iter().enumerate() {
@@ -265,7 +271,7 @@ impl<'a> McapTrace<'a> {
                         "a": owner_name(scene, c.a),
                         "b": owner_name(scene, c.b),
                         "depth_m": c.depth_m,
-                        "point": crate::record::json::p3(&c.point_in_world),
+                        "point": super::json::p3(&c.point_in_world),
                     })
                 })
                 .collect();
@@ -284,9 +290,9 @@ impl<'a> McapTrace<'a> {
         report: &VerifyReport,
         scene_sha256: &str,
         plan_sha256: &str,
-    ) -> Result<Vec<u8>, SimError> {
+    ) -> Result<Vec<u8>, McapError> {
         if let Some(e) = self.error.take() {
-            return Err(SimError::Mcap(e));
+            return Err(McapError::Write(e));
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("scene".to_string(), self.scene.name.clone());
@@ -309,9 +315,15 @@ impl<'a> McapTrace<'a> {
                 name: "verify".to_string(),
                 metadata,
             })
-            .map_err(SimError::Mcap)?;
-        self.writer.finish().map_err(SimError::Mcap)?;
+            .map_err(McapError::Write)?;
+        self.writer.finish().map_err(McapError::Write)?;
         Ok(self.writer.into_inner().into_inner())
+    }
+}
+
+impl ReplayObserver for McapTrace<'_> {
+    fn sample(&mut self, view: &SampleView<'_>) {
+        self.record_sample(view);
     }
 }
 
@@ -347,6 +359,104 @@ fn certified_metadata(report: &VerifyReport, metadata: &mut BTreeMap<String, Str
                 format!("{}.{class}.sampled_min_m", arm.name),
                 m(sampled.as_ref().map(|c| c.clearance.distance_m)),
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::fixtures;
+    use crate::sim::{RapierContact, StepClearances};
+
+    /// One hand-made sample at 1 s (every link at the identity, one clearance, one contact)
+    /// through the observer interface, read back with the `mcap` crate's reader: one message
+    /// per topic with the JSON written out by hand, and the metadata record of the report.
+    #[test]
+    fn a_hand_made_sample_reads_back_topic_by_topic() {
+        let scene = fixtures::scene();
+        let links: Vec<Vec<Isometry3<f64>>> = scene
+            .arms
+            .iter()
+            .map(|a| vec![Isometry3::identity(); a.robot.links.len()])
+            .collect();
+        let clearances = StepClearances {
+            channels: vec![fixtures::timed(1.0, 0.03).clearance],
+        };
+        let contacts = [RapierContact {
+            a: ColliderOwner::Arm { arm: 0, shape: 0 },
+            b: ColliderOwner::Obstacle { index: 0 },
+            depth_m: 0.001,
+            point_in_world: Point3::new(0.5, 0.0, 1.0),
+        }];
+        let mut trace = McapTrace::new(&scene).expect("starts");
+        let observer: &mut dyn ReplayObserver = &mut trace;
+        observer.sample(&SampleView {
+            time_s: 1.0,
+            tick: 10.0,
+            rapier_links: &links,
+            clearances: &clearances,
+            contacts: &contacts,
+        });
+        let bytes = trace
+            .finish(&fixtures::pass_report(), "ss", "pp")
+            .expect("finishes");
+
+        let mut by_topic: BTreeMap<String, Vec<(u64, String)>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).expect("parses") {
+            let m = m.expect("reads");
+            let text = String::from_utf8(m.data.to_vec()).expect("utf-8");
+            by_topic
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, text));
+        }
+        let topics: Vec<&str> = by_topic.keys().map(String::as_str).collect();
+        assert_eq!(topics, ["/clearance", "/contacts", "/scene", "/tf"]);
+        assert_eq!(
+            by_topic["/clearance"],
+            [(
+                1_000_000_000,
+                r#"{"channels":[{"a":"R1/tool","b":"R2/upper","class":"arm-arm","distance_m":0.03}],"min_distance_m":0.03,"tick":10.0,"timestamp":{"nsec":0,"sec":1}}"#
+                    .to_string()
+            )]
+        );
+        let arm = &scene.arms[0];
+        let contact = format!(
+            r#"{{"contacts":[{{"a":"{}/{}","b":"{}","depth_m":0.001,"point":[0.5,0.0,1.0]}}],"tick":10.0,"timestamp":{{"nsec":0,"sec":1}}}}"#,
+            arm.name, arm.robot.shapes[0].name, scene.obstacles[0].name
+        );
+        assert_eq!(by_topic["/contacts"], [(1_000_000_000, contact)]);
+        let tf: Value = serde_json::from_str(&by_topic["/tf"][0].1).expect("json");
+        let frames: usize = scene.arms.iter().map(|a| a.robot.links.len()).sum();
+        assert_eq!(tf["transforms"].as_array().map(Vec::len), Some(frames));
+        assert_eq!(
+            tf["transforms"][0]["rotation"],
+            json!({ "x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0 })
+        );
+        let update: Value = serde_json::from_str(&by_topic["/scene"][0].1).expect("json");
+        let shapes: usize = scene.arms.iter().map(|a| a.robot.shapes.len()).sum();
+        assert_eq!(
+            update["entities"].as_array().map(Vec::len),
+            Some(shapes + scene.obstacles.len())
+        );
+
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary reads")
+            .expect("a summary");
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).expect("metadata");
+        assert_eq!(meta.name, "verify");
+        for (k, v) in [
+            ("scene_sha256", "ss"),
+            ("plan_sha256", "pp"),
+            ("passed", "true"),
+            ("contacts", "0"),
+            ("certified_min_m", "0.025"),
+            ("R1.arm.sampled_min_m", "0.03"),
+            ("R1.self.certified_min_m", "none"),
+        ] {
+            assert_eq!(meta.metadata.get(k).map(String::as_str), Some(v), "{k}");
         }
     }
 }
