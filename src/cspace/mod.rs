@@ -109,7 +109,7 @@ pub enum CSpaceError {
         "arm `{arm}`: its C-space would have {estimate}; the limit is {} nodes per arm: raise it \
          with --max-nodes N (at most 4 294 967 295), or use a coarser resolution_deg or fewer \
          planning joints",
-        crate::limits::count(*limit as f64)
+        crate::human::count(*limit as f64)
     )]
     TooLarge {
         arm: String,
@@ -122,9 +122,9 @@ pub enum CSpaceError {
         "arm `{arm}`: its start and goal are {} lattice steps apart on joint {joint} (at {}°), \
          so a plan needs at least that many ticks; the limit is {} ticks: use a coarser \
          resolution_deg",
-        crate::limits::count(*steps as f64),
-        crate::limits::short(*resolution_deg),
-        crate::limits::count(*limit as f64)
+        crate::human::count(*steps as f64),
+        crate::human::short(*resolution_deg),
+        crate::human::count(*limit as f64)
     )]
     TooManyTicks {
         arm: String,

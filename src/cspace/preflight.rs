@@ -8,7 +8,7 @@ use std::fmt;
 
 use crate::collision::{PosedArm, Problem, Shapes, all_pairs, nearest_pair};
 use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
-use crate::limits::{bytes, count, short};
+use crate::human::{bytes, count, short};
 use crate::robot::RobotError;
 use crate::scene::{Arm, Scene};
 

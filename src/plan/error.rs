@@ -68,7 +68,7 @@ pub enum PlanError {
         "plan field `{field}` is {}° but the {endpoint} of joint `{joint}` of arm `{arm}` in the scene is {}°, {} rad apart where at most 1e-9 rad is allowed (a plan must start at the scene's start and end at its goal)",
         degrees_text(*value_rad),
         degrees_text(*expected_rad),
-        crate::limits::short((*value_rad - *expected_rad).abs())
+        crate::human::short((*value_rad - *expected_rad).abs())
     )]
     Endpoint {
         /// The plan field.

@@ -53,10 +53,10 @@ pub enum SimError {
     #[error(
         "the replay would take {} physics steps ({} s of motion at a step of {} s); the limit \
          is {} steps: raise it with --max-steps N, or use a larger --dt",
-        crate::limits::count(*steps),
-        crate::limits::short(*duration_s),
-        crate::limits::short(*dt_s),
-        crate::limits::count(*limit as f64)
+        crate::human::count(*steps),
+        crate::human::short(*duration_s),
+        crate::human::short(*dt_s),
+        crate::human::count(*limit as f64)
     )]
     TooManySteps {
         steps: f64,
@@ -75,8 +75,8 @@ pub enum SimError {
         "the replay's MCAP trace and plot histories would hold about {} in memory ({} samples); \
          the limit is {limit_mb} MB: raise it with --max-trace-mb MB, use a larger --dt, or \
          drop --mcap/--plot (`run` writes the trace unless --no-mcap)",
-        crate::limits::bytes(*bytes),
-        crate::limits::count(*steps)
+        crate::human::bytes(*bytes),
+        crate::human::count(*steps)
     )]
     RecordsTooLarge {
         bytes: f64,

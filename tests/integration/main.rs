@@ -23,6 +23,8 @@
 //!   above their dense reference minimum; outputs and processes at the boundary.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
+//! - `layers`: the module layering read from `src/`: no `crate::` path reaches a layer above or
+//!   beside its file's module.
 //! - `plan_independent`: `plan --out` files of all three algorithms against the same independent
 //!   code: hash, limits, endpoints, lattice steps, velocities, singularities and clearances at
 //!   and between ticks; a corrupted plan must be caught.
@@ -46,6 +48,7 @@ mod hostile_limits;
 mod hostile_rt1;
 mod hostile_rt2;
 mod independent;
+mod layers;
 mod plan_independent;
 mod planner;
 mod process;
