@@ -142,27 +142,18 @@ pub fn replay(
 }
 
 /// As [`replay`], handing every judged sample to `observer`, in time order.
+///
+/// Phases per physics sample: measure Rapier's poses ([`Monitor::measure`]), judge servo
+/// tracking ([`observe_tracking`]), choose the next sample ([`next_sample`], subdivided when
+/// the motion bound exceeds the clearance), certify the planned motion to it
+/// ([`certify_to`]), drive the joints there ([`drive_joints`]), step, and record.
 pub fn replay_with(
     scene: &Scene,
     plan: &Plan,
     options: &ReplayOptions,
     observer: &mut dyn ReplayObserver,
 ) -> Result<VerifyReport, SimError> {
-    if !(options.dt_s.is_finite() && options.dt_s > 0.0 && options.dt_s <= 0.1) {
-        return Err(SimError::InvalidOption {
-            option: "dt",
-            value: options.dt_s.to_string(),
-            expected: "a step in (0, 0.1] s",
-        });
-    }
-    let required_m = options.min_clearance_m.unwrap_or(scene.safety_margin_m);
-    if !(required_m.is_finite() && required_m >= 0.0) {
-        return Err(SimError::InvalidOption {
-            option: "min-clearance-mm",
-            value: format!("{}", required_m * 1e3),
-            expected: "a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
-        });
-    }
+    let required_m = checked_required_clearance(scene, options)?;
     let trajectory = Trajectory::new(scene, plan);
     super::ReplayEstimate::new(scene, trajectory.duration_s(), options.dt_s)
         .check_steps(options.max_steps)?;
@@ -189,116 +180,38 @@ pub fn replay_with(
     let mut planned_next: Vec<Vec<Isometry3<f64>>> = vec![Vec::new(); n];
     planned_links(scene, &current, &mut planned);
     let mut plan_now = monitor.planned_clearances(&planned);
-    let duration = trajectory.duration_s();
     let (mut physics_steps, mut subdivided_steps) = (0usize, 0usize);
     loop {
         for (a, links) in rapier.iter_mut().enumerate() {
             world.link_poses(a, links);
         }
         let here = monitor.measure(&rapier);
-        let clearance = here.min_distance_m();
         if options.mode == Mode::Servo {
-            for (a, arm) in scene.arms.iter().enumerate() {
-                let q = world.joint_positions(a);
-                let joint_error = q
-                    .iter()
-                    .zip(&current.q[a])
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0, f64::max);
-                let flange = |links: &[Isometry3<f64>]| {
-                    links
-                        .last()
-                        .map(|l| (l * arm.robot.link_n_from_flange).translation.vector)
-                };
-                let tool_error = match (flange(&rapier[a]), flange(&planned[a])) {
-                    (Some(x), Some(y)) => (x - y).norm(),
-                    _ => f64::INFINITY,
-                };
-                monitor.observe_tracking(
-                    current.time_s,
-                    current.tick,
-                    a,
-                    joint_error,
-                    tool_error,
-                    options.tracking_tolerance,
-                );
-            }
+            observe_tracking(
+                scene,
+                &world,
+                &mut monitor,
+                &current,
+                &rapier,
+                &planned,
+                options,
+            );
         }
-        let done = current.time_s >= duration;
-        let (next, h) = if done {
-            (None, options.dt_s)
-        } else {
-            let mut next_t = (current.time_s + options.dt_s).min(duration);
-            let mut next = trajectory.sample(next_t);
-            let delta: f64 = bounds
-                .iter()
-                .enumerate()
-                .map(|(a, b)| b.displacement(&current.q[a], &next.q[a]))
-                .sum();
-            if clearance > 0.0 && delta > clearance {
-                let pieces =
-                    ((delta / clearance).ceil() as usize).clamp(2, options.max_substeps.max(2));
-                next_t = current.time_s + (next_t - current.time_s) / pieces as f64;
-                next = trajectory.sample(next_t);
-                subdivided_steps += 1;
-            }
-            let h = next_t - current.time_s;
-            (Some(next), h)
-        };
-        let plan_next = match &next {
-            Some(next) => {
-                planned_links(scene, next, &mut planned_next);
-                let plan_next = monitor.planned_clearances(&planned_next);
-                certifier.step(
-                    &mut monitor,
-                    current.tick,
-                    current.time_s,
-                    &plan_now,
-                    next.tick,
-                    next.time_s,
-                    &plan_next,
-                );
-                Some(plan_next)
-            }
-            None => {
-                // The last sample: certified as a piece without motion, so a plan that never
-                // moves still reports its (exact) certified clearance.
-                certifier.step(
-                    &mut monitor,
-                    current.tick,
-                    current.time_s,
-                    &plan_now,
-                    current.tick,
-                    current.time_s,
-                    &plan_now,
-                );
-                None
-            }
-        };
-        for a in 0..n {
-            match (options.mode, &next) {
-                (Mode::Kinematic, Some(next)) => {
-                    let now = world.joint_positions(a);
-                    let v: Vec<f64> = next.q[a]
-                        .iter()
-                        .zip(&now)
-                        .map(|(x, y)| (x - y) / h)
-                        .collect();
-                    world.set_joint_velocities(a, &v);
-                }
-                (Mode::Kinematic, None) => {
-                    let zero = vec![0.0; scene.arms[a].robot.dof()];
-                    world.set_joint_velocities(a, &zero);
-                }
-                (Mode::Servo, Some(next)) => {
-                    world.set_motor_targets(a, &next.q[a], &next.qdot[a], &options.servo);
-                }
-                (Mode::Servo, None) => {
-                    let zero = vec![0.0; scene.arms[a].robot.dof()];
-                    world.set_motor_targets(a, &current.q[a], &zero, &options.servo);
-                }
-            }
-        }
+        let (next, h, subdivided) = next_sample(
+            &trajectory,
+            &bounds,
+            &current,
+            here.min_distance_m(),
+            options,
+        );
+        subdivided_steps += usize::from(subdivided);
+        let plan_next = next.as_ref().map(|next| {
+            planned_links(scene, next, &mut planned_next);
+            monitor.planned_clearances(&planned_next)
+        });
+        let to = next.as_ref().zip(plan_next.as_ref());
+        certify_to(&mut certifier, &mut monitor, (&current, &plan_now), to);
+        drive_joints(scene, &mut world, &current, next.as_ref(), h, options);
         world.step(h);
         physics_steps += 1;
         if physics_steps as u64 > options.max_steps {
@@ -336,7 +249,7 @@ pub fn replay_with(
     Ok(VerifyReport {
         mode: options.mode,
         dt_s: options.dt_s,
-        duration_s: duration,
+        duration_s: trajectory.duration_s(),
         plan_ticks: plan.ticks(),
         plan_tick_duration_s: plan.tick_duration_s(),
         arm_steps: plan.arms().iter().map(|a| a.steps()).collect(),
@@ -347,4 +260,152 @@ pub fn replay_with(
         rapier_self_contacts: world.rapier_self_contacts,
         summary: monitor.finish(),
     })
+}
+
+/// The options a replay refuses, and the clearance it requires (`--min-clearance-mm`, or the
+/// scene's margin).
+fn checked_required_clearance(scene: &Scene, options: &ReplayOptions) -> Result<f64, SimError> {
+    if !(options.dt_s.is_finite() && options.dt_s > 0.0 && options.dt_s <= 0.1) {
+        return Err(SimError::InvalidOption {
+            option: "dt",
+            value: options.dt_s.to_string(),
+            expected: "a step in (0, 0.1] s",
+        });
+    }
+    let required_m = options.min_clearance_m.unwrap_or(scene.safety_margin_m);
+    if !(required_m.is_finite() && required_m >= 0.0) {
+        return Err(SimError::InvalidOption {
+            option: "min-clearance-mm",
+            value: format!("{}", required_m * 1e3),
+            expected: "a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
+        });
+    }
+    Ok(required_m)
+}
+
+/// Servo mode: each arm's joint and tool errors against the plan at this sample.
+fn observe_tracking(
+    scene: &Scene,
+    world: &SimWorld,
+    monitor: &mut Monitor<'_>,
+    current: &Sample,
+    rapier: &[Vec<Isometry3<f64>>],
+    planned: &[Vec<Isometry3<f64>>],
+    options: &ReplayOptions,
+) {
+    for (a, arm) in scene.arms.iter().enumerate() {
+        let q = world.joint_positions(a);
+        let joint_error = q
+            .iter()
+            .zip(&current.q[a])
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let flange = |links: &[Isometry3<f64>]| {
+            links
+                .last()
+                .map(|l| (l * arm.robot.link_n_from_flange).translation.vector)
+        };
+        let tool_error = match (flange(&rapier[a]), flange(&planned[a])) {
+            (Some(x), Some(y)) => (x - y).norm(),
+            _ => f64::INFINITY,
+        };
+        monitor.observe_tracking(
+            current.time_s,
+            current.tick,
+            a,
+            joint_error,
+            tool_error,
+            options.tracking_tolerance,
+        );
+    }
+}
+
+/// The next sample after `current` (`None` at the end of the plan), the step `h` (s) to it,
+/// and whether the step was shortened: when the summed motion bound of the arms over a full
+/// `dt` exceeds the measured `clearance`, the step is cut into that many pieces (at most
+/// `max_substeps`) so no contact can begin and end between two samples.
+fn next_sample(
+    trajectory: &Trajectory,
+    bounds: &[MotionBound],
+    current: &Sample,
+    clearance: f64,
+    options: &ReplayOptions,
+) -> (Option<Sample>, f64, bool) {
+    let duration = trajectory.duration_s();
+    if current.time_s >= duration {
+        return (None, options.dt_s, false);
+    }
+    let mut next_t = (current.time_s + options.dt_s).min(duration);
+    let mut next = trajectory.sample(next_t);
+    let delta: f64 = bounds
+        .iter()
+        .enumerate()
+        .map(|(a, b)| b.displacement(&current.q[a], &next.q[a]))
+        .sum();
+    let mut subdivided = false;
+    if clearance > 0.0 && delta > clearance {
+        let pieces = ((delta / clearance).ceil() as usize).clamp(2, options.max_substeps.max(2));
+        next_t = current.time_s + (next_t - current.time_s) / pieces as f64;
+        next = trajectory.sample(next_t);
+        subdivided = true;
+    }
+    let h = next_t - current.time_s;
+    (Some(next), h, subdivided)
+}
+
+/// Certifies the planned motion from `now` to `to` (sample and its planned clearances). The
+/// last sample (`to` is `None`) is certified as a piece without motion, so a plan that never
+/// moves still reports its (exact) certified clearance.
+fn certify_to(
+    certifier: &mut Certifier<'_>,
+    monitor: &mut Monitor<'_>,
+    (current, plan_now): (&Sample, &StepClearances),
+    to: Option<(&Sample, &StepClearances)>,
+) {
+    let (next, plan_next) = to.unwrap_or((current, plan_now));
+    certifier.step(
+        monitor,
+        current.tick,
+        current.time_s,
+        plan_now,
+        next.tick,
+        next.time_s,
+        plan_next,
+    );
+}
+
+/// Drives every arm's joints towards `next` over `h` seconds (kinematic: joint velocities;
+/// servo: motor targets), or holds them at the end of the plan.
+fn drive_joints(
+    scene: &Scene,
+    world: &mut SimWorld,
+    current: &Sample,
+    next: Option<&Sample>,
+    h: f64,
+    options: &ReplayOptions,
+) {
+    for a in 0..scene.arms.len() {
+        match (options.mode, next) {
+            (Mode::Kinematic, Some(next)) => {
+                let now = world.joint_positions(a);
+                let v: Vec<f64> = next.q[a]
+                    .iter()
+                    .zip(&now)
+                    .map(|(x, y)| (x - y) / h)
+                    .collect();
+                world.set_joint_velocities(a, &v);
+            }
+            (Mode::Kinematic, None) => {
+                let zero = vec![0.0; scene.arms[a].robot.dof()];
+                world.set_joint_velocities(a, &zero);
+            }
+            (Mode::Servo, Some(next)) => {
+                world.set_motor_targets(a, &next.q[a], &next.qdot[a], &options.servo);
+            }
+            (Mode::Servo, None) => {
+                let zero = vec![0.0; scene.arms[a].robot.dof()];
+                world.set_motor_targets(a, &current.q[a], &zero, &options.servo);
+            }
+        }
+    }
 }
