@@ -412,92 +412,15 @@ impl<'a> Setup<'a> {
         let shape_link: Vec<usize> = robot.shapes.iter().map(|s| s.link).collect();
         let pairs = robot.self_collision_pairs();
 
-        // Motion bounds per sweep, from `MotionBound` (unit steps of one joint).
-        let bound = MotionBound::new(robot);
-        let zero = vec![0.0; n];
-        let unit = |j: usize| {
-            let mut u = zero.clone();
-            u[j] = 1.0;
-            u
-        };
-        let mut rho = Vec::new();
-        for k in 0..shape_link.len() {
-            rho.extend((0..n).map(|j| bound.shape_displacement(k, &zero, &unit(j))));
-        }
-        for &(i, k) in &pairs {
-            rho.extend((0..n).map(|j| bound.relative_displacement(i, k, &zero, &unit(j))));
-        }
-        let wrist = robot.spherical_wrist();
-        if let Some(w) = wrist {
-            // How far one radian of joint `j` can move the wrist centre: the link offsets from
-            // joint `j`'s axis to link 5 plus the centre's offset there (as in `MotionBound`).
-            let reach = w.center_in_link5.coords.norm();
-            let rho_c: Vec<f64> = (0..n)
-                .map(|j| {
-                    let offsets: f64 = (j + 1..5.min(n))
-                        .map(|i| robot.joints[i].parent_from_joint.translation.vector.norm())
-                        .sum();
-                    offsets + reach
-                })
-                .collect();
-            // Shoulder: joints 2..5 move the centre, joint 1 turns it about axis 1.
-            rho.extend((0..n).map(|j| {
-                if (1..5).contains(&j) {
-                    rho_c[j] / w.shoulder_length_m
-                } else {
-                    0.0
-                }
-            }));
-            // Elbow: the centre's motion relative to link 2 (joints 3..5).
-            rho.extend((0..n).map(|j| if (2..5).contains(&j) { rho_c[j] } else { 0.0 }));
-            // Wrist: only joint 5 turns axis 6 relative to axes 4 and 5.
-            rho.extend((0..n).map(|j| if j == 4 { 1.0 } else { 0.0 }));
-        }
+        let rho = sweep_rates(robot, &pairs);
         let sweeps = rho.len() / n.max(1);
-
-        // Expected joint changes of a step along axis 1 and axis 2 (generous: a step beyond
-        // them only takes the exact path).
-        let caps: [Vec<f64>; 2] = std::array::from_fn(|t| {
-            let a = t + 1;
-            let mut cap = vec![0.0; n];
-            let Some(axis) = axes.get(a) else {
-                return cap;
-            };
-            cap[axis.joint] = axis.step_rad * (1.0 + 1e-9);
-            let ds = if rule.direction_sq > 0.0 {
-                axis.step_rad * rule.direction[a].abs() / rule.direction_sq
-            } else {
-                0.0
-            };
-            for &j in &rule.others {
-                cap[j] = ds * (rule.goal_rad[j] - rule.start_rad[j]).abs() * (1.0 + 1e-9) + 1e-12;
-            }
-            cap
-        });
-        let delta: [Vec<f64>; 2] = std::array::from_fn(|t| {
-            let mut d = vec![0.0; n * sweeps];
-            for first in 0..n {
-                for s in 0..sweeps {
-                    d[first * sweeps + s] = (first..n).map(|j| rho[s * n + j] * caps[t][j]).sum();
-                }
-            }
-            d
-        });
-
+        let caps = step_caps(rule, axes, n);
+        let delta = caps
+            .each_ref()
+            .map(|cap| sweep_deltas(&rho, cap, n, sweeps));
         let axis_is_z = robot.joints.iter().map(|joint| joint.axis_is_z()).collect();
-
-        let sweepable_radii = |a: f64, b: f64, margin: f64| -(a + b) < margin - SWEEP_SLACK;
-        let mut sweepable = Vec::new();
-        for (k, shape) in robot.shapes.iter().enumerate() {
-            for o in &obstacles {
-                let margin = margins.obstacle_m[k];
-                sweepable.push(sweepable_radii(shape.ssv.radius(), o.radius(), margin));
-            }
-        }
-        for (&(i, k), &margin) in pairs.iter().zip(&margins.pairs_m) {
-            let (a, b) = (&robot.shapes[i].ssv, &robot.shapes[k].ssv);
-            sweepable.push(sweepable_radii(a.radius(), b.radius(), margin));
-        }
+        let sweepable = sweepable(robot, &obstacles, &pairs, margins);
+        let wrist = robot.spherical_wrist();
         Setup {
             robot,
             world_from_base: arm.world_from_base,
@@ -520,6 +443,111 @@ impl<'a> Setup<'a> {
             wrist: wrist.is_some(),
         }
     }
+}
+
+/// Motion bounds per sweep and joint (`rho[s·n + j]`: how far one radian of joint `j` can
+/// change sweep `s`'s quantity), from `MotionBound` on unit steps of one joint: every shape
+/// against the obstacles, every self pair, then (spherical wrist only) the shoulder, elbow and
+/// wrist singularity measures.
+fn sweep_rates(robot: &Robot, pairs: &[(usize, usize)]) -> Vec<f64> {
+    let n = robot.dof();
+    let bound = MotionBound::new(robot);
+    let zero = vec![0.0; n];
+    let unit = |j: usize| {
+        let mut u = zero.clone();
+        u[j] = 1.0;
+        u
+    };
+    let mut rho = Vec::new();
+    for k in 0..robot.shapes.len() {
+        rho.extend((0..n).map(|j| bound.shape_displacement(k, &zero, &unit(j))));
+    }
+    for &(i, k) in pairs {
+        rho.extend((0..n).map(|j| bound.relative_displacement(i, k, &zero, &unit(j))));
+    }
+    if let Some(w) = robot.spherical_wrist() {
+        // How far one radian of joint `j` can move the wrist centre: the link offsets from
+        // joint `j`'s axis to link 5 plus the centre's offset there (as in `MotionBound`).
+        let reach = w.center_in_link5.coords.norm();
+        let rho_c: Vec<f64> = (0..n)
+            .map(|j| {
+                let offsets: f64 = (j + 1..5.min(n))
+                    .map(|i| robot.joints[i].parent_from_joint.translation.vector.norm())
+                    .sum();
+                offsets + reach
+            })
+            .collect();
+        // Shoulder: joints 2..5 move the centre, joint 1 turns it about axis 1.
+        rho.extend((0..n).map(|j| {
+            if (1..5).contains(&j) {
+                rho_c[j] / w.shoulder_length_m
+            } else {
+                0.0
+            }
+        }));
+        // Elbow: the centre's motion relative to link 2 (joints 3..5).
+        rho.extend((0..n).map(|j| if (2..5).contains(&j) { rho_c[j] } else { 0.0 }));
+        // Wrist: only joint 5 turns axis 6 relative to axes 4 and 5.
+        rho.extend((0..n).map(|j| if j == 4 { 1.0 } else { 0.0 }));
+    }
+    rho
+}
+
+/// Expected joint changes (rad) of a step along lattice axis 1 and axis 2 (generous: a step
+/// beyond them only takes the exact path).
+fn step_caps(rule: &Rule, axes: &[Axis], n: usize) -> [Vec<f64>; 2] {
+    std::array::from_fn(|t| {
+        let a = t + 1;
+        let mut cap = vec![0.0; n];
+        let Some(axis) = axes.get(a) else {
+            return cap;
+        };
+        cap[axis.joint] = axis.step_rad * (1.0 + 1e-9);
+        let ds = if rule.direction_sq > 0.0 {
+            axis.step_rad * rule.direction[a].abs() / rule.direction_sq
+        } else {
+            0.0
+        };
+        for &j in &rule.others {
+            cap[j] = ds * (rule.goal_rad[j] - rule.start_rad[j]).abs() * (1.0 + 1e-9) + 1e-12;
+        }
+        cap
+    })
+}
+
+/// `d[first·sweeps + s]`: the bound on sweep `s`'s change over one step of `cap` that moves
+/// joints `first..n` only.
+fn sweep_deltas(rho: &[f64], cap: &[f64], n: usize, sweeps: usize) -> Vec<f64> {
+    let mut d = vec![0.0; n * sweeps];
+    for first in 0..n {
+        for s in 0..sweeps {
+            d[first * sweeps + s] = (first..n).map(|j| rho[s * n + j] * cap[j]).sum();
+        }
+    }
+    d
+}
+
+/// Per sweep (shape × obstacle, then self pair): whether its clearance can be carried along a
+/// sweep at all (the radii alone do not already put it inside the margin).
+fn sweepable(
+    robot: &Robot,
+    obstacles: &[Ssv],
+    pairs: &[(usize, usize)],
+    margins: &Margins,
+) -> Vec<bool> {
+    let sweepable_radii = |a: f64, b: f64, margin: f64| -(a + b) < margin - SWEEP_SLACK;
+    let mut sweepable = Vec::new();
+    for (k, shape) in robot.shapes.iter().enumerate() {
+        for o in obstacles {
+            let margin = margins.obstacle_m[k];
+            sweepable.push(sweepable_radii(shape.ssv.radius(), o.radius(), margin));
+        }
+    }
+    for (&(i, k), &margin) in pairs.iter().zip(&margins.pairs_m) {
+        let (a, b) = (&robot.shapes[i].ssv, &robot.shapes[k].ssv);
+        sweepable.push(sweepable_radii(a.radius(), b.radius(), margin));
+    }
+    sweepable
 }
 
 /// The incremental per-node check (one per worker).
