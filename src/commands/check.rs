@@ -75,43 +75,65 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
         scene.obstacles.len()
     );
     for arm in &scene.arms {
-        let t = arm.world_from_base.translation.vector;
-        let (r, p, y) = arm.world_from_base.rotation.euler_angles();
-        let _ = writeln!(
-            out,
-            "\narm `{}`: robot `{}` ({}), {} DOF, base at {} mm, rpy {} deg",
-            arm.name,
-            arm.robot.name,
-            arm.robot_path.display(),
-            arm.robot.dof(),
-            mm3(&[t.x, t.y, t.z]),
-            deg(&[r, p, y]),
-        );
-        let _ = writeln!(out, "    joint      lower deg  upper deg  max deg/s");
-        for j in &arm.robot.joints {
-            let _ = writeln!(
-                out,
-                "    {:<8} {:>10.1} {:>10.1} {:>10.1}",
-                j.name,
-                j.lower_rad.to_degrees(),
-                j.upper_rad.to_degrees(),
-                j.velocity_rad_s.to_degrees()
-            );
+        render_arm(&mut out, arm);
+    }
+    render_obstacles(&mut out, scene);
+    for r in reports {
+        render_endpoint(&mut out, scene, r);
+    }
+    if problems.is_empty() {
+        let _ = writeln!(out, "\nscene is usable");
+    } else {
+        let _ = writeln!(out, "\nscene is NOT usable:");
+        for p in problems {
+            let _ = writeln!(out, "    {p}");
         }
-        let joints: Vec<String> = arm
-            .planning
-            .joints
-            .iter()
-            .map(|j| (j + 1).to_string())
-            .collect();
+    }
+    out
+}
+
+/// One arm: robot, base pose, joint limits and planning settings.
+fn render_arm(out: &mut String, arm: &crate::scene::Arm) {
+    let t = arm.world_from_base.translation.vector;
+    let (r, p, y) = arm.world_from_base.rotation.euler_angles();
+    let _ = writeln!(
+        out,
+        "\narm `{}`: robot `{}` ({}), {} DOF, base at {} mm, rpy {} deg",
+        arm.name,
+        arm.robot.name,
+        arm.robot_path.display(),
+        arm.robot.dof(),
+        mm3(&[t.x, t.y, t.z]),
+        deg(&[r, p, y]),
+    );
+    let _ = writeln!(out, "    joint      lower deg  upper deg  max deg/s");
+    for j in &arm.robot.joints {
         let _ = writeln!(
             out,
-            "    planning joints {} at {:.3} deg; singularity threshold {}",
-            joints.join(","),
-            arm.planning.resolution_rad.to_degrees(),
-            arm.planning.singularity_threshold
+            "    {:<8} {:>10.1} {:>10.1} {:>10.1}",
+            j.name,
+            j.lower_rad.to_degrees(),
+            j.upper_rad.to_degrees(),
+            j.velocity_rad_s.to_degrees()
         );
     }
+    let joints: Vec<String> = arm
+        .planning
+        .joints
+        .iter()
+        .map(|j| (j + 1).to_string())
+        .collect();
+    let _ = writeln!(
+        out,
+        "    planning joints {} at {:.3} deg; singularity threshold {}",
+        joints.join(","),
+        arm.planning.resolution_rad.to_degrees(),
+        arm.planning.singularity_threshold
+    );
+}
+
+/// The obstacles with their SSV kind, radius and points.
+fn render_obstacles(out: &mut String, scene: &Scene) {
     let _ = writeln!(out, "\nobstacles:");
     for o in &scene.obstacles {
         let ssv = crate::record::json::SsvJson::new(&o.name, &o.ssv);
@@ -126,62 +148,55 @@ pub fn render_check(scene: &Scene, reports: &[EndpointReport], problems: &[Probl
             pts.join(" ")
         );
     }
-    for r in reports {
-        let arm = &scene.arms[r.arm];
-        let _ = writeln!(
+}
+
+/// One arm's start or goal: configuration, flange, clearances and singularity measures.
+fn render_endpoint(out: &mut String, scene: &Scene, r: &EndpointReport) {
+    let arm = &scene.arms[r.arm];
+    let _ = writeln!(
+        out,
+        "\n{} {} {} deg, flange at {} mm",
+        arm.name,
+        r.endpoint.as_str(),
+        deg(&r.posed.q),
+        mm3(r.posed.kin.world_from_flange.translation.vector.as_slice()),
+    );
+    for c in &r.clearance.obstacles {
+        pair_line(
             out,
-            "\n{} {} {} deg, flange at {} mm",
-            arm.name,
-            r.endpoint.as_str(),
-            deg(&r.posed.q),
-            mm3(r.posed.kin.world_from_flange.translation.vector.as_slice()),
-        );
-        for c in &r.clearance.obstacles {
-            pair_line(
-                &mut out,
-                scene,
-                &format!("obstacle {}", c.b.name(scene)),
-                c,
-                scene.safety_margin_m,
-            );
-        }
-        for (c, other) in r
-            .clearance
-            .other_arms
-            .iter()
-            .zip(scene.arms.iter().enumerate().filter(|(j, _)| *j != r.arm))
-        {
-            let label = format!("arm {} ({})", other.1.name, r.endpoint.as_str());
-            pair_line(&mut out, scene, &label, c, scene.safety_margin_m);
-        }
-        if let Some(c) = &r.clearance.self_collision {
-            pair_line(&mut out, scene, "self", c, scene.safety_margin_m);
-        }
-        let Some(s) = &r.singularity else {
-            let _ = writeln!(out, "    singularity: not available (no spherical wrist)");
-            continue;
-        };
-        let _ = writeln!(
-            out,
-            "    singularity: det J {:.4e}, manipulability {:.4e}, shoulder {:.3}, elbow {:.3}, wrist {:.3} -> {}",
-            s.det,
-            s.manipulability,
-            s.shoulder,
-            s.elbow,
-            s.wrist,
-            s.kind
-                .map_or("non-singular".to_string(), |k| format!("{k} singular"))
+            scene,
+            &format!("obstacle {}", c.b.name(scene)),
+            c,
+            scene.safety_margin_m,
         );
     }
-    if problems.is_empty() {
-        let _ = writeln!(out, "\nscene is usable");
-    } else {
-        let _ = writeln!(out, "\nscene is NOT usable:");
-        for p in problems {
-            let _ = writeln!(out, "    {p}");
-        }
+    for (c, other) in r
+        .clearance
+        .other_arms
+        .iter()
+        .zip(scene.arms.iter().enumerate().filter(|(j, _)| *j != r.arm))
+    {
+        let label = format!("arm {} ({})", other.1.name, r.endpoint.as_str());
+        pair_line(out, scene, &label, c, scene.safety_margin_m);
     }
-    out
+    if let Some(c) = &r.clearance.self_collision {
+        pair_line(out, scene, "self", c, scene.safety_margin_m);
+    }
+    let Some(s) = &r.singularity else {
+        let _ = writeln!(out, "    singularity: not available (no spherical wrist)");
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "    singularity: det J {:.4e}, manipulability {:.4e}, shoulder {:.3}, elbow {:.3}, wrist {:.3} -> {}",
+        s.det,
+        s.manipulability,
+        s.shoulder,
+        s.elbow,
+        s.wrist,
+        s.kind
+            .map_or("non-singular".to_string(), |k| format!("{k} singular"))
+    );
 }
 
 #[cfg(test)]

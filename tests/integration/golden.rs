@@ -1,7 +1,7 @@
 //! Golden outputs of the shipped scene: `workcell run` on `scenes/paper_workcell.toml` must write
 //! byte-identical plan, report, JUnit, plot and MCAP files (the trace and plot as SHA-256 digests
 //! with their sizes), and the same human summary once wall-clock times are masked, and
-//! `check --json` must print the same document. Structural changes must keep every one of them.
+//! `check` must print the same text and `--json` document. Structural changes must keep every one of them.
 //!
 //! Regenerate only on request, after reviewing why an output changed:
 //! `UPDATE_GOLDEN=1 cargo test --release golden` (then commit `tests/golden/`).
@@ -151,6 +151,9 @@ fn golden_check_json_on_the_shipped_scene() {
     let run = workcell_in(&dir, &["check", SCENE, "--json"]);
     assert_eq!(run.code, Some(0), "check failed:\n{}", run.stderr);
     check_golden("paper_workcell.check.json", run.stdout.as_bytes());
+    let human = workcell_in(&dir, &["check", SCENE]);
+    assert_eq!(human.code, Some(0), "check failed:\n{}", human.stderr);
+    check_golden("paper_workcell.check.txt", human.stdout.as_bytes());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
