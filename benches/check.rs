@@ -15,13 +15,16 @@
 //!
 //! | benchmark                                      | median ns | 95 % CI of the median |
 //! |------------------------------------------------|----------:|----------------------:|
-//! | check/full_configuration (FK + 34 distances)   |       882 |             781 – 990 |
-//! | check/forward_kinematics_and_posed_shapes      |       183 |             182 – 185 |
-//! | capsule_pair/workcell (closed form, f64)       |      17.2 |           17.2 – 17.2 |
-//! | capsule_pair/parry3d_gjk (GJK, f32)            |       884 |             882 – 888 |
+//! | `check/full_configuration` (FK + 34 distances)   |       882 |             781 – 990 |
+//! | `check/forward_kinematics_and_posed_shapes`      |       183 |             182 – 185 |
+//! | `capsule_pair/workcell` (closed form, f64)       |      17.2 |           17.2 – 17.2 |
+//! | `capsule_pair/parry3d_gjk` (GJK, f32)            |       884 |             882 – 888 |
 //!
 //! On the 1024 capsule pairs parry's distance was above ours by 9e-9 m to 8.1 mm over the
 //! separated pairs (GJK over-estimates clearance; see FACTS.md), never below.
+
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
 use std::path::Path;
@@ -94,7 +97,7 @@ fn check(c: &mut Criterion) {
                 nearest = nearest.min(distance_ssv_ssv(&ssvs[a], &ssvs[b]).distance);
             }
             nearest
-        })
+        });
     });
 
     c.bench_function("check/forward_kinematics_and_posed_shapes", |b| {
@@ -106,7 +109,7 @@ fn check(c: &mut Criterion) {
                 .expect("fk");
             robot.posed_shapes(&kin, &mut ssvs);
             ssvs.len()
-        })
+        });
     });
 
     // The arm's capsule-capsule self-collision pairs, posed at every configuration.
@@ -151,7 +154,7 @@ fn check(c: &mut Criterion) {
             i = (i + 1) % m;
             let (x, y) = black_box(&capsule_pairs[i]);
             distance_line_line(x, y).distance
-        })
+        });
     });
     c.bench_function("capsule_pair/parry3d_gjk", |b| {
         let mut i = 0;
@@ -159,7 +162,7 @@ fn check(c: &mut Criterion) {
             i = (i + 1) % m;
             let (x, y) = black_box(&parry_pairs[i]);
             gjk(x, y)
-        })
+        });
     });
 }
 

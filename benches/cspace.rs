@@ -28,6 +28,9 @@
 //!
 //! Run: `cargo bench --bench cspace`.
 
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -54,7 +57,7 @@ fn bench_build(c: &mut Criterion) {
             .nodes;
         eprintln!("cspace/threads_{threads}: {nodes} nodes");
         group.bench_function(format!("threads_{threads}"), |b| {
-            b.iter(|| black_box(CSpace::build(&scene, 0, &options).expect("builds")))
+            b.iter(|| black_box(CSpace::build(&scene, 0, &options).expect("builds")));
         });
     }
     group.finish();

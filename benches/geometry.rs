@@ -23,6 +23,9 @@
 //! On these pairs parry's distance was never below ours by more than 6e-8 m (its f32) and above
 //! it by up to 5.9 mm (GJK over-estimates clearance; see FACTS.md).
 
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -145,7 +148,7 @@ fn bench_cycle<T>(c: &mut Criterion, name: &str, items: &[T], f: impl Fn(&T) -> 
         b.iter(|| {
             i = (i + 1) % N;
             f(black_box(&items[i]))
-        })
+        });
     });
 }
 

@@ -11,6 +11,9 @@
 //! | 0.1.0   | 141     | 177             | 52          | 38       | 62          | 75           |
 //!
 
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 use std::path::Path;
 
@@ -35,7 +38,7 @@ fn kinematics(c: &mut Criterion) {
         b.iter(|| {
             let _ = robot.forward_kinematics_into(black_box(&base), black_box(&q), &mut kin);
             black_box(&kin);
-        })
+        });
     });
     // Reference: the six sin_cos calls FK cannot avoid.
     c.bench_function("six_sin_cos", |b| {
@@ -46,24 +49,24 @@ fn kinematics(c: &mut Criterion) {
                 acc += s * c;
             }
             black_box(acc)
-        })
+        });
     });
     c.bench_function("fk", |b| {
-        b.iter(|| black_box(robot.forward_kinematics(black_box(&base), black_box(&q))))
+        b.iter(|| black_box(robot.forward_kinematics(black_box(&base), black_box(&q))));
     });
     let _ = robot.forward_kinematics_into(&base, &q, &mut kin);
     c.bench_function("jacobian", |b| {
-        b.iter(|| black_box(robot.jacobian(black_box(&kin))))
+        b.iter(|| black_box(robot.jacobian(black_box(&kin))));
     });
     c.bench_function("singularity", |b| {
-        b.iter(|| black_box(robot.singularity(black_box(&kin), DEFAULT_SINGULARITY_THRESHOLD)))
+        b.iter(|| black_box(robot.singularity(black_box(&kin), DEFAULT_SINGULARITY_THRESHOLD)));
     });
     let mut shapes = Vec::with_capacity(robot.shapes.len());
     c.bench_function("posed_shapes", |b| {
         b.iter(|| {
             robot.posed_shapes(black_box(&kin), &mut shapes);
             black_box(&shapes);
-        })
+        });
     });
 }
 

@@ -5,6 +5,9 @@
 //!
 //! Run: `cargo bench --bench plan`. Results are in README.md (benchmarks table).
 
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -58,7 +61,7 @@ fn bench_plan(c: &mut Criterion) {
                 |a, b| cs.edge_cost(a, b),
                 |n| cs.heuristic(n),
             )
-        })
+        });
     });
     group.bench_function("lpastar_r1_step1", |b| {
         b.iter(|| {
@@ -70,11 +73,11 @@ fn bench_plan(c: &mut Criterion) {
                 |n| cs.heuristic(n),
             );
             lpa.compute_shortest_path()
-        })
+        });
     });
     for alg in Algorithm::ALL {
         group.bench_function(format!("coordinate_{alg}"), |b| {
-            b.iter(|| coordinate(&scene, black_box(&spaces), alg, &Options::default()))
+            b.iter(|| coordinate(&scene, black_box(&spaces), alg, &Options::default()));
         });
     }
     group.bench_function("end_to_end_lpastar", |b| {
@@ -82,7 +85,7 @@ fn bench_plan(c: &mut Criterion) {
             let scene = self::scene();
             let spaces = build(&scene);
             coordinate(&scene, &spaces, Algorithm::LpaStar, &Options::default())
-        })
+        });
     });
     group.finish();
 }

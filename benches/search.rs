@@ -1,11 +1,11 @@
 //! Search benchmarks on the full joint-1..3 lattice (331 × 26 × 151 = 1 299 506 cells).
 //!
-//! Obstacles: 15 % of cells blocked uniformly at random (ChaCha8, seed 7), start and goal
+//! Obstacles: 15 % of cells blocked uniformly at random (`ChaCha8`, seed 7), start and goal
 //! cleared. Embedding: node (x, y, z) sits at (x, 2.5 y, 1.3 z); the edge cost is the
 //! Euclidean distance between the two points and the heuristic the distance to the goal's
 //! point. For a like-for-like comparison with `pathfinding` (which needs `Ord` costs) BOTH
 //! searches use the same integers in micro-units: cost = ceil(1e6 · d), heuristic =
-//! floor(1e6 · d_goal), which keeps the heuristic consistent; ours receives them as f64
+//! floor(1e6 · `d_goal`), which keeps the heuristic consistent; ours receives them as f64
 //! (exact below 2^53). Both count an expansion per node whose successors are examined, plus
 //! the goal pop.
 //!
@@ -16,7 +16,7 @@
 //! | bench                       | expansions | run 1  | ns/exp | run 2  | ns/exp |
 //! |-----------------------------|------------|--------|--------|--------|--------|
 //! | astar/ours                  | 754 067    | 1.08 s | 1 435  | 1.71 s | 2 265  |
-//! | astar/ours_coords_cost      | 754 067    | -      | -      | 1.09 s | 1 452  |
+//! | `astar/ours_coords_cost`      | 754 067    | -      | -      | 1.09 s | 1 452  |
 //! | astar/pathfinding 4.14      | 754 067    | 1.88 s | 2 489  | 1.69 s | 2 246  |
 //! | lpastar/initial (with new)  | 754 223    | 2.40 s | 3 189  | 1.70 s | 2 252  |
 //! | lpastar/repair (50 removed) | 45 168     | 97 ms  | 2 158  | 59 ms  | 1 309  |
@@ -26,6 +26,9 @@
 //! 753 575, so the repair does 6 % of that work.
 //!
 //! Run: `cargo bench --bench search`.
+
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::cell::Cell;
 use std::hint::black_box;
@@ -170,7 +173,7 @@ fn bench_search(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4));
     group.bench_function("astar/ours", |b| {
-        b.iter(|| astar(&world.lattice, world.start, world.goal, cost, heuristic))
+        b.iter(|| astar(&world.lattice, world.start, world.goal, cost, heuristic));
     });
     // Same numbers, but points computed from coordinates instead of read from the 30 MB table:
     // separates the search's own cost from the cost closure's memory traffic.
@@ -206,10 +209,10 @@ fn bench_search(c: &mut Criterion) {
                 cost_coords,
                 heuristic_coords,
             )
-        })
+        });
     });
     group.bench_function("astar/pathfinding", |b| {
-        b.iter(|| world.pathfinding_astar(black_box(&Cell::new(0))))
+        b.iter(|| world.pathfinding_astar(black_box(&Cell::new(0))));
     });
     group.bench_function("lpastar/initial", |b| {
         b.iter(|| {
@@ -221,7 +224,7 @@ fn bench_search(c: &mut Criterion) {
                 heuristic,
             );
             lpa.compute_shortest_path()
-        })
+        });
     });
     group.bench_function("lpastar/repair", |b| {
         b.iter_batched(
@@ -232,7 +235,7 @@ fn bench_search(c: &mut Criterion) {
             },
             |mut l| l.compute_shortest_path(),
             BatchSize::LargeInput,
-        )
+        );
     });
     group.finish();
 }

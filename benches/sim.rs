@@ -11,6 +11,9 @@
 //!
 //! (1087 physics steps for the 4.23 s LPA* plan; kinematic misses its 200x goal by about 10 %.)
 
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -53,7 +56,7 @@ fn real_time_factor(scene: &Scene, plan: &Plan, mode: Mode) -> (f64, usize, f64)
     for _ in 0..runs {
         last = Some(sim::replay(scene, plan, &options).expect("replays"));
     }
-    let wall = started.elapsed().as_secs_f64() / runs as f64;
+    let wall = started.elapsed().as_secs_f64() / f64::from(runs);
     let report = last.expect("ran");
     (report.duration_s / wall, report.physics_steps, wall)
 }
@@ -81,7 +84,7 @@ fn bench_sim(c: &mut Criterion) {
             ..ReplayOptions::default()
         };
         group.bench_function(format!("replay_{}", mode.as_str()), |b| {
-            b.iter(|| sim::replay(&scene, black_box(&plan), &options).expect("replays"))
+            b.iter(|| sim::replay(&scene, black_box(&plan), &options).expect("replays"));
         });
     }
 
@@ -95,7 +98,7 @@ fn bench_sim(c: &mut Criterion) {
         ..ReplayOptions::default()
     };
     group.bench_function("replay_kinematic_certify_unrefined", |b| {
-        b.iter(|| sim::replay(&scene, black_box(&plan), &unrefined).expect("replays"))
+        b.iter(|| sim::replay(&scene, black_box(&plan), &unrefined).expect("replays"));
     });
 
     let trajectory = Trajectory::new(&scene, &plan);
@@ -103,7 +106,7 @@ fn bench_sim(c: &mut Criterion) {
     let mut world =
         SimWorld::new(&scene, &mid.q, Drive::Kinematic, sim::DEFAULT_DT_S).expect("world");
     group.bench_function("rapier_step_kinematic", |b| {
-        b.iter(|| world.step(sim::DEFAULT_DT_S))
+        b.iter(|| world.step(sim::DEFAULT_DT_S));
     });
 
     let links: Vec<Vec<Isometry3<f64>>> = scene
@@ -127,7 +130,7 @@ fn bench_sim(c: &mut Criterion) {
             let here = monitor.measure(black_box(&links));
             let plan = monitor.planned_clearances(black_box(&links));
             monitor.observe(mid.time_s, mid.tick, &links, &links, &here, &plan, &[]);
-        })
+        });
     });
     group.finish();
 }

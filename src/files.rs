@@ -332,12 +332,14 @@ impl TomlSource {
             .rev()
             .map(str::trim_start)
             .find(|l| l.starts_with('['))
-            .map(|l| {
-                // The header up to its closing bracket, without a trailing comment.
-                let end = l.rfind(']').map_or(l.len(), |i| i + 1);
-                format!("`{}`", &l[..end])
-            })
-            .unwrap_or_else(|| "the top level".to_string())
+            .map_or_else(
+                || "the top level".to_string(),
+                |l| {
+                    // The header up to its closing bracket, without a trailing comment.
+                    let end = l.rfind(']').map_or(l.len(), |i| i + 1);
+                    format!("`{}`", &l[..end])
+                },
+            )
     }
 
     /// An error about `field` (a path like `arm[1].start_deg[2]`) with its position in the
@@ -463,7 +465,7 @@ fn contains(span: &Range<usize>, offset: usize) -> bool {
 }
 
 fn field_in_table(table: &DeTable<'_>, offset: usize, prefix: &str) -> Option<String> {
-    for (k, v) in table.iter() {
+    for (k, v) in table {
         let name = if prefix.is_empty() {
             k.get_ref().to_string()
         } else {

@@ -229,7 +229,7 @@ mod tests {
             d
         };
         let min = (0..=256)
-            .map(|k| clearance(&lerp(q0, q1, k as f64 / 256.0)))
+            .map(|k| clearance(&lerp(q0, q1, f64::from(k) / 256.0)))
             .fold(f64::INFINITY, f64::min);
         (clearance(q0), clearance(q1), min)
     }
@@ -298,7 +298,7 @@ mod tests {
             d
         };
         let min = (0..=256)
-            .map(|k| clearance(&lerp(q0, q1, k as f64 / 256.0)))
+            .map(|k| clearance(&lerp(q0, q1, f64::from(k) / 256.0)))
             .fold(f64::INFINITY, f64::min);
         (clearance(q0), clearance(q1), min)
     }

@@ -1,5 +1,5 @@
 //! `workcell verify SCENE --plan PLAN.json`: replays the plan in Rapier, prints a readable
-//! summary (`record::text::render_verify`) and, on request, a JSON report, JUnit, MCAP and plot
+//! summary (`record::text::render_verify`) and, on request, a JSON report, `JUnit`, MCAP and plot
 //! (formats in `record`). Every
 //! output is rendered in memory and committed (all or none) before the verdict is printed.
 //! Exit 0 pass, 4 failed.
@@ -231,7 +231,7 @@ impl sim::ReplayObserver for Recorders<'_> {
 }
 
 /// The bytes of every requested output file of a finished replay, in the order trace, plot,
-/// JUnit, report.
+/// `JUnit`, report.
 fn render_outputs(
     scene: &Scene,
     plan_input: &PlanInput,

@@ -484,7 +484,11 @@ impl<'a> Setup<'a> {
             d
         });
 
-        let axis_is_z = robot.joints.iter().map(|joint| joint.axis_is_z()).collect();
+        let axis_is_z = robot
+            .joints
+            .iter()
+            .map(super::super::robot::Joint::axis_is_z)
+            .collect();
 
         let sweepable_radii = |a: f64, b: f64, margin: f64| -(a + b) < margin - SWEEP_SLACK;
         let mut sweepable = Vec::new();

@@ -352,7 +352,7 @@ impl CSpace {
     /// scale). Blocked nodes have one too. NaN out of range.
     pub fn tcp(&self, node: u32) -> Point3<f64> {
         match self.tcp_m.get(node as usize) {
-            Some(p) => Point3::new(p[0] as f64, p[1] as f64, p[2] as f64),
+            Some(p) => Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])),
             None => Point3::new(f64::NAN, f64::NAN, f64::NAN),
         }
     }

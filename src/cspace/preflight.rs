@@ -83,7 +83,11 @@ impl Estimate {
 impl fmt::Display for Estimate {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let counts: Vec<String> = self.counts.iter().map(|&c| count(c)).collect();
-        let joints: Vec<String> = self.joints.iter().map(|j| j.to_string()).collect();
+        let joints: Vec<String> = self
+            .joints
+            .iter()
+            .map(std::string::ToString::to_string)
+            .collect();
         write!(
             f,
             "{} nodes ({} values of joints {} at {}°), {}{} of planner memory",
@@ -367,7 +371,7 @@ mod tests {
         assert!(err.to_string().contains("1 200 000 lattice steps"), "{err}");
     }
 
-    /// The paper scene's ends are free; moving sphere_a onto R1's start blocks it, and the
+    /// The paper scene's ends are free; moving `sphere_a` onto R1's start blocks it, and the
     /// problem names the arm, the endpoint, the shape and the obstacle.
     #[test]
     fn blocked_end_nodes_are_problems() {

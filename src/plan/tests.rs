@@ -298,7 +298,7 @@ fn sha256_hex_is_sha256() {
 
 /// The shipped scene's golden plan (what `run` writes, 121 ticks of real f64 joint values)
 /// decodes against its scene and encodes back to the same text, except that a decimal may come
-/// back as its neighbouring f64: serde_json parses floats without its `float_roundtrip` feature,
+/// back as its neighbouring f64: `serde_json` parses floats without its `float_roundtrip` feature,
 /// which can land one ulp off (`0.014058762305221115` reads as `...116`). That is how `verify`
 /// has always read plans; exact parsing would change the replayed values and the goldens.
 #[test]

@@ -352,7 +352,10 @@ pub fn check_json(
             })
             .collect(),
         usable: problems.is_empty(),
-        problems: problems.iter().map(|p| p.to_string()).collect(),
+        problems: problems
+            .iter()
+            .map(std::string::ToString::to_string)
+            .collect(),
     }
 }
 

@@ -18,7 +18,7 @@ fn xml_escape(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// One JUnit document: a single suite named after the scene and mode.
+/// One `JUnit` document: a single suite named after the scene and mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Junit {
     /// The suite's name, also every case's `classname` (unescaped).
@@ -147,7 +147,7 @@ impl Junit {
     }
 }
 
-/// The JUnit document of one replay ([`Junit::new`] then [`Junit::render`]).
+/// The `JUnit` document of one replay ([`Junit::new`] then [`Junit::render`]).
 pub fn render_junit(scene: &Scene, report: &VerifyReport) -> String {
     Junit::new(scene, report).render()
 }

@@ -205,7 +205,8 @@ struct Live {
 
 fn live() -> std::sync::MutexGuard<'static, Live> {
     // A panic while holding the lock leaves the list intact; keep using it.
-    LIVE.lock().unwrap_or_else(|p| p.into_inner())
+    LIVE.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// Removes the live temp files (and the directories a commit created) on SIGINT or SIGTERM and
@@ -241,8 +242,7 @@ const NAME_MAX: usize = 255;
 fn temp_name(file: &Path, i: usize) -> String {
     let name = file
         .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
     let pid = std::process::id();
     let whole = format!(".{name}.{pid}.tmp");
     if whole.len() <= NAME_MAX {
@@ -293,6 +293,7 @@ fn open_through(path: &Path) -> std::io::Result<File> {
     let fd = file.as_raw_fd();
     // SAFETY: `fd` is open for the lifetime of `file`; F_GETFL/F_SETFL take and return ints.
     let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    // SAFETY: as above; F_SETFL only changes the status flags of the open descriptor.
     if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
         return Err(std::io::Error::last_os_error());
     }

@@ -20,7 +20,7 @@ pub struct Series {
 /// arm (`arm-arm`, `<arm> to obstacles`, `<arm> self`), the smallest distance of each sample.
 pub struct ClearanceHistories<'a> {
     scene: &'a Scene,
-    /// A BTreeMap keeps the series in a fixed (name) order.
+    /// A `BTreeMap` keeps the series in a fixed (name) order.
     series: BTreeMap<String, Vec<(f64, f64)>>,
 }
 
@@ -102,8 +102,8 @@ pub fn clearance_svg(title: &str, series: &[Series], required_m: f64) -> String 
         r#"<path d="M{x0:.1},{y0:.1} L{x0:.1},{y1:.1} L{x1:.1},{y1:.1}" stroke="black" fill="none"/>"#
     );
     for k in 0..=5 {
-        let t = t_max * k as f64 / 5.0;
-        let d = d_min + (d_max - d_min) * k as f64 / 5.0;
+        let t = t_max * f64::from(k) / 5.0;
+        let d = d_min + (d_max - d_min) * f64::from(k) / 5.0;
         let _ = writeln!(
             out,
             r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{t:.2}</text>"#,

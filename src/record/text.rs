@@ -1,5 +1,5 @@
 //! The human text of a replay: the `verify` summary, whose last line is the verdict, and the
-//! one-line description of a failure that the summary, the report and the JUnit share. Pure
+//! one-line description of a failure that the summary, the report and the `JUnit` share. Pure
 //! functions of a [`VerifyReport`]; no wall-clock times. Computing the verdict is `sim`.
 
 use std::fmt::Write as _;

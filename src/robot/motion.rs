@@ -3,7 +3,7 @@
 //! the clearance test built on it.
 //!
 //! Bound: a core point `p` on link `k` moves by at most `Σ_{j<=k} |Δq_j| · ρ_{j,shape}`, where
-//! `ρ_{j,shape}` bounds `|p − o_j|` (o_j a point on axis j) over *all* configurations: the chain
+//! `ρ_{j,shape}` bounds `|p − o_j|` (`o_j` a point on axis j) over *all* configurations: the chain
 //! from joint j's frame to the shape is a sum of fixed offsets, so `|p − o_j|` is at most the sum
 //! of their lengths plus the farthest core point in the link frame. Each rotation moves `p` along
 //! an arc no longer than `ρ·|Δq|`, and along the straight joint-space segment the motion after a
@@ -154,7 +154,7 @@ mod tests {
             let start = pose(&q0);
             let mut worst: f64 = 0.0;
             for k in 1..=64 {
-                let s = k as f64 / 64.0;
+                let s = f64::from(k) / 64.0;
                 for (a, b) in start.iter().zip(pose(&lerp(&q0, &q1, s))) {
                     let d = match (a, b) {
                         (Ssv::Point(a), Ssv::Point(b)) => (a.center - b.center).norm(),

@@ -219,7 +219,7 @@ impl<const D: usize> Lattice<D> {
         } else {
             &[]
         };
-        deltas.iter().map(move |&d| (node as i64 + d) as u32)
+        deltas.iter().map(move |&d| (i64::from(node) + d) as u32)
     }
 
     /// Calls `visit` on each free in-bounds neighbour of `node`, in increasing index order.
@@ -230,7 +230,7 @@ impl<const D: usize> Lattice<D> {
             return;
         }
         for &d in self.deltas_of(node) {
-            let nb = (node as i64 + d) as usize;
+            let nb = (i64::from(node) + d) as usize;
             if self.free[nb] {
                 visit(nb as u32);
             }
@@ -249,7 +249,7 @@ fn checked_cells<const D: usize>(dims: &[usize; D]) -> Result<usize, LatticeErro
         }
         cells = cells.saturating_mul(dim as u128);
     }
-    if cells > u32::MAX as u128 {
+    if cells > u128::from(u32::MAX) {
         return Err(LatticeError::TooManyCells { cells });
     }
     Ok(cells as usize)

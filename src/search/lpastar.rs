@@ -151,7 +151,7 @@ where
         (m + (self.heuristic)(node), m)
     }
 
-    /// The queue half of UpdateVertex: remove `node` from U, reinsert it if inconsistent.
+    /// The queue half of `UpdateVertex`: remove `node` from U, reinsert it if inconsistent.
     fn update_queue(&mut self, node: u32) -> u64 {
         let version = self.version[node as usize].wrapping_add(1);
         self.version[node as usize] = version;
@@ -191,7 +191,7 @@ where
         }
     }
 
-    /// Runs LPA*'s ComputeShortestPath until the goal is locally consistent and no queued key is
+    /// Runs LPA*'s `ComputeShortestPath` until the goal is locally consistent and no queued key is
     /// smaller than the goal's, then extracts the path.
     ///
     /// The first call is an A*-like search; later calls only repair what

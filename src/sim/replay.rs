@@ -339,7 +339,11 @@ pub fn replay_with(
         duration_s: duration,
         plan_ticks: plan.ticks(),
         plan_tick_duration_s: plan.tick_duration_s(),
-        arm_steps: plan.arms().iter().map(|a| a.steps()).collect(),
+        arm_steps: plan
+            .arms()
+            .iter()
+            .map(super::super::plan::ArmPlan::steps)
+            .collect(),
         physics_steps,
         subdivided_steps,
         required_clearance_m: required_m,

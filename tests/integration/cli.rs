@@ -350,8 +350,7 @@ fn line_of(text: &str, needle: &str, from: usize) -> usize {
         .enumerate()
         .skip(from.saturating_sub(1))
         .find(|(_, l)| l.contains(needle))
-        .map(|(i, _)| i + 1)
-        .unwrap_or_else(|| panic!("{needle:?} not in the text"))
+        .map_or_else(|| panic!("{needle:?} not in the text"), |(i, _)| i + 1)
 }
 
 /// Replaces the only occurrence of `from` in `text`.

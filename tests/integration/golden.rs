@@ -1,5 +1,5 @@
 //! Golden outputs of the shipped scene: `workcell run` on `scenes/paper_workcell.toml` must write
-//! byte-identical plan, report, JUnit, plot and MCAP files (the trace and plot as SHA-256 digests
+//! byte-identical plan, report, `JUnit`, plot and MCAP files (the trace and plot as SHA-256 digests
 //! with their sizes), and the same human summary once wall-clock times are masked, and
 //! `check --json` must print the same document. Structural changes must keep every one of them.
 //!

@@ -72,7 +72,7 @@ fn joints_toml(q: [f64; 6]) -> String {
     format!(
         "[{}]",
         q.iter()
-            .map(|x| x.to_string())
+            .map(std::string::ToString::to_string)
             .collect::<Vec<_>>()
             .join(", ")
     )

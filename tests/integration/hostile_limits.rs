@@ -1,6 +1,6 @@
 //! Issue 7, section 2: models and scenes that must be refused, and bounded work, at the process
 //! boundary. Each case runs the real binary under a 20 s timeout (a hang fails the test), and
-//! asserts the exit code, the message (file:line:col, field, value, what is allowed; or the
+//! asserts the exit code, the message (<file:line:col>, field, value, what is allowed; or the
 //! estimate, the limit and the flag), that no input changed and that no temporary file is left.
 //! The robot files (1-DOF and 2-DOF, DH TOML and URDF) are written by the tests.
 //!

@@ -322,9 +322,9 @@ const PARK: [f64; 6] = [0.0, -40.0, -180.0, 0.0, -90.0, 0.0];
 fn zigzag() -> Vec<AdvArm> {
     let ticks: Vec<[f64; 6]> = (0..=40)
         .map(|t| {
-            let odd = (t % 2) as f64;
+            let odd = f64::from(t % 2);
             [
-                -20.0 + t as f64,
+                -20.0 + f64::from(t),
                 -40.0 + odd,
                 -180.0 - odd,
                 -30.0 + 40.0 * odd,
@@ -397,7 +397,7 @@ fn adversarial_plans_never_pass_below_their_dense_minimum() {
         ("at_the_limits", at_the_limits(), false),
         ("duplicated", duplicated(), true),
     ];
-    for (label, arms, obstacles) in cases.iter_mut() {
+    for (label, arms, obstacles) in &mut cases {
         let p = probe(label, arms, *obstacles, &default);
         // The cases are built collision-free, so the probe above tested the certificate at a
         // real minimum, and a certificate that fails everything would show here.

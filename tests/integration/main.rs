@@ -1,6 +1,6 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
-//! - `golden`: the shipped scene's plan, report, JUnit, check JSON, human summary and MCAP/plot
+//! - `golden`: the shipped scene's plan, report, `JUnit`, check JSON, human summary and MCAP/plot
 //!   digests byte for byte against `tests/golden/` (`UPDATE_GOLDEN=1` regenerates them).
 //! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
 //!   just under or over the margin between physics samples: FAIL below, PASS above.
@@ -36,6 +36,9 @@
 //!   obstacle clearance, plan/scene mismatches, determinism, the narrow-phase lag.
 //! - `threads`: `plan` with 1, 2, 3 and 8 C-space threads writes byte-identical plans and PLYs.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
+
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod cli;
 mod golden;

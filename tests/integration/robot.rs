@@ -15,7 +15,7 @@ fn robots_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")
 }
 
-/// Table 1 of the paper: (alpha_deg, a_mm, d_mm), and joint ranges [low, high] in degrees.
+/// Table 1 of the paper: (`alpha_deg`, `a_mm`, `d_mm`), and joint ranges [low, high] in degrees.
 const TABLE_1: [(f64, f64, f64); 6] = [
     (90.0, 280.0, 715.0),
     (0.0, 615.0, 0.0),
@@ -61,7 +61,7 @@ fn rot_z(theta: f64) -> Matrix4<f64> {
     paper_a(theta, 0.0, 0.0, 0.0)
 }
 
-/// Reference DH frames 0..=6 and link frames 0..=6 (link i = DH frame i-1 · Rz(θ_i)).
+/// Reference DH frames 0..=6 and link frames 0..=6 (link i = DH frame i-1 · `Rz(θ_i)`).
 fn reference(world_from_base: &Matrix4<f64>, q: &[f64]) -> (Vec<Matrix4<f64>>, Vec<Matrix4<f64>>) {
     let mut dh = vec![*world_from_base];
     let mut links = vec![*world_from_base];

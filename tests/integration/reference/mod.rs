@@ -118,7 +118,7 @@ pub fn z_axis(m: &M4) -> V3 {
 }
 
 /// DH frames 0..=6 (frame 0 = the base) and link-body frames 0..=6 (link 0 = the base, link i =
-/// DH frame i-1 turned by Rz(θ_i), as the robot files define them), in the world.
+/// DH frame i-1 turned by `Rz(θ_i)`, as the robot files define them), in the world.
 pub struct Fk {
     pub dh: [M4; 7],
     pub link: [M4; 7],
