@@ -1,5 +1,9 @@
 //! Command-line types only (clap). Help text comes from the doc comments.
 
+// clap turns doc comments into `--help` text: the items without one have no help text today,
+// and documenting them would change the CLI's output (issue 8: no output changes).
+#![allow(missing_docs)]
+
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};

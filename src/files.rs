@@ -14,7 +14,9 @@ use toml::de::{DeTable, DeValue};
 /// Where in a file something is: 1-based line and column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Location {
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column (characters).
     pub column: usize,
 }
 
@@ -29,47 +31,78 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     #[error("cannot read {}", path.display())]
+    /// The file could not be read.
     Read {
+        /// The file.
         path: PathBuf,
         #[source]
+        /// The read error.
         source: std::io::Error,
     },
     /// A FIFO, device, directory or socket where a file was expected.
     #[error("{}: is a {kind}; expected a regular file", path.display())]
-    NotRegular { path: PathBuf, kind: &'static str },
+    NotRegular {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead (`directory`, `FIFO`, ...).
+        kind: &'static str,
+    },
     #[error(
         "{}: larger than the input limit of {limit_mib} MiB ({size} bytes or more); set {MAX_INPUT_ENV} to a larger whole number of MiB to allow it",
         path.display()
     )]
+    /// The file is larger than the input size limit.
     TooLarge {
+        /// The file.
         path: PathBuf,
         /// The size seen: the file's length, or the bytes read before stopping.
         size: u64,
+        /// The limit (MiB).
         limit_mib: u64,
     },
     #[error(
         "{}: {MAX_INPUT_ENV} = `{value}`: expected a whole number of MiB from 1 to {MAX_INPUT_MIB_CEILING}",
         path.display()
     )]
-    BadLimit { path: PathBuf, value: String },
-    #[error("{}:{location}: not UTF-8 text (invalid byte 0x{byte:02x}); expected a UTF-8 text file", path.display())]
-    NotUtf8 {
+    /// The input size limit (from the environment) is not a positive whole number of MiB.
+    BadLimit {
+        /// The file.
         path: PathBuf,
+        /// The limit's value as given.
+        value: String,
+    },
+    #[error("{}:{location}: not UTF-8 text (invalid byte 0x{byte:02x}); expected a UTF-8 text file", path.display())]
+    /// The file is not valid UTF-8.
+    NotUtf8 {
+        /// The file.
+        path: PathBuf,
+        /// Where the first invalid byte is.
         location: Location,
+        /// The invalid byte.
         byte: u8,
     },
     #[error("{}: {message}", at(path, location))]
+    /// The file is not valid TOML (or XML).
     Syntax {
+        /// The file.
         path: PathBuf,
+        /// Where the parser stopped, when known.
         location: Option<Location>,
+        /// The parser's message.
         message: String,
     },
     #[error("{}: `{field}` = {value}: {allowed}", at(path, location))]
+    /// A field has a value that is not allowed.
     Invalid {
+        /// The file.
         path: PathBuf,
+        /// Line and column of the field, when known.
         location: Option<Location>,
+        /// Field path, e.g. `arm[1].start_deg[2]`.
         field: String,
+        /// The value found.
         value: String,
+        /// What is allowed.
         allowed: String,
     },
 }
@@ -83,6 +116,7 @@ pub(crate) fn at(path: &Path, location: &Option<Location>) -> String {
 }
 
 impl FileError {
+    /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {
             FileError::Read { path, .. }
@@ -221,11 +255,14 @@ pub fn read_input_text(path: &Path) -> Result<String, FileError> {
 /// The text of one TOML file, kept so that validation errors can point into it.
 #[derive(Debug, Clone)]
 pub struct TomlSource {
+    /// The file, as given.
     pub path: PathBuf,
+    /// Its whole text.
     pub text: String,
 }
 
 impl TomlSource {
+    /// Reads `path` as UTF-8 text within the input size limit.
     pub fn read(path: &Path) -> Result<Self, FileError> {
         let text = read_input_text(path)?;
         Ok(Self {
@@ -234,6 +271,7 @@ impl TomlSource {
         })
     }
 
+    /// A source with `text` that claims to come from `path` (tests, in-memory scenes).
     pub fn from_text(path: &Path, text: impl Into<String>) -> Self {
         Self {
             path: path.to_path_buf(),

@@ -1,3 +1,6 @@
+//! The `workcell` binary: parses the command line and maps each command's outcome to an exit
+//! code; all logic lives in the library (`workcell::commands`).
+
 use std::process::ExitCode;
 
 use clap::Parser;

@@ -12,6 +12,7 @@ use crate::scene::{DEFAULT_SCENE, Scene};
 
 use super::Outcome;
 
+/// `workcell check`: validates a scene and reports its clearances and readiness.
 pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
     let path = args
         .scene

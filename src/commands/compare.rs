@@ -12,25 +12,38 @@ use crate::scene::Scene;
 use super::{Outcome, build_cspaces, load_usable_scene};
 
 #[derive(Debug, Serialize)]
+/// `compare --json`: one row per algorithm and arm.
 pub struct CompareJson {
+    /// Scene name.
     pub scene: String,
+    /// Rows by algorithm (BFS, A*, LPA*), then arm in scene order.
     pub rows: Vec<CompareRow>,
 }
 
 #[derive(Debug, Serialize)]
+/// One algorithm's result for one arm: the paper's Table 2 columns plus lengths and steps.
 pub struct CompareRow {
     /// `bfs`, `astar` or `lpastar`.
     pub algorithm: String,
+    /// Robot name of the arm.
     pub robot: String,
     /// `planned`, `no_path` or `unresolved`.
     pub outcome: String,
+    /// Nodes searched by step 1 (among the static obstacles only).
     pub nodes_searched_initial: u64,
+    /// Nodes searched by the last replanning of step 2.
     pub nodes_searched_final: u64,
+    /// Step-2 replanning rounds.
     pub replanning_cycles: u32,
+    /// Nodes searched over all step-2 rounds.
     pub nodes_searched_step2_total: u64,
+    /// Lattice steps of the step-1 path.
     pub initial_steps: usize,
+    /// TCP path length (m) of the step-1 path.
     pub initial_length_m: f64,
+    /// Lattice steps of the final path.
     pub final_steps: usize,
+    /// TCP path length (m) of the final path.
     pub final_length_m: f64,
     /// Wall time of this algorithm's whole coordination (both arms), not reproducible.
     pub wall_time_s: f64,
@@ -44,6 +57,7 @@ fn outcome_name(o: &Coordination) -> &'static str {
     }
 }
 
+/// The rows for `reports` (one per algorithm), arms in scene order.
 pub fn rows(scene: &Scene, reports: &[Report]) -> Vec<CompareRow> {
     let mut rows = Vec::new();
     for r in reports {
@@ -67,6 +81,7 @@ pub fn rows(scene: &Scene, reports: &[Report]) -> Vec<CompareRow> {
     rows
 }
 
+/// The human table of `rows`, one line per row.
 pub fn render_table(rows: &[CompareRow]) -> String {
     let mut out = String::new();
     let _ = writeln!(
@@ -95,6 +110,7 @@ pub fn render_table(rows: &[CompareRow]) -> String {
     out
 }
 
+/// `workcell compare`: every algorithm on one scene.
 pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     let cspaces = build_cspaces(&scene, &args.planning)?;

@@ -53,6 +53,7 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
     Ok(q)
 }
 
+/// `workcell inspect`: one robot at one configuration.
 pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
     let robot = Robot::from_file(&args.robot).context("cannot load the robot model")?;
     let q = parse_joints_deg(&args.joints_deg, &robot)?;
@@ -97,6 +98,7 @@ fn v3(v: &[f64; 3]) -> String {
     )
 }
 
+/// The human text of `doc`.
 pub fn render_inspect(doc: &InspectJson) -> String {
     let mut out = String::new();
     let deg: Vec<String> = doc

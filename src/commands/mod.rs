@@ -12,14 +12,18 @@ pub mod verify;
 /// What a command concluded. Errors (bad input, I/O) are `anyhow::Error`s, not outcomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
+    /// The command did what it was asked; exit 0.
     Success,
     /// The input is well-formed but cannot be used (e.g. a start in collision); reasons printed.
     Unusable,
+    /// No path was found; exit 3.
     NoPath,
+    /// The verification failed; exit 4.
     VerificationFailed,
 }
 
 impl Outcome {
+    /// The process exit code of this outcome.
     pub fn exit_code(self) -> u8 {
         match self {
             Outcome::Success => 0,

@@ -12,6 +12,7 @@ use crate::scene::Scene;
 
 use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, scene_inputs};
 
+/// `workcell plan`: builds the C-spaces, coordinates, writes the plan.
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
     // Every output path is checked before the C-spaces are built: a bad one costs nothing.
@@ -54,6 +55,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
 
 /// A coordination run held in memory: nothing is written yet.
 pub struct Planned {
+    /// The arms' C-spaces, in scene order.
     pub cspaces: Vec<CSpace>,
     /// The readable summary ([`render_plan`]).
     pub summary: String,

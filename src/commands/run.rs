@@ -9,6 +9,7 @@ use crate::record::output::OutputSet;
 use super::verify::{PlanInput, ReplayOutputs};
 use super::{Outcome, load_usable_scene, print_err, print_out, scene_inputs};
 
+/// `workcell run`: `plan` and then `verify`.
 pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
     let mut replay_args = args.replay.clone();
     let mut mcap_flag = "--mcap";

@@ -23,6 +23,7 @@ use crate::sim::{self, ReplayOptions, VerifyReport};
 use super::progress::ReplayBar;
 use super::{Outcome, print_err, print_out, scene_inputs};
 
+/// `workcell verify`: replays a plan file in Rapier and judges it.
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     let options = options(&args.replay)?;
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
@@ -38,10 +39,13 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
 /// One plan as read: its exact bytes (what `plan.sha256` is computed over) and their parse.
 #[derive(Debug, Clone)]
 pub struct PlanInput {
+    /// The plan file.
     pub path: PathBuf,
+    /// Its raw bytes.
     pub bytes: Vec<u8>,
     /// SHA-256 of `bytes`, lower-case hex.
     pub sha256: String,
+    /// The decoded plan file.
     pub file: PlanFile,
 }
 
@@ -101,9 +105,13 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
 pub struct ReplayOutputs {
     /// `--max-trace-mb`: the most the trace and plot histories may hold in memory.
     pub max_trace_mb: u64,
+    /// `--mcap` output, if asked for.
     pub mcap: Option<OutputId>,
+    /// `--plot` output, if asked for.
     pub plot: Option<OutputId>,
+    /// `--junit` output, if asked for.
     pub junit: Option<OutputId>,
+    /// `--report` output, if asked for.
     pub report: Option<OutputId>,
 }
 
@@ -158,9 +166,13 @@ fn replay_budget(
 
 /// A finished replay: the report, the summary text and every requested output's bytes.
 pub struct Verified {
+    /// The replay's report.
     pub report: VerifyReport,
+    /// The human summary.
     pub text: String,
+    /// Wall time of the replay.
     pub elapsed: std::time::Duration,
+    /// The encoded output files, by output.
     pub files: Vec<(OutputId, Vec<u8>)>,
 }
 

@@ -54,9 +54,13 @@ const HEURISTIC_SCALE: f64 = 1.0 - 1e-12;
 /// `k = 0..count`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
+    /// 0-based index of the joint this axis samples.
     pub joint: usize,
+    /// Joint value (rad) of lattice index 0.
     pub lower_rad: f64,
+    /// Lattice step (rad) between neighbouring values.
     pub step_rad: f64,
+    /// Number of lattice values on this axis (index 0..count).
     pub count: usize,
 }
 
@@ -83,7 +87,9 @@ impl Default for BuildOptions {
 /// What a build did. Every count is deterministic; `elapsed` is not.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuildStats {
+    /// Lattice nodes (product of the axes' counts).
     pub nodes: usize,
+    /// Nodes that are free (not blocked by any reason below).
     pub free: usize,
     /// Closer than the margin to a static obstacle.
     pub blocked_obstacle: usize,
@@ -93,7 +99,9 @@ pub struct BuildStats {
     pub blocked_singular: usize,
     /// False when the robot has no spherical wrist (no node can be blocked as singular).
     pub singularity_checked: bool,
+    /// Wall time of the build.
     pub elapsed: Duration,
+    /// Worker threads the build used.
     pub threads: usize,
 }
 
@@ -101,9 +109,21 @@ pub struct BuildStats {
 #[derive(Debug, thiserror::Error)]
 pub enum CSpaceError {
     #[error("arm index {arm} out of range (the scene has {arms} arms)")]
-    NoSuchArm { arm: usize, arms: usize },
+    /// The arm index is not an arm of the scene.
+    NoSuchArm {
+        /// The requested arm index.
+        arm: usize,
+        /// Number of arms in the scene.
+        arms: usize,
+    },
     #[error("arm `{arm}`: {count} planning joints (supported: 1 to 3, each a joint of the robot)")]
-    PlanningJoints { arm: String, count: usize },
+    /// The arm plans over fewer than 1 or more than 3 joints, or over a joint it does not have.
+    PlanningJoints {
+        /// Arm name.
+        arm: String,
+        /// Planning joints the scene gives the arm.
+        count: usize,
+    },
     /// The lattice would exceed the node limit; nothing was allocated.
     #[error(
         "arm `{arm}`: its C-space would have {estimate}; the limit is {} nodes per arm: raise it \
@@ -112,8 +132,11 @@ pub enum CSpaceError {
         crate::limits::count(*limit as f64)
     )]
     TooLarge {
+        /// Arm name.
         arm: String,
+        /// The size estimate that exceeded the limit.
         estimate: Estimate,
+        /// The node limit (`--max-nodes`).
         limit: u64,
     },
     /// Start and goal are so far apart on one planning joint that a plan needs more ticks
@@ -127,33 +150,47 @@ pub enum CSpaceError {
         crate::limits::count(*limit as f64)
     )]
     TooManyTicks {
+        /// Arm name.
         arm: String,
         /// 1-based.
         joint: usize,
+        /// Lattice steps from start to goal on that joint.
         steps: u64,
+        /// The arm's lattice resolution (deg).
         resolution_deg: f64,
+        /// The tick limit.
         limit: u64,
     },
     /// Forward kinematics refused an end configuration (wrong number of values).
     #[error("arm `{arm}`: cannot pose its {endpoint}")]
     Pose {
+        /// Arm name.
         arm: String,
+        /// `start` or `goal`.
         endpoint: &'static str,
         #[source]
+        /// Why the robot could not be posed there.
         source: Box<crate::robot::RobotError>,
     },
     #[error(
         "arm `{arm}`: {endpoint} value {value_rad} rad of joint {joint} is not on the lattice \
          {lower_rad} + k·{step_rad} rad, k = 0..{count}"
     )]
+    /// An endpoint's planning-joint value is not on the lattice.
     NotOnLattice {
+        /// Arm name.
         arm: String,
+        /// `start` or `goal`.
         endpoint: &'static str,
         /// 1-based joint number.
         joint: usize,
+        /// The endpoint's joint value (rad).
         value_rad: f64,
+        /// Joint value (rad) of lattice index 0.
         lower_rad: f64,
+        /// Lattice step (rad).
         step_rad: f64,
+        /// Number of lattice values on that axis.
         count: usize,
     },
     /// Start and goal round to the same lattice value of a joint but differ: one node cannot
@@ -163,9 +200,13 @@ pub enum CSpaceError {
          lattice value but differ"
     )]
     EndpointsShareValue {
+        /// Arm name.
         arm: String,
+        /// 1-based joint number.
         joint: usize,
+        /// Start value (rad) of that joint.
         start_rad: f64,
+        /// Goal value (rad) of that joint.
         goal_rad: f64,
     },
     /// Start and goal are the same node but differ in a non-planning joint.
@@ -173,10 +214,22 @@ pub enum CSpaceError {
         "arm `{arm}`: start and goal are the same lattice node but differ in joint {joint}, \
          which is not a planning joint"
     )]
-    EndpointsShareNode { arm: String, joint: usize },
+    EndpointsShareNode {
+        /// Arm name.
+        arm: String,
+        /// 1-based joint number.
+        joint: usize,
+    },
     #[error("arm `{arm}`: the {endpoint} lies outside its lattice")]
-    EndpointOutside { arm: String, endpoint: &'static str },
+    /// An endpoint maps outside the lattice.
+    EndpointOutside {
+        /// Arm name.
+        arm: String,
+        /// `start` or `goal`.
+        endpoint: &'static str,
+    },
     #[error(transparent)]
+    /// The lattice itself could not be built.
     Lattice(#[from] LatticeError),
 }
 
@@ -190,8 +243,11 @@ pub struct CSpace {
     pub lattice: Lattice<3>,
     /// One per planning joint, in the arm's (ascending) planning-joint order.
     pub axes: Vec<Axis>,
+    /// Lattice node of the start configuration.
     pub start: u32,
+    /// Lattice node of the goal configuration.
     pub goal: u32,
+    /// How the build went: counts per blocking reason, time, threads.
     pub stats: BuildStats,
     /// The clearances a node needed to be free.
     pub margins: Margins,

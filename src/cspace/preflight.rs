@@ -48,8 +48,11 @@ pub struct Estimate {
     pub counts: Vec<f64>,
     /// 1-based planning joints.
     pub joints: Vec<usize>,
+    /// Lattice resolution (deg).
     pub resolution_deg: f64,
+    /// Lattice nodes.
     pub nodes: f64,
+    /// Estimated planner memory (bytes).
     pub bytes: f64,
 }
 

@@ -6,7 +6,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 /// A sphere of `radius` (m) swept over a point: a ball.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointSsv {
+    /// Centre (m).
     pub center: Point3<f64>,
+    /// Sweep radius (m), ≥ 0.
     pub radius: f64,
 }
 
@@ -14,8 +16,11 @@ pub struct PointSsv {
 /// degenerates to a ball.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LineSsv {
+    /// First end of the segment (m).
     pub a: Point3<f64>,
+    /// Second end of the segment (m).
     pub b: Point3<f64>,
+    /// Sweep radius (m), ≥ 0.
     pub radius: f64,
 }
 
@@ -24,9 +29,13 @@ pub struct LineSsv {
 /// a flat box with rounded edges and corners. `axes` are orthonormal; half extents are >= 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RectSsv {
+    /// Centre of the rectangle (m).
     pub center: Point3<f64>,
+    /// The rectangle's two orthonormal edge directions.
     pub axes: [Vector3<f64>; 2],
+    /// Half lengths (m) along `axes[0]` and `axes[1]`, ≥ 0.
     pub half_extents: [f64; 2],
+    /// Sweep radius (m), ≥ 0.
     pub radius: f64,
 }
 
@@ -34,15 +43,20 @@ pub struct RectSsv {
 /// to skip exact distances that cannot matter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoundingBall {
+    /// Centre (m).
     pub center: Point3<f64>,
+    /// Radius (m): every point of the bounded shape lies within it.
     pub radius: f64,
 }
 
 /// One sphere-swept volume.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ssv {
+    /// A ball.
     Point(PointSsv),
+    /// A capsule.
     Line(LineSsv),
+    /// A rounded rectangle.
     Rect(RectSsv),
 }
 

@@ -11,26 +11,34 @@ use crate::robot::{Kinematics, Robot, Singularity};
 use crate::scene::Scene;
 
 #[derive(Debug, Serialize)]
+/// One SSV in world coordinates as written by `check --json` and `inspect --json`.
 pub struct SsvJson {
+    /// Shape name: `link/shape` for an arm, the obstacle name for an obstacle.
     pub name: String,
     /// `point`, `line` or `rect`.
     pub kind: &'static str,
     /// point: `[center]`; line: `[a, b]`; rect: its four corners, counter-clockwise about `axes[0] × axes[1]`.
     pub points_m: Vec<[f64; 3]>,
+    /// Sweep radius (m) around the core primitive.
     pub radius_m: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Rect only: centre of the rectangle (m, world frame).
     pub center_m: Option<[f64; 3]>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Rect only: the rectangle's two unit edge directions (world frame).
     pub axes: Option<[[f64; 3]; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Rect only: half lengths along `axes[0]` and `axes[1]` (m).
     pub half_extents_m: Option<[f64; 2]>,
 }
 
+/// A point as `[x, y, z]` in the units it is stored in (m here).
 pub fn p3(p: &Point3<f64>) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
 
 impl SsvJson {
+    /// The JSON form of `ssv` (already in the world frame) under `name`.
     pub fn new(name: &str, ssv: &Ssv) -> SsvJson {
         let mut out = SsvJson {
             name: name.to_string(),
@@ -62,8 +70,11 @@ impl SsvJson {
 }
 
 #[derive(Debug, Serialize)]
+/// A named rigid frame `world_from_frame`: translation (m) and rotation.
 pub struct FrameJson {
+    /// Frame name, e.g. `base`, `link_3`, `flange`.
     pub name: String,
+    /// Origin of the frame in the world (m).
     pub translation_m: [f64; 3],
     /// Unit quaternion [x, y, z, w].
     pub rotation_xyzw: [f64; 4],
@@ -72,6 +83,7 @@ pub struct FrameJson {
 }
 
 impl FrameJson {
+    /// The JSON form of `world_from_frame`, named `name`.
     pub fn new(name: impl Into<String>, world_from_frame: &Isometry3<f64>) -> FrameJson {
         let t = world_from_frame.translation.vector;
         let q = world_from_frame.rotation.coords;
@@ -92,11 +104,17 @@ impl FrameJson {
 }
 
 #[derive(Debug, Serialize)]
+/// The nearest pair between two shapes: signed distance and witness points.
 pub struct ClearanceJson {
+    /// First shape (`arm/shape` or obstacle name).
     pub a: String,
+    /// Second shape (`arm/shape` or obstacle name).
     pub b: String,
+    /// Signed surface distance (m); negative = overlap.
     pub distance_m: f64,
+    /// Witness point on `a`'s surface (m, world frame).
     pub witness_a_m: [f64; 3],
+    /// Witness point on `b`'s surface (m, world frame).
     pub witness_b_m: [f64; 3],
 }
 
@@ -114,18 +132,26 @@ impl ClearanceJson {
 }
 
 #[derive(Debug, Serialize)]
+/// The singularity measures of one configuration and the threshold they are judged by.
 pub struct SingularityJson {
+    /// `det J` of the 6×6 flange Jacobian (m³/rad⁶ scale: three linear rows).
     pub det_j: f64,
+    /// Yoshikawa's `sqrt(det(J Jᵀ))` (= `|det J|` for 6 joints).
     pub manipulability: f64,
+    /// Shoulder measure in [0, 1] (wrist-centre distance from axis 1, normalised); 0 at the singularity.
     pub shoulder: f64,
+    /// Elbow measure in [0, 1]; 0 with the elbow stretched or folded.
     pub elbow: f64,
+    /// Wrist measure in [0, 1] (`|det [z4 z5 z6]|`); 0 with the wrist axes coplanar.
     pub wrist: f64,
+    /// A measure below this threshold counts as singular.
     pub threshold: f64,
     /// `null` when non-singular, else `shoulder`, `elbow` or `wrist`.
     pub kind: Option<String>,
 }
 
 impl SingularityJson {
+    /// The JSON form of `s`, judged against `threshold`.
     pub fn new(s: &Singularity, threshold: f64) -> Self {
         SingularityJson {
             det_j: s.det,
@@ -140,16 +166,21 @@ impl SingularityJson {
 }
 
 #[derive(Debug, Serialize)]
+/// Frames and world-frame SSVs of a robot at one configuration.
 pub struct PoseJson {
     /// `link_frames[i]` is `world_from_link_i` (link 0 = base), the frames the link SSVs are
     /// written in; `dh_frames[i]` is the paper's frame i (standard DH, frame 0 = base).
     pub link_frames: Vec<FrameJson>,
+    /// Standard DH frames `world_from_dh_i`, frame 0 = base.
     pub dh_frames: Vec<FrameJson>,
+    /// `world_from_flange`: the tool flange frame.
     pub flange: FrameJson,
+    /// Every link SSV of the robot, in the world frame, in the robot's shape order.
     pub ssvs: Vec<SsvJson>,
 }
 
 impl PoseJson {
+    /// The pose of `robot` from its kinematics `kin` and its world-frame `ssvs`.
     pub fn new(robot: &Robot, kin: &Kinematics, ssvs: &[Ssv]) -> PoseJson {
         PoseJson {
             link_frames: robot
@@ -176,14 +207,20 @@ impl PoseJson {
 }
 
 #[derive(Debug, Serialize)]
+/// One joint's name, limits (rad) and velocity limit (rad/s).
 pub struct JointJson {
+    /// Joint name from the robot file.
     pub name: String,
+    /// Lower limit (rad).
     pub lower_rad: f64,
+    /// Upper limit (rad).
     pub upper_rad: f64,
+    /// Velocity limit (rad/s).
     pub velocity_rad_s: f64,
 }
 
 impl JointJson {
+    /// Every joint of `robot`, in chain order.
     pub fn list(robot: &Robot) -> Vec<JointJson> {
         robot
             .joints
@@ -198,6 +235,7 @@ impl JointJson {
     }
 }
 
+/// The six rows of `m`, row-major.
 pub fn matrix6_rows(m: &Matrix6<f64>) -> Vec<[f64; 6]> {
     (0..6)
         .map(|r| {
@@ -213,62 +251,97 @@ pub fn matrix6_rows(m: &Matrix6<f64>) -> Vec<[f64; 6]> {
 /// `check --json`.
 #[derive(Debug, Serialize)]
 pub struct CheckJson {
+    /// The scene's name, file and margin.
     pub scene: SceneJson,
+    /// Every arm, in scene order.
     pub arms: Vec<ArmJson>,
+    /// Every obstacle, in scene order.
     pub obstacles: Vec<ObstacleJson>,
+    /// Start and goal of every arm, with their clearances (arm order, then start before goal).
     pub endpoints: Vec<EndpointJson>,
+    /// True exactly when the planner could start on this scene (the readiness check passed).
     pub usable: bool,
+    /// Why the scene is unusable, one sentence each; empty when `usable`.
     pub problems: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
+/// The scene's identity and safety margin.
 pub struct SceneJson {
+    /// Scene name from its `name` key.
     pub name: String,
+    /// The scene file as given on the command line.
     pub path: String,
+    /// Minimum clearance (m) every pair must keep.
     pub safety_margin_m: f64,
 }
 
 #[derive(Debug, Serialize)]
+/// One arm of the scene: robot, base frame, endpoints and planning settings.
 pub struct ArmJson {
+    /// Arm name from the scene.
     pub name: String,
+    /// Robot name from its model file.
     pub robot: String,
+    /// The robot file the arm was loaded from.
     pub robot_path: String,
+    /// Number of joints.
     pub dof: usize,
+    /// Every joint with its limits, in chain order.
     pub joints: Vec<JointJson>,
+    /// `world_from_base`: where the arm's base sits.
     pub world_from_base: FrameJson,
+    /// Start configuration (rad), one value per joint.
     pub start_rad: Vec<f64>,
+    /// Goal configuration (rad), one value per joint.
     pub goal_rad: Vec<f64>,
+    /// 0-based indices of the joints the lattice plans over.
     pub planning_joints: Vec<usize>,
+    /// Lattice step (rad) of every planning joint.
     pub resolution_rad: f64,
+    /// Singularity threshold the C-space builder blocks nodes below.
     pub singularity_threshold: f64,
 }
 
 #[derive(Debug, Serialize)]
+/// One static obstacle: its SSV and, for a box, its size and frame.
 pub struct ObstacleJson {
+    /// Obstacle name from the scene.
     pub name: String,
     /// `sphere`, `capsule`, `platform` or `box`.
     pub kind: &'static str,
+    /// The obstacle's SSV in the world frame.
     pub ssv: SsvJson,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Box only: full edge lengths (m) along the box frame's x, y, z.
     pub box_size_m: Option<[f64; 3]>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    /// Box only: `world_from_box`, the box's centre frame.
     pub world_from_box: Option<FrameJson>,
 }
 
 #[derive(Debug, Serialize)]
+/// One arm at its start or goal, with every clearance `check` reports.
 pub struct EndpointJson {
+    /// Arm name.
     pub arm: String,
     /// `start` or `goal`; other arms are at the same endpoint.
     pub endpoint: &'static str,
+    /// The configuration (rad), one value per joint.
     pub joints_rad: Vec<f64>,
+    /// Frames and SSVs at that configuration.
     pub pose: PoseJson,
+    /// Clearance to each obstacle, in scene order.
     pub obstacle_clearances: Vec<ClearanceJson>,
+    /// Clearance to each other arm at the same endpoint, in scene order.
     pub arm_clearances: Vec<ClearanceJson>,
+    /// Nearest pair among the arm's own non-adjacent shapes; `None` when no pair is checked.
     pub self_clearance: Option<ClearanceJson>,
     /// `null` when the robot has no spherical wrist.
     pub singularity: Option<SingularityJson>,
 }
 
+/// The `check --json` document for `scene`: arms, obstacles, endpoint clearances and readiness.
 pub fn check_json(
     scene: &Scene,
     reports: &[crate::collision::EndpointReport],
@@ -362,11 +435,17 @@ pub fn check_json(
 /// `inspect --json`.
 #[derive(Debug, Serialize)]
 pub struct InspectJson {
+    /// Robot name from its model file.
     pub robot: String,
+    /// The robot file as given on the command line.
     pub path: String,
+    /// Number of joints.
     pub dof: usize,
+    /// Every joint with its limits, in chain order.
     pub joints: Vec<JointJson>,
+    /// The configuration inspected (rad), one value per joint.
     pub joints_rad: Vec<f64>,
+    /// Frames and SSVs at that configuration (base at the world origin).
     pub pose: PoseJson,
     /// Geometric Jacobian at the flange origin in the world (= base) frame: rows vx, vy, vz (m/rad),
     /// wx, wy, wz (rad/rad); one column per joint.

@@ -22,36 +22,72 @@ use crate::files::file_kind;
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("{flag} {}: the directory {} does not exist", path.display(), dir.display())]
+    /// The parent directory of an output does not exist.
     MissingDir {
+        /// The command-line flag that named the output (e.g. `--report`).
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// The missing directory.
         dir: PathBuf,
     },
     #[error("{flag} {}: {} is a {kind}, not a directory", path.display(), dir.display())]
+    /// The parent of an output exists but is not a directory.
     ParentNotDirectory {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// The parent that is not a directory.
         dir: PathBuf,
+        /// What the parent is (`file`, `FIFO`, ...).
         kind: &'static str,
     },
     #[error("{flag} {}: cannot write into the directory {}", path.display(), dir.display())]
+    /// The process may not create files in the output's directory.
     NotWritable {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// The directory that refused.
         dir: PathBuf,
         #[source]
+        /// The permission check's error.
         source: std::io::Error,
     },
     #[error("{flag} {}: is a directory; expected a file path", path.display())]
-    IsDirectory { flag: String, path: PathBuf },
-    #[error("{flag} `{}`: names no file (empty or ending in `..`); expected a file path", path.display())]
-    NoFileName { flag: String, path: PathBuf },
-    #[error("{flag} `{}`: ends in `/` or `/.`, which names a directory; expected a file path (drop the trailing `/`)", path.display())]
-    EndsAsDirectory { flag: String, path: PathBuf },
-    #[error("{flag} {}: is a {kind}; expected a directory (it receives one file per arm)", path.display())]
-    NotDirectory {
+    /// A file output names an existing directory.
+    IsDirectory {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+    },
+    #[error("{flag} `{}`: names no file (empty or ending in `..`); expected a file path", path.display())]
+    /// A file output path has no file name (empty or ending in `..`).
+    NoFileName {
+        /// The command-line flag that named the output.
+        flag: String,
+        /// The output path as given.
+        path: PathBuf,
+    },
+    #[error("{flag} `{}`: ends in `/` or `/.`, which names a directory; expected a file path (drop the trailing `/`)", path.display())]
+    /// A file output path ends in `/` or `/.`.
+    EndsAsDirectory {
+        /// The command-line flag that named the output.
+        flag: String,
+        /// The output path as given.
+        path: PathBuf,
+    },
+    #[error("{flag} {}: is a {kind}; expected a directory (it receives one file per arm)", path.display())]
+    /// A directory output names something that is not a directory.
+    NotDirectory {
+        /// The command-line flag that named the output.
+        flag: String,
+        /// The output path as given.
+        path: PathBuf,
+        /// What the path is instead (`file`, `FIFO`, ...).
         kind: &'static str,
     },
     #[error(
@@ -59,18 +95,26 @@ pub enum OutputError {
         path.display(),
         target.display()
     )]
+    /// The output is a symbolic link whose target does not exist.
     DanglingLink {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// The link's target.
         target: PathBuf,
     },
     #[error(
         "{flag} {}: is a {kind}; expected a regular file, a new path, a character device or a FIFO",
         path.display()
     )]
+    /// The output is a kind of file we do not write through (socket, block device, ...).
     Unsupported {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// What the path is.
         kind: &'static str,
     },
     #[error(
@@ -78,10 +122,15 @@ pub enum OutputError {
         path.display(),
         input_path.display()
     )]
+    /// The output resolves to one of the command's inputs.
     OverwritesInput {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
+        /// What the input is (`scene`, `plan`, `robot`, ...).
         input: String,
+        /// The input's path.
         input_path: PathBuf,
     },
     #[error(
@@ -89,36 +138,59 @@ pub enum OutputError {
         path.display(),
         other_path.display()
     )]
+    /// Two outputs of one command resolve to the same file.
     SameOutput {
+        /// The command-line flag of this output.
         flag: String,
+        /// This output's path as given.
         path: PathBuf,
+        /// The flag of the output it collides with.
         other_flag: String,
+        /// The other output's path as given.
         other_path: PathBuf,
     },
     #[error("{flag} {}: is a FIFO with no reader; start the reader first", path.display())]
-    NoReader { flag: String, path: PathBuf },
-    #[error("{flag} {}: cannot open", path.display())]
-    Open {
+    /// The output is a FIFO that nobody reads.
+    NoReader {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The FIFO's path.
+        path: PathBuf,
+    },
+    #[error("{flag} {}: cannot open", path.display())]
+    /// The output (or its temp file) could not be opened.
+    Open {
+        /// The command-line flag that named the output.
+        flag: String,
+        /// The output path as given.
         path: PathBuf,
         #[source]
+        /// The open error.
         source: std::io::Error,
     },
     #[error("{flag} {}: cannot write; no output of this command was committed", path.display())]
+    /// Writing an output failed; nothing of this command was committed.
     Write {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
         #[source]
+        /// The write error.
         source: std::io::Error,
     },
     #[error(
         "{flag} {}: cannot rename the finished temp file into place; the outputs listed before it were written",
         path.display()
     )]
+    /// Renaming a temp file onto its output failed.
     Rename {
+        /// The command-line flag that named the output.
         flag: String,
+        /// The output path as given.
         path: PathBuf,
         #[source]
+        /// The rename error.
         source: std::io::Error,
     },
 }

@@ -13,6 +13,7 @@ pub struct Kinematics {
     /// `dof + 1` DH frames 0..=n of the paper: `[i] = link_i * parent_from_joint_{i+1}` for
     /// `i < n`, `[n]` = the flange. Frame `i-1` is where joint `i`'s axis and origin are.
     pub world_from_dh: Vec<Isometry3<f64>>,
+    /// The tool flange frame in the world.
     pub world_from_flange: Isometry3<f64>,
 }
 

@@ -42,9 +42,11 @@ pub use singularity::{
 /// wrist from them, so do not edit them (build a new `Robot` from a file instead).
 #[derive(Debug, Clone)]
 pub struct Robot {
+    /// Robot name from the model file.
     pub name: String,
     /// The file this robot was read from.
     pub source: PathBuf,
+    /// Revolute joints in chain order, base to flange.
     pub joints: Vec<Joint>,
     /// `dof() + 1` body names; `[0]` is the base, `[i]` is moved by joint `i`.
     pub links: Vec<String>,
@@ -61,6 +63,7 @@ pub struct Robot {
 /// `q + offset_rad` (the DH `θ = q + theta_offset`; 0 for URDF).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
+    /// Joint name from the model file.
     pub name: String,
     /// The joint frame at `q = 0` in the parent link's body frame (URDF `<origin>`).
     pub parent_from_joint: Isometry3<f64>,
@@ -68,7 +71,9 @@ pub struct Joint {
     pub axis: Unit<Vector3<f64>>,
     /// Added to `q` before rotating (rad).
     pub offset_rad: f64,
+    /// Lower limit (rad).
     pub lower_rad: f64,
+    /// Upper limit (rad).
     pub upper_rad: f64,
     /// Largest joint speed (rad/s), > 0.
     pub velocity_rad_s: f64,
@@ -106,7 +111,9 @@ impl LinkShape {
 pub struct AllowedPair {
     /// Link names, as in [`Robot::links`].
     pub a: String,
+    /// Second link of the pair.
     pub b: String,
+    /// Why contact between the two is allowed (from the robot file).
     pub reason: String,
 }
 
@@ -119,16 +126,26 @@ pub struct AllowedPair {
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
     #[error(transparent)]
+    /// Reading or parsing the file failed.
     File(#[from] FileError),
 
     #[error("unsupported robot file extension {extension:?} (allowed: .toml for a DH table, .urdf or .xml for URDF): {}", path.display())]
-    UnsupportedExtension { path: PathBuf, extension: String },
+    /// The robot file is neither `.toml` (DH) nor `.urdf`/`.xml`.
+    UnsupportedExtension {
+        /// The robot file.
+        path: PathBuf,
+        /// Its extension.
+        extension: String,
+    },
 
     /// The URDF text is not well-formed XML.
     #[error("{}: malformed xml: {message}", at(path, location))]
     Xml {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column, when known.
         location: Option<Location>,
+        /// The XML parser's message.
         message: String,
     },
 
@@ -136,8 +153,11 @@ pub enum RobotError {
     /// attribute). urdf-rs reports no position; `location` is the `<robot>` element's.
     #[error("{}: not a valid urdf: {message}", at(path, location))]
     Urdf {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column, when known.
         location: Option<Location>,
+        /// The URDF parser's message.
         message: String,
     },
 
@@ -147,10 +167,15 @@ pub enum RobotError {
         at(path, location)
     )]
     MissingLink {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column of the joint, when known.
         location: Option<Location>,
+        /// Joint name.
         joint: String,
+        /// `parent` or `child`.
         role: &'static str,
+        /// The link name that is not defined.
         link: String,
     },
 
@@ -161,9 +186,13 @@ pub enum RobotError {
         at(path, location)
     )]
     UnsupportedJoint {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column of the joint, when known.
         location: Option<Location>,
+        /// Joint name.
         joint: String,
+        /// The URDF joint type found.
         joint_type: String,
     },
 
@@ -173,17 +202,24 @@ pub enum RobotError {
         at(path, location)
     )]
     MissingLimit {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column of the joint, when known.
         location: Option<Location>,
+        /// Joint name.
         joint: String,
+        /// The missing limit (`lower`, `upper`, `velocity`, ...).
         what: &'static str,
     },
 
     /// The links and joints do not form one serial chain from a single root to one tip.
     #[error("{}: not a serial chain: {detail}", at(path, location))]
     NotSerialChain {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column, when known.
         location: Option<Location>,
+        /// How the links fail to form one chain.
         detail: String,
     },
 
@@ -192,9 +228,13 @@ pub enum RobotError {
     /// (`<xacro:...>` elements, `${...}` or `$(...)` in attributes).
     #[error("{}: {construct}: {allowed}", at(path, location))]
     UnsupportedConstruct {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column, when known.
         location: Option<Location>,
+        /// The construct found.
         construct: String,
+        /// What is supported instead.
         allowed: &'static str,
     },
 
@@ -204,16 +244,26 @@ pub enum RobotError {
         at(path, location)
     )]
     UnsupportedGeometry {
+        /// The robot file.
         path: PathBuf,
+        /// Line and column, when known.
         location: Option<Location>,
+        /// Link name.
         link: String,
+        /// 0-based index of the collision element in the link.
         index: usize,
+        /// The geometry type found.
         geometry: &'static str,
     },
 
     /// Kinematics called with a joint vector of the wrong length.
     #[error("expected {expected} joint values, got {got}")]
-    JointCount { expected: usize, got: usize },
+    JointCount {
+        /// The robot's joint count.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
 }
 
 /// The lower-case extension of `path` (empty when it has none), which picks the file format.

@@ -40,6 +40,7 @@ fn core_reach(ssv: &Ssv) -> f64 {
 }
 
 impl MotionBound {
+    /// The motion bound of `robot`.
     pub fn new(robot: &Robot) -> MotionBound {
         let n = robot.dof();
         let rho = robot

@@ -31,8 +31,11 @@ pub struct SphericalWrist {
 /// Which singularity a configuration is closest to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum SingularityKind {
+    /// Wrist centre on axis 1.
     Shoulder,
+    /// Elbow stretched or folded (axis 2, axis 3 and the wrist centre coplanar).
     Elbow,
+    /// Wrist axes 4, 5, 6 coplanar.
     Wrist,
 }
 
@@ -67,9 +70,13 @@ pub struct Singularity {
     pub det: f64,
     /// Yoshikawa's `sqrt(det(J Jᵀ))`, which is `|det J|` for 6 joints (computed that way).
     pub manipulability: f64,
+    /// Shoulder measure in [0, 1]; 0 with the wrist centre on axis 1.
     pub shoulder: f64,
+    /// Elbow measure in [0, 1]; 0 with the elbow stretched or folded.
     pub elbow: f64,
+    /// Wrist measure in [0, 1]; 0 with the wrist axes coplanar.
     pub wrist: f64,
+    /// The smallest measure below the threshold; `None` when all are at or above it.
     pub kind: Option<SingularityKind>,
 }
 

@@ -5,21 +5,29 @@ use serde::Deserialize;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// A scene file (TOML) as written; `Scene::load` validates it. Unknown keys are errors.
 pub struct SceneFile {
+    /// `name`: the scene's name, shown in every output.
     pub name: String,
     /// Interference threshold: two volumes closer than this are in collision.
     pub safety_margin_mm: f64,
     #[serde(default)]
+    /// `[planning]`: defaults shared by every arm.
     pub planning: PlanningFile,
     #[serde(default)]
+    /// `[[arm]]`: the arms, in order.
     pub arm: Vec<ArmFile>,
     #[serde(default)]
+    /// `[[sphere]]`: ball obstacles.
     pub sphere: Vec<SphereFile>,
     #[serde(default)]
+    /// `[[capsule]]`: capsule obstacles.
     pub capsule: Vec<CapsuleFile>,
     #[serde(default)]
+    /// `[[platform]]`: rounded-plate obstacles.
     pub platform: Vec<PlatformFile>,
     #[serde(default, rename = "box")]
+    /// `[[box]]`: box obstacles (each becomes one rectangle SSV).
     pub boxes: Vec<BoxFile>,
 }
 

@@ -20,7 +20,9 @@ pub const DEFAULT_SCENE: &str = "scenes/paper_workcell.toml";
 
 /// Defaults of the `[planning]` table.
 pub const DEFAULT_PLANNING_JOINTS: [usize; 3] = [0, 1, 2];
+/// Lattice step (deg) of an arm without `resolution_deg`.
 pub const DEFAULT_RESOLUTION_DEG: f64 = 1.0;
+/// Singularity threshold of an arm without `singularity_threshold`.
 pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = crate::robot::DEFAULT_SINGULARITY_THRESHOLD;
 
 /// Most planning joints one arm may have: the C-space lattice has at most three axes
@@ -48,8 +50,10 @@ pub const MAX_ANGLE_DEG: f64 = 360.0;
 pub const MAX_NAME_LEN: usize = 64;
 
 #[derive(Debug, thiserror::Error)]
+/// Why a scene could not be loaded; every variant names the file and field.
 pub enum SceneError {
     #[error(transparent)]
+    /// Reading, parsing or validating the scene file failed.
     File(#[from] FileError),
     /// `location` and `field` point at the arm's `robot` key, so a missing or unreadable robot
     /// file is named where the scene names it (the source names the resolved path).
@@ -58,11 +62,16 @@ pub enum SceneError {
         at(scene, location)
     )]
     Robot {
+        /// The scene file.
         scene: PathBuf,
+        /// Line and column of the arm's `robot` key, when known.
         location: Option<Location>,
+        /// The field path, e.g. `arm[1].robot`.
         field: String,
+        /// Arm name.
         arm: String,
         #[source]
+        /// Why the robot file failed.
         source: Box<RobotError>,
     },
 }
@@ -72,38 +81,54 @@ pub enum SceneError {
 pub struct Planning {
     /// 0-based indices of the joints searched on the lattice, ascending.
     pub joints: Vec<usize>,
+    /// Lattice step (rad) of every planning joint.
     pub resolution_rad: f64,
     /// Dimensionless; see `robot::Singularity`.
     pub singularity_threshold: f64,
 }
 
 #[derive(Debug, Clone)]
+/// One arm of a validated scene: robot, base frame, endpoints, planning settings.
 pub struct Arm {
+    /// Arm name, unique in the scene.
     pub name: String,
+    /// The loaded robot model.
     pub robot: Robot,
     /// The robot file as written in the scene and as resolved.
     pub robot_file: String,
+    /// The robot file, resolved against the scene's directory.
     pub robot_path: PathBuf,
+    /// Where the arm's base sits in the world.
     pub world_from_base: Isometry3<f64>,
+    /// Start configuration (rad), one value per joint, within the limits.
     pub start_rad: Vec<f64>,
+    /// Goal configuration (rad), one value per joint, within the limits.
     pub goal_rad: Vec<f64>,
+    /// Planning joints, lattice resolution and singularity threshold.
     pub planning: Planning,
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// The shape of a static obstacle; every kind is one SSV.
 pub enum ObstacleKind {
+    /// A point SSV (ball).
     Sphere,
+    /// A line SSV (capsule).
     Capsule,
+    /// A rectangle SSV (rounded plate).
     Platform,
     /// A box enclosed by a rectangle SSV over its two largest extents, swept by half the smallest
     /// (the paper's blocks). `size_m` are the full edge lengths in the box frame.
     Box {
+        /// The box's centre frame in the world.
         world_from_box: Isometry3<f64>,
+        /// Full edge lengths (m) along the box frame's x, y, z.
         size_m: [f64; 3],
     },
 }
 
 impl ObstacleKind {
+    /// The kind's key in the scene file: `sphere`, `capsule`, `platform` or `box`.
     pub fn as_str(&self) -> &'static str {
         match self {
             ObstacleKind::Sphere => "sphere",
@@ -115,25 +140,35 @@ impl ObstacleKind {
 }
 
 #[derive(Debug, Clone)]
+/// One static obstacle: name, kind and its SSV in the world frame.
 pub struct Obstacle {
+    /// Obstacle name, unique in the scene.
     pub name: String,
+    /// What the scene file declared.
     pub kind: ObstacleKind,
     /// The volume used for every distance, in the world frame.
     pub ssv: Ssv,
 }
 
 #[derive(Debug, Clone)]
+/// A validated scene: arms and obstacles in world coordinates (m, rad); nothing downstream re-validates.
 pub struct Scene {
+    /// Scene name from its `name` key.
     pub name: String,
+    /// The scene file it was loaded from.
     pub path: PathBuf,
     /// The scene file's bytes, kept so plans can name the exact scene they belong to.
     pub text: String,
+    /// Minimum clearance (m) every pair must keep.
     pub safety_margin_m: f64,
+    /// Arms in file order.
     pub arms: Vec<Arm>,
+    /// Obstacles in file order.
     pub obstacles: Vec<Obstacle>,
 }
 
 impl Scene {
+    /// Loads and validates the scene at `path`, with the robot files it names.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let source = TomlSource::read(path)?;
         Self::from_source(&source)

@@ -7,16 +7,30 @@ use thiserror::Error;
 pub enum LatticeError {
     /// Only 1 to 4 dimensions are supported (the neighbour tables grow as 4^D).
     #[error("unsupported lattice dimension {dimension} (supported: 1 to 4)")]
-    UnsupportedDimension { dimension: usize },
+    UnsupportedDimension {
+        /// The dimension asked for.
+        dimension: usize,
+    },
     /// Every axis needs at least one cell.
     #[error("lattice axis {axis} has zero cells")]
-    EmptyAxis { axis: usize },
+    EmptyAxis {
+        /// 0-based axis index.
+        axis: usize,
+    },
     /// Node indices are `u32`, so the cell count must fit in one.
     #[error("lattice has {cells} cells, more than u32 can index")]
-    TooManyCells { cells: u128 },
+    TooManyCells {
+        /// The product of the axis sizes.
+        cells: u128,
+    },
     /// The free mask must have one entry per cell.
     #[error("free mask has {got} entries, lattice has {expected} cells")]
-    MaskLength { expected: usize, got: usize },
+    MaskLength {
+        /// Lattice cells.
+        expected: usize,
+        /// Mask entries.
+        got: usize,
+    },
 }
 
 /// A dense D-dimensional grid of nodes `0..len()`, each with a free/blocked flag.

@@ -120,10 +120,12 @@ where
         &self.lattice
     }
 
+    /// The start node.
     pub fn start(&self) -> u32 {
         self.start
     }
 
+    /// The goal node.
     pub fn goal(&self) -> u32 {
         self.goal
     }

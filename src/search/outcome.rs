@@ -33,8 +33,11 @@ impl Path {
 /// * `elapsed`: wall-clock time of the call. The only field that is not reproducible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SearchStats {
+    /// Nodes taken off the open list.
     pub nodes_expanded: u64,
+    /// Nodes put on the open list (or relaxed).
     pub nodes_generated: u64,
+    /// Wall time of the search.
     pub elapsed: Duration,
 }
 
@@ -42,12 +45,16 @@ pub struct SearchStats {
 #[must_use]
 #[derive(Debug, Clone, PartialEq)]
 pub enum SearchOutcome {
+    /// A path from start to goal.
     Found {
+        /// The path.
         path: Path,
+        /// What the search did.
         stats: SearchStats,
     },
     /// Goal unreachable, or start/goal blocked or out of range.
     NoPath {
+        /// What the search did.
         stats: SearchStats,
     },
 }
@@ -76,6 +83,7 @@ impl SearchOutcome {
         }
     }
 
+    /// True for `Found`.
     pub fn is_found(&self) -> bool {
         matches!(self, Self::Found { .. })
     }

@@ -27,7 +27,9 @@ pub const PLOT_BYTES_PER_POINT: u64 = 32;
 /// What a replay of `duration_s` at `dt_s` will take, before it starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayEstimate {
+    /// Plan duration (s).
     pub duration_s: f64,
+    /// Physics time step (s).
     pub dt_s: f64,
     /// Physics steps without subdivision: `ceil(duration / dt) + 1` (the final sample at rest).
     pub steps: f64,
@@ -38,6 +40,7 @@ pub struct ReplayEstimate {
 }
 
 impl ReplayEstimate {
+    /// The estimate for replaying `scene` for `duration_s` at `dt_s`.
     pub fn new(scene: &Scene, duration_s: f64, dt_s: f64) -> ReplayEstimate {
         let n = scene.arms.len() as f64;
         let links: f64 = scene.arms.iter().map(|a| (a.robot.dof() + 1) as f64).sum();

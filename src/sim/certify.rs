@@ -40,14 +40,18 @@ pub struct CertifyOptions {
     /// either the step is undecided (FAIL), so an adversarial plan that hugs the required
     /// clearance for its whole length cannot make the certificate run for hours.
     pub max_step_evaluations: usize,
+    /// Clearance evaluations allowed for the whole certificate; once spent, the verdict is FAIL (uncertified).
     pub max_evaluations: usize,
     /// The reported bound of a channel is refined until it is within `refine_m` of the least
     /// clearance evaluated on that channel, halving at most `refine_depth` times below a piece of
     /// the first pass, with at most `refine_evaluations` clearance evaluations per channel, over
     /// its `keep_lowest` lowest pieces (0 turns the refinement off).
     pub refine_m: f64,
+    /// Most halvings below a first-pass piece while refining.
     pub refine_depth: u32,
+    /// Clearance evaluations allowed per channel while refining.
     pub refine_evaluations: usize,
+    /// How many of a channel's lowest pieces are refined (0 = no refinement).
     pub keep_lowest: usize,
 }
 

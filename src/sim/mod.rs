@@ -45,8 +45,11 @@ pub enum SimError {
         crate::human::echo(value)
     )]
     InvalidOption {
+        /// The option (e.g. `--dt`).
         option: &'static str,
+        /// The value given.
         value: String,
+        /// What is allowed.
         expected: &'static str,
     },
     /// The replay would take more physics steps than allowed; nothing was built.
@@ -59,9 +62,13 @@ pub enum SimError {
         crate::limits::count(*limit as f64)
     )]
     TooManySteps {
+        /// Estimated physics steps.
         steps: f64,
+        /// Plan duration (s).
         duration_s: f64,
+        /// Physics time step (s).
         dt_s: f64,
+        /// The step limit (`--max-steps`).
         limit: u64,
     },
     /// The replay took more physics steps than allowed: steps are subdivided near obstacles, so
@@ -69,7 +76,10 @@ pub enum SimError {
     #[error(
         "the replay needed more than {limit} physics steps (steps are subdivided where the motion bound exceeds the clearance; with --mcap or --plot the limit also keeps the in-memory records within --max-trace-mb); raise --max-steps or --max-trace-mb"
     )]
-    StepsExceeded { limit: u64 },
+    StepsExceeded {
+        /// The step limit (`--max-steps`).
+        limit: u64,
+    },
     /// The MCAP trace and plot histories would need more memory than allowed.
     #[error(
         "the replay's MCAP trace and plot histories would hold about {} in memory ({} samples); \
@@ -79,11 +89,19 @@ pub enum SimError {
         crate::limits::count(*steps)
     )]
     RecordsTooLarge {
+        /// Estimated trace size (bytes).
         bytes: f64,
+        /// Estimated physics steps.
         steps: f64,
+        /// The trace limit (`--max-trace-mb`).
         limit_mb: u64,
     },
     /// Rapier refused a multibody joint (it would close a loop).
     #[error("rapier refused joint {joint} of arm `{arm}`")]
-    JointRejected { arm: String, joint: usize },
+    JointRejected {
+        /// Arm name.
+        arm: String,
+        /// 0-based joint index.
+        joint: usize,
+    },
 }

@@ -18,12 +18,16 @@ use super::world::{ColliderOwner, RapierContact};
 /// Which kind of pair a clearance or contact is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum PairClass {
+    /// Two different arms.
     ArmArm,
+    /// An arm and a static obstacle.
     ArmObstacle,
+    /// Two shapes of one arm (non-adjacent, not allowed by the robot file).
     ArmSelf,
 }
 
 impl PairClass {
+    /// The class's name in reports: `arm-arm`, `arm-obstacle` or `arm-self`.
     pub fn as_str(self) -> &'static str {
         match self {
             PairClass::ArmArm => "arm-arm",
@@ -46,19 +50,25 @@ pub(super) enum Channel {
 pub struct Clearance {
     /// Index of the channel (pair of groups) this clearance belongs to, in the monitor's order.
     pub channel: usize,
+    /// What kind of pair the channel checks.
     pub class: PairClass,
     /// The arm of `a`, and the arm of `b` (`None` for an obstacle).
     pub arm_a: usize,
+    /// The arm of `b`; `None` when `b` is an obstacle.
     pub arm_b: Option<usize>,
     /// `arm/shape` (the planner's naming) or the obstacle name.
     pub a: Arc<str>,
+    /// `arm/shape` or the obstacle name of the second shape.
     pub b: Arc<str>,
     /// The link names of `a` and `b` (the obstacle name for an obstacle).
     pub link_a: Arc<str>,
+    /// The link name of `b` (the obstacle name for an obstacle).
     pub link_b: Arc<str>,
     /// Signed surface distance (m); negative = overlap.
     pub distance_m: f64,
+    /// Witness point on `a`'s surface (m, world frame).
     pub witness_a: Point3<f64>,
+    /// Witness point on `b`'s surface (m, world frame).
     pub witness_b: Point3<f64>,
 }
 
@@ -70,8 +80,11 @@ pub(super) fn short_of(d: f64, required: f64) -> bool {
 /// A clearance together with when it happened.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimedClearance {
+    /// Replay time (s) of the sample.
     pub time_s: f64,
+    /// Fractional plan tick of the sample (tick k = the plan's k-th configuration).
     pub tick: f64,
+    /// The nearest pair at that sample.
     pub clearance: Clearance,
 }
 
@@ -79,32 +92,48 @@ pub struct TimedClearance {
 /// (continuous time, linear joint interpolation between ticks; see `certify`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CertifiedBound {
+    /// What kind of pair the channel checks.
     pub class: PairClass,
+    /// The arm of `a`.
     pub arm_a: usize,
+    /// The arm of `b`; `None` when `b` is an obstacle.
     pub arm_b: Option<usize>,
     /// Lower bound (m) on the signed clearance anywhere on the piece.
     pub lower_bound_m: f64,
     /// The piece: fractional plan ticks and replay times (s) of its ends.
     pub from_tick: f64,
+    /// Fractional plan tick of the piece's end.
     pub to_tick: f64,
+    /// Replay time (s) of the piece's start.
     pub from_s: f64,
+    /// Replay time (s) of the piece's end.
     pub to_s: f64,
     /// The nearest pair at the nearer end of the piece.
     pub a: Arc<str>,
+    /// Second shape of that pair (`arm/shape` or obstacle name).
     pub b: Arc<str>,
 }
 
 /// The start of a touching interval of one collider pair, as Rapier reported it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactEvent {
+    /// Replay time (s) at which the touching started.
     pub time_s: f64,
+    /// Fractional plan tick at which the touching started.
     pub tick: f64,
+    /// What kind of pair touched.
     pub class: PairClass,
+    /// First collider (`arm/shape` or obstacle name).
     pub a: String,
+    /// Second collider (`arm/shape` or obstacle name).
     pub b: String,
+    /// Link of `a` (the obstacle name for an obstacle).
     pub link_a: String,
+    /// Link of `b` (the obstacle name for an obstacle).
     pub link_b: String,
+    /// Deepest penetration Rapier reported (m, positive = overlap).
     pub depth_m: f64,
+    /// The deepest contact point (m, world frame).
     pub point_in_world: Point3<f64>,
 }
 
@@ -114,30 +143,46 @@ pub enum FirstFailure {
     /// Rapier reported a touching pair.
     Contact(ContactEvent),
     /// An SSV clearance on Rapier's poses below the required minimum (negative = overlap).
-    Clearance { at: TimedClearance, required_m: f64 },
+    Clearance {
+        /// The violating clearance and when it happened.
+        at: TimedClearance,
+        /// The clearance (m) that was required.
+        required_m: f64,
+    },
     /// Kinematic replay: Rapier's poses are not our model's (residual above tolerance).
     ModelMismatch {
+        /// Replay time (s) of the mismatch.
         time_s: f64,
+        /// Fractional plan tick of the mismatch.
         tick: f64,
+        /// Clearance or pose residual (m) that exceeded its tolerance.
         residual_m: f64,
     },
     /// The planned motion over a piece of one physics step could not be proven to keep the
     /// required clearance within the subdivision limit (and no sample below it was found).
     Uncertified {
+        /// The piece whose lower bound stayed below `required_m`.
         bound: CertifiedBound,
+        /// The clearance (m) that was required.
         required_m: f64,
     },
     /// Servo replay: tracking outside tolerance.
     Tracking {
+        /// Replay time (s) of the failure.
         time_s: f64,
+        /// Fractional plan tick of the failure.
         tick: f64,
+        /// The arm that lost track.
         arm: String,
+        /// Worst joint error (rad) at that sample.
         joint_error_rad: f64,
+        /// Tool (flange) deviation (m) at that sample.
         tool_error_m: f64,
     },
 }
 
 impl FirstFailure {
+    /// Replay time (s) at which the failure happened (a piece's start for `Uncertified`).
     pub fn time_s(&self) -> f64 {
         match self {
             FirstFailure::Contact(c) => c.time_s,
@@ -153,6 +198,7 @@ impl FirstFailure {
 /// The clearances of one sample, one per channel, in channel order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepClearances {
+    /// One clearance per channel, in channel order.
     pub channels: Vec<Clearance>,
 }
 
@@ -169,25 +215,34 @@ impl StepClearances {
 /// Per-arm minima over the whole replay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmSummary {
+    /// Arm name.
     pub name: String,
+    /// Smallest sampled clearance to another arm (`None` with one arm).
     pub min_arm: Option<TimedClearance>,
+    /// Smallest sampled clearance to an obstacle (`None` without obstacles).
     pub min_obstacle: Option<TimedClearance>,
+    /// Smallest sampled clearance between the arm's own shapes (`None` without self pairs).
     pub min_self: Option<TimedClearance>,
     /// Certified lower bounds over the whole replay, per pair class (continuous time).
     pub certified_arm: Option<CertifiedBound>,
+    /// Certified lower bound to the obstacles over the whole replay.
     pub certified_obstacle: Option<CertifiedBound>,
+    /// Certified lower bound between the arm's own shapes over the whole replay.
     pub certified_self: Option<CertifiedBound>,
     /// Contact events that involve this arm.
     pub contacts: usize,
     /// Servo mode: worst joint tracking error (rad) and tool (flange) deviation (m).
     pub max_joint_error_rad: f64,
+    /// Servo mode: worst tool (flange) deviation (m); 0 in kinematic mode.
     pub max_tool_error_m: f64,
 }
 
 /// Everything the monitor concluded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
+    /// Physics samples judged.
     pub samples: usize,
+    /// Per-arm minima, in scene order.
     pub arms: Vec<ArmSummary>,
     /// Contact events (start of each touching interval per pair), by time then names.
     pub contacts: Vec<ContactEvent>,
@@ -197,6 +252,7 @@ pub struct Summary {
     pub max_clearance_residual_m: f64,
     /// Largest link-origin distance between Rapier's poses and our FK of the plan (m).
     pub max_pose_residual_m: f64,
+    /// The smallest sampled clearance over all channels.
     pub min_clearance: Option<TimedClearance>,
     /// The smallest certified lower bound over all channels and the whole planned motion.
     pub certified_min: Option<CertifiedBound>,
@@ -211,6 +267,7 @@ pub struct Summary {
     pub first_uncertified: Option<CertifiedBound>,
     /// The earliest model mismatch or tracking failure.
     pub first_model_failure: Option<FirstFailure>,
+    /// The failure that decides the verdict: the earliest of the first violation, uncertified piece and model failure.
     pub first_failure: Option<FirstFailure>,
 }
 
@@ -674,6 +731,7 @@ impl<'a> Monitor<'a> {
         }
     }
 
+    /// Ends the replay and returns what the monitor concluded.
     pub fn finish(mut self) -> Summary {
         self.summary.contacts.sort_by(|x, y| {
             x.time_s

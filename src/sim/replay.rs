@@ -30,6 +30,7 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The mode's name in reports: `kinematic` or `servo`.
     pub fn as_str(self) -> &'static str {
         match self {
             Mode::Kinematic => "kinematic",
@@ -39,7 +40,9 @@ impl Mode {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// How a plan is replayed in Rapier.
 pub struct ReplayOptions {
+    /// Kinematic (joints set to the plan) or servo (PD motors track it).
     pub mode: Mode,
     /// Physics step (s).
     pub dt_s: f64,
@@ -47,6 +50,7 @@ pub struct ReplayOptions {
     pub min_clearance_m: Option<f64>,
     /// Most pieces one physics step is split into when the motion bound exceeds the clearance.
     pub max_substeps: usize,
+    /// Servo mode: motor gains and force limit.
     pub servo: ServoGains,
     /// Servo pass criterion: largest joint error (rad) and tool (flange) deviation (m).
     pub tracking_tolerance: (f64, f64),
@@ -75,21 +79,29 @@ impl Default for ReplayOptions {
 /// The outcome of one replay: timing, counts and the monitor's summary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifyReport {
+    /// The replay mode used.
     pub mode: Mode,
+    /// Physics time step (s).
     pub dt_s: f64,
     /// Replay duration (s) of the time-scaled plan.
     pub duration_s: f64,
+    /// Plan ticks (configurations) replayed.
     pub plan_ticks: usize,
+    /// Duration (s) of one plan tick.
     pub plan_tick_duration_s: f64,
     /// Lattice steps of each arm's path, from the plan.
     pub arm_steps: Vec<usize>,
+    /// Physics steps taken (subdivisions included).
     pub physics_steps: usize,
     /// Physics steps that were split because the motion bound exceeded the clearance.
     pub subdivided_steps: usize,
+    /// Minimum clearance (m) required: the scene's margin or `--min-clearance-mm`.
     pub required_clearance_m: f64,
     /// Servo pass criterion used (rad, m).
     pub tracking_tolerance: (f64, f64),
+    /// Whether Rapier also checked the arms' own link pairs.
     pub rapier_self_contacts: bool,
+    /// What the monitor concluded.
     pub summary: Summary,
 }
 
@@ -111,11 +123,15 @@ fn planned_links(scene: &Scene, sample: &Sample, out: &mut [Vec<Isometry3<f64>>]
 
 /// One judged physics sample, handed to the observer of [`replay_with`].
 pub struct SampleView<'a> {
+    /// Replay time (s) of the sample.
     pub time_s: f64,
+    /// Fractional plan tick of the sample.
     pub tick: f64,
     /// `[arm][link]` world poses as Rapier holds them.
     pub rapier_links: &'a [Vec<Isometry3<f64>>],
+    /// Our SSV clearances on Rapier's poses, one per channel.
     pub clearances: &'a StepClearances,
+    /// Contacts Rapier reported at this sample.
     pub contacts: &'a [RapierContact],
 }
 

@@ -68,6 +68,7 @@ impl Segment {
 /// Where every arm is at one time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// Replay time (s) of the sample.
     pub time_s: f64,
     /// Fractional plan tick (0 ..= ticks − 1): `tick × plan.tick_duration_s` is the plan's own
     /// clock.
@@ -199,10 +200,12 @@ impl Trajectory {
         }
     }
 
+    /// Duration (s) from the first to the last tick.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
     }
 
+    /// Number of ticks (configurations).
     pub fn tick_count(&self) -> usize {
         self.ticks.len()
     }

@@ -56,11 +56,14 @@ pub enum Drive {
 /// `damping` (1/s), and its generalized force clamped to `max_force` (N·m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoGains {
+    /// Stiffness (1/s²) of the joint PD loop.
     pub stiffness: f64,
+    /// Damping (1/s) of the joint PD loop.
     pub damping: f64,
     /// Per-joint torque limit (N·m); `None` uses the joint's `effort_nm` times `effort_scale`
     /// (no limit when the robot file gives no effort).
     pub max_force: Option<f64>,
+    /// Factor on each joint's `effort_nm` that gives its torque limit when `max_force` is `None`.
     pub effort_scale: f64,
 }
 
@@ -81,9 +84,17 @@ impl Default for ServoGains {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum ColliderOwner {
     /// `scene.arms[arm].robot.shapes[shape]`.
-    Arm { arm: usize, shape: usize },
+    Arm {
+        /// Scene arm index.
+        arm: usize,
+        /// Shape index in that arm's robot.
+        shape: usize,
+    },
     /// `scene.obstacles[index]`.
-    Obstacle { index: usize },
+    Obstacle {
+        /// Scene obstacle index.
+        index: usize,
+    },
 }
 
 impl ColliderOwner {
@@ -112,6 +123,7 @@ impl ColliderOwner {
 pub struct RapierContact {
     /// Ordered so that `a <= b`.
     pub a: ColliderOwner,
+    /// Owner of the second collider.
     pub b: ColliderOwner,
     /// Deepest penetration among the pair's points (m, >= 0).
     pub depth_m: f64,
@@ -127,6 +139,7 @@ struct SimArm {
 
 /// A scene in Rapier. Field `physics` is public for benches and tests that reach into Rapier.
 pub struct SimWorld {
+    /// The Rapier world: bodies, colliders, joints and pipeline.
     pub physics: PhysicsWorld,
     arms: Vec<SimArm>,
     /// Whether Rapier computes the self-contacts of our checked pairs (see the module doc).
