@@ -1,8 +1,9 @@
 //! Command-line types only (clap). Help text comes from the doc comments.
 
-// clap turns doc comments into `--help` text: the items without one have no help text today,
-// and documenting them would change the CLI's output (issue 8: no output changes).
-#![allow(missing_docs)]
+// clap turns doc comments into `--help` text verbatim: the items without one have no help text
+// today, documenting them would change the CLI's output (issue 8: no output changes), and
+// backticks from `doc_markdown` would be printed literally.
+#![allow(missing_docs, clippy::doc_markdown)]
 
 use std::path::PathBuf;
 
@@ -79,7 +80,7 @@ pub struct ReplayArgs {
     /// Also write the full result as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
-    /// Also write a `JUnit` XML file (one test case per check: contacts, clearance, model).
+    /// Also write a JUnit XML file (one test case per check: contacts, clearance, model).
     #[arg(long, value_name = "FILE.xml")]
     pub junit: Option<PathBuf>,
     /// Also write an MCAP trace for Foxglove (scene entities, link frames, clearances,
@@ -108,7 +109,7 @@ pub struct VerifyArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Scene file (TOML). Default: `scenes/paper_workcell.toml`.
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
     /// Where to write the plan. Default: plan.json.
     #[arg(long, default_value = "plan.json")]
@@ -171,7 +172,7 @@ fn parse_max_rounds(s: &str) -> Result<usize, String> {
 
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// Scene file (TOML). Default: `scenes/paper_workcell.toml`.
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "lpastar")]
     pub algorithm: AlgorithmArg,
@@ -188,7 +189,7 @@ pub struct PlanArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct CompareArgs {
-    /// Scene file (TOML). Default: `scenes/paper_workcell.toml`.
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
     /// Print one JSON document on stdout instead of the table.
     #[arg(long)]
@@ -199,7 +200,7 @@ pub struct CompareArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct CheckArgs {
-    /// Scene file (TOML). Default: `scenes/paper_workcell.toml`.
+    /// Scene file (TOML). Default: scenes/paper_workcell.toml.
     pub scene: Option<PathBuf>,
     /// As for `plan`: the scene is usable only if every arm's C-space fits in this many nodes.
     #[arg(long, value_name = "N", default_value_t = crate::cspace::DEFAULT_MAX_NODES,
