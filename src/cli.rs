@@ -1,5 +1,10 @@
 //! Command-line types only (clap). Help text comes from the doc comments.
 
+// clap turns doc comments into `--help` text verbatim: the items without one have no help text
+// today, documenting them would change the CLI's output (issue 8: no output changes), and
+// backticks from `doc_markdown` would be printed literally.
+#![allow(missing_docs, clippy::doc_markdown)]
+
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};

@@ -418,7 +418,11 @@ impl<'a> Setup<'a> {
         let delta = caps
             .each_ref()
             .map(|cap| sweep_deltas(&rho, cap, n, sweeps));
-        let axis_is_z = robot.joints.iter().map(|joint| joint.axis_is_z()).collect();
+        let axis_is_z = robot
+            .joints
+            .iter()
+            .map(crate::robot::Joint::axis_is_z)
+            .collect();
         let sweepable = sweepable(robot, &obstacles, &pairs, margins);
         let wrist = robot.spherical_wrist();
         Setup {

@@ -48,8 +48,11 @@ pub struct Estimate {
     pub counts: Vec<f64>,
     /// 1-based planning joints.
     pub joints: Vec<usize>,
+    /// Lattice resolution (deg).
     pub resolution_deg: f64,
+    /// Lattice nodes.
     pub nodes: f64,
+    /// Estimated planner memory (bytes).
     pub bytes: f64,
 }
 
@@ -83,7 +86,11 @@ impl Estimate {
 impl fmt::Display for Estimate {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let counts: Vec<String> = self.counts.iter().map(|&c| count(c)).collect();
-        let joints: Vec<String> = self.joints.iter().map(|j| j.to_string()).collect();
+        let joints: Vec<String> = self
+            .joints
+            .iter()
+            .map(std::string::ToString::to_string)
+            .collect();
         write!(
             f,
             "{} nodes ({} values of joints {} at {}°), {}{} of planner memory",
@@ -367,7 +374,7 @@ mod tests {
         assert!(err.to_string().contains("1 200 000 lattice steps"), "{err}");
     }
 
-    /// The paper scene's ends are free; moving sphere_a onto R1's start blocks it, and the
+    /// The paper scene's ends are free; moving `sphere_a` onto R1's start blocks it, and the
     /// problem names the arm, the endpoint, the shape and the obstacle.
     #[test]
     fn blocked_end_nodes_are_problems() {
