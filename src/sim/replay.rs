@@ -160,9 +160,9 @@ pub fn replay(
 /// As [`replay`], handing every judged sample to `observer`, in time order.
 ///
 /// Phases per physics sample: measure Rapier's poses ([`Monitor::measure`]), judge servo
-/// tracking ([`observe_tracking`]), choose the next sample ([`next_sample`], subdivided when
+/// tracking (`observe_tracking`), choose the next sample (`next_sample`, subdivided when
 /// the motion bound exceeds the clearance), certify the planned motion to it
-/// ([`certify_to`]), drive the joints there ([`drive_joints`]), step, and record.
+/// (`certify_to`), drive the joints there (`drive_joints`), step, and record.
 pub fn replay_with(
     scene: &Scene,
     plan: &Plan,
