@@ -1,0 +1,292 @@
+//! One arm's side of the coordination: its search state over its C-space, its posed paths, the
+//! flood that finds a conflicting region, and the certified search. Owns no policy: which arm
+//! gives way and how is `resolve`'s, the rounds are `coordinator`'s.
+
+use crate::collision::{ArmCollider, PosedArm, Shapes};
+use crate::cspace::CSpace;
+use crate::geometry::{BoundingBall, Ssv};
+use crate::robot::Kinematics;
+use crate::scene::Scene;
+use crate::search::{Lattice, LpaStar, SearchOutcome, SearchStats, astar, bfs};
+
+use super::{Algorithm, ArmPath};
+
+/// One arm's search state over its C-space.
+pub(super) struct ArmSearch<'a> {
+    pub(super) cspace: &'a CSpace,
+    free: Lattice<3>,
+    lpa: Option<LpaSearch<'a>>,
+}
+
+type BoxCost<'a> = Box<dyn Fn(u32, u32) -> f64 + 'a>;
+type BoxHeuristic<'a> = Box<dyn Fn(u32) -> f64 + 'a>;
+type LpaSearch<'a> = LpaStar<BoxCost<'a>, BoxHeuristic<'a>, 3>;
+
+impl<'a> ArmSearch<'a> {
+    pub(super) fn new(cspace: &'a CSpace, algorithm: Algorithm) -> Self {
+        let lpa = (algorithm == Algorithm::LpaStar).then(|| {
+            LpaStar::new(
+                cspace.lattice.clone(),
+                cspace.start,
+                cspace.goal,
+                Box::new(move |a, b| cspace.edge_cost(a, b)) as BoxCost<'a>,
+                Box::new(move |n| cspace.heuristic(n)) as BoxHeuristic<'a>,
+            )
+        });
+        ArmSearch {
+            cspace,
+            free: cspace.lattice.clone(),
+            lpa,
+        }
+    }
+
+    pub(super) fn search(&mut self, algorithm: Algorithm) -> SearchOutcome {
+        let cs = self.cspace;
+        match (&mut self.lpa, algorithm) {
+            (Some(lpa), _) => lpa.compute_shortest_path(),
+            (None, Algorithm::Bfs) => bfs(&self.free, cs.start, cs.goal),
+            (None, _) => astar(
+                &self.free,
+                cs.start,
+                cs.goal,
+                |a, b| cs.edge_cost(a, b),
+                |n| cs.heuristic(n),
+            ),
+        }
+    }
+
+    /// Removes `nodes` (never the start or goal) and returns how many were free before.
+    pub(super) fn remove(&mut self, nodes: &[u32]) -> u32 {
+        let mut list: Vec<u32> = nodes
+            .iter()
+            .copied()
+            .filter(|&n| n != self.cspace.start && n != self.cspace.goal && self.free.is_free(n))
+            .collect();
+        list.sort_unstable();
+        list.dedup();
+        for &n in &list {
+            self.free.set_free(n, false);
+        }
+        if let Some(lpa) = &mut self.lpa {
+            lpa.remove_nodes(&list);
+        }
+        list.len() as u32
+    }
+
+    pub(super) fn path(&self, nodes: &[u32]) -> ArmPath {
+        ArmPath {
+            nodes: nodes.to_vec(),
+            configurations: nodes
+                .iter()
+                .map(|&n| self.cspace.configuration(n))
+                .collect(),
+        }
+    }
+}
+
+/// The configurations connected to `seeds` (26-neighbourhood, over nodes free in `search`) for
+/// which `conflicting` holds, at most `cap` of them, sorted. This is how "the conflicting
+/// configurations" of a dynamic obstacle are found: not only the node the path used, but the
+/// whole region of the lattice around it that the obstacle's pose blocks, so that the replanned
+/// path cannot slip into a neighbour 1° away that conflicts just the same.
+pub(super) fn flood(
+    search: &ArmSearch<'_>,
+    seeds: &[u32],
+    cap: usize,
+    mut conflicting: impl FnMut(u32) -> bool,
+) -> Vec<u32> {
+    // A bitmap over the lattice: for ~10^4-node regions it is several times faster than a
+    // hash set, and one allocation per region is cheap next to the checks.
+    let mut seen = vec![false; search.free.len()];
+    let mut queue = std::collections::VecDeque::new();
+    let mut out = Vec::new();
+    let mut next = Vec::with_capacity(26);
+    let visit = |n: u32, seen: &mut Vec<bool>| -> bool {
+        let i = n as usize;
+        if seen[i] {
+            return false;
+        }
+        seen[i] = true;
+        true
+    };
+    for &s in seeds {
+        if search.free.is_free(s) && visit(s, &mut seen) && conflicting(s) {
+            queue.push_back(s);
+        }
+    }
+    while let Some(n) = queue.pop_front() {
+        out.push(n);
+        if out.len() >= cap {
+            break;
+        }
+        next.clear();
+        search.free.for_each_free_neighbour(n, |m| next.push(m));
+        for &m in &next {
+            if visit(m, &mut seen) && conflicting(m) {
+                queue.push_back(m);
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Largest region a single conflict may remove.
+pub(super) const FLOOD_CAP: usize = 50_000;
+
+/// Adds the counters and time of one search to `stats`.
+pub(super) fn add(stats: &mut SearchStats, s: &SearchStats) {
+    stats.nodes_expanded += s.nodes_expanded;
+    stats.nodes_generated += s.nodes_generated;
+    stats.elapsed += s.elapsed;
+}
+
+/// An arm's posed shapes, with their bounding balls, at every configuration of a path.
+pub(super) struct PosedPath {
+    ssvs: Vec<Vec<Ssv>>,
+    balls: Vec<Vec<BoundingBall>>,
+}
+
+impl PosedPath {
+    /// The shapes at tick `t`; the arm holds its last configuration after its path ends.
+    pub(super) fn at(&self, t: usize) -> Shapes<'_> {
+        let k = t.min(self.ssvs.len() - 1);
+        Shapes {
+            ssvs: &self.ssvs[k],
+            balls: &self.balls[k],
+        }
+    }
+}
+
+/// Everything needed to pose one arm and certify its steps (the geometry is `collision`'s).
+pub(super) struct ArmModel<'a> {
+    pub(super) scene: &'a Scene,
+    pub(super) index: usize,
+    pub(super) collider: ArmCollider<'a>,
+}
+
+impl ArmModel<'_> {
+    pub(super) fn posed(&self, path: &ArmPath) -> PosedPath {
+        let mut posed = self.collider.posed_buffer();
+        let (mut ssvs, mut balls) = (Vec::new(), Vec::new());
+        for q in &path.configurations {
+            self.collider.pose(q, &mut posed);
+            ssvs.push(posed.ssvs.clone());
+            balls.push(posed.balls.clone());
+        }
+        PosedPath { ssvs, balls }
+    }
+
+    /// Whether the posed arm is closer than `obstacle` to any obstacle or than `own` on any
+    /// self-collision pair.
+    pub(super) fn statically_closer_than(&self, posed: &PosedArm, obstacle: f64, own: f64) -> bool {
+        self.collider.obstacle_clearance(posed.shapes()) < obstacle
+            || self
+                .collider
+                .self_distances(&posed.ssvs)
+                .iter()
+                .any(|d| *d < own)
+    }
+
+    fn det_sign(&self, q: &[f64], kin: &mut Kinematics) -> f64 {
+        let arm = &self.scene.arms[self.index];
+        if arm
+            .robot
+            .forward_kinematics_into(&arm.world_from_base, q, kin)
+            .is_err()
+        {
+            return 0.0;
+        }
+        arm.robot
+            .singularity(kin, arm.planning.singularity_threshold)
+            .map_or(1.0, |s| s.det.signum())
+    }
+
+    /// The largest relative displacement bound of any self pair over the steps of `path`.
+    fn max_self_displacement(&self, path: &ArmPath) -> f64 {
+        path.configurations
+            .windows(2)
+            .flat_map(|w| {
+                let bound = &self.collider.bound;
+                self.collider
+                    .self_pairs
+                    .iter()
+                    .map(move |&(i, k)| bound.relative_displacement(i, k, &w[0], &w[1]))
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The largest displacement bound over the steps of `path`.
+    fn max_step_displacement(&self, path: &ArmPath) -> f64 {
+        path.configurations
+            .windows(2)
+            .map(|w| self.collider.bound.displacement(&w[0], &w[1]))
+            .fold(0.0, f64::max)
+    }
+
+    /// Indices `i` of steps `path[i] → path[i+1]` that fail static certification or cross a
+    /// singularity (det J changes sign).
+    fn uncertified_steps(&self, path: &ArmPath, depth: u32) -> Vec<usize> {
+        let mut kin = Kinematics::new(self.scene.arms[self.index].robot.dof());
+        let mut bad = Vec::new();
+        for (i, w) in path.configurations.windows(2).enumerate() {
+            let crosses = self.det_sign(&w[0], &mut kin) * self.det_sign(&w[1], &mut kin) < 0.0;
+            if crosses || !self.collider.certify_static(&w[0], &w[1], depth) {
+                bad.push(i);
+            }
+        }
+        bad
+    }
+}
+
+/// Searches until the path passes static certification, removing the far end of every failing
+/// step. Returns the path, or `None` when no certified path exists.
+pub(super) fn certified_search(
+    search: &mut ArmSearch<'_>,
+    model: &ArmModel<'_>,
+    algorithm: Algorithm,
+    depth: u32,
+    totals: &mut SearchStats,
+    removed_static: &mut u32,
+) -> Option<ArmPath> {
+    loop {
+        let outcome = search.search(algorithm);
+        add(totals, outcome.stats());
+        let path = search.path(&outcome.into_path()?.nodes);
+        let bad = model.uncertified_steps(&path, depth);
+        if bad.is_empty() {
+            return Some(path);
+        }
+        // Remove the region near the obstacle that the failing steps skimmed: every connected
+        // configuration whose static clearance is below margin + δ/2, where every step is
+        // certified without subdivision. Fall back to the step's far end.
+        let threshold = model.scene.safety_margin_m + 0.5 * model.max_step_displacement(&path);
+        let self_threshold = model.scene.safety_margin_m + 0.5 * model.max_self_displacement(&path);
+        let cs = search.cspace;
+        let mut posed = model.collider.posed_buffer();
+        let mut q = vec![0.0; posed.q.len()];
+        let mut victims = Vec::new();
+        for &i in &bad {
+            let seeds = [path.nodes[i], path.nodes[i + 1]];
+            let region = flood(search, &seeds, FLOOD_CAP, |m| {
+                cs.configuration_into(m, &mut q);
+                model.collider.pose(&q, &mut posed);
+                model.statically_closer_than(&posed, threshold, self_threshold)
+            });
+            victims.extend(region);
+            let next = path.nodes[i + 1];
+            victims.push(if next == cs.goal { path.nodes[i] } else { next });
+        }
+        let removed = search.remove(&victims);
+        *removed_static += removed;
+        if removed == 0 {
+            // Both ends are start and goal: the direct step itself is not certifiable.
+            return None;
+        }
+    }
+}
+
+/// The length of a lattice path: the sum of its edge costs.
+pub(super) fn path_length(cs: &CSpace, nodes: &[u32]) -> f64 {
+    nodes.windows(2).map(|w| cs.edge_cost(w[0], w[1])).sum()
+}

@@ -1,0 +1,1 @@
+//! Coordination on toy scenes.
