@@ -1,17 +1,14 @@
 //! workcell: coordinated, collision-free path planning for several industrial arms sharing one
 //! workcell (Chiddarwar & Babu), and the checks that prove a plan safe.
 //!
-//! Layers, bottom to top: [`geometry`] (SSV primitives and distances), [`robot`] (DH and URDF
-//! models, kinematics, link SSVs), [`scene`] (files to validated types), [`collision`] (posed
-//! arms, nearest pairs, certified steps, clearances),
-//! [`search`] (graph search), [`cspace`] (one arm's free lattice and TCPs). `commands` is the
-//! only layer that combines them.
+//! Layers, bottom to top (README "Architecture"; `tests/integration/layers.rs` enforces them):
+//! [`geometry`] and [`search`] (leaves), [`robot`], [`scene`], [`collision`], {[`cspace`],
+//! [`plan`]}, {[`coordination`], [`sim`]}, [`record`], and [`commands`], the only layer that
+//! combines them.
 
 pub mod cli;
 pub mod collision;
 pub mod commands;
-// Documented on the coord branch; the lead removes this allow at merge.
-#[allow(missing_docs, clippy::cast_lossless)]
 pub mod coordination;
 pub mod cspace;
 pub mod files;

@@ -4,8 +4,6 @@
 //! clearance (`cspace`, `coordination`, `sim`, `check`) goes through it. It owns no scene
 //! model (that is `scene`), no lattice and no search.
 
-#![warn(missing_docs)]
-
 mod certify;
 mod clearance;
 mod nearest;

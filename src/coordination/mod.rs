@@ -8,8 +8,6 @@
 //! `coordinator` runs the phases, `resolve` decides what an arm does about a conflict, `arm`
 //! searches and certifies one arm, `conflicts` finds conflicts on the common clock.
 
-#![warn(missing_docs)]
-
 use std::fmt;
 use std::time::Duration;
 

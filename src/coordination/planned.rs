@@ -54,7 +54,7 @@ mod tests {
     fn straight(scene: &Scene, arm: usize) -> ArmPath {
         let a = &scene.arms[arm];
         let configurations: Vec<Vec<f64>> = (0..=120)
-            .map(|k| lerp(&a.start_rad, &a.goal_rad, k as f64 / 120.0))
+            .map(|k| lerp(&a.start_rad, &a.goal_rad, f64::from(k) / 120.0))
             .collect();
         ArmPath {
             nodes: (0..=120).collect(),
