@@ -188,9 +188,7 @@ mod tests {
     use crate::scene::{Obstacle, ObstacleKind};
 
     fn paper_scene() -> Scene {
-        let path =
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// Arm 0 of the paper scene alone with one sphere obstacle.

@@ -205,9 +205,7 @@ mod tests {
     use super::*;
 
     fn shipped() -> Scene {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("the shipped scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     fn pair(distance_m: f64) -> PairClearance {

@@ -45,9 +45,7 @@ mod tests {
     use crate::robot::motion::lerp;
 
     fn paper() -> Scene {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// Start to goal in 1° steps of the widest joint (a1, 60° to -60°: 120 steps).

@@ -294,9 +294,7 @@ mod tests {
     use crate::cspace::{BuildOptions, CSpace};
 
     fn paper_scene() -> Scene {
-        let path =
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// The estimate is the builder's exact node count on the paper lattice (331 × 26 × 151).

@@ -751,6 +751,19 @@ impl Validator<'_> {
     }
 }
 
+/// Shared by the unit tests of every layer above `scene`.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::Scene;
+
+    /// The shipped paper scene, loaded from `scenes/paper_workcell.toml`.
+    pub fn paper_scene() -> Scene {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+        Scene::load(&path).expect("the shipped paper scene loads")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -105,9 +105,7 @@ mod tests {
     use super::*;
 
     fn paper_scene() -> Scene {
-        let path =
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// The case: `--dt 1e-7` on the 4.23 s paper plan is 42 M steps, refused with the

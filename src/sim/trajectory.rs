@@ -306,9 +306,7 @@ mod tests {
     use super::*;
 
     fn scene() -> Scene {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// Guards the time scaling: sampled densely, no joint exceeds its velocity or acceleration

@@ -714,9 +714,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     fn paper() -> Scene {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
-        Scene::load(&path).expect("paper scene loads")
+        crate::scene::test_support::paper_scene()
     }
 
     /// Guards the joint-frame mapping (X axis, frame1/frame2, offsets): at random
