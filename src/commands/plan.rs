@@ -98,51 +98,72 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
         report.algorithm.title()
     );
     for (arm, cs) in scene.arms.iter().zip(cspaces) {
-        let s = &cs.stats;
-        let _ = writeln!(
-            out,
-            "  C-space {}: {} of {} configurations free ({} blocked by obstacles, {} by itself, {} singular), built in {:.0} ms; free means {:.1}..{:.1} mm from obstacles and {:.1}..{:.1} mm between own links, per shape (margin plus half the motion bound of one lattice step)",
-            arm.name,
-            s.free,
-            s.nodes,
-            s.blocked_obstacle,
-            s.blocked_self,
-            s.blocked_singular,
-            s.elapsed.as_secs_f64() * 1e3,
-            cs.margins
-                .obstacle_m
-                .iter()
-                .copied()
-                .fold(f64::NAN, f64::min)
-                * 1e3,
-            cs.margins
-                .obstacle_m
-                .iter()
-                .copied()
-                .fold(f64::NAN, f64::max)
-                * 1e3,
-            cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::min) * 1e3,
-            cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::max) * 1e3
-        );
+        render_cspace_line(&mut out, arm, cs);
     }
     for (arm, st) in scene.arms.iter().zip(&report.stats) {
-        let _ = writeln!(
-            out,
-            "  {}: step 1 {} steps, {:.3} m, {} nodes expanded; step 2 {} replanning cycle(s), final {} steps, {:.3} m, {} nodes expanded in the last search ({} in all); {} configurations removed for other arms, {} for uncertified steps",
-            arm.name,
-            st.initial_steps,
-            st.initial_length_m,
-            st.initial_nodes_expanded,
-            st.replanning_cycles,
-            st.final_steps,
-            st.final_length_m,
-            st.final_nodes_expanded,
-            st.step2_nodes_expanded,
-            st.removed_dynamic,
-            st.removed_static
-        );
+        render_arm_line(&mut out, arm, st);
     }
-    match &report.outcome {
+    render_outcome(&mut out, scene, &report.outcome);
+    let _ = writeln!(
+        out,
+        "  planning took {:.0} ms",
+        report.elapsed.as_secs_f64() * 1e3
+    );
+    out
+}
+
+/// One arm's C-space line: free and blocked counts, build time, the per-shape free distances.
+fn render_cspace_line(out: &mut String, arm: &crate::scene::Arm, cs: &CSpace) {
+    let s = &cs.stats;
+    let _ = writeln!(
+        out,
+        "  C-space {}: {} of {} configurations free ({} blocked by obstacles, {} by itself, {} singular), built in {:.0} ms; free means {:.1}..{:.1} mm from obstacles and {:.1}..{:.1} mm between own links, per shape (margin plus half the motion bound of one lattice step)",
+        arm.name,
+        s.free,
+        s.nodes,
+        s.blocked_obstacle,
+        s.blocked_self,
+        s.blocked_singular,
+        s.elapsed.as_secs_f64() * 1e3,
+        cs.margins
+            .obstacle_m
+            .iter()
+            .copied()
+            .fold(f64::NAN, f64::min)
+            * 1e3,
+        cs.margins
+            .obstacle_m
+            .iter()
+            .copied()
+            .fold(f64::NAN, f64::max)
+            * 1e3,
+        cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::min) * 1e3,
+        cs.margins.pairs_m.iter().copied().fold(f64::NAN, f64::max) * 1e3
+    );
+}
+
+/// One arm's search figures of both steps.
+fn render_arm_line(out: &mut String, arm: &crate::scene::Arm, st: &crate::plan::ArmStats) {
+    let _ = writeln!(
+        out,
+        "  {}: step 1 {} steps, {:.3} m, {} nodes expanded; step 2 {} replanning cycle(s), final {} steps, {:.3} m, {} nodes expanded in the last search ({} in all); {} configurations removed for other arms, {} for uncertified steps",
+        arm.name,
+        st.initial_steps,
+        st.initial_length_m,
+        st.initial_nodes_expanded,
+        st.replanning_cycles,
+        st.final_steps,
+        st.final_length_m,
+        st.final_nodes_expanded,
+        st.step2_nodes_expanded,
+        st.removed_dynamic,
+        st.removed_static
+    );
+}
+
+/// The outcome: coordinated, no path, or unresolved with (up to 10 of) its conflicts.
+fn render_outcome(out: &mut String, scene: &Scene, outcome: &Coordination) {
+    match outcome {
         Coordination::Planned {
             initial_conflicts,
             rounds,
@@ -192,10 +213,4 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
             }
         }
     }
-    let _ = writeln!(
-        out,
-        "  planning took {:.0} ms",
-        report.elapsed.as_secs_f64() * 1e3
-    );
-    out
 }
