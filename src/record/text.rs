@@ -92,34 +92,7 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
         report.plan_tick_duration_s
     );
     for (arm, steps) in s.arms.iter().zip(&report.arm_steps) {
-        let _ = writeln!(
-            out,
-            "  {}: {} plan steps, {} contact(s)",
-            arm.name, steps, arm.contacts
-        );
-        for (what, c, b) in [
-            (
-                "min clearance to other arms",
-                &arm.min_arm,
-                &arm.certified_arm,
-            ),
-            (
-                "min clearance to obstacles",
-                &arm.min_obstacle,
-                &arm.certified_obstacle,
-            ),
-            ("min self clearance", &arm.min_self, &arm.certified_self),
-        ] {
-            let _ = writeln!(out, "    {}", certified_line(report, what, c, b));
-        }
-        if report.mode == sim::Mode::Servo {
-            let _ = writeln!(
-                out,
-                "    tracking: max joint error {:.3} mrad, max tool deviation {}",
-                arm.max_joint_error_rad * 1e3,
-                mm(arm.max_tool_error_m)
-            );
-        }
+        render_arm(&mut out, report, arm, *steps);
     }
     let _ = writeln!(
         out,
@@ -160,7 +133,47 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
         "  continuous-time certificate (linear joint interpolation between ticks): {} clearance evaluations, {} bisections",
         s.certification_evaluations, s.certification_bisections
     );
-    let verdict = match &s.first_failure {
+    let verdict = render_verdict(report);
+    let _ = writeln!(out, "{verdict}");
+    out
+}
+
+/// One arm's lines: contacts, the three clearance classes (sampled and certified), tracking.
+fn render_arm(out: &mut String, report: &VerifyReport, arm: &sim::ArmSummary, steps: usize) {
+    let _ = writeln!(
+        out,
+        "  {}: {} plan steps, {} contact(s)",
+        arm.name, steps, arm.contacts
+    );
+    for (what, c, b) in [
+        (
+            "min clearance to other arms",
+            &arm.min_arm,
+            &arm.certified_arm,
+        ),
+        (
+            "min clearance to obstacles",
+            &arm.min_obstacle,
+            &arm.certified_obstacle,
+        ),
+        ("min self clearance", &arm.min_self, &arm.certified_self),
+    ] {
+        let _ = writeln!(out, "    {}", certified_line(report, what, c, b));
+    }
+    if report.mode == sim::Mode::Servo {
+        let _ = writeln!(
+            out,
+            "    tracking: max joint error {:.3} mrad, max tool deviation {}",
+            arm.max_joint_error_rad * 1e3,
+            mm(arm.max_tool_error_m)
+        );
+    }
+}
+
+/// The verdict line: PASS with the certified and sampled minimum, or FAIL with the first failure.
+fn render_verdict(report: &VerifyReport) -> String {
+    let s = &report.summary;
+    match &s.first_failure {
         None => format!(
             "verdict: PASS (zero contacts; certified min clearance {} >= required {}; sampled min {})",
             s.certified_min
@@ -174,9 +187,7 @@ pub fn render_verify(scene: &Scene, plan_path: &Path, report: &VerifyReport) -> 
                 .map_or("n/a".to_string(), |c| mm(c.clearance.distance_m)),
         ),
         Some(f) => format!("verdict: FAIL: {}", render_failure(report, f)),
-    };
-    let _ = writeln!(out, "{verdict}");
-    out
+    }
 }
 
 /// One line naming the first failure: time, pair, distance or depth.
