@@ -121,60 +121,11 @@ pub(super) fn build(
     let threads = options.threads.clamp(1, dims[0].max(1));
 
     let setup = Setup::new(scene, arm, &rule, &axes, &margins);
-    let next_unit = AtomicUsize::new(0);
-    let done_nodes = AtomicUsize::new(0);
-    let mut blocks: Vec<Block> = Vec::with_capacity(dims[0]);
-    std::thread::scope(|scope| {
-        let (sender, receiver) = mpsc::channel::<Vec<Block>>();
-        for _ in 0..threads {
-            let sender = sender.clone();
-            let (setup, rule, next_unit, done_nodes) = (&setup, &rule, &next_unit, &done_nodes);
-            scope.spawn(move || {
-                let mut checker = Checker::new(setup);
-                let mut mine = Vec::new();
-                loop {
-                    let unit = next_unit.fetch_add(1, Ordering::Relaxed);
-                    if unit >= dims[0] {
-                        break;
-                    }
-                    mine.push(checker.unit(rule, dims, unit));
-                    done_nodes.fetch_add(dims[1] * dims[2], Ordering::Relaxed);
-                }
-                // The receiver outlives every worker (it is dropped after the scope joins).
-                let _ = sender.send(mine);
-            });
-        }
-        drop(sender);
-        let mut finished = 0;
-        while finished < threads {
-            match receiver.recv_timeout(Duration::from_millis(100)) {
-                Ok(mine) => {
-                    blocks.extend(mine);
-                    finished += 1;
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    let done = done_nodes.load(Ordering::Relaxed);
-                    progress.advance(done as u64, nodes as u64);
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
-            }
-        }
-    });
-
+    let mut blocks = check_units(&setup, &rule, dims, threads, progress, nodes);
     // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
     // each block is read at one offset per (c1, c2), a few cache lines per block at a time).
     blocks.sort_unstable_by_key(|b| b.unit);
-    let mut free = Vec::with_capacity(nodes);
-    let mut tcp_m = Vec::with_capacity(nodes);
-    for c2 in 0..dims[2] {
-        for c1 in 0..dims[1] {
-            let b = c1 * dims[2] + c2;
-            for block in &blocks {
-                free.push(block.verdicts[b] == Verdict::Free);
-                tcp_m.push(block.tcp_m[b]);
-            }
-        }
-    }
+    let (free, tcp_m) = gather(&blocks, dims, nodes);
     let mut counts = [0usize; 4];
     for block in &blocks {
         for (c, n) in counts.iter_mut().zip(block.counts) {
@@ -214,6 +165,74 @@ pub(super) fn build(
     };
     cspace.stats.elapsed = started.elapsed();
     Ok(cspace)
+}
+
+/// Checks every work unit (one value of the first planning joint) on `threads` workers that
+/// claim units dynamically, reporting progress every 100 ms; the blocks come back in any order.
+fn check_units(
+    setup: &Setup<'_>,
+    rule: &Rule,
+    dims: [usize; 3],
+    threads: usize,
+    progress: &mut dyn Progress,
+    nodes: usize,
+) -> Vec<Block> {
+    let mut blocks: Vec<Block> = Vec::with_capacity(dims[0]);
+    let next_unit = AtomicUsize::new(0);
+    let done_nodes = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        let (sender, receiver) = mpsc::channel::<Vec<Block>>();
+        for _ in 0..threads {
+            let sender = sender.clone();
+            let (setup, rule, next_unit, done_nodes) = (&setup, &rule, &next_unit, &done_nodes);
+            scope.spawn(move || {
+                let mut checker = Checker::new(setup);
+                let mut mine = Vec::new();
+                loop {
+                    let unit = next_unit.fetch_add(1, Ordering::Relaxed);
+                    if unit >= dims[0] {
+                        break;
+                    }
+                    mine.push(checker.unit(rule, dims, unit));
+                    done_nodes.fetch_add(dims[1] * dims[2], Ordering::Relaxed);
+                }
+                // The receiver outlives every worker (it is dropped after the scope joins).
+                let _ = sender.send(mine);
+            });
+        }
+        drop(sender);
+        let mut finished = 0;
+        while finished < threads {
+            match receiver.recv_timeout(Duration::from_millis(100)) {
+                Ok(mine) => {
+                    blocks.extend(mine);
+                    finished += 1;
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    let done = done_nodes.load(Ordering::Relaxed);
+                    progress.advance(done as u64, nodes as u64);
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+    });
+    blocks
+}
+
+/// The blocks (sorted by unit) gathered into node order: the free mask and the TCPs.
+fn gather(blocks: &[Block], dims: [usize; 3], nodes: usize) -> (Vec<bool>, Vec<[f32; 3]>) {
+    let mut free = Vec::with_capacity(nodes);
+    let mut tcp_m = Vec::with_capacity(nodes);
+    for c2 in 0..dims[2] {
+        for c1 in 0..dims[1] {
+            let b = c1 * dims[2] + c2;
+            for block in blocks {
+                free.push(block.verdicts[b] == Verdict::Free);
+                tcp_m.push(block.tcp_m[b]);
+            }
+        }
+    }
+    (free, tcp_m)
 }
 
 /// Axes, rule and the start's and goal's lattice coordinates of one arm.
