@@ -83,10 +83,16 @@ pub struct ReplayArgs {
     /// Also write a JUnit XML file (one test case per check: contacts, clearance, model).
     #[arg(long, value_name = "FILE.xml")]
     pub junit: Option<PathBuf>,
-    /// Also write an MCAP trace for Foxglove (scene entities, link frames, clearances,
-    /// contacts; JSON-encoded foxglove schemas).
+    /// Also write an MCAP trace for Foxglove (protobuf with Foxglove's schemas, zstd chunks):
+    /// /scene (link and obstacle SSVs, nearest-pair and contact markers), /tf (link frames at
+    /// --tf-hz), /clearance/<class> and /joints/<arm> (every sample), /contacts (log), and with
+    /// C-spaces /cspace/<arm>; open it with the layout foxglove/workcell.json.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
+    /// Rate (Hz of replay time) at which the trace's /tf link frames are written; 0 writes
+    /// every physics sample. Clearances and joints are written at every sample regardless.
+    #[arg(long, value_name = "HZ", default_value_t = crate::record::mcap::DEFAULT_TF_HZ, allow_negative_numbers = true)]
+    pub tf_hz: f64,
     /// Also write the clearance histories (per pair class and arm, required clearance drawn)
     /// as an SVG image.
     #[arg(long, value_name = "FILE.svg")]
@@ -102,6 +108,11 @@ pub struct VerifyArgs {
     pub plan: PathBuf,
     #[command(flatten)]
     pub replay: ReplayArgs,
+    /// Also put each arm's Cartesian C-space (TCP of every free node, thinned onto a 10 mm
+    /// voxel grid above 100 000 points) into the --mcap trace as /cspace/<arm>; builds the
+    /// C-spaces first (about a second per arm for the paper scene). `run` always includes them.
+    #[arg(long, requires = "mcap")]
+    pub mcap_cspace: bool,
     /// Print only the verdict line.
     #[arg(long, short)]
     pub quiet: bool,

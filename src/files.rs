@@ -328,10 +328,8 @@ impl TomlSource {
         let typed = ["invalid type", "invalid value", "invalid length"]
             .iter()
             .any(|p| message.starts_with(p));
-        if typed {
-            if let Some(field) = self.field_at(span.start) {
-                return format!("`{field}`: {message}");
-            }
+        if typed && let Some(field) = self.field_at(span.start) {
+            return format!("`{field}`: {message}");
         }
         message
     }

@@ -40,10 +40,12 @@ pub fn echo(value: &str) -> String {
             .chars()
             .all(|c| c.is_ascii_digit() || c == '-' || c == '.');
     let digits = value.chars().filter(char::is_ascii_digit).count();
-    if plain && digits > 0 && (value.contains('.') || digits > 15) {
-        if let Ok(x) = value.parse::<f64>() {
-            return num(x);
-        }
+    if plain
+        && digits > 0
+        && (value.contains('.') || digits > 15)
+        && let Ok(x) = value.parse::<f64>()
+    {
+        return num(x);
     }
     value.to_string()
 }

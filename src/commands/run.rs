@@ -30,7 +30,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
         return Ok(Outcome::NoPath);
     };
     let plan = PlanInput::from_bytes(&args.out, bytes)?;
-    let verified = super::verify::replay(&scene, &plan, &options, &ids, args.planning.quiet)?;
+    // The planner's C-spaces go into the trace as /cspace/<arm> (no rebuild).
+    let verified = super::verify::replay_with_cspaces(
+        &scene,
+        &plan,
+        &options,
+        &ids,
+        args.planning.quiet,
+        &planned.cspaces,
+    )?;
     super::verify::finish(
         verified,
         outputs,

@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 
 use crate::cli::{ReplayArgs, VerifyArgs};
+use crate::cspace::CSpace;
 use crate::human::Num;
 use crate::plan::{Plan, PlanFile, sha256_hex};
 use crate::record::junit::render_junit;
-use crate::record::mcap::McapTrace;
+use crate::record::mcap::{McapTrace, TraceOptions};
 use crate::record::output::{OutputId, OutputSet};
 use crate::record::plot::{ClearanceHistories, clearance_svg};
 use crate::record::report::ReportJson;
@@ -32,7 +33,18 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     inputs.push(("--plan".to_string(), plan.path.as_path()));
     let mut outputs = OutputSet::new(&inputs);
     let ids = ReplayOutputs::add(&mut outputs, &args.replay, "--mcap")?;
-    let verified = replay(&scene, &plan, &options, &ids, args.quiet)?;
+    let cspaces = if args.mcap_cspace && ids.mcap.is_some() {
+        let planning = crate::cli::PlanningArgs {
+            max_rounds: 1,
+            threads: None,
+            max_nodes: crate::cspace::DEFAULT_MAX_NODES,
+            quiet: args.quiet,
+        };
+        super::build_cspaces(&scene, &planning).context("--mcap-cspace")?
+    } else {
+        Vec::new()
+    };
+    let verified = replay_with_cspaces(&scene, &plan, &options, &ids, args.quiet, &cspaces)?;
     finish(verified, outputs, Vec::new(), args.quiet, false)
 }
 
@@ -83,13 +95,19 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
             Num(args.dt)
         );
     }
-    if let Some(mm) = args.min_clearance_mm {
-        if !(mm.is_finite() && mm >= 0.0) {
-            anyhow::bail!(
-                "--min-clearance-mm {}: expected a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
-                Num(mm)
-            );
-        }
+    if !(args.tf_hz.is_finite() && args.tf_hz >= 0.0) {
+        anyhow::bail!(
+            "--tf-hz {}: expected a display rate >= 0 Hz (0 writes every sample)",
+            Num(args.tf_hz)
+        );
+    }
+    if let Some(mm) = args.min_clearance_mm
+        && !(mm.is_finite() && mm >= 0.0)
+    {
+        anyhow::bail!(
+            "--min-clearance-mm {}: expected a finite clearance >= 0 mm (a negative one would accept overlapping volumes)",
+            Num(mm)
+        );
     }
     Ok(ReplayOptions {
         mode: args.mode.into(),
@@ -105,6 +123,8 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
 pub struct ReplayOutputs {
     /// `--max-trace-mb`: the most the trace and plot histories may hold in memory.
     pub max_trace_mb: u64,
+    /// `--tf-hz`: the trace's `/tf` display rate.
+    pub tf_hz: f64,
     /// `--mcap` output, if asked for.
     pub mcap: Option<OutputId>,
     /// `--plot` output, if asked for.
@@ -126,6 +146,7 @@ impl ReplayOutputs {
         };
         Ok(Self {
             max_trace_mb: args.max_trace_mb,
+            tf_hz: args.tf_hz,
             report: add("--report", &args.report)?,
             junit: add("--junit", &args.junit)?,
             mcap: add(mcap_flag, &args.mcap)?,
@@ -185,6 +206,27 @@ pub fn replay(
     ids: &ReplayOutputs,
     quiet: bool,
 ) -> anyhow::Result<Verified> {
+    replay_with_cspaces(scene, plan_input, options, ids, quiet, &[])
+}
+
+/// The process's command line, argv joined by spaces as given (for the trace's metadata).
+fn command_line() -> String {
+    std::env::args_os()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// As [`replay`], with `cspaces` (scene order; empty for none) drawn into the trace as
+/// `/cspace/<arm>`.
+pub fn replay_with_cspaces(
+    scene: &Scene,
+    plan_input: &PlanInput,
+    options: &ReplayOptions,
+    ids: &ReplayOutputs,
+    quiet: bool,
+    cspaces: &[CSpace],
+) -> anyhow::Result<Verified> {
     let plan_path = plan_input.path.as_path();
     // Checked once here; the replay and everything after it take the checked plan.
     let plan = &Plan::from_file(plan_input.file.clone(), scene)
@@ -194,7 +236,8 @@ pub fn replay(
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let mut recorders = Recorders::new(scene, ids, ReplayBar::new(show_progress, duration_s))?;
+    let bar = ReplayBar::new(show_progress, duration_s);
+    let mut recorders = Recorders::new(scene, ids, bar, cspaces)?;
     let report = sim::replay_with(scene, plan, &options, &mut recorders)
         .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     recorders.bar.finish();
@@ -218,11 +261,20 @@ struct Recorders<'a> {
 }
 
 impl<'a> Recorders<'a> {
-    fn new(scene: &'a Scene, ids: &ReplayOutputs, bar: ReplayBar) -> anyhow::Result<Self> {
+    fn new(
+        scene: &'a Scene,
+        ids: &ReplayOutputs,
+        bar: ReplayBar,
+        cspaces: &[CSpace],
+    ) -> anyhow::Result<Self> {
+        let trace = TraceOptions {
+            tf_hz: ids.tf_hz,
+            command_line: command_line(),
+        };
         Ok(Recorders {
             bar,
             trace: match ids.mcap {
-                Some(_) => Some(McapTrace::new(scene)?),
+                Some(_) => Some(McapTrace::new(scene, trace, cspaces)?),
                 None => None,
             },
             histories: ids.plot.map(|_| ClearanceHistories::new(scene)),

@@ -563,15 +563,13 @@ impl OutputSet {
             Target::Stdout => false,
             Target::Replace { .. } => false,
         };
-        if !shareable {
-            if let Some(other) = self.outputs.iter().find(|o| o.identity.same(identity)) {
-                return Err(OutputError::SameOutput {
-                    flag: flag.into(),
-                    path: path.into(),
-                    other_flag: other.flag.clone(),
-                    other_path: other.path.clone(),
-                });
-            }
+        if !shareable && let Some(other) = self.outputs.iter().find(|o| o.identity.same(identity)) {
+            return Err(OutputError::SameOutput {
+                flag: flag.into(),
+                path: path.into(),
+                other_flag: other.flag.clone(),
+                other_path: other.path.clone(),
+            });
         }
         Ok(())
     }

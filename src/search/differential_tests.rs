@@ -234,11 +234,11 @@ fn bfs_finds_fewest_steps() {
 /// endpoint or an already blocked node).
 fn nodes_to_remove(rng: &mut ChaCha8Rng, path: Option<Path>, len: usize) -> Vec<u32> {
     let mut remove = Vec::new();
-    if let Some(path) = path {
-        if path.nodes.len() > 2 {
-            for _ in 0..rng.random_range(1..=3) {
-                remove.push(path.nodes[rng.random_range(1..path.nodes.len() - 1)]);
-            }
+    if let Some(path) = path
+        && path.nodes.len() > 2
+    {
+        for _ in 0..rng.random_range(1..=3) {
+            remove.push(path.nodes[rng.random_range(1..path.nodes.len() - 1)]);
         }
     }
     for _ in 0..rng.random_range(0..=10) {

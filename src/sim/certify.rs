@@ -118,6 +118,9 @@ pub struct Certifier<'a> {
     total_evaluations: usize,
     stop: bool,
     leaves: Vec<ChannelLeaves>,
+    /// Per channel, the smallest first-pass bound recorded since [`Certifier::take_recent`]
+    /// was last called (infinity where none): what the trace shows per sample.
+    recent: Vec<f64>,
 }
 
 /// Whether the search over one step must stop (a violation or an undecided piece was found).
@@ -149,7 +152,18 @@ impl<'a> Certifier<'a> {
             total_evaluations: 0,
             stop: false,
             leaves: Vec::new(),
+            recent: Vec::new(),
         }
+    }
+
+    /// Per channel, the smallest lower bound of the pieces recorded since the last call (the
+    /// first pass, before the refinement of [`Certifier::finish`], which only raises bounds);
+    /// infinity for a channel without a piece. Resets the record. Observation only: the
+    /// verdict and the reported bounds do not depend on it.
+    pub fn take_recent(&mut self, channels: usize) -> Vec<f64> {
+        let mut out = std::mem::take(&mut self.recent);
+        out.resize(channels, f64::INFINITY);
+        out
     }
 
     /// Our FK of the planned configuration at fractional tick `tick` and its clearances.
@@ -336,6 +350,10 @@ impl<'a> Certifier<'a> {
                 depth: 0,
                 bound,
             };
+            if self.recent.len() <= c {
+                self.recent.resize(c + 1, f64::INFINITY);
+            }
+            self.recent[c] = self.recent[c].min(*l);
             let slot = &mut self.leaves[c];
             slot.least_evaluated = slot.least_evaluated.min(a.d[c]).min(b.d[c]);
             keep_lowest(slot, leaf, self.options.keep_lowest.max(1));
@@ -453,17 +471,16 @@ impl<'a> Certifier<'a> {
 /// keeping its bound in `dropped_lower`.
 fn keep_lowest(slot: &mut ChannelLeaves, leaf: Leaf, k: usize) {
     slot.kept.push(leaf);
-    if slot.kept.len() > k {
-        if let Some(i) = slot
+    if slot.kept.len() > k
+        && let Some(i) = slot
             .kept
             .iter()
             .enumerate()
             .max_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
             .map(|(i, _)| i)
-        {
-            let dropped = slot.kept.swap_remove(i);
-            slot.dropped_lower = slot.dropped_lower.min(dropped.lower);
-        }
+    {
+        let dropped = slot.kept.swap_remove(i);
+        slot.dropped_lower = slot.dropped_lower.min(dropped.lower);
     }
 }
 

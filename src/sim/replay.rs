@@ -133,6 +133,19 @@ pub struct SampleView<'a> {
     pub clearances: &'a StepClearances,
     /// Contacts Rapier reported at this sample.
     pub contacts: &'a [RapierContact],
+    /// Our SSV clearances on our FK of the planned configuration at this sample, one per
+    /// channel (`clearances` minus these is the residual against the planner).
+    pub planned_clearances: &'a StepClearances,
+    /// `[arm][joint]` planned joint positions (rad) at this sample.
+    pub planned_q: &'a [Vec<f64>],
+    /// `[arm][joint]` joint positions (rad) Rapier holds at this sample.
+    pub simulated_q: &'a [Vec<f64>],
+    /// Per channel (monitor order, as `clearances`): the smallest certified lower bound (m) over
+    /// the pieces of planned motion certified from this sample to the next one (at the last
+    /// sample, the piece without motion at it); infinity where none was certified (after a
+    /// failure the certificate stops). First-pass bounds: the refinement at the end of the
+    /// replay only raises them, so the report's certified minimum is at least their minimum.
+    pub certified_ahead_m: &'a [f64],
 }
 
 /// What a replay reports, sample by sample, to whoever records it (the MCAP trace, the plot
@@ -201,6 +214,8 @@ pub fn replay_with(
         for (a, links) in rapier.iter_mut().enumerate() {
             world.link_poses(a, links);
         }
+        // Read with the link poses, before the step moves the joints on.
+        let simulated_q: Vec<Vec<f64>> = (0..n).map(|a| world.joint_positions(a)).collect();
         let here = monitor.measure(&rapier);
         if options.mode == Mode::Servo {
             observe_tracking(
@@ -227,6 +242,7 @@ pub fn replay_with(
         });
         let to = next.as_ref().zip(plan_next.as_ref());
         certify_to(&mut certifier, &mut monitor, (&current, &plan_now), to);
+        let certified_ahead_m = certifier.take_recent(plan_now.channels.len());
         drive_joints(scene, &mut world, &current, next.as_ref(), h, options);
         world.step(h);
         physics_steps += 1;
@@ -251,6 +267,10 @@ pub fn replay_with(
             rapier_links: &rapier,
             clearances: &here,
             contacts: &contacts,
+            planned_clearances: &plan_now,
+            planned_q: &current.q,
+            simulated_q: &simulated_q,
+            certified_ahead_m: &certified_ahead_m,
         });
         match (next, plan_next) {
             (Some(next), Some(plan_next)) => {
