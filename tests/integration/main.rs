@@ -60,3 +60,4 @@ mod robot;
 mod shipped;
 mod sim;
 mod threads;
+mod trace;

@@ -608,10 +608,12 @@ fn servo_replay_tracks_the_paper_plan_and_still_catches_step1() {
 }
 
 /// `--mcap`, `--junit` and `--report` at the process boundary; the trace read back with the
-/// `mcap` crate: one scene update naming every link shape, one frame-transform message per
-/// judged sample covering every link, clearance series, contacts for the step-1 plan.
+/// `mcap` crate and `prost`: one scene update at t = 0 naming every link shape and obstacle,
+/// then one `nearest` update per judged sample, link frames covering every link, one
+/// clearance message per sample and class, contacts for the step-1 plan.
 #[test]
 fn mcap_trace_junit_and_report_read_back() {
+    use prost::Message as _;
     let p = paper();
     let plan = write_plan("sim_mcap", &p.step1);
     let dir = plan.parent().expect("scratch dir").to_path_buf();
@@ -635,35 +637,60 @@ fn mcap_trace_junit_and_report_read_back() {
 
     let bytes = std::fs::read(&mcap).expect("mcap written");
     let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
-    let mut first_tf: Option<serde_json::Value> = None;
-    let mut scene_update: Option<serde_json::Value> = None;
+    let mut first_tf = None;
+    let mut first_scene = None;
     for message in mcap::MessageStream::new(&bytes).expect("mcap parses") {
         let message = message.expect("message reads");
         let topic = message.channel.topic.clone();
-        let value: serde_json::Value = serde_json::from_slice(&message.data).expect("json message");
         if topic == "/tf" && first_tf.is_none() {
-            first_tf = Some(value.clone());
+            first_tf =
+                Some(foxglove::messages::FrameTransforms::decode(&message.data[..]).expect("tf"));
         }
-        if topic == "/scene" {
-            scene_update = Some(value);
+        if topic == "/contacts" {
+            let log = foxglove::messages::Log::decode(&message.data[..]).expect("log");
+            assert_eq!((log.name.as_str(), log.level), ("workcell.contact", 4));
+            assert!(
+                log.message.contains(" ↔ ") && log.message.contains("mm"),
+                "{}",
+                log.message
+            );
+            let t = log.timestamp.expect("stamped");
+            assert_eq!(
+                u64::from(t.sec()) * 1_000_000_000 + u64::from(t.nsec()),
+                message.log_time
+            );
+        }
+        if topic == "/scene" && first_scene.is_none() {
+            first_scene =
+                Some(foxglove::messages::SceneUpdate::decode(&message.data[..]).expect("scene"));
         }
         *counts.entry(topic).or_default() += 1;
     }
-    assert_eq!(counts.get("/scene"), Some(&1));
-    assert_eq!(counts.get("/tf"), Some(&samples));
-    assert_eq!(counts.get("/clearance"), Some(&samples));
-    assert!(
-        counts.get("/contacts").copied().unwrap_or(0) > 0,
-        "step 1 touches"
+    assert_eq!(counts.get("/scene"), Some(&(samples + 1)));
+    for class in [
+        "R1-R2",
+        "R1-obstacles",
+        "R1-self",
+        "R2-obstacles",
+        "R2-self",
+    ] {
+        assert_eq!(
+            counts.get(&format!("/clearance/{class}")),
+            Some(&samples),
+            "{class}"
+        );
+    }
+    assert_eq!(
+        counts.get("/contacts").copied().unwrap_or(0),
+        json["contacts"].as_array().expect("contacts").len(),
+        "one log entry per contact event"
     );
+    assert!(counts.get("/contacts").is_some(), "step 1 touches");
     let links: usize = p.scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
-    let tf = first_tf.expect("a transform");
-    assert_eq!(tf["transforms"].as_array().map(Vec::len), Some(links));
+    assert_eq!(first_tf.expect("a transform").transforms.len(), links);
     let shapes: usize = p.scene.arms.iter().map(|a| a.robot.shapes.len()).sum();
-    let entities = scene_update.expect("scene")["entities"]
-        .as_array()
-        .map(Vec::len);
-    assert_eq!(entities, Some(shapes + p.scene.obstacles.len()));
+    let entities = first_scene.expect("scene").entities.len();
+    assert_eq!(entities, shapes + p.scene.obstacles.len());
 
     let xml = std::fs::read_to_string(&junit).expect("junit written");
     assert!(xml.contains(r#"tests="3" failures="2""#), "{xml}");
@@ -695,7 +722,7 @@ fn mcap_metadata_by_hand(bytes: &[u8]) -> std::collections::BTreeMap<String, Str
         let body = &bytes[i + 9..i + 9 + len];
         if opcode == 0x0C {
             let (name, mut j) = string_at(body, 0);
-            assert_eq!(name, "verify");
+            assert_eq!(name, "workcell");
             let end = j + 4 + u32_at(body, j);
             j += 4;
             while j < end {
