@@ -209,10 +209,22 @@ pub fn replay(
     replay_with_cspaces(scene, plan_input, options, ids, quiet, &[])
 }
 
-/// The process's command line, argv joined by spaces as given (for the trace's metadata).
+/// The process's command line for the trace's metadata: argv joined by spaces as given, except
+/// that the program is named by its file name only (`workcell`), so the same command gives the
+/// same trace wherever the binary lives.
 fn command_line() -> String {
     std::env::args_os()
-        .map(|a| a.to_string_lossy().into_owned())
+        .enumerate()
+        .map(|(i, a)| {
+            let program = (i == 0)
+                .then(|| {
+                    Path::new(&a)
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                })
+                .flatten();
+            program.unwrap_or_else(|| a.to_string_lossy().into_owned())
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }

@@ -15,9 +15,12 @@ pub const DEFAULT_MAX_STEPS: u64 = 500_000;
 /// Default of `--max-trace-mb`: the MCAP trace and plot histories held in memory (MB).
 pub const DEFAULT_MAX_TRACE_MB: u64 = 1024;
 
-/// Upper estimate of the MCAP bytes per sample for each link frame (`/tf`) and each clearance
-/// channel: the paper plan's trace is 4.33 MB for 1087 samples of 14 link frames and 9
-/// channels, 173 bytes per item.
+/// Upper estimate of the trace's memory per sample for each link frame (`/tf`) and each
+/// monitor channel: the trace holds every sample's encoded messages (link frames, the nearest
+/// marker, joints, one clearance row per class) until the replay ends, then the compressed file.
+/// Measured as the peak RSS over a replay without a trace for the paper plan at `--dt 1e-4`
+/// (42 314 samples of 14 link frames and 9 channels): 3.6 kB per sample with `--tf-hz 0`, 157
+/// bytes per item (1.8 kB per sample at the default 30 Hz); the estimate is 1.6 times that.
 pub const TRACE_BYTES_PER_ITEM: u64 = 256;
 
 /// Upper estimate of the plot histories' bytes per sample and series: a `(time, distance)`
@@ -133,14 +136,16 @@ mod tests {
         assert!(e.check_steps(u64::MAX).is_err());
     }
 
-    /// The paper trace measured 4.33 MB for 1087 samples: the estimate must not be below it,
-    /// and a trace within the step limit can still be refused for its memory.
+    /// The paper trace measured 3.6 kB of memory per sample with every link frame written
+    /// (`--tf-hz 0`, see [`TRACE_BYTES_PER_ITEM`]): the estimate must not be below it, and a
+    /// trace within the step limit can still be refused for its memory.
     #[test]
     fn trace_estimate_is_an_upper_bound_and_refused_above_the_limit() {
         let scene = paper_scene();
         let e = ReplayEstimate::new(&scene, 1086.0 / 240.0, 1.0 / 240.0);
-        assert!(e.trace_bytes >= 4.33e6, "{}", e.trace_bytes);
-        assert!(e.trace_bytes <= 3.0 * 4.33e6, "{}", e.trace_bytes);
+        let per_sample = e.trace_bytes / e.steps;
+        assert!(per_sample >= 3.6e3, "{per_sample}");
+        assert!(per_sample <= 3.0 * 3.6e3, "{per_sample}");
         let long = ReplayEstimate::new(&scene, 1800.0, 1.0 / 240.0);
         long.check_steps(DEFAULT_MAX_STEPS).expect("432 001 steps");
         let err = long

@@ -685,7 +685,7 @@ fn mcap_trace_junit_and_report_read_back() {
         json["contacts"].as_array().expect("contacts").len(),
         "one log entry per contact event"
     );
-    assert!(counts.get("/contacts").is_some(), "step 1 touches");
+    assert!(counts.contains_key("/contacts"), "step 1 touches");
     let links: usize = p.scene.arms.iter().map(|a| a.robot.dof() + 1).sum();
     assert_eq!(first_tf.expect("a transform").transforms.len(), links);
     let shapes: usize = p.scene.arms.iter().map(|a| a.robot.shapes.len()).sum();

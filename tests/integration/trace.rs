@@ -133,7 +133,11 @@ fn schemas_are_protobuf_descriptor_sets_with_their_dependencies() {
         assert_eq!(schema.encoding, "protobuf");
         let set =
             prost_types::FileDescriptorSet::decode(&schema.data[..]).expect("a descriptor set");
-        let files: BTreeSet<&str> = set.file.iter().map(|f| f.name()).collect();
+        let files: BTreeSet<&str> = set
+            .file
+            .iter()
+            .map(prost_types::FileDescriptorProto::name)
+            .collect();
         for f in &set.file {
             for d in &f.dependency {
                 assert!(files.contains(d.as_str()), "{}: {d} missing", schema.name);
@@ -299,7 +303,7 @@ fn clearance_series_minima_equal_the_report() {
         assert!(
             (x - y).abs() <= 4.0 * f64::EPSILON * y.abs(),
             "{what}: {x} vs {y}"
-        )
+        );
     };
     same(
         min(&sampled),

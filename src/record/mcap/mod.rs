@@ -120,15 +120,16 @@ impl Class {
     /// The report's certified bound for this class, as a floor for the per-sample bounds: the
     /// larger of both arms' arm–arm bounds (each is at most this pair's), or the arm's own.
     fn certified_floor(self, report: &VerifyReport) -> Option<f64> {
-        let arms = &report.summary.arms;
+        let arm = |a: usize| report.summary.arms.get(a);
         let b = |x: &Option<crate::sim::CertifiedBound>| x.as_ref().map(|b| b.lower_bound_m);
         match self {
-            Class::Arms(a, c) => match (b(&arms[a].certified_arm), b(&arms[c].certified_arm)) {
-                (Some(x), Some(y)) => Some(x.max(y)),
-                _ => None,
-            },
-            Class::Obstacles(a) => b(&arms[a].certified_obstacle),
-            Class::Own(a) => b(&arms[a].certified_self),
+            Class::Arms(a, c) => {
+                let x = arm(a).and_then(|s| b(&s.certified_arm))?;
+                let y = arm(c).and_then(|s| b(&s.certified_arm))?;
+                Some(x.max(y))
+            }
+            Class::Obstacles(a) => arm(a).and_then(|s| b(&s.certified_obstacle)),
+            Class::Own(a) => arm(a).and_then(|s| b(&s.certified_self)),
         }
     }
 }
