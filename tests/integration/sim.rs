@@ -486,10 +486,12 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
     let plan = write_plan("sim_determinism", &p.step1);
     let dir = plan.parent().expect("scratch dir").to_path_buf();
     let mut outputs = Vec::new();
-    for i in 0..2 {
-        let report = dir.join(format!("report{i}.json"));
-        let mcap = dir.join(format!("trace{i}.mcap"));
-        let plot = dir.join(format!("plot{i}.svg"));
+    // The same command line twice (the trace's metadata records it), reading and removing the
+    // outputs in between.
+    for _ in 0..2 {
+        let report = dir.join("report.json");
+        let mcap = dir.join("trace.mcap");
+        let plot = dir.join("plot.svg");
         let run = workcell(&[
             "verify",
             "scenes/paper_workcell.toml",
@@ -509,6 +511,9 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
             std::fs::read(&mcap).expect("mcap written"),
             std::fs::read(&plot).expect("plot written"),
         ));
+        for f in [&report, &mcap, &plot] {
+            std::fs::remove_file(f).expect("output removed");
+        }
     }
     assert!(
         outputs[0] == outputs[1],
