@@ -85,8 +85,8 @@ pub struct ReplayArgs {
     pub junit: Option<PathBuf>,
     /// Also write an MCAP trace for Foxglove (protobuf with Foxglove's schemas, zstd chunks):
     /// /scene (link and obstacle SSVs, nearest-pair and contact markers), /tf (link frames at
-    /// --tf-hz), /clearance/<class> and /joints/<arm> (every sample), /contacts (log), and with
-    /// C-spaces /cspace/<arm>; open it with the layout foxglove/workcell.json.
+    /// --tf-hz), /clearance/CLASS and /joints/ARM (every sample), /contacts (log), and with
+    /// C-spaces /cspace/ARM; open it with the layout foxglove/workcell.json.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
     /// Rate (Hz of replay time) at which the trace's /tf link frames are written; 0 writes
@@ -109,7 +109,7 @@ pub struct VerifyArgs {
     #[command(flatten)]
     pub replay: ReplayArgs,
     /// Also put each arm's Cartesian C-space (TCP of every free node, thinned onto a 10 mm
-    /// voxel grid above 100 000 points) into the --mcap trace as /cspace/<arm>; builds the
+    /// voxel grid above 100 000 points) into the --mcap trace as /cspace/ARM; builds the
     /// C-spaces first (about a second per arm for the paper scene). `run` always includes them.
     #[arg(long, requires = "mcap")]
     pub mcap_cspace: bool,
