@@ -7,7 +7,7 @@
 //!
 //! | date       | machine             | trace/sample (tf 30) | trace/sample (tf 0) | size/s tf 30 | size/s tf 0 | + C-spaces |
 //! |------------|---------------------|----------------------|---------------------|--------------|-------------|------------|
-//! | 2026-12-16 | 2 cores, rustc 1.95 | 13.9 µs (15.1 ms)    | 25.6 µs (27.8 ms)   | 125 kB/s     | 241 kB/s    | +182 kB/s  |
+//! | 2026-12-16 | 2 cores, rustc 1.95 | 13.9 µs (15.1 ms)    | 25.6 µs (27.8 ms)   | 125 kB/s     | 241 kB/s    | +35 kB/s   |
 //!
 //! (1087 samples over 4.23 s; observing into `()` takes 4.9 µs for all of them. The trace at
 //! the default rate adds about 60 % to the 22 µs of a kinematic physics step.)

@@ -108,9 +108,9 @@ pub struct VerifyArgs {
     pub plan: PathBuf,
     #[command(flatten)]
     pub replay: ReplayArgs,
-    /// Also put each arm's Cartesian C-space (TCP of every free node, thinned onto a 10 mm
+    /// Also put each arm's Cartesian C-space (TCP of every free node, thinned onto a 20 mm
     /// voxel grid above 100 000 points) into the --mcap trace as /cspace/ARM; builds the
-    /// C-spaces first (about a second per arm for the paper scene). `run` always includes them.
+    /// C-spaces first (0.5 s for both arms of the paper scene on 2 cores). `run` always includes them.
     #[arg(long, requires = "mcap")]
     pub mcap_cspace: bool,
     /// Print only the verdict line.

@@ -233,7 +233,7 @@ pub fn contact_entity(ns: u64, n: usize, point_in_world: &Point3<f64>) -> SceneE
 pub const CSPACE_RAW_POINTS: usize = 100_000;
 
 /// Voxel edge (m) of a thinned C-space cloud: one point (the voxel centre) per occupied voxel.
-pub const CSPACE_VOXEL_M: f64 = 0.01;
+pub const CSPACE_VOXEL_M: f64 = 0.02;
 
 /// The TCP positions of `cspace`'s free nodes as a `foxglove.PointCloud` in `world` (float32
 /// x, y, z, stride 12): every node in node order up to [`CSPACE_RAW_POINTS`], else one point
