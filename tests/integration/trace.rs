@@ -485,3 +485,60 @@ fn the_layout_names_only_topics_of_the_paper_trace() {
     }
     assert!(text.contains("\"/clearance/R1-R2.required_m\""));
 }
+
+/// The `/cspace/<arm>` clouds against the planner's own C-space export (`plan --cspace-out`, PLY
+/// of every free node's TCP), thinned here independently onto the 20 mm grid: the same voxels
+/// (up to the few TCPs whose f32 export falls across a voxel face), each point a voxel centre.
+#[test]
+fn cspace_clouds_are_the_free_tcps_on_a_20_mm_grid() {
+    let dir = scratch_file("trace_cspace", "x", "")
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let out = workcell(&[
+        "plan",
+        "--quiet",
+        "--out",
+        dir.join("p.json").to_str().unwrap(),
+        "--cspace-out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let voxel = |x: f32| (f64::from(x) / 0.02).floor() as i64;
+    for m in messages(&trace().bytes) {
+        let Some(arm) = m.topic.strip_prefix("/cspace/") else {
+            continue;
+        };
+        let ply = std::fs::read(dir.join(format!("{arm}.ply"))).unwrap();
+        let end = b"end_header\n";
+        let at = ply.windows(end.len()).position(|w| w == end).unwrap() + end.len();
+        let header = String::from_utf8_lossy(&ply[..at]);
+        let props = header.lines().filter(|l| l.starts_with("property")).count();
+        let f = |b: &[u8], i: usize| f32::from_le_bytes(b[i..i + 4].try_into().unwrap());
+        let want: BTreeSet<[i64; 3]> = ply[at..]
+            .chunks_exact(4 * props)
+            .map(|v| [voxel(f(v, 0)), voxel(f(v, 4)), voxel(f(v, 8))])
+            .collect();
+        let cloud = PointCloud::decode(&m.data[..]).unwrap();
+        let got: BTreeSet<[i64; 3]> = cloud
+            .data
+            .chunks_exact(12)
+            .map(|p| {
+                let c = [f(p, 0), f(p, 4), f(p, 8)];
+                for x in c {
+                    let k = f64::from(x) / 0.02 - 0.5;
+                    assert!((k - k.round()).abs() < 1e-3, "{x} is not a voxel centre");
+                }
+                c.map(voxel)
+            })
+            .collect();
+        assert_eq!(got.len(), cloud.data.len() / 12, "{arm}: duplicate points");
+        let common = got.intersection(&want).count();
+        assert!(
+            common as f64 >= 0.999 * want.len() as f64,
+            "{arm}: {common} of {}",
+            want.len()
+        );
+        assert!(got.len().abs_diff(want.len()) * 1000 <= want.len(), "{arm}");
+    }
+}
