@@ -251,7 +251,60 @@ fn scene_entities_and_frames_resolve() {
 #[test]
 fn clearance_series_minima_equal_the_report() {
     let t = trace();
-    let r = &t.report;
+    check_minima(&t.bytes, &t.report);
+}
+
+/// As above for a failing replay: the golden plan against a required 23.5 mm, above its sampled
+/// minimum of 23.44 mm, so the certificate stops at the first sample below it; the series still
+/// reproduce the report's (partial) certified minima exactly.
+#[test]
+fn clearance_series_of_a_failing_replay_equal_its_report() {
+    let dir = scratch_file("trace_fail", "x", "")
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let (mcap, report) = (dir.join("f.mcap"), dir.join("f.json"));
+    let out = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        "tests/golden/paper_workcell.plan.json",
+        "--min-clearance-mm",
+        "23.5",
+        "--mcap",
+        mcap.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.code, 4, "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stdout.contains("FAIL"), "{}", out.stdout);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(report).unwrap()).unwrap();
+    let bytes = std::fs::read(mcap).unwrap();
+    check_minima(&bytes, &r);
+    let nan_rows = messages(&bytes)
+        .iter()
+        .filter(|m| m.topic.starts_with("/clearance/"))
+        .filter(|m| {
+            Clearance::decode(&m.data[..])
+                .unwrap()
+                .certified_lower_bound_m
+                .is_nan()
+        })
+        .count();
+    assert!(
+        nan_rows > 100,
+        "the certificate stops at the failure: {nan_rows} rows without"
+    );
+}
+
+fn check_minima(bytes: &[u8], r: &serde_json::Value) {
+    let t = Trace {
+        bytes: bytes.to_vec(),
+        report: r.clone(),
+        every_tf: Vec::new(),
+    };
+    let t = &t;
     let samples = r["samples"].as_u64().unwrap() as usize;
     let mut sampled: BTreeMap<String, f64> = BTreeMap::new();
     let mut certified: BTreeMap<String, f64> = BTreeMap::new();
