@@ -299,17 +299,11 @@ fn clearance_series_of_a_failing_replay_equal_its_report() {
 }
 
 fn check_minima(bytes: &[u8], r: &serde_json::Value) {
-    let t = Trace {
-        bytes: bytes.to_vec(),
-        report: r.clone(),
-        every_tf: Vec::new(),
-    };
-    let t = &t;
     let samples = r["samples"].as_u64().unwrap() as usize;
     let mut sampled: BTreeMap<String, f64> = BTreeMap::new();
     let mut certified: BTreeMap<String, f64> = BTreeMap::new();
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
-    for m in messages(&t.bytes) {
+    for m in messages(bytes) {
         if let Some(class) = m.topic.strip_prefix("/clearance/") {
             assert_eq!(m.schema, "workcell.Clearance");
             let c = Clearance::decode(&m.data[..]).unwrap();
@@ -343,8 +337,8 @@ fn check_minima(bytes: &[u8], r: &serde_json::Value) {
     }
     assert!(counts.values().all(|n| *n == samples), "{counts:?}");
     let min = |m: &BTreeMap<String, f64>| m.values().copied().fold(f64::INFINITY, f64::min);
-    let summary = mcap::Summary::read(&t.bytes).unwrap().unwrap();
-    let meta = mcap::read::metadata(&t.bytes, &summary.metadata_indexes[0])
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    let meta = mcap::read::metadata(bytes, &summary.metadata_indexes[0])
         .unwrap()
         .metadata;
     let exact = |k: &str| meta[k].parse::<f64>().unwrap();
@@ -368,20 +362,43 @@ fn check_minima(bytes: &[u8], r: &serde_json::Value) {
         r["certified_min"]["lower_bound_m"].as_f64().unwrap(),
         "certified",
     );
-    for (i, arm) in ["R1", "R2"].iter().enumerate() {
+    // Per arm and class: the arm–arm class of an arm is every pair topic that names it.
+    let arms: Vec<String> = r["arms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["name"].as_str().unwrap().to_string())
+        .collect();
+    for (i, arm) in arms.iter().enumerate() {
         let a = &r["arms"][i];
-        for (key, cert, class) in [
-            ("min_arm", "certified_arm", "R1-R2".to_string()),
+        let pairs: Vec<String> = arms
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(k, other)| {
+                let (x, y) = if k < i { (other, arm) } else { (arm, other) };
+                format!("{x}-{y}")
+            })
+            .collect();
+        for (key, cert, classes) in [
+            ("min_arm", "certified_arm", pairs),
             (
                 "min_obstacle",
                 "certified_obstacle",
-                format!("{arm}-obstacles"),
+                vec![format!("{arm}-obstacles")],
             ),
-            ("min_self", "certified_self", format!("{arm}-self")),
+            ("min_self", "certified_self", vec![format!("{arm}-self")]),
         ] {
-            same(sampled[&class], a[key]["distance_m"].as_f64().unwrap(), key);
+            let lowest = |m: &BTreeMap<String, f64>| {
+                classes.iter().map(|c| m[c]).fold(f64::INFINITY, f64::min)
+            };
             same(
-                certified[&class],
+                lowest(&sampled),
+                a[key]["distance_m"].as_f64().unwrap(),
+                key,
+            );
+            same(
+                lowest(&certified),
                 a[cert]["lower_bound_m"].as_f64().unwrap(),
                 cert,
             );
@@ -391,9 +408,9 @@ fn check_minima(bytes: &[u8], r: &serde_json::Value) {
                     .parse::<f64>()
                     .unwrap()
             };
-            assert_eq!(sampled[&class], per_arm("sampled_min_m"), "{arm} {key}");
+            assert_eq!(lowest(&sampled), per_arm("sampled_min_m"), "{arm} {key}");
             assert_eq!(
-                certified[&class],
+                lowest(&certified),
                 per_arm("certified_min_m"),
                 "{arm} {cert}"
             );
@@ -594,4 +611,52 @@ fn cspace_clouds_are_the_free_tcps_on_a_20_mm_grid() {
         );
         assert!(got.len().abs_diff(want.len()) * 1000 <= want.len(), "{arm}");
     }
+}
+
+/// Three arms (the paper cell and a third arm beside it): three pair topics, and each arm's
+/// arm–arm minima, sampled and certified, are the smallest over the two pair topics that name
+/// it, exactly as the report has them.
+#[test]
+fn three_arms_have_three_pair_topics_with_the_reports_minima() {
+    let paper = std::fs::read_to_string(repo("scenes/paper_workcell.toml")).unwrap();
+    let robots = repo("robots");
+    let scene = paper.replace("../robots", robots.to_str().unwrap())
+        + &format!(
+            r#"
+[[arm]]
+name = "R3"
+robot = "{}"
+base_xyz_mm = [1000.0, 2200.0, 0.0]
+base_rpy_deg = [0.0, 0.0, -90.0]
+start_deg = [20.0, -40.0, -180.0, -30.0, -120.0, 0.0]
+goal_deg = [-20.0, -35.0, -170.0, 30.0, -150.0, 90.0]
+"#,
+            robots.join("kuka_kr.dh.toml").display()
+        );
+    let path = scratch_file("trace_three", "three.toml", &scene);
+    let dir = path.parent().unwrap().to_path_buf();
+    let (plan, report) = (dir.join("p.json"), dir.join("r.json"));
+    let out = workcell(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        plan.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.code, 0, "{}\n{}", out.stdout, out.stderr);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(report).unwrap()).unwrap();
+    let bytes = std::fs::read(dir.join("p.mcap")).unwrap();
+    let topics: BTreeSet<String> = messages(&bytes).into_iter().map(|m| m.topic).collect();
+    for t in [
+        "/clearance/R1-R2",
+        "/clearance/R1-R3",
+        "/clearance/R2-R3",
+        "/cspace/R3",
+        "/joints/R3",
+    ] {
+        assert!(topics.contains(t), "{t} missing: {topics:?}");
+    }
+    check_minima(&bytes, &r);
 }
