@@ -37,6 +37,9 @@
 //! - `sim`: `verify` in Rapier: the paper plan passes, step-1 paths fail with an arm–arm contact,
 //!   obstacle clearance, plan/scene mismatches, determinism, the narrow-phase lag.
 //! - `threads`: `plan` with 1, 2, 3 and 8 C-space threads writes byte-identical plans and PLYs.
+//! - `trace`: the Foxglove MCAP trace against its contract (protobuf schemas with descriptor
+//!   sets, topics, frames, clearance minima equal to the report's for 2 and 3 arms and a failing
+//!   replay, C-space clouds, metadata, byte-identical reruns) and the shipped layout's topics.
 //! - `shipped`: every file in robots/ and scenes/ parses; shipped scenes are usable.
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
