@@ -40,6 +40,60 @@ pub enum Command {
     Verify(VerifyArgs),
     /// Plan (LPA*, writes the plan) and then verify it.
     Run(RunArgs),
+    /// Verify every (scene, plan) entry of a manifest on all local cores, or one shard of it;
+    /// one JUnit file (a suite per entry) and a JSON summary. Exit code: the worst over the
+    /// entries run, 4 (failed) > 3 (no path) > 1 (entry error) > 0; 1 also for a bad manifest.
+    VerifyBatch(VerifyBatchArgs),
+    /// Merge the JUnit files of verify-batch shards into the file the unsharded run writes
+    /// (suites in manifest order, totals recomputed); refuses overlapping or missing shards.
+    MergeJunit(MergeJunitArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct VerifyBatchArgs {
+    /// Batch manifest (TOML): `[[entry]]` tables with `scene`, `plan` and optional `name`,
+    /// `mode`, `min_clearance_mm`, `dt`, `max_steps` (paths relative to the manifest).
+    pub manifest: PathBuf,
+    /// Run only entries i with i mod COUNT == INDEX (0-based, manifest order). Default: from
+    /// WORKCELL_SHARD=INDEX/COUNT, JOB_COMPLETION_INDEX (Kubernetes Indexed Job, count from
+    /// --shard-count or WORKCELL_SHARD_COUNT) or SLURM_ARRAY_TASK_ID/_COUNT/_MIN/_STEP;
+    /// otherwise every entry.
+    #[arg(long, value_name = "INDEX/COUNT", value_parser = parse_shard)]
+    pub shard: Option<crate::batch::Shard>,
+    /// Shard count when the index comes from JOB_COMPLETION_INDEX (the Job's completions).
+    #[arg(long, value_name = "COUNT",
+          value_parser = clap::value_parser!(u32).range(1..=crate::batch::MAX_ENTRIES as i64))]
+    pub shard_count: Option<u32>,
+    /// Entries verified at once (default: every available core; at most 1024). Each replay is
+    /// single-threaded; the outputs are identical for every count.
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<u16>,
+    /// Write the JUnit file: one suite per entry run, in manifest order.
+    #[arg(long, value_name = "OUT.xml")]
+    pub junit: Option<PathBuf>,
+    /// Write the JSON summary: every entry run (outcome, exit code, clearances, first
+    /// failure) and the totals.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    /// Print only the entries that did not pass and the totals line (no per-entry progress on
+    /// stderr).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `--shard INDEX/COUNT`.
+fn parse_shard(s: &str) -> Result<crate::batch::Shard, String> {
+    crate::batch::Shard::parse(s)
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeJunitArgs {
+    /// The merged JUnit file.
+    #[arg(value_name = "OUT.xml")]
+    pub out: PathBuf,
+    /// The shards' JUnit files (any order).
+    #[arg(value_name = "IN.xml", required = true)]
+    pub inputs: Vec<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -3,9 +3,10 @@
 //!
 //! Layers, bottom to top (README "Architecture"; `tests/integration/layers.rs` enforces them):
 //! [`geometry`] and [`search`] (leaves), [`robot`], [`scene`], [`collision`], {[`cspace`],
-//! [`plan`]}, {[`coordination`], [`sim`]}, [`record`], and [`commands`], the only layer that
-//! combines them.
+//! [`plan`]}, {[`coordination`], [`sim`]}, [`record`], [`batch`], and [`commands`], the only
+//! layer that combines them.
 
+pub mod batch;
 pub mod cli;
 pub mod collision;
 pub mod commands;

@@ -3,6 +3,7 @@
 //! input names its estimate, the limit and the flag that raises it. An index only: nothing in
 //! the crate imports from here, so it sits above every layer it lists.
 
+pub use crate::batch::MAX_ENTRIES as MAX_BATCH_ENTRIES;
 pub use crate::cspace::{BYTES_PER_NODE, BYTES_PER_UNIT, DEFAULT_MAX_NODES, MAX_PLAN_TICKS};
 pub use crate::scene::{
     MAX_ANGLE_DEG, MAX_ARMS, MAX_LENGTH_MM, MAX_OBSTACLES, MAX_PLANNING_JOINTS,

@@ -1,9 +1,11 @@
 //! The only orchestration layer: one file per subcommand, each turning parsed arguments into
 //! calls on the library layers and rendering the result. `main` maps the `Outcome` to an exit code.
 
+pub mod batch;
 pub mod check;
 pub mod compare;
 pub mod inspect;
+pub mod merge_junit;
 pub mod plan;
 pub mod progress;
 pub mod run;
@@ -96,6 +98,8 @@ pub fn run(cli: crate::cli::Cli) -> anyhow::Result<Outcome> {
         crate::cli::Command::Compare(args) => compare::run(&args),
         crate::cli::Command::Verify(args) => verify::run(&args),
         crate::cli::Command::Run(args) => run::run(&args),
+        crate::cli::Command::VerifyBatch(args) => batch::run(&args),
+        crate::cli::Command::MergeJunit(args) => merge_junit::run(&args),
     }
 }
 

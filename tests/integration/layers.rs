@@ -5,7 +5,8 @@
 //!
 //! Layers, bottom to top (README "Architecture"): the leaves `human`, `progress`, `geometry`,
 //! `search`; then `files`; `robot`; `scene`; `collision`; {`cspace`, `plan`};
-//! {`coordination`, `sim`}; `record`; {`cli` (clap types only), `limits` (an index)}; `commands`.
+//! {`coordination`, `sim`}; `record`; `batch` (manifests, shards, batch `JUnit`); {`cli` (clap
+//! types only), `limits` (an index)}; `commands`.
 
 use std::path::Path;
 
@@ -24,9 +25,10 @@ const LAYERS: &[(&str, u32)] = &[
     ("coordination", 6),
     ("sim", 6),
     ("record", 7),
-    ("cli", 8),
-    ("limits", 8),
-    ("commands", 9),
+    ("batch", 8),
+    ("cli", 9),
+    ("limits", 9),
+    ("commands", 10),
 ];
 
 fn rank(module: &str) -> Option<u32> {
