@@ -1,4 +1,7 @@
 //! The one integration-test binary. Table of contents:
+//! - `batch`: `verify-batch` and `merge-junit` through the binary: 1 vs 3 threads identical, 4
+//!   shards merged == unsharded, every entry once for 1..=7 shards, failing and broken entries,
+//!   shard variables, bad manifests, and the CI examples in `examples/ci/` run as written.
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
 //! - `golden`: the shipped scene's plan, report, `JUnit`, check JSON, human summary and MCAP/plot
 //!   digests byte for byte against `tests/golden/` (`UPDATE_GOLDEN=1` regenerates them).
@@ -42,6 +45,7 @@
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod batch;
 mod cli;
 mod golden;
 mod grazing;
