@@ -1,0 +1,46 @@
+//! Batch throughput of `verify-batch`: the shipped manifest (`batches/shipped.toml`, 8 entries
+//! of the paper cell's LPA*, A* and BFS plans, kinematic and servo, 1 ms and 4.2 ms steps) run
+//! through `commands::batch::run_entries` on 1 thread and on every core. Entries per second =
+//! 8 / the median batch time; the ratio is the speed-up of the work queue.
+//!
+//! Run: `cargo bench --bench batch`.
+//!
+//! | date       | machine             | 1 thread          | all cores (2)     | ratio |
+//! |------------|---------------------|-------------------|-------------------|-------|
+//! | 2026-12-16 | 2 cores, rustc 1.95 | see the README    | see the README    |       |
+
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use workcell::batch::{EntryOutcome, Manifest, Shard};
+use workcell::commands::batch::run_entries;
+
+fn bench_batch(c: &mut Criterion) {
+    let manifest =
+        Manifest::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("batches/shipped.toml"))
+            .expect("the shipped manifest");
+    let cores = workcell::cspace::default_threads();
+    let mut group = c.benchmark_group("batch");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10))
+        .throughput(Throughput::Elements(manifest.entries.len() as u64));
+    for (label, threads) in [("1_thread", 1), ("all_cores", cores)] {
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                let (results, _) = run_entries(&manifest, Shard::ALL, threads, &|_, _| {});
+                assert!(results.iter().all(|r| r.outcome == EntryOutcome::Pass));
+                results
+            });
+        });
+    }
+    group.finish();
+    eprintln!("all cores = {cores} threads");
+}
+
+criterion_group!(benches, bench_batch);
+criterion_main!(benches);
