@@ -505,6 +505,10 @@ mod tests {
         // Given in reverse order, three shards of five entries (shard 2 holds one entry).
         let merged = merge(&[shard(2, 3), shard(1, 3), shard(0, 3)]).expect("merges");
         assert_eq!(merged, whole);
+        // More shards than entries: the empty shards' documents hold no suites.
+        let seven: Vec<_> = (0..7).map(|k| shard(k, 7)).collect();
+        assert_eq!(seven[6].1, render_document(&[]));
+        assert_eq!(merge(&seven).expect("merges"), whole);
         let dup = merge(&[shard(0, 3), shard(1, 3), shard(2, 3), shard(1, 3)]).unwrap_err();
         assert!(
             dup.to_string()

@@ -65,7 +65,7 @@ pub fn run(args: &VerifyBatchArgs) -> anyhow::Result<Outcome> {
     inputs.extend(
         robots
             .into_iter()
-            .map(|p| ("a robot file of a scene".to_string(), p)),
+            .map(|p| ("robot file of a scene of the batch".to_string(), p)),
     );
     let mut outputs = OutputSet::new(&borrowed(&inputs));
     let mut files = Vec::new();
@@ -108,11 +108,11 @@ fn render_throughput(entries: usize, threads: usize, elapsed: Duration) -> Strin
 /// The manifest and every distinct scene and plan it names, as output-set inputs.
 fn manifest_inputs(manifest: &Manifest) -> Vec<(String, PathBuf)> {
     let mut seen = std::collections::BTreeSet::new();
-    let mut inputs = vec![("the batch manifest".to_string(), manifest.path.clone())];
+    let mut inputs = vec![("batch manifest".to_string(), manifest.path.clone())];
     for e in &manifest.entries {
         for (what, path) in [("scene", &e.scene_path), ("plan", &e.plan_path)] {
             if seen.insert(path.clone()) {
-                inputs.push((format!("the {what} of entry `{}`", e.name), path.clone()));
+                inputs.push((format!("{what} of entry `{}`", e.name), path.clone()));
             }
         }
     }
@@ -164,7 +164,20 @@ pub fn run_entries(
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(entry) = entries.get(k) else { break };
                     let started = Instant::now();
-                    let (result, robots) = verify_entry(entry);
+                    // A panic in one replay (a bug, never bad input) is that entry's error,
+                    // not the end of the batch's other entries.
+                    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        verify_entry(entry)
+                    }));
+                    let (result, robots) = caught.unwrap_or_else(|panic| {
+                        let what = panic
+                            .downcast_ref::<&str>()
+                            .map(|s| (*s).to_string())
+                            .or_else(|| panic.downcast_ref::<String>().cloned())
+                            .unwrap_or_default();
+                        let message = format!("internal error: the replay panicked: {what}");
+                        (EntryResult::error(entry, message), Vec::new())
+                    });
                     progress(&result, started.elapsed());
                     slots
                         .lock()

@@ -16,7 +16,7 @@ pub fn run(args: &MergeJunitArgs) -> anyhow::Result<Outcome> {
     let inputs: Vec<(String, &std::path::Path)> = args
         .inputs
         .iter()
-        .map(|p| ("an input JUnit file".to_string(), p.as_path()))
+        .map(|p| ("JUnit file".to_string(), p.as_path()))
         .collect();
     let mut outputs = OutputSet::new(&inputs);
     let id = outputs.add("OUT.xml", &args.out)?;
