@@ -46,6 +46,8 @@ pub enum Command {
     VerifyBatch(VerifyBatchArgs),
     /// Merge the JUnit files of verify-batch shards into the file the unsharded run writes
     /// (suites in manifest order, totals recomputed); refuses overlapping or missing shards.
+    /// Exit code: the worst exit_code of the merged entries (4 > 3 > 1 > 0); 1 when the files
+    /// cannot be merged.
     MergeJunit(MergeJunitArgs),
 }
 
