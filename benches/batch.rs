@@ -5,9 +5,12 @@
 //!
 //! Run: `cargo bench --bench batch`.
 //!
-//! | date       | machine             | 1 thread          | all cores (2)     | ratio |
-//! |------------|---------------------|-------------------|-------------------|-------|
-//! | 2026-12-16 | 2 cores, rustc 1.95 | see the README    | see the README    |       |
+//! | date       | machine                                  | 1 thread                | all cores (2)           | ratio |
+//! |------------|------------------------------------------|-------------------------|-------------------------|-------|
+//! | 2026-12-16 | 2 cores, rustc 1.95, load average 3.7-4.6 | 665 ms, 12.0 entries/s | 619 ms, 12.9 entries/s | 1.07 |
+//!
+//! (Measured while three other builds shared the two cores, so the second core was mostly
+//! busy: the ratio shows the work queue costs nothing, not the speed-up of an idle machine.)
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
