@@ -258,15 +258,12 @@ fn render_outputs(
     }
     if let (Some(id), Some(histories)) = (ids.plot, recorders.histories) {
         let title = format!(
-            "clearance histories: scene `{}`, plan {}",
+            "clearance: scene `{}`, plan {}",
             scene.name,
             plan_input.path.display()
         );
-        let svg = clearance_svg(
-            &title,
-            &histories.into_series(),
-            report.required_clearance_m,
-        );
+        let svg = clearance_svg(&title, &histories.into_series(), report)
+            .context("cannot render the --plot image")?;
         files.push((id, svg.into_bytes()));
     }
     if let Some(id) = ids.junit {

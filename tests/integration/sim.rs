@@ -516,9 +516,18 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
     );
     let svg = String::from_utf8_lossy(&outputs[0].3);
     assert!(svg.starts_with("<svg"), "the plot is an SVG image");
-    // arm-arm, each arm to obstacles, each arm's self pairs.
-    assert_eq!(svg.matches("<title>").count(), 5, "{svg:.400}");
-    assert!(svg.contains("required 20.0 mm"));
+    // arm-arm, each arm to obstacles, each arm's self pairs, named in the legend.
+    for name in [
+        "arm-arm (closest pair)",
+        "R1 to obstacles",
+        "R2 to obstacles",
+        "R1 self",
+        "R2 self",
+    ] {
+        assert!(svg.contains(&format!("{name}\n")), "legend names {name}");
+    }
+    assert!(svg.contains("required 20.000 mm"));
+    assert!(svg.contains("FAIL (first failure at"), "{svg:.600}");
     let json: serde_json::Value = serde_json::from_slice(&outputs[0].1).expect("report is json");
     assert_eq!(json["passed"], false);
     assert_eq!(json["first_failure"]["kind"], "clearance");
