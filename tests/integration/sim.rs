@@ -527,7 +527,7 @@ fn same_scene_and_plan_give_a_byte_identical_report_and_summary() {
         assert!(svg.contains(&format!("{name}\n")), "legend names {name}");
     }
     assert!(svg.contains("required 20.000 mm"));
-    assert!(svg.contains("FAIL (first failure at"), "{svg:.600}");
+    assert!(svg.contains("FAIL: first failure at"), "{svg:.600}");
     let json: serde_json::Value = serde_json::from_slice(&outputs[0].1).expect("report is json");
     assert_eq!(json["passed"], false);
     assert_eq!(json["first_failure"]["kind"], "clearance");

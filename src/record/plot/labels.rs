@@ -188,8 +188,9 @@ fn failure(f: &FirstFailure) -> Failure {
     }
 }
 
-/// The line under the title: the verdict and the numbers behind it.
-pub(super) fn verdict_line(report: &VerifyReport) -> String {
+/// The two lines under the title: the verdict (with the first failure), then the numbers
+/// behind it.
+pub(super) fn verdict_lines(report: &VerifyReport) -> [String; 2] {
     let s = &report.summary;
     let certified = s
         .certified_min
@@ -201,20 +202,21 @@ pub(super) fn verdict_line(report: &VerifyReport) -> String {
         .map_or("none".to_string(), |m| mm(m.clearance.distance_m * 1e3));
     let verdict = match &s.first_failure {
         None => "PASS".to_string(),
-        Some(f) => format!("FAIL ({})", failure(f).text),
+        Some(f) => format!("FAIL: {}", failure(f).text),
     };
-    format!(
-        "{verdict}; certified min {certified}, sampled min {sampled}, required {}; {} contact(s); {} replay, {} samples",
+    let numbers = format!(
+        "certified min {certified}, sampled min {sampled}, required {}; {} contact(s); {} replay, {} samples",
         mm(report.required_clearance_m * 1e3),
         s.contacts.len(),
         report.mode.as_str(),
         s.samples
-    )
+    );
+    [verdict, numbers]
 }
 
 /// Width (px) a label of `text` is given for its background: 6.3 px per character, the
 /// average advance of a sans-serif face at the labels' 11.3 px.
-fn text_width_px(text: &str) -> i32 {
+pub(super) fn text_width_px(text: &str) -> i32 {
     let chars = i32::try_from(text.chars().count()).unwrap_or(i32::MAX / 8);
     chars.saturating_mul(63) / 10
 }
@@ -342,16 +344,19 @@ fn draw_label(
     } else {
         (ax - 16 - width).max(left + 4)
     };
-    let near_edge = if start > ax {
-        start - 3
-    } else {
-        start + width + 3
-    };
     let (dx, dy) = (start - ax, row_px - ay);
+    // The leader ends at the box's nearest point: straight down (or up) when the box is
+    // under the anchor, else at its near end.
+    let near_x = ax.clamp(start - 3, start + width + 3);
+    let near_y = if near_x == ax {
+        row_px - 9 * dy.signum()
+    } else {
+        row_px
+    };
     chart.draw_series(std::iter::once(
         EmptyElement::at(anchor)
             + PathElement::new(
-                vec![(0, 0), (near_edge - ax, dy)],
+                vec![(0, 0), (near_x - ax, near_y - ay)],
                 RGBColor(0x88, 0x88, 0x88).stroke_width(1),
             )
             + Rectangle::new(

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 pub use histories::{ClearanceHistories, Series};
-use labels::{Marks, verdict_line};
+use labels::{Marks, verdict_lines};
 use scale::{Axis, clip_to_band, decimate};
 use style::{Dash, SeriesStyle, series_style};
 
@@ -46,7 +46,7 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 900;
 /// Title and verdict lines above the panels.
-const HEADER_PX: u32 = 64;
+const HEADER_PX: u32 = 84;
 /// The legend column right of the panels.
 const LEGEND_PX: u32 = 300;
 /// Each panel's height: half of what is below the header.
@@ -191,7 +191,7 @@ pub fn clearance_svg(
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
         root.fill(&WHITE)?;
         let (header, body) = root.split_vertically(HEADER_PX);
-        draw_header(&header, title, &verdict_line(report))?;
+        draw_header(&header, title, &verdict_lines(report))?;
         let (panels, legend) = body.split_horizontally(WIDTH - LEGEND_PX);
         let (whole, zoom) = panels.split_vertically(PANEL_PX);
         for (area, panel) in [(&whole, Panel::Whole), (&zoom, Panel::Zoom)] {
@@ -224,10 +224,16 @@ fn plotters_rgb(style: SeriesStyle) -> RGBColor {
 fn draw_header(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     title: &str,
-    verdict: &str,
+    verdict: &[String; 2],
 ) -> Result<(), PlotError> {
-    area.draw(&Text::new(title.to_string(), (16, 10), bold(22.0)))?;
-    area.draw(&Text::new(verdict.to_string(), (16, 38), font(16.0, BLACK)))?;
+    area.draw(&Text::new(title.to_string(), (16, 8), bold(22.0)))?;
+    for (row, line) in (0..).zip(verdict) {
+        area.draw(&Text::new(
+            line.clone(),
+            (16, 36 + 20 * row),
+            font(16.0, BLACK),
+        ))?;
+    }
     Ok(())
 }
 
@@ -362,13 +368,21 @@ fn draw_events(
             last_column = Some(col);
         }
         if i < LABELLED_CONTACTS {
+            // Right of the line, or left of it when the label would leave the panel.
             let row = i32::try_from(i).unwrap_or(0);
+            let x = chart.backend_coord(&(c.time_s, y.hi)).0;
+            let right = chart.backend_coord(&(t.hi, y.hi)).0;
+            let (dx, h) = if x + 4 + labels::text_width_px(&c.text) <= right {
+                (4, HPos::Left)
+            } else {
+                (-4, HPos::Right)
+            };
             chart.draw_series(std::iter::once(
                 EmptyElement::at((c.time_s, y.hi))
                     + Text::new(
                         c.text.clone(),
-                        (4, 4 + 16 * row),
-                        font(13.0, RED_RGB).pos(Pos::new(HPos::Left, VPos::Top)),
+                        (dx, 4 + 16 * row),
+                        font(13.0, RED_RGB).pos(Pos::new(h, VPos::Top)),
                     ),
             ))?;
         }
@@ -629,7 +643,7 @@ mod tests {
             );
         }
         assert!(svg.contains("contact at 1.5000 s: R1/tool ↔ box, 1.000 mm deep"));
-        assert!(svg.contains("FAIL (first failure at 1.5000 s: contact R1/tool ↔ box"));
+        assert!(svg.contains("FAIL: first failure at 1.5000 s: contact R1/tool ↔ box"));
         assert!(svg.contains("contact (1)"));
     }
 
