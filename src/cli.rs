@@ -143,9 +143,10 @@ pub struct ReplayArgs {
     /// contacts; JSON-encoded foxglove schemas).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
-    /// Also write the clearance histories (per pair class and arm, required clearance drawn)
-    /// as an SVG image.
-    #[arg(long, value_name = "FILE.svg")]
+    /// Also write the clearance plot: the histories (per pair class and arm) over the whole
+    /// run and zoomed on 0 to ~3x the required clearance, minima, contacts and first failure
+    /// marked. SVG, or PNG when FILE ends in `.png`.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
 }
 

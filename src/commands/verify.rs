@@ -14,7 +14,7 @@ use crate::plan::{Plan, PlanFile, sha256_hex};
 use crate::record::junit::render_junit;
 use crate::record::mcap::McapTrace;
 use crate::record::output::{OutputId, OutputSet};
-use crate::record::plot::{ClearanceHistories, clearance_svg};
+use crate::record::plot::{ClearanceHistories, PlotFormat, render_plot};
 use crate::record::report::ReportJson;
 use crate::record::text::render_verify;
 use crate::scene::Scene;
@@ -109,6 +109,8 @@ pub struct ReplayOutputs {
     pub mcap: Option<OutputId>,
     /// `--plot` output, if asked for.
     pub plot: Option<OutputId>,
+    /// `--plot`'s format, from its file name.
+    pub plot_format: PlotFormat,
     /// `--junit` output, if asked for.
     pub junit: Option<OutputId>,
     /// `--report` output, if asked for.
@@ -130,6 +132,10 @@ impl ReplayOutputs {
             junit: add("--junit", &args.junit)?,
             mcap: add(mcap_flag, &args.mcap)?,
             plot: add("--plot", &args.plot)?,
+            plot_format: args
+                .plot
+                .as_deref()
+                .map_or(PlotFormat::Svg, PlotFormat::for_path),
         })
     }
 }
@@ -262,9 +268,9 @@ fn render_outputs(
             scene.name,
             plan_input.path.display()
         );
-        let svg = clearance_svg(&title, &histories.into_series(), report)
+        let image = render_plot(ids.plot_format, &title, &histories.into_series(), report)
             .context("cannot render the --plot image")?;
-        files.push((id, svg.into_bytes()));
+        files.push((id, image));
     }
     if let Some(id) = ids.junit {
         files.push((id, render_junit(scene, report).into_bytes()));

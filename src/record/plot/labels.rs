@@ -223,7 +223,12 @@ pub(super) fn text_width_px(text: &str) -> i32 {
 
 /// Pixel row (centre) of label `k` in the zoom panel: inside the shaded band below the
 /// required line, which a passing run leaves empty, or at the top when the band is too thin.
-fn label_row_px(chart: &Chart<'_, '_>, frame: &Frame, rows: usize, k: usize) -> i32 {
+fn label_row_px<DB: DrawingBackend>(
+    chart: &Chart<'_, DB>,
+    frame: &Frame,
+    rows: usize,
+    k: usize,
+) -> i32 {
     let (t, y) = (frame.time_s, frame.zoom_mm);
     let px = |v: f64| chart.backend_coord(&(t.lo, v)).1;
     let (top, bottom) = (px(y.hi), px(y.lo));
@@ -240,8 +245,8 @@ fn label_row_px(chart: &Chart<'_, '_>, frame: &Frame, rows: usize, k: usize) -> 
 /// The sampled minimum (a black dot), the certified minimum (a triangle) and a clearance
 /// failure (a dark red dot): short labels in the whole panel, full labels (time, pair, value)
 /// with leader lines in the zoom panel.
-pub(super) fn draw_minima(
-    chart: &mut Chart<'_, '_>,
+pub(super) fn draw_minima<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
     frame: &Frame,
     panel: Panel,
     marks: &Marks,
@@ -309,7 +314,11 @@ enum Glyph {
     None,
 }
 
-fn draw_glyph(chart: &mut Chart<'_, '_>, at: (f64, f64), glyph: Glyph) -> Result<(), PlotError> {
+fn draw_glyph<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    at: (f64, f64),
+    glyph: Glyph,
+) -> Result<(), PlotError> {
     match glyph {
         Glyph::Dot => chart.draw_series(std::iter::once(Circle::new(at, 4, BLACK.filled())))?,
         Glyph::Triangle => {
@@ -325,8 +334,8 @@ fn draw_glyph(chart: &mut Chart<'_, '_>, at: (f64, f64), glyph: Glyph) -> Result
 
 /// `text` on a white box at pixel row `row_px`, beside the anchor (right of it when it fits,
 /// else left), with a grey leader line from the anchor to the box.
-fn draw_label(
-    chart: &mut Chart<'_, '_>,
+fn draw_label<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
     frame: &Frame,
     anchor: (f64, f64),
     row_px: i32,

@@ -4,6 +4,7 @@
 //! marked and labelled, contacts and the first failure marked, and a legend. Same replay, same
 //! bytes. Owns the picture; the numbers come from the replay's report and histories.
 
+mod fonts;
 mod histories;
 mod labels;
 mod scale;
@@ -32,6 +33,18 @@ pub enum PlotError {
         /// The library's message.
         reason: String,
     },
+    /// The embedded font did not parse (a broken build, never the user's input).
+    #[error("the embedded font {name} is not a font the plot can use")]
+    Font {
+        /// Which face.
+        name: &'static str,
+    },
+    /// The PNG encoder refused the image.
+    #[error("cannot encode the clearance plot as PNG: {reason}")]
+    Png {
+        /// The encoder's message.
+        reason: String,
+    },
 }
 
 impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
@@ -42,9 +55,10 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
     }
 }
 
-/// Image size (px).
-const WIDTH: u32 = 1280;
-const HEIGHT: u32 = 900;
+/// Image width (px).
+pub const WIDTH: u32 = 1280;
+/// Image height (px).
+pub const HEIGHT: u32 = 900;
 /// Title and verdict lines above the panels.
 const HEADER_PX: u32 = 84;
 /// The legend column right of the panels.
@@ -68,7 +82,7 @@ const DARK_RED_RGB: RGBColor = RGBColor(0x8b, 0x00, 0x00);
 /// Most contact events labelled with their pair; all of them get a line.
 const LABELLED_CONTACTS: usize = 4;
 
-type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<Ticked, Ticked>>;
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<Ticked, Ticked>>;
 
 /// An [`Axis`] as a `plotters` coordinate: linear, with exactly the axis' round ticks as the
 /// mesh's key points. (`plotters`' own `with_key_points` cannot label `f64` axes: its wrapper
@@ -176,6 +190,38 @@ impl Frame {
     }
 }
 
+/// The file format of the plot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlotFormat {
+    /// Scalable vector graphics: text stays text, the default.
+    Svg,
+    /// A bitmap of [`WIDTH`] × [`HEIGHT`] pixels.
+    Png,
+}
+
+impl PlotFormat {
+    /// PNG for a file name ending in `.png` (any case), SVG for every other name.
+    pub fn for_path(path: &std::path::Path) -> PlotFormat {
+        match path.extension() {
+            Some(ext) if ext.eq_ignore_ascii_case("png") => PlotFormat::Png,
+            _ => PlotFormat::Svg,
+        }
+    }
+}
+
+/// The plot in `format`: [`clearance_svg`]'s text as bytes or [`clearance_png`].
+pub fn render_plot(
+    format: PlotFormat,
+    title: &str,
+    series: &[Series],
+    report: &VerifyReport,
+) -> Result<Vec<u8>, PlotError> {
+    match format {
+        PlotFormat::Svg => clearance_svg(title, series, report).map(String::into_bytes),
+        PlotFormat::Png => clearance_png(title, series, report),
+    }
+}
+
 /// The SVG plot of `series` (the replay's histories, distances in m) against the replay's
 /// `report`; `title` names the scene and plan.
 pub fn clearance_svg(
@@ -183,28 +229,56 @@ pub fn clearance_svg(
     series: &[Series],
     report: &VerifyReport,
 ) -> Result<String, PlotError> {
-    let marks = Marks::new(report);
-    let frame = Frame::new(series, report, &marks);
-    let styles: Vec<SeriesStyle> = (0..series.len()).map(series_style).collect();
+    fonts::register()?;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let (header, body) = root.split_vertically(HEADER_PX);
-        draw_header(&header, title, &verdict_lines(report))?;
-        let (panels, legend) = body.split_horizontally(WIDTH - LEGEND_PX);
-        let (whole, zoom) = panels.split_vertically(PANEL_PX);
-        for (area, panel) in [(&whole, Panel::Whole), (&zoom, Panel::Zoom)] {
-            let mut chart = build_chart(area, &frame, panel, &marks)?;
-            draw_required(&mut chart, &frame, panel, &marks)?;
-            draw_series(&mut chart, &frame, panel, series, &styles)?;
-            draw_events(&mut chart, &frame, panel, &marks)?;
-            labels::draw_minima(&mut chart, &frame, panel, &marks)?;
-        }
-        draw_legend(&legend, series, &styles, &marks)?;
+        draw_plot(&root, title, series, report)?;
         root.present()?;
     }
     Ok(svg)
+}
+
+/// [`clearance_svg`]'s picture as a PNG (RGB, 8 bits, same size in pixels), its text drawn
+/// with the embedded `DejaVu Sans`.
+pub fn clearance_png(
+    title: &str,
+    series: &[Series],
+    report: &VerifyReport,
+) -> Result<Vec<u8>, PlotError> {
+    fonts::register()?;
+    let mut rgb = vec![0u8; 3 * WIDTH as usize * HEIGHT as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
+        draw_plot(&root, title, series, report)?;
+        root.present()?;
+    }
+    fonts::encode_png(&rgb, WIDTH, HEIGHT)
+}
+
+/// The whole picture on `root`, whatever the backend.
+fn draw_plot<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[Series],
+    report: &VerifyReport,
+) -> Result<(), PlotError> {
+    let marks = Marks::new(report);
+    let frame = Frame::new(series, report, &marks);
+    let styles: Vec<SeriesStyle> = (0..series.len()).map(series_style).collect();
+    root.fill(&WHITE)?;
+    let (header, body) = root.split_vertically(HEADER_PX);
+    draw_header(&header, title, &verdict_lines(report))?;
+    let (panels, legend) = body.split_horizontally(WIDTH - LEGEND_PX);
+    let (whole, zoom) = panels.split_vertically(PANEL_PX);
+    for (area, panel) in [(&whole, Panel::Whole), (&zoom, Panel::Zoom)] {
+        let mut chart = build_chart(area, &frame, panel, &marks)?;
+        draw_required(&mut chart, &frame, panel, &marks)?;
+        draw_series(&mut chart, &frame, panel, series, &styles)?;
+        draw_events(&mut chart, &frame, panel, &marks)?;
+        labels::draw_minima(&mut chart, &frame, panel, &marks)?;
+    }
+    draw_legend(&legend, series, &styles, &marks)
 }
 
 fn font(size: f64, colour: RGBColor) -> TextStyle<'static> {
@@ -221,8 +295,8 @@ fn plotters_rgb(style: SeriesStyle) -> RGBColor {
     RGBColor(style.rgb.0, style.rgb.1, style.rgb.2)
 }
 
-fn draw_header(
-    area: &DrawingArea<SVGBackend<'_>, Shift>,
+fn draw_header<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     title: &str,
     verdict: &[String; 2],
 ) -> Result<(), PlotError> {
@@ -238,12 +312,12 @@ fn draw_header(
 }
 
 /// The panel's axes, ticks (round values from [`Axis::ticks`]), axis labels and caption.
-fn build_chart<'a, 'b>(
-    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+fn build_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
     frame: &Frame,
     panel: Panel,
     marks: &Marks,
-) -> Result<Chart<'a, 'b>, PlotError> {
+) -> Result<Chart<'a, DB>, PlotError> {
     let (t, y) = (frame.time_s, frame.y(panel));
     let mut chart = ChartBuilder::on(area)
         .margin_top(MARGIN_TOP)
@@ -288,8 +362,8 @@ fn to_i32(px: u32) -> i32 {
 
 /// The failing region below the required clearance (lightly shaded) and the labelled
 /// required line.
-fn draw_required(
-    chart: &mut Chart<'_, '_>,
+fn draw_required<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
     frame: &Frame,
     panel: Panel,
     marks: &Marks,
@@ -321,8 +395,8 @@ fn draw_required(
 
 /// Every series as a line in its style: decimated to the panel's pixel columns (extremes
 /// kept), split at non-finite values, and clipped to the panel's clearance range.
-fn draw_series(
-    chart: &mut Chart<'_, '_>,
+fn draw_series<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
     frame: &Frame,
     panel: Panel,
     series: &[Series],
@@ -349,8 +423,8 @@ fn draw_series(
 
 /// A red line at every contact (one per pixel column), the first few labelled with their
 /// pair, and a dark red dashed line at the first failure.
-fn draw_events(
-    chart: &mut Chart<'_, '_>,
+fn draw_events<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
     frame: &Frame,
     panel: Panel,
     marks: &Marks,
@@ -399,8 +473,8 @@ fn draw_events(
 }
 
 /// The series' styles with their names, then what the other marks mean.
-fn draw_legend(
-    area: &DrawingArea<SVGBackend<'_>, Shift>,
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     series: &[Series],
     styles: &[SeriesStyle],
     marks: &Marks,
@@ -766,5 +840,65 @@ mod tests {
         assert!(frame.whole_mm.lo <= -500.0);
         assert!(frame.zoom_mm.lo < 0.0 && frame.zoom_mm.hi > 0.0);
         assert!(clearance_svg("t", &[], &fixtures::pass_report()).is_ok());
+    }
+    /// Decodes a PNG into (width, height, RGB bytes) with the `png` crate's decoder.
+    fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+        let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+            .read_info()
+            .unwrap();
+        let mut rgb = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut rgb).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        rgb.truncate(info.buffer_size());
+        (info.width, info.height, rgb)
+    }
+
+    /// The PNG is the same picture as the SVG: same bytes twice, the minimum's black dot and
+    /// the contact's red line at the pixels the axis mapping gives.
+    #[test]
+    fn the_png_marks_the_minimum_and_the_contact() {
+        let series = v_history(1.25, 24.5);
+        let mut report = fixtures::contact_report();
+        report.summary.min_clearance = Some(fixtures::timed(1.25, 0.0245));
+        let png = clearance_png("t", &series, &report).unwrap();
+        assert_eq!(png, clearance_png("t", &series, &report).unwrap());
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
+        let (w, h, rgb) = decode_png(&png);
+        assert_eq!((w, h), (WIDTH, HEIGHT));
+        let pixel = |x: f64, y: f64| {
+            let i = 3 * (y.round() as usize * w as usize + x.round() as usize);
+            (rgb[i], rgb[i + 1], rgb[i + 2])
+        };
+        let (x, y) = zoom_pixel(1.25, 24.5, (0.0, 2.0), (0.0, 60.0));
+        assert_eq!(
+            pixel(x, y),
+            (0, 0, 0),
+            "the minimum's dot at ({x:.1}, {y:.1})"
+        );
+        // The contact line at 1.5 s, half-way down the zoom panel (no label there).
+        let (x, _) = zoom_pixel(1.5, 0.0, (0.0, 2.0), (0.0, 60.0));
+        let (_, _, top, bottom) = zoom_area();
+        let y = 0.5 * (top + bottom);
+        let reds = [x - 1.0, x, x + 1.0]
+            .into_iter()
+            .filter(|&x| {
+                let (r, g, b) = pixel(x, y);
+                r > 100 && g < 60 && b < 60
+            })
+            .count();
+        assert!(reds >= 1, "a red line at x = {x:.1}");
+    }
+
+    #[test]
+    fn the_format_follows_the_file_name() {
+        use std::path::Path;
+        assert_eq!(
+            PlotFormat::for_path(Path::new("a/plot.png")),
+            PlotFormat::Png
+        );
+        assert_eq!(PlotFormat::for_path(Path::new("PLOT.PNG")), PlotFormat::Png);
+        assert_eq!(PlotFormat::for_path(Path::new("plot.svg")), PlotFormat::Svg);
+        assert_eq!(PlotFormat::for_path(Path::new("plot")), PlotFormat::Svg);
+        assert_eq!(PlotFormat::for_path(Path::new("png")), PlotFormat::Svg);
     }
 }
