@@ -107,10 +107,8 @@ pub struct ReplayOutputs {
     pub max_trace_mb: u64,
     /// `--mcap` output, if asked for.
     pub mcap: Option<OutputId>,
-    /// `--plot` output, if asked for.
-    pub plot: Option<OutputId>,
-    /// `--plot`'s format, from its file name.
-    pub plot_format: PlotFormat,
+    /// `--plot` output and its format (from the file name), if asked for.
+    pub plot: Option<(OutputId, PlotFormat)>,
     /// `--junit` output, if asked for.
     pub junit: Option<OutputId>,
     /// `--report` output, if asked for.
@@ -131,11 +129,7 @@ impl ReplayOutputs {
             report: add("--report", &args.report)?,
             junit: add("--junit", &args.junit)?,
             mcap: add(mcap_flag, &args.mcap)?,
-            plot: add("--plot", &args.plot)?,
-            plot_format: args
-                .plot
-                .as_deref()
-                .map_or(PlotFormat::Svg, PlotFormat::for_path),
+            plot: add("--plot", &args.plot)?.zip(args.plot.as_deref().map(PlotFormat::for_path)),
         })
     }
 }
@@ -262,13 +256,13 @@ fn render_outputs(
     if let (Some(id), Some(trace)) = (ids.mcap, recorders.trace) {
         files.push((id, trace.finish(report, scene_sha256, &plan_input.sha256)?));
     }
-    if let (Some(id), Some(histories)) = (ids.plot, recorders.histories) {
+    if let (Some((id, format)), Some(histories)) = (ids.plot, recorders.histories) {
         let title = format!(
             "clearance: scene `{}`, plan {}",
             scene.name,
             plan_input.path.display()
         );
-        let image = render_plot(ids.plot_format, &title, &histories.into_series(), report)
+        let image = render_plot(format, &title, &histories.into_series(), report)
             .context("cannot render the --plot image")?;
         files.push((id, image));
     }
