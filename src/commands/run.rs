@@ -31,13 +31,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
     };
     let plan = PlanInput::from_bytes(&args.out, bytes)?;
     // The planner's C-spaces go into the trace as /cspace/<arm> (no rebuild).
-    let verified = super::verify::replay_with_cspaces(
+    let trace = super::verify::TraceSetup {
+        tf_hz: replay_args.tf_hz,
+        cspaces: &planned.cspaces,
+    };
+    let verified = super::verify::replay_with_trace(
         &scene,
         &plan,
         &options,
         &ids,
         args.planning.quiet,
-        &planned.cspaces,
+        &trace,
     )?;
     super::verify::finish(
         verified,

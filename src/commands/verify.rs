@@ -15,7 +15,7 @@ use crate::plan::{Plan, PlanFile, sha256_hex};
 use crate::record::junit::render_junit;
 use crate::record::mcap::{McapTrace, TraceOptions};
 use crate::record::output::{OutputId, OutputSet};
-use crate::record::plot::{ClearanceHistories, clearance_svg};
+use crate::record::plot::{ClearanceHistories, PlotFormat, render_plot};
 use crate::record::report::ReportJson;
 use crate::record::text::render_verify;
 use crate::scene::Scene;
@@ -44,7 +44,11 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     } else {
         Vec::new()
     };
-    let verified = replay_with_cspaces(&scene, &plan, &options, &ids, args.quiet, &cspaces)?;
+    let trace = TraceSetup {
+        tf_hz: args.replay.tf_hz,
+        cspaces: &cspaces,
+    };
+    let verified = replay_with_trace(&scene, &plan, &options, &ids, args.quiet, &trace)?;
     finish(verified, outputs, Vec::new(), args.quiet, false)
 }
 
@@ -123,12 +127,10 @@ pub fn options(args: &ReplayArgs) -> anyhow::Result<ReplayOptions> {
 pub struct ReplayOutputs {
     /// `--max-trace-mb`: the most the trace and plot histories may hold in memory.
     pub max_trace_mb: u64,
-    /// `--tf-hz`: the trace's `/tf` display rate.
-    pub tf_hz: f64,
     /// `--mcap` output, if asked for.
     pub mcap: Option<OutputId>,
-    /// `--plot` output, if asked for.
-    pub plot: Option<OutputId>,
+    /// `--plot` output and its format (from the file name), if asked for.
+    pub plot: Option<(OutputId, PlotFormat)>,
     /// `--junit` output, if asked for.
     pub junit: Option<OutputId>,
     /// `--report` output, if asked for.
@@ -146,11 +148,10 @@ impl ReplayOutputs {
         };
         Ok(Self {
             max_trace_mb: args.max_trace_mb,
-            tf_hz: args.tf_hz,
             report: add("--report", &args.report)?,
             junit: add("--junit", &args.junit)?,
             mcap: add(mcap_flag, &args.mcap)?,
-            plot: add("--plot", &args.plot)?,
+            plot: add("--plot", &args.plot)?.zip(args.plot.as_deref().map(PlotFormat::for_path)),
         })
     }
 }
@@ -206,7 +207,20 @@ pub fn replay(
     ids: &ReplayOutputs,
     quiet: bool,
 ) -> anyhow::Result<Verified> {
-    replay_with_cspaces(scene, plan_input, options, ids, quiet, &[])
+    let trace = TraceSetup {
+        tf_hz: crate::record::mcap::DEFAULT_TF_HZ,
+        cspaces: &[],
+    };
+    replay_with_trace(scene, plan_input, options, ids, quiet, &trace)
+}
+
+/// What the MCAP trace of a replay needs besides its output id.
+#[derive(Debug, Clone, Copy)]
+pub struct TraceSetup<'c> {
+    /// `--tf-hz`: the `/tf` display rate.
+    pub tf_hz: f64,
+    /// The arms' C-spaces (scene order; empty for none), drawn as `/cspace/<arm>`.
+    pub cspaces: &'c [CSpace],
 }
 
 /// The process's command line for the trace's metadata: argv joined by spaces as given, except
@@ -229,15 +243,14 @@ fn command_line() -> String {
         .join(" ")
 }
 
-/// As [`replay`], with `cspaces` (scene order; empty for none) drawn into the trace as
-/// `/cspace/<arm>`.
-pub fn replay_with_cspaces(
+/// As [`replay`], with the trace written as `trace` says.
+pub fn replay_with_trace(
     scene: &Scene,
     plan_input: &PlanInput,
     options: &ReplayOptions,
     ids: &ReplayOutputs,
     quiet: bool,
-    cspaces: &[CSpace],
+    trace: &TraceSetup<'_>,
 ) -> anyhow::Result<Verified> {
     let plan_path = plan_input.path.as_path();
     // Checked once here; the replay and everything after it take the checked plan.
@@ -249,7 +262,7 @@ pub fn replay_with_cspaces(
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = ReplayBar::new(show_progress, duration_s);
-    let mut recorders = Recorders::new(scene, ids, bar, cspaces)?;
+    let mut recorders = Recorders::new(scene, ids, bar, trace)?;
     let report = sim::replay_with(scene, plan, &options, &mut recorders)
         .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     recorders.bar.finish();
@@ -277,16 +290,16 @@ impl<'a> Recorders<'a> {
         scene: &'a Scene,
         ids: &ReplayOutputs,
         bar: ReplayBar,
-        cspaces: &[CSpace],
+        setup: &TraceSetup<'_>,
     ) -> anyhow::Result<Self> {
         let trace = TraceOptions {
-            tf_hz: ids.tf_hz,
+            tf_hz: setup.tf_hz,
             command_line: command_line(),
         };
         Ok(Recorders {
             bar,
             trace: match ids.mcap {
-                Some(_) => Some(McapTrace::new(scene, trace, cspaces)?),
+                Some(_) => Some(McapTrace::new(scene, trace, setup.cspaces)?),
                 None => None,
             },
             histories: ids.plot.map(|_| ClearanceHistories::new(scene)),
@@ -320,18 +333,15 @@ fn render_outputs(
     if let (Some(id), Some(trace)) = (ids.mcap, recorders.trace) {
         files.push((id, trace.finish(report, scene_sha256, &plan_input.sha256)?));
     }
-    if let (Some(id), Some(histories)) = (ids.plot, recorders.histories) {
+    if let (Some((id, format)), Some(histories)) = (ids.plot, recorders.histories) {
         let title = format!(
-            "clearance histories: scene `{}`, plan {}",
+            "clearance: scene `{}`, plan {}",
             scene.name,
             plan_input.path.display()
         );
-        let svg = clearance_svg(
-            &title,
-            &histories.into_series(),
-            report.required_clearance_m,
-        );
-        files.push((id, svg.into_bytes()));
+        let image = render_plot(format, &title, &histories.into_series(), report)
+            .context("cannot render the --plot image")?;
+        files.push((id, image));
     }
     if let Some(id) = ids.junit {
         files.push((id, render_junit(scene, report).into_bytes()));
