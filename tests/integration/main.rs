@@ -1,5 +1,8 @@
 //! The one integration-test binary. Table of contents:
 //! - `cli`: the real binary: exit codes, bad-input messages, JSON documents.
+//! - `foxglove`: the MCAP trace read back as Foxglove reads it, by an MCAP parser written here from
+//!   the spec and `prost-reflect` with the embedded descriptors: published schema fields, required
+//!   fields set, frames resolving on `/tf`, series minima equal to the report's, contacts logged.
 //! - `golden`: the shipped scene's plan, report, `JUnit`, check JSON, human summary and MCAP/plot
 //!   digests byte for byte against `tests/golden/` (`UPDATE_GOLDEN=1` regenerates them).
 //! - `grazing`: generated sweeps whose true minimum clearance (dense independent reference) is
@@ -43,6 +46,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod cli;
+mod foxglove;
 mod golden;
 mod grazing;
 mod hostile_fuzz;

@@ -23,16 +23,16 @@ fn checked(scene: &Scene, file: &PlanFile) -> Plan {
     Plan::from_file(file.clone(), scene).expect("the plan is valid for its scene")
 }
 
-struct Paper {
+pub(crate) struct Paper {
     scene: Scene,
     initial: Vec<ArmPath>,
     planned: PlanFile,
-    step1: PlanFile,
+    pub(crate) step1: PlanFile,
     conflicts: Vec<PlanConflict>,
 }
 
 /// The paper scene planned once (LPA*) for every test here.
-fn paper() -> &'static Paper {
+pub(crate) fn paper() -> &'static Paper {
     static PAPER: OnceLock<Paper> = OnceLock::new();
     PAPER.get_or_init(|| {
         let scene = Scene::load(&repo("scenes/paper_workcell.toml")).expect("paper scene loads");
@@ -86,7 +86,7 @@ fn paper() -> &'static Paper {
     })
 }
 
-fn write_plan(test: &str, plan: &PlanFile) -> PathBuf {
+pub(crate) fn write_plan(test: &str, plan: &PlanFile) -> PathBuf {
     let text = serde_json::to_string_pretty(plan).expect("plan serialises");
     scratch_file(test, "plan.json", &text)
 }
