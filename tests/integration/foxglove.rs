@@ -1074,8 +1074,9 @@ fn a_verify_trace_is_byte_identical_on_rerun() {
     let dir = scratch("rerun");
     let plan = repo("tests/golden/paper_workcell.plan.json");
     let mut traces = Vec::new();
-    for i in 0..2 {
-        let name = format!("t{i}.mcap");
+    // The same command line twice (the metadata records it), the first trace moved away.
+    for _ in 0..2 {
+        let name = "t.mcap".to_string();
         let out = workcell_in(
             &dir,
             &[
@@ -1095,6 +1096,7 @@ fn a_verify_trace_is_byte_identical_on_rerun() {
             String::from_utf8_lossy(&out.stderr)
         );
         traces.push(std::fs::read(dir.join(&name)).unwrap());
+        std::fs::remove_file(dir.join(&name)).unwrap();
     }
     assert!(traces[0] == traces[1], "two runs wrote different traces");
     check_trace(&traces[0]);
