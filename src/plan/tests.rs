@@ -297,12 +297,11 @@ fn sha256_hex_is_sha256() {
 }
 
 /// The shipped scene's golden plan (what `run` writes, 121 ticks of real f64 joint values)
-/// decodes against its scene and encodes back to the same text, except that a decimal may come
-/// back as its neighbouring f64: `serde_json` parses floats without its `float_roundtrip` feature,
-/// which can land one ulp off (`0.014058762305221115` reads as `...116`). That is how `verify`
-/// has always read plans; exact parsing would change the replayed values and the goldens.
+/// decodes against its scene and encodes back to exactly the same bytes: `serde_json` parses
+/// with `float_roundtrip`, so every decimal comes back as the f64 that was written (without it,
+/// 121 of the file's 1 472 decimals came back one ulp off).
 #[test]
-fn the_golden_plan_decodes_and_encodes_to_the_same_text_up_to_one_ulp() {
+fn the_golden_plan_decodes_and_encodes_to_the_same_bytes() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = Scene::load(&root.join("scenes/paper_workcell.toml")).expect("paper scene");
     let bytes =
@@ -314,26 +313,8 @@ fn the_golden_plan_decodes_and_encodes_to_the_same_text_up_to_one_ulp() {
         String::from_utf8_lossy(&bytes),
         String::from_utf8_lossy(&again),
     );
-    assert_eq!(want.lines().count(), got.lines().count());
-    let mut off_by_one_ulp = 0;
     for (n, (w, g)) in want.lines().zip(got.lines()).enumerate() {
-        if w == g {
-            continue;
-        }
-        // Parsed here exactly (std's parser rounds correctly): adjacent f64 values.
-        let number = |t: &str| {
-            let value = t.rsplit(' ').next().unwrap_or(t);
-            value.trim_end_matches(',').parse::<f64>()
-        };
-        match (number(w), number(g)) {
-            (Ok(x), Ok(y)) if x.to_bits().abs_diff(y.to_bits()) == 1 => off_by_one_ulp += 1,
-            _ => panic!("line {}: {w:?} came back as {g:?}", n + 1),
-        }
+        assert_eq!(w, g, "line {} came back different", n + 1);
     }
-    // 121 of the file's 1 472 decimals come back one ulp off today; the test fails if the
-    // parser gets worse, or once it is made exact (then this bound and the doc above go).
-    assert!(
-        (1..=200).contains(&off_by_one_ulp),
-        "{off_by_one_ulp} values one ulp off"
-    );
+    assert!(bytes == again, "the plan does not round-trip byte for byte");
 }

@@ -247,7 +247,10 @@ impl Mcap {
 // The published foxglove schemas (schemas/proto/foxglove/*.proto in foxglove/foxglove-sdk),
 // transcribed by hand: (message, [(field, number, type)]); `[]` marks repeated fields.
 
-const PUBLISHED: &[(&str, &[(&str, u32, &str)])] = &[
+/// (field, number, type) of one message.
+type Fields = &'static [(&'static str, u32, &'static str)];
+
+const PUBLISHED: &[(&str, Fields)] = &[
     (
         "foxglove.SceneUpdate",
         &[
@@ -553,7 +556,7 @@ fn list_of(m: &DynamicMessage, name: &str) -> Vec<Value> {
         .to_vec()
 }
 
-fn sub<'a>(m: &'a DynamicMessage, name: &str) -> DynamicMessage {
+fn sub(m: &DynamicMessage, name: &str) -> DynamicMessage {
     field(m, name)
         .as_message()
         .unwrap_or_else(|| panic!("{name} is not a message"))
@@ -918,9 +921,10 @@ fn check_scene_entities(decoded: &[Decoded], report: &Json) {
         .iter()
         .map(|e| str_of(e.as_message().unwrap(), "id"))
         .collect();
-    for o in ["obstacle/sphere_a"] {
-        assert!(ids.contains(o), "no entity {o}: {ids:?}");
-    }
+    assert!(
+        ids.contains("obstacle/sphere_a"),
+        "no obstacle entity: {ids:?}"
+    );
     assert!(ids.iter().any(|i| i.starts_with("R1/")) && ids.iter().any(|i| i.starts_with("R2/")));
     let mut nearest = 0;
     let mut closest = f64::INFINITY;
