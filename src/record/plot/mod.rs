@@ -4,6 +4,7 @@
 //! marked and labelled, contacts and the first failure marked, and a legend. Same replay, same
 //! bytes. Owns the picture; the numbers come from the replay's report and histories.
 
+pub mod diagram;
 mod fonts;
 mod histories;
 mod labels;
