@@ -77,6 +77,8 @@ fn read_joint_limits() -> Vec<JointLimits> {
 }
 
 struct Context {
+    /// The scene file as the plan names it.
+    scene_path: String,
     scene_sha256: String,
     scene_name: String,
     margin_m: f64,
@@ -89,7 +91,13 @@ struct Context {
 }
 
 fn context() -> Context {
-    let bytes = std::fs::read(repo(SCENE)).expect("scene");
+    context_for(SCENE)
+}
+
+/// The scene `scene` (a path relative to the repository, as the plan records it) read
+/// independently.
+fn context_for(scene_rel: &str) -> Context {
+    let bytes = std::fs::read(repo(scene_rel)).expect("scene");
     let text = String::from_utf8(bytes.clone()).expect("utf-8 scene");
     let scene: toml::Table = text.parse().expect("scene is toml");
     let planning = &scene["planning"];
@@ -111,8 +119,9 @@ fn context() -> Context {
             }
         })
         .collect();
-    assert_eq!(arms.len(), 2, "the paper workcell has R1 and R2");
+    assert!(!arms.is_empty(), "{scene_rel}: no arm");
     Context {
+        scene_path: scene_rel.to_string(),
         scene_sha256: Sha256::digest(&bytes)
             .iter()
             .map(|b| format!("{b:02x}"))
@@ -331,7 +340,10 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
             format!("scene.sha256 {sha}, the file's is {}", ctx.scene_sha256),
         );
     }
-    for (key, want) in [("name", ctx.scene_name.as_str()), ("path", SCENE)] {
+    for (key, want) in [
+        ("name", ctx.scene_name.as_str()),
+        ("path", ctx.scene_path.as_str()),
+    ] {
         let got = str_json(&doc["scene"][key], key);
         if got != want {
             r.push(
@@ -630,13 +642,20 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
             // Clearances.
             let n = &mut r.pair_distances;
             let mut found: Vec<(Kind, Least)> = Vec::new();
-            let mutual = least_pair(
-                vols[0]
-                    .iter()
-                    .flat_map(|a| vols[1].iter().map(move |b| (a, b))),
-                n,
-            );
-            found.push((Kind::Mutual, mutual));
+            // Every pair of arms (the least over all of them is the mutual clearance).
+            let mut mutual = Least::default();
+            for (i, va) in vols.iter().enumerate() {
+                for vb in &vols[i + 1..] {
+                    let pair =
+                        least_pair(va.iter().flat_map(|a| vb.iter().map(move |b| (a, b))), n);
+                    if pair.distance_m < mutual.distance_m {
+                        mutual = pair;
+                    }
+                }
+            }
+            if vols.len() > 1 {
+                found.push((Kind::Mutual, mutual));
+            }
             for v in &vols {
                 let obstacle = least_pair(
                     v.iter()
