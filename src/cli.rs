@@ -186,6 +186,10 @@ pub struct RunArgs {
     /// `<plan>.mcap`, unless `--mcap` names another file).
     #[arg(long)]
     pub no_mcap: bool,
+    /// Coordination strategy: `replan` (the paper), `schedule` (arms wait on their step-1
+    /// paths) or `auto` (`schedule`, else `replan` then `schedule`).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub strategy: StrategyArg,
     #[command(flatten)]
     pub replay: ReplayArgs,
     #[command(flatten)]
@@ -207,6 +211,39 @@ impl From<AlgorithmArg> for crate::coordination::Algorithm {
             AlgorithmArg::Lpastar => crate::coordination::Algorithm::LpaStar,
         }
     }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// The paper's strategy: remove conflicting regions and replan.
+    Replan,
+    /// Keep the step-1 paths and choose when each arm moves (arms wait).
+    Schedule,
+    /// `schedule`; if no schedule exists, `replan` and then schedule the replanned paths.
+    Auto,
+}
+
+impl From<StrategyArg> for crate::coordination::Strategy {
+    fn from(s: StrategyArg) -> Self {
+        match s {
+            StrategyArg::Replan => crate::coordination::Strategy::Replan,
+            StrategyArg::Schedule => crate::coordination::Strategy::Schedule,
+            StrategyArg::Auto => crate::coordination::Strategy::Auto,
+        }
+    }
+}
+
+/// `compare --strategy`: one strategy, or every one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompareStrategyArg {
+    /// The paper's strategy.
+    Replan,
+    /// Schedule on the step-1 paths.
+    Schedule,
+    /// `schedule`, then `replan`.
+    Auto,
+    /// Every strategy: one row per strategy and algorithm.
+    All,
 }
 
 #[derive(Debug, clap::Args)]
@@ -244,6 +281,10 @@ pub struct PlanArgs {
     pub scene: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "lpastar")]
     pub algorithm: AlgorithmArg,
+    /// Coordination strategy: `replan` (the paper), `schedule` (arms wait on their step-1
+    /// paths) or `auto` (`schedule`, else `replan` then `schedule`).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub strategy: StrategyArg,
     /// Where to write the plan. Default: plan.json.
     #[arg(long, default_value = "plan.json")]
     pub out: PathBuf,
@@ -262,6 +303,10 @@ pub struct CompareArgs {
     /// Print one JSON document on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Compare coordination strategies too: one row per strategy and algorithm (success,
+    /// makespan, waits, path lengths, nodes, time). Without it: the paper's Table 2 (`replan`).
+    #[arg(long, value_enum)]
+    pub strategy: Option<CompareStrategyArg>,
     #[command(flatten)]
     pub planning: PlanningArgs,
 }

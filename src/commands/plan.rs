@@ -1,14 +1,19 @@
-//! `workcell plan SCENE`: both steps of the coordination strategy, the plan file and a summary.
+//! `workcell plan SCENE`: the coordination strategy (`--strategy`), the plan file and a summary.
 
 use std::fmt::Write as _;
 
 use anyhow::Context as _;
 
 use crate::cli::PlanArgs;
-use crate::coordination::{self, Algorithm, Options, Outcome as Coordination, Report};
+use crate::coordination::{
+    self, Algorithm, Evaluation, Options, Outcome as Coordination, Report, Strategy,
+    StrategyOptions, StrategyReport,
+};
 use crate::cspace::CSpace;
+use crate::plan::{Plan, PlanAttempt, Timing};
 use crate::record::output::OutputSet;
 use crate::scene::Scene;
+use crate::sim::Trajectory;
 
 use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, scene_inputs};
 
@@ -26,7 +31,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         }
     }
     let plan_id = outputs.add("--out", &args.out)?;
-    let planned = plan_in_memory(&scene, Algorithm::from(args.algorithm), &args.planning)?;
+    let planned = plan_in_memory(
+        &scene,
+        Algorithm::from(args.algorithm),
+        Strategy::from(args.strategy),
+        &args.planning,
+    )?;
     let mut contents: Vec<_> = ply_ids
         .into_iter()
         .zip(&planned.cspaces)
@@ -61,30 +71,149 @@ pub struct Planned {
     pub summary: String,
     /// The plan file's exact bytes when every arm has a path.
     pub plan: Option<Vec<u8>>,
+    /// The strategy run behind it.
+    pub report: StrategyReport,
 }
 
-/// Builds the C-spaces and coordinates the arms; renders the summary and the plan file bytes.
+/// Builds the C-spaces and runs `strategy`; renders the summary and the plan file bytes.
 pub fn plan_in_memory(
     scene: &Scene,
     algorithm: Algorithm,
+    strategy: Strategy,
     planning: &crate::cli::PlanningArgs,
 ) -> anyhow::Result<Planned> {
     let cspaces = build_cspaces(scene, planning)?;
-    let options = Options {
-        max_rounds: planning.max_rounds,
-        ..Options::default()
-    };
-    let report = coordination::coordinate(scene, &cspaces, algorithm, &options);
-    let summary = render_plan(scene, &cspaces, &report);
-    let plan = coordination::plan(scene, &report)
-        .context("the planner's paths do not form a valid plan")?
-        .map(|plan| plan.to_json_bytes())
-        .transpose()?;
+    let report = run_strategy(scene, &cspaces, algorithm, strategy, planning);
+    let plan = timed_plan(scene, &report)?;
+    let summary = render_strategy(scene, &cspaces, &report, plan.as_ref());
+    let plan = plan.map(|plan| plan.to_json_bytes()).transpose()?;
     Ok(Planned {
         cspaces,
         summary,
         plan,
+        report,
     })
+}
+
+/// Runs `strategy` with the limits of `planning`.
+pub fn run_strategy(
+    scene: &Scene,
+    cspaces: &[CSpace],
+    algorithm: Algorithm,
+    strategy: Strategy,
+    planning: &crate::cli::PlanningArgs,
+) -> StrategyReport {
+    let options = StrategyOptions {
+        coordination: Options {
+            max_rounds: planning.max_rounds,
+            ..Options::default()
+        },
+        evaluation: Evaluation::Lazy,
+    };
+    coordination::run_strategy(scene, cspaces, algorithm, &options, strategy)
+}
+
+/// The checked plan of a strategy run with the replay's timing recorded: the makespan and
+/// every arm's waits in seconds under `verify`'s time scaling ([`Trajectory`]).
+pub fn timed_plan(scene: &Scene, report: &StrategyReport) -> anyhow::Result<Option<Plan>> {
+    let Some(plan) = report
+        .plan(scene)
+        .context("the planner's paths do not form a valid plan")?
+    else {
+        return Ok(None);
+    };
+    let trajectory = Trajectory::new(scene, &plan);
+    let wait_s = plan
+        .arms()
+        .iter()
+        .map(|a| {
+            a.motion()
+                .1
+                .iter()
+                .map(|w| {
+                    // The bisection of both times can leave -1e-17 for a hold nobody moves in.
+                    (trajectory.time_of_tick(w.tick + w.ticks) - trajectory.time_of_tick(w.tick))
+                        .max(0.0)
+                })
+                // Not `sum()`: the sum of no f64 is -0.0, which a plan file would show.
+                .fold(0.0, |a, b| a + b)
+        })
+        .collect();
+    let timing = Timing {
+        strategy: report.produced_by.unwrap_or("replan").to_string(),
+        makespan_s: trajectory.duration_s(),
+        wait_s,
+        diagram_cells_evaluated: report.schedule.as_ref().map(|_| report.cells_evaluated),
+        failed: report
+            .attempts
+            .iter()
+            .map(|a| PlanAttempt {
+                strategy: a.strategy.to_string(),
+                reason: a.reason.clone(),
+            })
+            .collect(),
+    };
+    Ok(Some(plan.with_timing(timing)))
+}
+
+/// The summary of a strategy run: the coordination's summary ([`render_plan`]), then which
+/// strategy produced the plan, why the earlier ones failed, the makespan and every arm's waits.
+pub fn render_strategy(
+    scene: &Scene,
+    cspaces: &[CSpace],
+    report: &StrategyReport,
+    plan: Option<&Plan>,
+) -> String {
+    let step1_only = report.rounds == 0
+        && report
+            .coordination
+            .stats
+            .iter()
+            .all(|s| s.replanning_cycles == 0);
+    let mut out = if report.produced_by == Some("schedule") && step1_only {
+        render_step1(scene, cspaces, report)
+    } else {
+        render_plan(scene, cspaces, &report.coordination)
+    };
+    for a in &report.attempts {
+        let _ = writeln!(out, "  strategy {} failed: {}", a.strategy, a.reason);
+    }
+    let Some(plan) = plan else {
+        let _ = writeln!(
+            out,
+            "  NO PLAN with strategy {} (planning took {:.0} ms in all)",
+            report.requested,
+            report.elapsed.as_secs_f64() * 1e3
+        );
+        return out;
+    };
+    let _ = writeln!(
+        out,
+        "  plan by strategy {} (asked: {}): makespan {} ticks, {:.3} s{} (planning took {:.0} ms in all)",
+        plan.strategy(),
+        report.requested,
+        plan.makespan_ticks(),
+        plan.makespan_s().unwrap_or(0.0),
+        report.schedule.as_ref().map_or(String::new(), |_| format!(
+            ", {} diagram cell(s) evaluated",
+            report.cells_evaluated
+        )),
+        report.elapsed.as_secs_f64() * 1e3
+    );
+    for (arm, st) in plan.arms().iter().zip(&plan.statistics().arms) {
+        let (moving, waits) = arm.motion();
+        let _ = writeln!(
+            out,
+            "    {}: {} moving tick(s), {:.3} m, waits {} tick(s) ({:.3} s) in {} hold(s)",
+            arm.name(),
+            moving,
+            arm.path_length_m(),
+            waits.iter().map(|w| w.ticks).sum::<usize>(),
+            st.wait_s.unwrap_or(0.0).max(0.0),
+            waits.len()
+        );
+    }
+    out
 }
 
 /// The readable summary of one coordination run. Pure.
@@ -108,6 +237,41 @@ pub fn render_plan(scene: &Scene, cspaces: &[CSpace], report: &Report) -> String
         out,
         "  planning took {:.0} ms",
         report.elapsed.as_secs_f64() * 1e3
+    );
+    out
+}
+
+/// The summary of step 1 alone (the paths `schedule` kept): as [`render_plan`], with the
+/// step-1 paths' conflicts on the naive common clock instead of a step-2 outcome.
+fn render_step1(scene: &Scene, cspaces: &[CSpace], report: &StrategyReport) -> String {
+    let mut out = String::new();
+    let c = &report.coordination;
+    let _ = writeln!(
+        out,
+        "scene `{}`: {} arm(s), algorithm {}",
+        scene.name,
+        scene.arms.len(),
+        c.algorithm.title()
+    );
+    for (arm, cs) in scene.arms.iter().zip(cspaces) {
+        render_cspace_line(&mut out, arm, cs);
+    }
+    for (arm, st) in scene.arms.iter().zip(&c.stats) {
+        render_arm_line(&mut out, arm, st);
+    }
+    let _ = writeln!(
+        out,
+        "  step-1 paths conflict at {} tick(s) when all arms move at once{}; kept as they are, the arms wait instead",
+        report.initial_conflicts.len(),
+        report
+            .initial_conflicts
+            .first()
+            .map_or(String::new(), |c| format!(" (first: {})", c.display(scene)))
+    );
+    let _ = writeln!(
+        out,
+        "  step 1: planning took {:.0} ms",
+        c.elapsed.as_secs_f64() * 1e3
     );
     out
 }

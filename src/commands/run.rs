@@ -3,7 +3,7 @@
 //! verify output are committed together after the verdict, then listed on stdout.
 
 use crate::cli::RunArgs;
-use crate::coordination::Algorithm;
+use crate::coordination::{Algorithm, Strategy};
 use crate::record::output::OutputSet;
 
 use super::verify::{PlanInput, ReplayOutputs};
@@ -23,7 +23,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
     let mut outputs = OutputSet::new(&scene_inputs(&scene));
     let plan_id = outputs.add("--out", &args.out)?;
     let ids = ReplayOutputs::add(&mut outputs, &replay_args, mcap_flag)?;
-    let planned = super::plan::plan_in_memory(&scene, Algorithm::LpaStar, &args.planning)?;
+    let planned = super::plan::plan_in_memory(
+        &scene,
+        Algorithm::LpaStar,
+        Strategy::from(args.strategy),
+        &args.planning,
+    )?;
     print_out(&planned.summary)?;
     let Some(bytes) = planned.plan else {
         print_err("no path found: see the summary above; nothing was written\n");

@@ -6,7 +6,9 @@
 //! the bound of [`crate::robot::motion`]; nothing uncertified is returned as a plan.
 //! Owns the search state per arm and the conflict bookkeeping, not the C-space or the searches:
 //! `coordinator` runs the phases, `resolve` decides what an arm does about a conflict, `arm`
-//! searches and certifies one arm, `conflicts` finds conflicts on the common clock.
+//! searches and certifies one arm, `conflicts` finds conflicts on the common clock. Beyond the
+//! paper, `schedule` keeps the paths and chooses when each arm moves, and `strategy` dispatches
+//! `--strategy` over both.
 
 use std::fmt;
 use std::time::Duration;
@@ -20,12 +22,19 @@ mod conflicts;
 mod coordinator;
 mod planned;
 mod resolve;
+pub mod schedule;
+mod strategy;
 #[cfg(test)]
 mod tests;
 
 pub use coordinator::{Coordinator, Progress};
 pub use planned::plan;
 pub use resolve::{RemoveAndReplan, Resolution, ResolveContext, Resolved};
+pub use schedule::{Diagram, Evaluation, NoSchedule, ScheduleReport, Timed};
+pub use strategy::{
+    Attempt, Strategy, StrategyOptions, StrategyReport, no_schedule_text, pairwise_diagrams,
+    run_strategy,
+};
 
 /// The graph search each arm runs over its C-space.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

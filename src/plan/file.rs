@@ -10,8 +10,15 @@ use sha2::{Digest, Sha256};
 use super::stats::{ArmStats, Conflict};
 use crate::scene::Scene;
 
-/// The `format` every plan file of this build declares and accepts.
-pub const PLAN_FORMAT: &str = "workcell-plan/1";
+/// The `format` every plan file this build writes: version 2, with the strategy, the makespan
+/// and each arm's waits.
+pub const PLAN_FORMAT: &str = "workcell-plan/2";
+
+/// The first format (no strategy, makespan or waits), still read: a v1 plan is a `replan` plan.
+pub const PLAN_FORMAT_V1: &str = "workcell-plan/1";
+
+/// The strategy a v1 plan file implies: the paper's, the only one v1 planners had.
+pub const V1_STRATEGY: &str = "replan";
 
 /// The one interpolation between ticks that plans declare and `verify` certifies; a plan file
 /// may also say just `linear`.
@@ -28,6 +35,10 @@ pub struct PlanFile {
     pub scene: PlanScene,
     /// `bfs`, `astar` or `lpastar`.
     pub algorithm: String,
+    /// v2: the coordination strategy that produced the paths (`replan`, `schedule`, ...);
+    /// absent in v1 (which means `replan`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strategy: Option<String>,
     /// The scene's safety margin when the plan was made (m).
     pub safety_margin_m: f64,
     /// Time between ticks: the least that keeps every joint of every arm within its velocity
@@ -37,6 +48,14 @@ pub struct PlanFile {
     pub interpolation: String,
     /// Ticks of the common clock: rows of every arm's `joints_rad`.
     pub ticks: usize,
+    /// v2: steps of the common clock from the first row to the last, `ticks - 1` (checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub makespan_ticks: Option<usize>,
+    /// v2: the replay's duration (s) of the whole plan under `verify`'s time scaling (velocity
+    /// and acceleration limits, rest at direction changes, ticks where nobody moves take no
+    /// time); recorded by the planner, optional in files built otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub makespan_s: Option<f64>,
     /// One entry per scene arm, in the scene's order.
     pub arms: Vec<PlanArm>,
     /// How the plan was found.
@@ -73,8 +92,45 @@ pub struct PlanArm {
     pub steps: usize,
     /// End-effector (flange) path length in Cartesian space.
     pub path_length_m: f64,
+    /// v2: ticks on which the arm moves (its row changes), checked against the rows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moving_ticks: Option<usize>,
+    /// v2: where the arm holds its configuration before its last move, checked against the rows
+    /// (the hold at the goal after the last move is not a wait).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waits: Option<Vec<PlanWait>>,
     /// `ticks` joint vectors (rad), one per tick.
     pub joints_rad: Vec<Vec<f64>>,
+}
+
+/// One wait of an arm: it holds its configuration from tick `tick` for `ticks` ticks (rows
+/// `tick..=tick + ticks` are equal).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct PlanWait {
+    /// The first tick of the hold.
+    pub tick: usize,
+    /// How many ticks the arm holds.
+    pub ticks: usize,
+}
+
+/// Ticks on which an arm moves and the waits before its last move, from its rows (exact
+/// equality of consecutive rows is a hold: a waiting arm repeats its configuration).
+pub fn motion_of_rows(rows: &[Vec<f64>]) -> (usize, Vec<PlanWait>) {
+    let moves: Vec<bool> = rows.windows(2).map(|w| w[0] != w[1]).collect();
+    let last_move = moves.iter().rposition(|&m| m);
+    let moving = moves.iter().filter(|&&m| m).count();
+    let mut waits: Vec<PlanWait> = Vec::new();
+    for (t, &m) in moves.iter().enumerate() {
+        if m || last_move.is_none_or(|l| t > l) {
+            continue;
+        }
+        match waits.last_mut() {
+            Some(w) if w.tick + w.ticks == t => w.ticks += 1,
+            _ => waits.push(PlanWait { tick: t, ticks: 1 }),
+        }
+    }
+    (moving, waits)
 }
 
 /// How a plan was found: both steps of the coordination, as recorded.
@@ -87,6 +143,22 @@ pub struct PlanStatistics {
     pub initial_conflicts: Vec<PlanConflict>,
     /// Per arm, in the scene's order.
     pub arms: Vec<PlanArmStatistics>,
+    /// v2, `schedule`: coordination-diagram cells (or space-time steps) certified.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diagram_cells_evaluated: Option<u64>,
+    /// v2: the strategies tried before the one that produced the plan, and why each failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_strategies: Option<Vec<PlanAttempt>>,
+}
+
+/// A strategy that was tried and failed before the plan's own strategy succeeded.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlanAttempt {
+    /// The strategy (`schedule`, `replan`, ...).
+    pub strategy: String,
+    /// Why it found no plan, one line.
+    pub reason: String,
 }
 
 /// A recorded conflict ([`Conflict`]): two shapes, by name, closer than the margin at a tick.
@@ -141,6 +213,12 @@ pub struct PlanArmStatistics {
     pub removed_dynamic: u32,
     /// [`ArmStats::removed_static`].
     pub removed_static: u32,
+    /// v2: ticks the arm waits before its last move (the sum of its `waits`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wait_ticks: Option<usize>,
+    /// v2: replay time (s) the arm spends in those waits (under `makespan_s`'s time scaling).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wait_s: Option<f64>,
 }
 
 /// SHA-256 of `bytes`, lower-case hex: the scene and plan digests.
@@ -176,7 +254,7 @@ impl PlanFile {
         initial_conflicts: &[Conflict],
     ) -> PlanFile {
         let ticks = paths.iter().map(|p| p.as_ref().len()).max().unwrap_or(0);
-        PlanFile {
+        let mut file = PlanFile {
             format: PLAN_FORMAT.to_string(),
             scene: PlanScene {
                 name: scene.name.clone(),
@@ -184,10 +262,13 @@ impl PlanFile {
                 sha256: sha256_hex(scene.text.as_bytes()),
             },
             algorithm: algorithm.to_string(),
+            strategy: Some(V1_STRATEGY.to_string()),
             safety_margin_m: scene.safety_margin_m,
             tick_duration_s: tick_duration_s(scene, paths),
             interpolation: INTERPOLATION.to_string(),
             ticks,
+            makespan_ticks: Some(ticks.saturating_sub(1)),
+            makespan_s: None,
             arms: scene
                 .arms
                 .iter()
@@ -201,6 +282,8 @@ impl PlanFile {
                     resolution_rad: arm.planning.resolution_rad,
                     steps: st.final_steps,
                     path_length_m: st.final_length_m,
+                    moving_ticks: None,
+                    waits: None,
                     joints_rad: {
                         let path = path.as_ref();
                         (0..ticks)
@@ -231,9 +314,25 @@ impl PlanFile {
                         replanning_cycles: s.replanning_cycles,
                         removed_dynamic: s.removed_dynamic,
                         removed_static: s.removed_static,
+                        wait_ticks: None,
+                        wait_s: None,
                     })
                     .collect(),
+                diagram_cells_evaluated: None,
+                failed_strategies: None,
             },
+        };
+        file.fill_waits();
+        file
+    }
+
+    /// Sets every arm's `moving_ticks`, `waits` and `wait_ticks` from its rows (v2).
+    pub fn fill_waits(&mut self) {
+        for (arm, st) in self.arms.iter_mut().zip(&mut self.statistics.arms) {
+            let (moving, waits) = motion_of_rows(&arm.joints_rad);
+            st.wait_ticks = Some(waits.iter().map(|w| w.ticks).sum());
+            arm.moving_ticks = Some(moving);
+            arm.waits = Some(waits);
         }
     }
 

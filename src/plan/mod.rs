@@ -13,8 +13,9 @@ mod tests;
 
 pub use error::{PlanError, PlanJump};
 pub use file::{
-    INTERPOLATION, PLAN_FORMAT, PlanArm, PlanArmStatistics, PlanConflict, PlanFile, PlanScene,
-    PlanStatistics, sha256_hex, tick_duration_s,
+    INTERPOLATION, PLAN_FORMAT, PLAN_FORMAT_V1, PlanArm, PlanArmStatistics, PlanAttempt,
+    PlanConflict, PlanFile, PlanScene, PlanStatistics, PlanWait, V1_STRATEGY, motion_of_rows,
+    sha256_hex, tick_duration_s,
 };
 pub use stats::{ArmStats, Conflict};
 
@@ -52,6 +53,8 @@ pub struct ArmPlan {
     resolution_rad: f64,
     steps: usize,
     path_length_m: f64,
+    moving_ticks: Option<usize>,
+    waits: Option<Vec<PlanWait>>,
     joints_rad: Vec<Vec<f64>>,
 }
 
@@ -91,6 +94,12 @@ impl ArmPlan {
         self.path_length_m
     }
 
+    /// Ticks on which the arm moves and its waits before its last move, from its rows (a v2
+    /// file's own fields are checked to match).
+    pub fn motion(&self) -> (usize, Vec<PlanWait>) {
+        motion_of_rows(&self.joints_rad)
+    }
+
     /// `[tick][joint]` (rad): one row per tick of the plan, each of the robot's joint count,
     /// within the joint limits; row 0 is the scene's start and the last row its goal.
     pub fn joints_rad(&self) -> &[Vec<f64>] {
@@ -104,8 +113,12 @@ impl ArmPlan {
 /// times `tick_duration_s`, and no planning joint more than one lattice step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
+    format: String,
     scene: PlanScene,
     algorithm: String,
+    strategy: Option<String>,
+    makespan_ticks: Option<usize>,
+    makespan_s: Option<f64>,
     safety_margin_m: f64,
     tick_duration_s: f64,
     interpolation: Interpolation,
@@ -120,8 +133,12 @@ impl Plan {
     pub fn from_file(file: PlanFile, scene: &Scene) -> Result<Plan, PlanError> {
         let interpolation = validate::validate_plan(scene, &file)?;
         Ok(Plan {
+            format: file.format,
             scene: file.scene,
             algorithm: file.algorithm,
+            strategy: file.strategy,
+            makespan_ticks: file.makespan_ticks,
+            makespan_s: file.makespan_s,
             safety_margin_m: file.safety_margin_m,
             tick_duration_s: file.tick_duration_s,
             interpolation,
@@ -137,6 +154,8 @@ impl Plan {
                     resolution_rad: a.resolution_rad,
                     steps: a.steps,
                     path_length_m: a.path_length_m,
+                    moving_ticks: a.moving_ticks,
+                    waits: a.waits,
                     joints_rad: a.joints_rad,
                 })
                 .collect(),
@@ -165,12 +184,34 @@ impl Plan {
         Plan::from_file(file, scene).map_err(DecodeError::Plan)
     }
 
+    /// The plan with its strategy and the statistics only the caller knows: the replay's
+    /// duration of the whole plan and of each arm's waits (`sim::Trajectory`'s time scaling,
+    /// which this layer cannot compute), the diagram cells evaluated and the strategies that
+    /// failed first. Only a v2 plan records them; a v1 plan is returned unchanged.
+    #[must_use]
+    pub fn with_timing(mut self, timing: Timing) -> Plan {
+        if self.format != PLAN_FORMAT {
+            return self;
+        }
+        self.strategy = Some(timing.strategy);
+        self.makespan_s = Some(timing.makespan_s);
+        for (st, w) in self.statistics.arms.iter_mut().zip(timing.wait_s) {
+            st.wait_s = Some(w);
+        }
+        self.statistics.diagram_cells_evaluated = timing.diagram_cells_evaluated;
+        self.statistics.failed_strategies = Some(timing.failed);
+        self
+    }
+
     /// The plan as its file.
     pub fn to_file(&self) -> PlanFile {
         PlanFile {
-            format: PLAN_FORMAT.to_string(),
+            format: self.format.clone(),
             scene: self.scene.clone(),
             algorithm: self.algorithm.clone(),
+            strategy: self.strategy.clone(),
+            makespan_ticks: self.makespan_ticks,
+            makespan_s: self.makespan_s,
             safety_margin_m: self.safety_margin_m,
             tick_duration_s: self.tick_duration_s,
             interpolation: self.interpolation.file_text().to_string(),
@@ -186,6 +227,8 @@ impl Plan {
                     resolution_rad: a.resolution_rad,
                     steps: a.steps,
                     path_length_m: a.path_length_m,
+                    moving_ticks: a.moving_ticks,
+                    waits: a.waits.clone(),
                     joints_rad: a.joints_rad.clone(),
                 })
                 .collect(),
@@ -207,6 +250,27 @@ impl Plan {
     /// The algorithm that found the plan (`bfs`, `astar`, `lpastar`, or what a file says).
     pub fn algorithm(&self) -> &str {
         &self.algorithm
+    }
+
+    /// The coordination strategy that produced the plan (`replan` for a v1 file).
+    pub fn strategy(&self) -> &str {
+        self.strategy.as_deref().unwrap_or(V1_STRATEGY)
+    }
+
+    /// The file format the plan was read as (or is written as): [`PLAN_FORMAT`] or
+    /// [`PLAN_FORMAT_V1`].
+    pub fn format(&self) -> &str {
+        &self.format
+    }
+
+    /// Steps of the common clock from the first tick to the last (`ticks - 1`).
+    pub fn makespan_ticks(&self) -> usize {
+        self.ticks - 1
+    }
+
+    /// The replay's duration of the plan (s), as recorded by the planner (v2), if recorded.
+    pub fn makespan_s(&self) -> Option<f64> {
+        self.makespan_s
     }
 
     /// The safety margin the plan was made with (m), as recorded.
@@ -238,6 +302,21 @@ impl Plan {
     pub fn statistics(&self) -> &PlanStatistics {
         &self.statistics
     }
+}
+
+/// What [`Plan::with_timing`] records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timing {
+    /// The strategy that produced the plan.
+    pub strategy: String,
+    /// The replay's duration of the whole plan (s).
+    pub makespan_s: f64,
+    /// Per arm, the replay time (s) spent in its waits.
+    pub wait_s: Vec<f64>,
+    /// Diagram cells (or space-time steps) certified by `schedule`, if it ran.
+    pub diagram_cells_evaluated: Option<u64>,
+    /// The strategies that failed first, in order.
+    pub failed: Vec<PlanAttempt>,
 }
 
 /// Why bytes are not a plan for a scene: not a plan file at all, or a file that breaks a rule.

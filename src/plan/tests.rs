@@ -283,8 +283,107 @@ fn another_format_is_refused() {
     file.format = "workcell-plan/0".into();
     assert_eq!(
         refused(file),
-        "plan field `format` is \"workcell-plan/0\", but the scene has \"workcell-plan/1\" (this build)"
+        "plan field `format` is \"workcell-plan/0\", but the scene has \"workcell-plan/2\" or \"workcell-plan/1\" (this build)"
     );
+}
+
+/// `toy_file` as the v1 format wrote it: no strategy, makespan or waits.
+fn as_v1(mut file: PlanFile) -> PlanFile {
+    file.format = PLAN_FORMAT_V1.into();
+    file.strategy = None;
+    file.makespan_ticks = None;
+    file.makespan_s = None;
+    for a in &mut file.arms {
+        a.moving_ticks = None;
+        a.waits = None;
+    }
+    for a in &mut file.statistics.arms {
+        a.wait_ticks = None;
+        a.wait_s = None;
+    }
+    file
+}
+
+/// v1 plans (every plan written before waits existed, e.g. `batches/plans/`) still load, as
+/// `replan` plans, and write back as v1 byte for byte; a v1 file with a v2 field is refused.
+#[test]
+fn a_v1_plan_still_loads_as_replan_and_round_trips() {
+    let scene = toy_scene();
+    let file = as_v1(toy_file(&scene));
+    let bytes = file.to_json_bytes().expect("encodes");
+    let text = String::from_utf8(bytes.clone()).expect("utf-8");
+    assert!(
+        !text.contains("makespan") && !text.contains("waits"),
+        "{text}"
+    );
+    let plan = Plan::decode(&bytes, &scene).expect("a v1 plan is accepted");
+    assert_eq!(plan.strategy(), "replan");
+    assert_eq!(plan.format(), PLAN_FORMAT_V1);
+    assert_eq!(plan.makespan_ticks(), 3);
+    assert_eq!(plan.to_json_bytes().expect("encodes"), bytes);
+
+    let mut mixed = as_v1(toy_file(&scene));
+    mixed.arms[1].waits = Some(Vec::new());
+    assert_eq!(
+        refused(mixed),
+        "plan field `arms[1].waits` is present, expected absent from a workcell-plan/1 file (it is a v2 field)"
+    );
+}
+
+/// Waits are the repeated rows before an arm's last move; the hold at the goal after it is not
+/// a wait. Rows written by hand: move, hold 2, move, hold 1, move, hold at the goal 2.
+#[test]
+fn waits_are_the_repeats_before_the_last_move() {
+    let r = |x: f64| vec![x, 0.0];
+    let rows = vec![
+        r(0.0),
+        r(1.0),
+        r(1.0),
+        r(1.0),
+        r(2.0),
+        r(2.0),
+        r(3.0),
+        r(3.0),
+        r(3.0),
+    ];
+    let (moving, waits) = motion_of_rows(&rows);
+    assert_eq!(moving, 3);
+    assert_eq!(
+        waits,
+        vec![
+            PlanWait { tick: 1, ticks: 2 },
+            PlanWait { tick: 4, ticks: 1 }
+        ]
+    );
+    // An arm that never moves never waits.
+    assert_eq!(motion_of_rows(&[r(0.0), r(0.0)]), (0, vec![]));
+}
+
+/// A v2 file whose recorded waits, moving ticks or makespan disagree with its rows is refused,
+/// naming the field and what the rows say.
+#[test]
+fn v2_timing_fields_must_match_the_rows() {
+    let scene = toy_scene();
+    let mut file = toy_file(&scene);
+    assert_eq!(file.arms[0].moving_ticks, Some(3));
+    assert_eq!(file.arms[1].moving_ticks, Some(0));
+    file.arms[0].waits = Some(vec![PlanWait { tick: 1, ticks: 1 }]);
+    assert_eq!(
+        refused(file),
+        "plan field `arms[0].waits` is [{tick 1, ticks 1}], but the scene has [] (the repeated rows before the last move)"
+    );
+    let mut file = toy_file(&scene);
+    file.arms[0].moving_ticks = Some(2);
+    assert!(refused(file).contains("`arms[0].moving_ticks` is 2"));
+    let mut file = toy_file(&scene);
+    file.makespan_ticks = Some(4);
+    assert!(refused(file).contains("`makespan_ticks` is 4"));
+    let mut file = toy_file(&scene);
+    file.makespan_s = Some(f64::NAN);
+    assert!(refused(file).contains("`makespan_s`"));
+    let mut file = toy_file(&scene);
+    file.strategy = None;
+    assert!(refused(file).contains("`strategy` is missing"));
 }
 
 /// The digest is SHA-256: the well-known digest of "abc".
@@ -296,7 +395,7 @@ fn sha256_hex_is_sha256() {
     );
 }
 
-/// The shipped scene's golden plan (what `run` writes, 121 ticks of real f64 joint values)
+/// The shipped scene's golden plan (what `run` writes, 168 ticks of real f64 joint values)
 /// decodes against its scene and encodes back to exactly the same bytes: `serde_json` parses
 /// with `float_roundtrip`, so every decimal comes back as the f64 that was written (without it,
 /// 121 of the file's 1 472 decimals came back one ulp off).
@@ -307,7 +406,7 @@ fn the_golden_plan_decodes_and_encodes_to_the_same_bytes() {
     let bytes =
         std::fs::read(root.join("tests/golden/paper_workcell.plan.json")).expect("golden plan");
     let plan = Plan::decode(&bytes, &scene).expect("the golden plan is valid");
-    assert_eq!(plan.ticks(), 121);
+    assert_eq!(plan.ticks(), 168);
     let again = plan.to_json_bytes().expect("encodes");
     let (want, got) = (
         String::from_utf8_lossy(&bytes),

@@ -3,7 +3,7 @@
 
 use super::Interpolation;
 use super::error::{PlanError, PlanJump, degrees_text};
-use super::file::{PLAN_FORMAT, PlanFile, sha256_hex};
+use super::file::{PLAN_FORMAT, PLAN_FORMAT_V1, PlanFile, motion_of_rows, sha256_hex};
 use crate::scene::Scene;
 
 fn mismatch(field: String, found: impl ToString, expected: impl ToString) -> PlanError {
@@ -18,11 +18,11 @@ fn mismatch(field: String, found: impl ToString, expected: impl ToString) -> Pla
 /// counts, non-finite values, joints outside their limits, then [`validate_motion`]'s rules.
 /// Errors name the plan field; the first broken rule in this order is reported.
 pub(super) fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<Interpolation, PlanError> {
-    if plan.format != PLAN_FORMAT {
+    if plan.format != PLAN_FORMAT && plan.format != PLAN_FORMAT_V1 {
         return Err(mismatch(
             "format".into(),
             format!("\"{}\"", plan.format),
-            format!("\"{PLAN_FORMAT}\" (this build)"),
+            format!("\"{PLAN_FORMAT}\" or \"{PLAN_FORMAT_V1}\" (this build)"),
         ));
     }
     let hash = sha256_hex(scene.text.as_bytes());
@@ -104,7 +104,84 @@ pub(super) fn validate_plan(scene: &Scene, plan: &PlanFile) -> Result<Interpolat
             }
         }
     }
-    validate_motion(scene, plan)
+    let interpolation = validate_motion(scene, plan)?;
+    validate_timing(plan)?;
+    Ok(interpolation)
+}
+
+/// The v2 fields: all present in a v2 file (except the optional `makespan_s`), none in a v1
+/// file; `makespan_ticks` is `ticks - 1`, `makespan_s` finite and >= 0, and every arm's
+/// `moving_ticks` and `waits` are what its rows say.
+fn validate_timing(plan: &PlanFile) -> Result<(), PlanError> {
+    let v2 = plan.format == PLAN_FORMAT;
+    let presence = |field: String, present: bool| -> Result<(), PlanError> {
+        if present == v2 {
+            return Ok(());
+        }
+        Err(PlanError::InvalidValue {
+            field,
+            value: if present { "present" } else { "missing" }.into(),
+            expected: if v2 {
+                "present in a workcell-plan/2 file"
+            } else {
+                "absent from a workcell-plan/1 file (it is a v2 field)"
+            },
+        })
+    };
+    presence("strategy".into(), plan.strategy.is_some())?;
+    presence("makespan_ticks".into(), plan.makespan_ticks.is_some())?;
+    if !v2 && plan.makespan_s.is_some() {
+        presence("makespan_s".into(), true)?;
+    }
+    if let Some(m) = plan.makespan_ticks
+        && m + 1 != plan.ticks
+    {
+        return Err(mismatch(
+            "makespan_ticks".into(),
+            m,
+            format!("ticks - 1 = {} (the plan's rows)", plan.ticks - 1),
+        ));
+    }
+    if let Some(s) = plan.makespan_s
+        && !(s.is_finite() && s >= 0.0)
+    {
+        return Err(PlanError::InvalidValue {
+            field: "makespan_s".into(),
+            value: s.to_string(),
+            expected: "a finite duration >= 0 in seconds",
+        });
+    }
+    for (i, a) in plan.arms.iter().enumerate() {
+        presence(format!("arms[{i}].moving_ticks"), a.moving_ticks.is_some())?;
+        presence(format!("arms[{i}].waits"), a.waits.is_some())?;
+        let (moving, waits) = motion_of_rows(&a.joints_rad);
+        if let Some(m) = a.moving_ticks
+            && m != moving
+        {
+            return Err(mismatch(
+                format!("arms[{i}].moving_ticks"),
+                m,
+                format!("{moving} (ticks whose row differs from the next)"),
+            ));
+        }
+        if let Some(w) = &a.waits
+            && *w != waits
+        {
+            let text = |w: &[super::file::PlanWait]| {
+                let items: Vec<String> = w
+                    .iter()
+                    .map(|w| format!("{{tick {}, ticks {}}}", w.tick, w.ticks))
+                    .collect();
+                format!("[{}]", items.join(", "))
+            };
+            return Err(mismatch(
+                format!("arms[{i}].waits"),
+                text(w),
+                format!("{} (the repeated rows before the last move)", text(&waits)),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Tolerance (rad) for a plan's endpoints against the scene's start and goal: the plan file

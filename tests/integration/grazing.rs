@@ -546,7 +546,8 @@ fn an_undecided_piece_fails_the_replay() {
 fn the_replay_loop_stops_at_max_steps() {
     let plan = scratch_file("grazing_max_steps", "keep", "").with_file_name("plan.json");
     let plan = plan.to_str().expect("path");
-    let run = workcell(&["plan", "--out", plan, "--quiet"]);
+    // The paper's plan (`replan`): its step counts are the ones below.
+    let run = workcell(&["plan", "--strategy", "replan", "--out", plan, "--quiet"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let full = workcell(&["verify", "scenes/paper_workcell.toml", "--plan", plan]);
     assert_eq!(full.code, 0, "{}", full.stderr);

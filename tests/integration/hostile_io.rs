@@ -585,7 +585,7 @@ fn an_output_onto_a_symlink_replaces_its_target_and_keeps_the_link() {
         "the link was replaced by a file"
     );
     let text = std::fs::read_to_string(dir.join("real.json")).expect("target");
-    assert!(text.contains("workcell-plan/1"), "{text}");
+    assert!(text.contains("workcell-plan/2"), "{text}");
     assert_eq!(inputs(&dir), before);
     assert!(temps(&dir).is_empty());
     // A dangling link is refused (documented): its target is not created behind the user.

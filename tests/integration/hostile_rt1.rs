@@ -400,7 +400,7 @@ fn long_names_are_written_or_refused_before_work() {
     );
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     let written = std::fs::read_to_string(dir.join(&long)).expect("the long-named plan");
-    assert!(written.contains("workcell-plan/1"));
+    assert!(written.contains("workcell-plan/2"));
     let listing: Vec<String> = std::fs::read_dir(dir.join("out"))
         .expect("out")
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())

@@ -572,7 +572,7 @@ fn inconsistent_plan_fields_are_named_with_what_is_wrong() {
     cases.push((
         "ticks",
         v.to_string(),
-        vec!["arms[0].joints_rad", "121 rows", "plan's `ticks` is 5"],
+        vec!["arms[0].joints_rad", "168 rows", "plan's `ticks` is 5"],
     ));
     let mut v = plan.clone();
     let q = v["arms"][0]["joints_rad"][0][0].as_f64().expect("angle");

@@ -42,6 +42,9 @@
 //! - `robot`: DH file and URDF against the paper's DH matrices; every file in `robots/` loads.
 //! - `sim`: `verify` in Rapier: the paper plan passes, step-1 paths fail with an arm–arm contact,
 //!   obstacle clearance, plan/scene mismatches, determinism, the narrow-phase lag.
+//! - `strategy`: `--strategy` and plan format v2: v1 plans still load and verify; `replan` is the
+//!   paper plus the v2 fields; `schedule`/`auto` plans on the shipped and issue-10 scenes verify
+//!   and pass an independent FK + SSV check at and between ticks; no-schedule cases; determinism.
 //! - `threads`: `plan` with 1, 2, 3 and 8 C-space threads writes byte-identical plans and PLYs.
 //! - `trace`: the Foxglove MCAP trace against its contract (protobuf schemas with descriptor
 //!   sets, topics, frames, clearance minima equal to the report's for 2 and 3 arms and a failing
@@ -70,5 +73,6 @@ mod reference;
 mod robot;
 mod shipped;
 mod sim;
+mod strategy;
 mod threads;
 mod trace;

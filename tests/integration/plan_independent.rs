@@ -76,7 +76,8 @@ fn read_joint_limits() -> Vec<JointLimits> {
     joints
 }
 
-struct Context {
+pub(crate) struct Context {
+    scene_path: String,
     scene_sha256: String,
     scene_name: String,
     margin_m: f64,
@@ -89,7 +90,13 @@ struct Context {
 }
 
 fn context() -> Context {
-    let bytes = std::fs::read(repo(SCENE)).expect("scene");
+    context_of(SCENE)
+}
+
+/// The checker's view of a shipped two-arm scene of KUKA arms (`strategy` checks its scenes'
+/// plans with it too).
+pub(crate) fn context_of(scene_path: &str) -> Context {
+    let bytes = std::fs::read(repo(scene_path)).expect("scene");
     let text = String::from_utf8(bytes.clone()).expect("utf-8 scene");
     let scene: toml::Table = text.parse().expect("scene is toml");
     let planning = &scene["planning"];
@@ -111,8 +118,9 @@ fn context() -> Context {
             }
         })
         .collect();
-    assert_eq!(arms.len(), 2, "the paper workcell has R1 and R2");
+    assert_eq!(arms.len(), 2, "the checker models two arms, R1 and R2");
     Context {
+        scene_path: scene_path.to_string(),
         scene_sha256: Sha256::digest(&bytes)
             .iter()
             .map(|b| format!("{b:02x}"))
@@ -139,7 +147,7 @@ fn context() -> Context {
 /// One broken requirement. `tick` is the tick, or the earlier tick of a step; `at` the instant
 /// (tick + fraction of the step) for the checks made between ticks, else the tick.
 #[derive(Debug, Clone)]
-struct Violation {
+pub(crate) struct Violation {
     kind: Kind,
     tick: usize,
     at: f64,
@@ -204,8 +212,8 @@ impl fmt::Display for Least {
 
 /// Minima at ticks (`[0]`) and between ticks (`[1]`).
 #[derive(Debug, Default)]
-struct Report {
-    violations: Vec<Violation>,
+pub(crate) struct Report {
+    pub(crate) violations: Vec<Violation>,
     mutual: [Least; 2],
     obstacle: [Least; 2],
     self_pair: [Least; 2],
@@ -239,7 +247,7 @@ impl Report {
         });
     }
 
-    fn summary(&self) -> String {
+    pub(crate) fn summary(&self) -> String {
         let mut s = format!(
             "{} violation(s){}",
             self.violations.len(),
@@ -310,7 +318,7 @@ fn least_pair<'a>(pairs: impl Iterator<Item = (&'a Vol, &'a Vol)>, n: &mut usize
 }
 
 /// Every requirement on one plan document; panics only when the document lacks a field.
-fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Report {
+pub(crate) fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Report {
     let mut r = Report {
         min_abs_det: f64::INFINITY,
         min_sin5: f64::INFINITY,
@@ -320,7 +328,7 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
 
     // Header.
     let format = str_json(&doc["format"], "format");
-    if format != "workcell-plan/1" {
+    if format != "workcell-plan/2" {
         r.push(Kind::Header, 0, format!("format {format:?}"));
     }
     let sha = str_json(&doc["scene"]["sha256"], "scene.sha256");
@@ -331,7 +339,10 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
             format!("scene.sha256 {sha}, the file's is {}", ctx.scene_sha256),
         );
     }
-    for (key, want) in [("name", ctx.scene_name.as_str()), ("path", SCENE)] {
+    for (key, want) in [
+        ("name", ctx.scene_name.as_str()),
+        ("path", ctx.scene_path.as_str()),
+    ] {
         let got = str_json(&doc["scene"][key], key);
         if got != want {
             r.push(
@@ -425,15 +436,52 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
         }
         let steps = usize_json(&d["steps"], "steps");
         max_steps = max_steps.max(steps);
-        // After its last step an arm holds its goal.
-        for t in steps + 1..table.len() {
-            if table[t] != table[steps.min(table.len() - 1)] {
-                r.push(
-                    Kind::Ticks,
-                    t,
-                    format!("{}: moves after its {steps} steps", arm.name),
-                );
+        // v2: the arm moves on exactly `steps` ticks (`moving_ticks`); every other tick repeats
+        // its row, and the repeats before its last move are its `waits`, as recorded.
+        let moving: Vec<usize> = (1..table.len())
+            .filter(|&t| table[t] != table[t - 1])
+            .collect();
+        if moving.len() != steps || d["moving_ticks"].as_u64() != Some(steps as u64) {
+            r.push(
+                Kind::Ticks,
+                0,
+                format!(
+                    "{}: moves on {} ticks, steps = {steps}, moving_ticks = {}",
+                    arm.name,
+                    moving.len(),
+                    d["moving_ticks"]
+                ),
+            );
+        }
+        let last_move = moving.last().copied().unwrap_or(0);
+        let mut waits: Vec<(usize, usize)> = Vec::new();
+        for t in 1..=last_move {
+            if table[t] == table[t - 1] {
+                match waits.last_mut() {
+                    Some((start, n)) if *start + *n == t - 1 => *n += 1,
+                    _ => waits.push((t - 1, 1)),
+                }
             }
+        }
+        let recorded: Vec<(usize, usize)> = d["waits"]
+            .as_array()
+            .map(|w| {
+                w.iter()
+                    .map(|x| {
+                        (
+                            usize_json(&x["tick"], "waits.tick"),
+                            usize_json(&x["ticks"], "waits.ticks"),
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        if recorded != waits {
+            r.push(
+                Kind::Ticks,
+                0,
+                format!("{}: waits {recorded:?}, the rows say {waits:?}", arm.name),
+            );
         }
         // Path length: flange chords between ticks, by our FK (the planner stores TCPs as f32).
         let flange = |q: &[f64; 6]| origin(&fk(&arm.world_from_base, q).dh[6]);
@@ -455,11 +503,16 @@ fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Context) -> Repor
         }
         tables.push(table);
     }
-    if ticks != max_steps + 1 {
+    // v2: arms may wait, so the clock is at least as long as the longest arm's moves, and the
+    // makespan is the clock's length.
+    let makespan = doc["makespan_ticks"].as_u64();
+    if ticks < max_steps + 1 || makespan != Some(ticks as u64 - 1) {
         r.push(
             Kind::Ticks,
             0,
-            format!("ticks = {ticks}, the longest arm has {max_steps} steps"),
+            format!(
+                "ticks = {ticks}, makespan_ticks = {makespan:?}, the longest arm has {max_steps} steps"
+            ),
         );
     }
     let ticks = tables.iter().map(Vec::len).min().unwrap_or(0);

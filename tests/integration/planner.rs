@@ -171,7 +171,7 @@ fn plan_command_writes_a_reproducible_plan() {
     assert!(!a.is_empty());
     assert_eq!(a, b, "the same scene must give byte-identical plans");
     let doc: serde_json::Value = serde_json::from_slice(&a).expect("plan is JSON");
-    assert_eq!(doc["format"], "workcell-plan/1");
+    assert_eq!(doc["format"], "workcell-plan/2");
     assert_eq!(doc["arms"].as_array().map(Vec::len), Some(2));
     let ticks = doc["ticks"].as_u64().expect("ticks") as usize;
     for arm in doc["arms"].as_array().expect("arms") {

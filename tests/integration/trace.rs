@@ -254,7 +254,8 @@ fn clearance_series_minima_equal_the_report() {
     check_minima(&t.bytes, &t.report);
 }
 
-/// As above for a failing replay: the golden plan against a required 23.5 mm, above its sampled
+/// As above for a failing replay: the paper's `replan` plan (the v1 golden plan, kept as
+/// `tests/fixtures/paper_workcell.v1.plan.json`) against a required 23.5 mm, above its sampled
 /// minimum of 23.44 mm, so the certificate stops at the first sample below it; the series still
 /// reproduce the report's (partial) certified minima exactly.
 #[test]
@@ -268,7 +269,7 @@ fn clearance_series_of_a_failing_replay_equal_its_report() {
         "verify",
         "scenes/paper_workcell.toml",
         "--plan",
-        "tests/golden/paper_workcell.plan.json",
+        "tests/fixtures/paper_workcell.v1.plan.json",
         "--min-clearance-mm",
         "23.5",
         "--mcap",

@@ -1,0 +1,194 @@
+//! `--strategy` and plan format v2 through the binary and the library: v1 plans still load and
+//! verify; `schedule` and `auto` plans on the shipped and the issue-10 scenes verify and pass an
+//! independent check (FK and exact SSV distances at and between ticks, written in the test);
+//! `replan` fails where arms must take turns; a goal that blocks the other arm's path for ever
+//! has no schedule; the same inputs give the same bytes for any thread count.
+
+use workcell::plan::Plan;
+use workcell::scene::Scene;
+
+use crate::cli::{repo, scratch_file, workcell};
+
+/// The golden plan as format v1 wrote it (before waits existed): it still decodes as a
+/// `replan` plan, writes back as the same v1 bytes, and `verify` passes it.
+#[test]
+fn the_v1_golden_plan_still_decodes_and_verifies() {
+    let path = repo("tests/fixtures/paper_workcell.v1.plan.json");
+    let bytes = std::fs::read(&path).expect("the v1 fixture");
+    let scene = Scene::load(&repo("scenes/paper_workcell.toml")).expect("scene");
+    let plan = Plan::decode(&bytes, &scene).expect("a v1 plan decodes");
+    assert_eq!(plan.format(), "workcell-plan/1");
+    assert_eq!(plan.strategy(), "replan");
+    assert_eq!(plan.ticks(), 121);
+    assert_eq!(plan.to_json_bytes().expect("encodes"), bytes);
+    let path = path.display().to_string();
+    let run = workcell(&[
+        "verify",
+        "scenes/paper_workcell.toml",
+        "--plan",
+        &path,
+        "--quiet",
+    ]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
+/// `replan` is the paper, unchanged: the plan it writes is the v1 golden plan's rows and
+/// statistics, with only the v2 fields added.
+#[test]
+fn replan_writes_the_v1_plan_plus_the_v2_fields() {
+    let out = scratch_file("strategy_replan", "plan.json", "");
+    let out_s = out.display().to_string();
+    let run = workcell(&["plan", "--strategy", "replan", "--out", &out_s, "--quiet"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let new: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&out).expect("plan")).expect("json");
+    let old: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(repo("tests/fixtures/paper_workcell.v1.plan.json")).expect("v1"),
+    )
+    .expect("json");
+    assert_eq!(new["format"], "workcell-plan/2");
+    assert_eq!(new["strategy"], "replan");
+    assert_eq!(new["makespan_ticks"], 120);
+    for key in ["scene", "algorithm", "tick_duration_s", "ticks"] {
+        assert_eq!(new[key], old[key], "{key}");
+    }
+    for (n, o) in new["arms"]
+        .as_array()
+        .expect("arms")
+        .iter()
+        .zip(old["arms"].as_array().expect("arms"))
+    {
+        for key in ["joints_rad", "steps", "path_length_m"] {
+            assert_eq!(n[key], o[key], "{key}");
+        }
+        assert_eq!(n["waits"], serde_json::json!([]));
+    }
+    assert_eq!(
+        new["statistics"]["initial_conflicts"],
+        old["statistics"]["initial_conflicts"]
+    );
+    assert_eq!(new["statistics"]["rounds"], old["statistics"]["rounds"]);
+}
+
+/// `plan SCENE --out OUT` with `extra` flags: (exit code, stdout, the plan's bytes if written).
+fn plan_scene(test: &str, scene: &str, extra: &[&str]) -> (i32, String, Option<Vec<u8>>) {
+    let out = scratch_file(test, "plan.json", "");
+    let _ = std::fs::remove_file(&out);
+    let out_s = out.display().to_string();
+    let mut args = vec!["plan", scene, "--out", &out_s, "--quiet"];
+    args.extend_from_slice(extra);
+    let run = workcell(&args);
+    (run.code, run.stdout, std::fs::read(&out).ok())
+}
+
+/// A plan of `scene` (default strategy) passes `verify` and the independent checker
+/// (`plan_independent`: FK, limits, lattice, velocities, waits as recorded, and the exact SSV
+/// distances arm–arm, arm–obstacle and self at every tick and densely between ticks, each at
+/// least the margin), and some arm waits.
+fn check_scheduled(test: &str, scene: &str) {
+    let (code, stdout, bytes) = plan_scene(test, scene, &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert!(
+        stdout.contains("plan by strategy schedule (asked: auto)"),
+        "{stdout}"
+    );
+    let bytes = bytes.expect("a plan");
+    let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(doc["strategy"], "schedule");
+    let waits: u64 = doc["arms"]
+        .as_array()
+        .expect("arms")
+        .iter()
+        .flat_map(|a| a["waits"].as_array().expect("waits").clone())
+        .map(|w| w["ticks"].as_u64().expect("ticks"))
+        .sum();
+    assert!(waits > 0, "{scene}: nobody waits");
+    let ctx = crate::plan_independent::context_of(scene);
+    let r = crate::plan_independent::check_plan(scene, &doc, "lpastar", &ctx);
+    assert!(r.violations.is_empty(), "{scene}: {}", r.summary());
+    let out = scratch_file(test, "verify.json", "");
+    std::fs::write(&out, &bytes).expect("write the plan");
+    let out_s = out.display().to_string();
+    let run = workcell(&["verify", scene, "--plan", &out_s, "--quiet"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
+/// Issue 10's head-on cell: the paper's strategy ends with exit 3 (the elbows overlap by
+/// 220 mm and no detour exists); the default strategy schedules the step-1 paths with waits,
+/// and the plan verifies and passes the independent check.
+#[test]
+fn head_on_replan_fails_and_schedule_waits() {
+    let (code, stdout, bytes) = plan_scene(
+        "strategy_head_on_replan",
+        "scenes/head_on.toml",
+        &["--strategy", "replan"],
+    );
+    assert_eq!(code, 3, "{stdout}");
+    assert!(bytes.is_none());
+    assert!(stdout.contains("strategy replan failed"), "{stdout}");
+    check_scheduled("strategy_head_on", "scenes/head_on.toml");
+}
+
+/// Both arms reach into one slot in turn: R2 waits until R1 is out of it.
+#[test]
+fn shared_fixture_is_used_in_turn() {
+    check_scheduled("strategy_shared_fixture", "scenes/shared_fixture.toml");
+}
+
+/// `schedule` is deterministic: two runs, and runs with 1 and 2 C-space threads, write the
+/// same bytes.
+#[test]
+fn schedule_is_deterministic_for_any_thread_count() {
+    let mut plans = Vec::new();
+    for (i, threads) in ["1", "2", "2"].iter().enumerate() {
+        let (code, stdout, bytes) = plan_scene(
+            &format!("strategy_determinism_{i}"),
+            "scenes/head_on.toml",
+            &["--strategy", "schedule", "--threads", threads],
+        );
+        assert_eq!(code, 0, "{stdout}");
+        plans.push(bytes.expect("a plan"));
+    }
+    assert_eq!(plans[0], plans[1]);
+    assert_eq!(plans[1], plans[2]);
+}
+
+/// The head-on arms swapping sides: each arm's goal is where the other starts, so an arm at its
+/// goal blocks the other's path for ever. `schedule` fails naming that (exit 3); `auto` then
+/// runs `replan` (which fails too here) and says why each failed.
+#[test]
+fn a_goal_blocking_the_other_path_has_no_schedule() {
+    let text = std::fs::read_to_string(repo("scenes/head_on.toml")).expect("scene");
+    let robot = repo("robots/kuka_kr.dh.toml").display().to_string();
+    let text = text
+        .replace("../robots/kuka_kr.dh.toml", &robot)
+        .replace(
+            "start_deg = [-60.0, -40.0, -180.0, -30.0, -120.0, 0.0]",
+            "start_deg = [60.0, -40.0, -180.0, -30.0, -120.0, 0.0]",
+        )
+        .replace(
+            "goal_deg = [60.0, -40.0, -180.0, 30.0, -120.0, 0.0]",
+            "goal_deg = [-60.0, -40.0, -180.0, 30.0, -120.0, 0.0]",
+        );
+    let scene = scratch_file("strategy_swap", "swap.toml", &text);
+    let scene = scene.display().to_string();
+    let (code, stdout, bytes) = plan_scene(
+        "strategy_swap_schedule",
+        &scene,
+        &["--strategy", "schedule"],
+    );
+    assert_eq!(code, 3, "{stdout}");
+    assert!(bytes.is_none());
+    assert!(
+        stdout.contains(
+            "strategy schedule failed: no schedule in the `R1` × `R2` coordination diagram"
+        ) && stdout.contains("at its goal blocks arm"),
+        "{stdout}"
+    );
+    let (code, stdout, _) = plan_scene("strategy_swap_auto", &scene, &[]);
+    assert_eq!(code, 3, "{stdout}");
+    let schedule = stdout.find("strategy schedule failed").expect(&stdout);
+    let replan = stdout.find("strategy replan failed").expect(&stdout);
+    assert!(schedule < replan, "{stdout}");
+    assert!(stdout.contains("NO PLAN with strategy auto"), "{stdout}");
+}
