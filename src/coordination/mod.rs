@@ -33,7 +33,7 @@ pub use resolve::{RemoveAndReplan, Resolution, ResolveContext, Resolved};
 pub use schedule::{Diagram, Evaluation, NoSchedule, ScheduleReport, Timed};
 pub use strategy::{
     Attempt, Strategy, StrategyOptions, StrategyReport, no_schedule_text, pairwise_diagrams,
-    run_strategy,
+    run_strategy, schedule_paths,
 };
 
 /// The graph search each arm runs over its C-space.

@@ -322,6 +322,22 @@ fn failed(
     }
 }
 
+/// Schedules given paths (one per arm of `scene`, each certified alone): what `schedule` does
+/// after step 1. The two-arm diagram is evaluated as `evaluation` says.
+pub fn schedule_paths(
+    scene: &Scene,
+    paths: &[ArmPath],
+    evaluation: Evaluation,
+    options: &Options,
+) -> ScheduleReport {
+    schedule::schedule(
+        &models(scene),
+        paths,
+        evaluation,
+        options.max_subdivision_depth,
+    )
+}
+
 /// Every pairwise coordination diagram of `paths` (one per arm of `scene`), each cell
 /// certified, with its deadlock cells and schedule: what the picture of N arms shows.
 pub fn pairwise_diagrams(scene: &Scene, paths: &[ArmPath]) -> Vec<Diagram> {
