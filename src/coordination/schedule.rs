@@ -364,8 +364,11 @@ fn successors(i: usize, j: usize, cols: usize, rows: usize) -> [Option<(usize, u
 }
 
 /// A* from `(0, 0)` to the goal corner, one tick per move, heuristic `max(remaining a,
-/// remaining b)` (admissible: each tick advances each arm by at most one entry). Ties go to
-/// the larger progress, then the smaller `(i, j)`; deterministic.
+/// remaining b)` (admissible and consistent: each tick advances each arm by at most one entry).
+/// Among the schedules of least makespan it takes one with the fewest changes of move (so the
+/// arms stop and start as rarely as possible: every stop costs replay time to brake and
+/// accelerate): the cost is (ticks, changes) compared in that order, over states (cell, last
+/// move). Remaining ties go to the smaller state index; deterministic.
 fn astar_diagram(pair: &mut Pair<'_, '_>, deadlock: &[bool]) -> Option<Vec<(usize, usize)>> {
     let (cols, rows) = (pair.cols, pair.rows);
     let goal = (cols - 1, rows - 1);
@@ -375,32 +378,36 @@ fn astar_diagram(pair: &mut Pair<'_, '_>, deadlock: &[bool]) -> Option<Vec<(usiz
     if !usable(pair, 0, 0) {
         return None;
     }
-    let mut g = vec![usize::MAX; cols * rows];
-    let mut parent = vec![usize::MAX; cols * rows];
+    // State = cell * 3 + last move (0 both, 1 a, 2 b); the start counts as "both".
+    let mut g = vec![(usize::MAX, usize::MAX); cols * rows * 3];
+    let mut parent = vec![usize::MAX; cols * rows * 3];
     let mut heap = BinaryHeap::new();
-    g[0] = 0;
-    heap.push(Reverse((h(0, 0), Reverse(0usize), 0usize, 0usize)));
-    while let Some(Reverse((_, Reverse(gi), i, j))) = heap.pop() {
-        let k = j * cols + i;
-        if gi > g[k] {
+    g[0] = (0, 0);
+    heap.push(Reverse((h(0, 0), 0usize, 0usize, 0usize)));
+    while let Some(Reverse((_, changes, ticks_done, state))) = heap.pop() {
+        if (ticks_done, changes) > g[state] {
             continue;
         }
+        let (cell, last) = (state / 3, state % 3);
+        let (i, j) = (cell % cols, cell / cols);
         if (i, j) == goal {
             let mut out = vec![(i, j)];
-            let mut at = k;
+            let mut at = state;
             while parent[at] != usize::MAX {
                 at = parent[at];
-                out.push((at % cols, at / cols));
+                out.push(((at / 3) % cols, (at / 3) / cols));
             }
             out.reverse();
             return Some(out);
         }
-        for (x, y) in successors(i, j, cols, rows).into_iter().flatten() {
-            let n = y * cols + x;
-            if gi + 1 < g[n] && usable(pair, x, y) {
-                g[n] = gi + 1;
-                parent[n] = k;
-                heap.push(Reverse((gi + 1 + h(x, y), Reverse(gi + 1), x, y)));
+        for (m, next) in successors(i, j, cols, rows).into_iter().enumerate() {
+            let Some((x, y)) = next else { continue };
+            let n = (y * cols + x) * 3 + m;
+            let cost = (ticks_done + 1, changes + usize::from(m != last));
+            if cost < g[n] && usable(pair, x, y) {
+                g[n] = cost;
+                parent[n] = state;
+                heap.push(Reverse((cost.0 + h(x, y), cost.1, cost.0, n)));
             }
         }
     }
