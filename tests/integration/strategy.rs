@@ -192,3 +192,66 @@ fn a_goal_blocking_the_other_path_has_no_schedule() {
     assert!(schedule < replan, "{stdout}");
     assert!(stdout.contains("NO PLAN with strategy auto"), "{stdout}");
 }
+
+/// `compare --strategy all --json` on the head-on cell: one row per strategy and algorithm;
+/// `replan` fails with every algorithm (so exit 3), `schedule` and `auto` succeed with A* and
+/// LPA* by waiting, with the makespan and waits the plan itself would record.
+#[test]
+fn compare_all_strategies_has_one_row_per_strategy_and_algorithm() {
+    let run = workcell(&[
+        "compare",
+        "scenes/head_on.toml",
+        "--strategy",
+        "all",
+        "--json",
+        "--quiet",
+    ]);
+    assert_eq!(run.code, 3, "{}", run.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&run.stdout).expect("one JSON document");
+    let rows = doc["rows"].as_array().expect("rows");
+    let keys: Vec<(String, String)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["strategy"].as_str().expect("strategy").to_string(),
+                r["algorithm"].as_str().expect("algorithm").to_string(),
+            )
+        })
+        .collect();
+    let mut want = Vec::new();
+    for s in ["replan", "schedule", "auto"] {
+        for a in ["bfs", "astar", "lpastar"] {
+            want.push((s.to_string(), a.to_string()));
+        }
+    }
+    assert_eq!(keys, want);
+    for r in rows {
+        let (s, a) = (r["strategy"].as_str(), r["algorithm"].as_str());
+        if s == Some("replan") {
+            assert_eq!(r["success"], false, "{r}");
+            assert!(!r["failures"].as_array().expect("failures").is_empty());
+        }
+        if s != Some("replan") && a != Some("bfs") {
+            assert_eq!(r["success"], true, "{r}");
+            assert_eq!(r["produced_by"], "schedule");
+            let ticks = r["makespan_ticks"].as_u64().expect("makespan");
+            let waits: u64 = r["wait_ticks"]
+                .as_array()
+                .expect("waits")
+                .iter()
+                .map(|w| w.as_u64().expect("ticks"))
+                .sum();
+            // Each arm moves 120 ticks; the makespan is the moves plus the waits of the arm
+            // that finishes last, so at least 120 and at most 120 + every wait.
+            assert!(ticks >= 120 && ticks <= 120 + waits, "{r}");
+            assert!(waits > 0, "{r}");
+        }
+    }
+    // Without --strategy: the paper's Table 2, as before.
+    let run = workcell(&["compare", "scenes/head_on.toml", "--quiet"]);
+    assert!(
+        run.stdout.starts_with("Table 2 for scene `head_on`"),
+        "{}",
+        run.stdout
+    );
+}
