@@ -8,8 +8,8 @@
 //!
 //! | scene | schedule, lazy (cells evaluated) | schedule, full (cells; blocked; deadlock) | step 1 (A*) | step 1 + schedule |
 //! |---|---:|---:|---:|---:|
-//! | paper_workcell | 6.8 ms (4 409) | 15.8 ms (14 641; 975; 691) | 30.5 ms | 40.5 ms |
-//! | head_on | 7.1 ms (788) | 25.2 ms (14 641; 3 736; 35) | 33.7 ms | 39.7 ms |
+//! | paper_workcell | 16.7 ms (6 257) | 27.4 ms (14 641; 975; 691) | 50.1 ms | 63.4 ms |
+//! | head_on | 19.0 ms (1 596) | 34.4 ms (14 641; 3 736; 35) | 50.2 ms | 66.1 ms |
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
