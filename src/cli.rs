@@ -292,6 +292,11 @@ pub struct PlanArgs {
     /// (`DIR/<arm>.ply`; created if missing, its parent must exist).
     #[arg(long, value_name = "DIR")]
     pub cspace_out: Option<PathBuf>,
+    /// Also draw the coordination diagram as an SVG: blocked and deadlock cells of the two
+    /// arms' paths, the chosen schedule and the both-move diagonal. With more than two arms one
+    /// file per pair, named FILE-<A>-<B>.svg.
+    #[arg(long, value_name = "FILE.svg")]
+    pub diagram: Option<PathBuf>,
     #[command(flatten)]
     pub planning: PlanningArgs,
 }

@@ -11,7 +11,11 @@ use crate::coordination::{
 };
 use crate::cspace::CSpace;
 use crate::plan::{Plan, PlanAttempt, Timing};
-use crate::record::output::OutputSet;
+use std::path::PathBuf;
+
+use crate::coordination::ArmPath;
+use crate::record::output::{OutputId, OutputSet};
+use crate::record::plot::diagram::{DiagramView, diagram_svg};
 use crate::scene::Scene;
 use crate::sim::Trajectory;
 
@@ -31,6 +35,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         }
     }
     let plan_id = outputs.add("--out", &args.out)?;
+    let mut diagram_ids = Vec::new();
+    if let Some(path) = &args.diagram {
+        for (pair, file) in diagram_files(&scene, path) {
+            diagram_ids.push((pair, outputs.add("--diagram", &file)?));
+        }
+    }
     let planned = plan_in_memory(
         &scene,
         Algorithm::from(args.algorithm),
@@ -42,6 +52,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         .zip(&planned.cspaces)
         .map(|(id, cs)| (id, crate::record::ply::encode_ply(cs)))
         .collect();
+    for (id, svg) in render_diagrams(&scene, &planned.report, &diagram_ids)? {
+        contents.push((id, svg));
+    }
     let found = planned.plan.is_some();
     if let Some(bytes) = planned.plan {
         contents.push((plan_id, bytes));
@@ -53,7 +66,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         print_out(&format!("plan written to {}\n", args.out.display()))?;
     }
     for path in written.iter().filter(|p| **p != args.out) {
-        print_out(&format!("C-space written to {}\n", path.display()))?;
+        let what = if path.extension().is_some_and(|e| e == "ply") {
+            "C-space"
+        } else {
+            "diagram"
+        };
+        print_out(&format!("{what} written to {}\n", path.display()))?;
     }
     if found {
         Ok(Outcome::Success)
@@ -377,4 +395,127 @@ fn render_outcome(out: &mut String, scene: &Scene, outcome: &Coordination) {
             }
         }
     }
+}
+
+/// The diagram files of `--diagram FILE`: `FILE` itself for two arms; for more, one per pair of
+/// arms (scene order), `FILE-<A>-<B>.<ext>`.
+fn diagram_files(scene: &Scene, path: &std::path::Path) -> Vec<((usize, usize), PathBuf)> {
+    let n = scene.arms.len();
+    let mut out = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            let file = if n == 2 {
+                path.to_path_buf()
+            } else {
+                let stem = path.file_stem().map_or_else(
+                    || "diagram".to_string(),
+                    |s| s.to_string_lossy().into_owned(),
+                );
+                let ext = path
+                    .extension()
+                    .map_or_else(|| "svg".to_string(), |e| e.to_string_lossy().into_owned());
+                path.with_file_name(format!(
+                    "{stem}-{}-{}.{ext}",
+                    scene.arms[a].name, scene.arms[b].name
+                ))
+            };
+            out.push(((a, b), file));
+        }
+    }
+    out
+}
+
+/// The paths a strategy run put on one clock, without their waits (each arm's distinct
+/// consecutive entries); without a plan, the step-1 paths when every arm has one.
+fn scheduled_paths(report: &StrategyReport) -> Option<Vec<ArmPath>> {
+    if let Some(timed) = &report.timed {
+        return Some(timed.iter().map(without_waits).collect());
+    }
+    match &report.coordination.outcome {
+        Coordination::Planned { initial, .. } | Coordination::Unresolved { initial, .. } => {
+            Some(initial.clone())
+        }
+        Coordination::NoPath { initial, .. } => initial.iter().cloned().collect(),
+    }
+}
+
+fn without_waits(p: &ArmPath) -> ArmPath {
+    let mut out = ArmPath {
+        nodes: Vec::with_capacity(p.nodes.len()),
+        configurations: Vec::with_capacity(p.nodes.len()),
+    };
+    for (n, q) in p.nodes.iter().zip(&p.configurations) {
+        if out.configurations.last() != Some(q) {
+            out.nodes.push(*n);
+            out.configurations.push(q.clone());
+        }
+    }
+    out
+}
+
+/// The chosen schedule of arms `a` and `b` as diagram points: each arm's path index at every
+/// global tick of the timed paths.
+fn chosen_schedule(timed: &[ArmPath], (a, b): (usize, usize)) -> Vec<(usize, usize)> {
+    let index = |p: &ArmPath| -> Vec<usize> {
+        let mut k = 0;
+        let mut out = Vec::with_capacity(p.configurations.len());
+        for (t, q) in p.configurations.iter().enumerate() {
+            if t > 0 && *q != p.configurations[t - 1] {
+                k += 1;
+            }
+            out.push(k);
+        }
+        out
+    };
+    let (ia, ib) = (index(&timed[a]), index(&timed[b]));
+    let mut points: Vec<(usize, usize)> = ia.into_iter().zip(ib).collect();
+    points.dedup();
+    points
+}
+
+/// Every requested diagram as SVG bytes: each pair's diagram of the scheduled paths, every cell
+/// certified (deadlock cells included), with the schedule the plan uses (without a plan, the
+/// pair's own best schedule, empty when there is none).
+fn render_diagrams(
+    scene: &Scene,
+    report: &StrategyReport,
+    ids: &[((usize, usize), OutputId)],
+) -> anyhow::Result<Vec<(OutputId, Vec<u8>)>> {
+    if ids.is_empty() {
+        return Ok(Vec::new());
+    }
+    let Some(paths) = scheduled_paths(report) else {
+        anyhow::bail!(
+            "--diagram: no coordination diagram to draw, an arm has no path among the static obstacles"
+        );
+    };
+    let diagrams = coordination::pairwise_diagrams(scene, &paths);
+    let mut out = Vec::new();
+    for ((pair, id), diagram) in ids.iter().zip(&diagrams) {
+        debug_assert_eq!(*pair, diagram.arms);
+        let schedule = match &report.timed {
+            Some(timed) => chosen_schedule(timed, *pair),
+            None => diagram.schedule.clone(),
+        };
+        let title = format!(
+            "coordination diagram: scene `{}`, {} x {} ({})",
+            scene.name,
+            scene.arms[pair.0].name,
+            scene.arms[pair.1].name,
+            report.produced_by.unwrap_or("no plan"),
+        );
+        let view = DiagramView {
+            title: &title,
+            arm_a: &scene.arms[pair.0].name,
+            arm_b: &scene.arms[pair.1].name,
+            cols: diagram.cols,
+            rows: diagram.rows,
+            blocked: &diagram.blocked,
+            deadlock: &diagram.deadlock,
+            evaluated: &diagram.known,
+            schedule: &schedule,
+        };
+        out.push((*id, diagram_svg(&view)?.into_bytes()));
+    }
+    Ok(out)
 }

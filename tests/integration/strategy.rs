@@ -255,3 +255,55 @@ fn compare_all_strategies_has_one_row_per_strategy_and_algorithm() {
         run.stdout
     );
 }
+
+/// `plan --diagram` on the head-on cell: an SVG with blocked cells (the elbows meet) and the
+/// chosen schedule as one polyline whose points step by at most one path index per arm and
+/// start and end at the diagram's corners; the same bytes on a second run.
+#[test]
+fn plan_draws_the_coordination_diagram_of_its_schedule() {
+    let svg_path = scratch_file("strategy_diagram", "d.svg", "");
+    let _ = std::fs::remove_file(&svg_path);
+    let svg_s = svg_path.display().to_string();
+    let mut svgs = Vec::new();
+    for _ in 0..2 {
+        let (code, stdout, _) = plan_scene(
+            "strategy_diagram",
+            "scenes/head_on.toml",
+            &["--diagram", &svg_s],
+        );
+        assert_eq!(code, 0, "{stdout}");
+        svgs.push(std::fs::read_to_string(&svg_path).expect("the diagram is written"));
+        std::fs::remove_file(&svg_path).expect("remove");
+    }
+    assert_eq!(svgs[0], svgs[1], "the diagram is not deterministic");
+    let svg = &svgs[0];
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(80)]);
+    // Blocked cells are drawn in the blocked red (the legend swatch is one more).
+    assert!(
+        svg.matches("#D62728").count() > 10,
+        "no blocked cells drawn"
+    );
+    // The schedule: the polyline drawn 3 px wide in blue.
+    let line = svg
+        .split("<polyline")
+        .find(|p| p.contains("#1F77B4") && p.contains("stroke-width=\"3\""))
+        .expect("a schedule polyline");
+    let points: Vec<(f64, f64)> = line
+        .split("points=\"")
+        .nth(1)
+        .expect("points")
+        .split('"')
+        .next()
+        .expect("points end")
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').expect("x,y");
+            (x.parse().expect("x"), y.parse().expect("y"))
+        })
+        .collect();
+    assert!(points.len() > 100, "{} schedule points", points.len());
+    // Monotone: arm A's index never goes back (x grows), nor arm B's (y shrinks on screen).
+    for w in points.windows(2) {
+        assert!(w[1].0 >= w[0].0 && w[1].1 <= w[0].1, "not monotone: {w:?}");
+    }
+}

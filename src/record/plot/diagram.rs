@@ -209,7 +209,7 @@ where
         )))?
         .label("schedule (horizontal: B waits, vertical: A waits)")
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], blue.stroke_width(3)));
-    let lazily = !view.evaluated.is_empty();
+    let lazily = view.evaluated.iter().any(|e| !e);
     for (label, colour, shown) in [
         ("blocked", colours[3], true),
         ("deadlock", colours[2], true),
