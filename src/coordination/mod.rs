@@ -19,6 +19,7 @@ mod arm;
 mod conflicts;
 mod coordinator;
 mod planned;
+pub mod priority;
 mod resolve;
 #[cfg(test)]
 mod tests;

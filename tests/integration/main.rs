@@ -65,6 +65,7 @@ mod independent;
 mod layers;
 mod plan_independent;
 mod planner;
+mod priority;
 mod process;
 mod reference;
 mod robot;

@@ -1,0 +1,748 @@
+//! The `priority` strategy: prioritized planning in configuration space-time (Erdmann &
+//! Lozano-Pérez 1987). The arms are planned one after another in a priority order; each runs A*
+//! over (lattice node, tick) with the C-space's lattice moves plus "wait", treating the timed
+//! trajectories of the arms planned before it as moving obstacles (an arm that has arrived holds
+//! its goal for ever). Every transition is certified against every earlier arm with
+//! [`certify_pair`] after a bounding-ball cull; static obstacles and self-collision are the
+//! C-space's (free nodes). Owns the space-time search and the order loop, not the C-space, the
+//! plan file or the choice of strategy.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+use std::hash::{BuildHasherDefault, Hasher};
+use std::time::{Duration, Instant};
+
+use crate::collision::{ArmCollider, PosedArm, arm_arm_clearance, ball_gap, certify_pair};
+use crate::cspace::CSpace;
+use crate::geometry::{BoundingBall, Ssv};
+use crate::robot::motion::certified;
+use crate::scene::Scene;
+
+use super::ArmPath;
+
+#[cfg(test)]
+mod tests;
+
+/// Limits of [`prioritized`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PriorityOptions {
+    /// Priority orders tried at most: the scene order first, then the other permutations in
+    /// lexicographic order.
+    pub max_orders: usize,
+    /// The latest tick any arm may arrive at (tick 0 is the start).
+    pub max_ticks: usize,
+    /// Space-time states expanded at most, over all arms and orders together.
+    pub max_expansions: usize,
+    /// How often a step may be halved while certifying it against another arm.
+    pub max_subdivision_depth: u32,
+}
+
+impl Default for PriorityOptions {
+    /// 24 orders (every order of four arms), 2 000 ticks, 1 000 000 expansions, depth 6 (as
+    /// the paper strategy's [`super::Options`]).
+    fn default() -> Self {
+        PriorityOptions {
+            max_orders: 24,
+            max_ticks: 2_000,
+            max_expansions: 1_000_000,
+            max_subdivision_depth: 6,
+        }
+    }
+}
+
+/// The result of [`prioritized`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PriorityReport {
+    /// Timed paths: every arm the same number of entries (one per global tick; a wait repeats
+    /// the previous node and configuration); `None` when no order worked.
+    pub paths: Option<Vec<ArmPath>>,
+    /// The order that worked (arm indices, highest priority first).
+    pub order: Option<Vec<usize>>,
+    /// Every order tried, in the order tried, with why it failed, or `"ok"`.
+    pub orders_tried: Vec<(Vec<usize>, String)>,
+    /// Space-time states expanded over every arm and order.
+    pub nodes_expanded: usize,
+    /// Wall time of the whole run.
+    pub elapsed: Duration,
+}
+
+/// Plans every arm of `scene` with the `priority` strategy. `cspaces[i]` belongs to arm `i`.
+/// `algorithm_heuristic_paths`, when given (e.g. the step-1 paths, one per arm), breaks ties
+/// between equally good states towards the nodes of the arm's given path; it never changes
+/// which states are admissible. Deterministic: the same inputs give the same report (apart
+/// from `elapsed`).
+pub fn prioritized(
+    scene: &Scene,
+    cspaces: &[CSpace],
+    algorithm_heuristic_paths: Option<&[ArmPath]>,
+    options: &PriorityOptions,
+) -> PriorityReport {
+    let started = Instant::now();
+    let n = scene.arms.len().min(cspaces.len());
+    let colliders: Vec<ArmCollider<'_>> = (0..n).map(|i| ArmCollider::new(scene, i)).collect();
+    let hints: Vec<Vec<u32>> = (0..n)
+        .map(|i| {
+            let mut nodes = algorithm_heuristic_paths
+                .and_then(|p| p.get(i))
+                .map(|p| p.nodes.clone())
+                .unwrap_or_default();
+            nodes.sort_unstable();
+            nodes.dedup();
+            nodes
+        })
+        .collect();
+    let distances: Vec<Option<GoalDistances>> =
+        (0..n).map(|i| GoalDistances::new(&cspaces[i])).collect();
+    let world = World {
+        scene,
+        cspaces,
+        colliders: &colliders,
+        hints: &hints,
+        distances: &distances,
+        options,
+    };
+    let mut report = PriorityReport {
+        paths: None,
+        order: None,
+        orders_tried: Vec::new(),
+        nodes_expanded: 0,
+        elapsed: Duration::ZERO,
+    };
+    // Results per order prefix: consecutive orders share their first arms, whose plans only
+    // depend on the arms before them.
+    let mut memo: BTreeMap<Vec<usize>, Result<Vec<u32>, String>> = BTreeMap::new();
+    for order in orders(n, options.max_orders) {
+        match world.plan_order(&order, &mut memo, &mut report.nodes_expanded) {
+            Ok(timed) => {
+                report.orders_tried.push((order.clone(), "ok".to_string()));
+                report.paths = Some(common_clock(cspaces, &order, &timed));
+                report.order = Some(order);
+                break;
+            }
+            Err(reason) => report.orders_tried.push((order, reason)),
+        }
+    }
+    report.elapsed = started.elapsed();
+    report
+}
+
+/// The first `max` permutations of `0..n` in lexicographic order (the identity, the scene
+/// order, is the first).
+fn orders(n: usize, max: usize) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let mut p: Vec<usize> = (0..n).collect();
+    while out.len() < max {
+        out.push(p.clone());
+        // Next permutation: the rightmost ascent, swapped with the smallest larger element to
+        // its right, and the tail reversed.
+        let Some(i) = (1..p.len()).rev().find(|&i| p[i - 1] < p[i]) else {
+            break;
+        };
+        let pivot = i - 1;
+        let Some(j) = (i..p.len()).rev().find(|&j| p[j] > p[pivot]) else {
+            break;
+        };
+        p.swap(pivot, j);
+        p[i..].reverse();
+    }
+    out
+}
+
+/// What a move or a wait costs per tick, on top of the TCP distance the move covers (m): a
+/// millimetre, so that among paths of one length the earlier arrival wins, and waiting a tick
+/// costs less than any detour of more than a millimetre.
+const TICK_COST_M: f64 = 1e-3;
+
+/// The heuristic's weight in the search's priority `g + w·h`. Above 1 the search dives towards
+/// the goal and finds a path with at most `w` times the least cost (weighted A*); the heuristic
+/// itself stays admissible.
+const HEURISTIC_WEIGHT: f64 = 2.0;
+
+/// How far the backward Dijkstra runs, as a multiple of the start's distance to the goal.
+const DIJKSTRA_REACH: f64 = 1.25;
+
+/// The static lattice distances to an arm's goal, over its free nodes (the lattice is
+/// undirected, so one backward search from the goal gives every node's distance).
+struct GoalDistances {
+    /// Shortest TCP path length (m) to the goal, scaled by `1 − 1e-12` against rounding
+    /// (backward Dijkstra on [`CSpace::edge_cost`]), or a lower bound on it for nodes beyond
+    /// [`DIJKSTRA_REACH`] times the start's.
+    length_m: Vec<f64>,
+    /// Fewest lattice steps to the goal (backward BFS); `u32::MAX` where unreachable.
+    steps: Vec<u32>,
+}
+
+impl GoalDistances {
+    /// `None` when the goal is blocked.
+    fn new(cs: &CSpace) -> Option<GoalDistances> {
+        if !cs.lattice.is_free(cs.goal) {
+            return None;
+        }
+        let mut steps = vec![u32::MAX; cs.lattice.len()];
+        let mut queue = VecDeque::new();
+        steps[cs.goal as usize] = 0;
+        queue.push_back(cs.goal);
+        while let Some(n) = queue.pop_front() {
+            let next = steps[n as usize] + 1;
+            cs.lattice.for_each_free_neighbour(n, |m| {
+                if steps[m as usize] == u32::MAX {
+                    steps[m as usize] = next;
+                    queue.push_back(m);
+                }
+            });
+        }
+        // Dijkstra from the goal, stopped once it settles nodes 1.25 times as far as the start: a
+        // node not settled by then is at least that far, so `radius` is an admissible value
+        // for it, and the search hardly ever strays that far from the static shortest path.
+        let mut length_m = vec![f64::INFINITY; cs.lattice.len()];
+        let mut open = BinaryHeap::new();
+        let mut radius = f64::INFINITY;
+        length_m[cs.goal as usize] = 0.0;
+        open.push(Reverse((0.0f64.to_bits(), cs.goal)));
+        while let Some(Reverse((bits, n))) = open.pop() {
+            let d = f64::from_bits(bits);
+            if d > length_m[n as usize] {
+                continue;
+            }
+            if n == cs.start {
+                radius = DIJKSTRA_REACH * d + TICK_COST_M;
+            }
+            if d > radius {
+                radius = d;
+                break;
+            }
+            cs.lattice.for_each_free_neighbour(n, |m| {
+                let via = d + cs.edge_cost(n, m);
+                if via < length_m[m as usize] {
+                    length_m[m as usize] = via;
+                    open.push(Reverse((via.to_bits(), m)));
+                }
+            });
+        }
+        for d in &mut length_m {
+            // Settled nodes keep their distance; the rest are at least `radius` away.
+            *d = d.min(radius) * (1.0 - 1e-12);
+        }
+        Some(GoalDistances { length_m, steps })
+    }
+
+    /// Admissible and consistent cost-to-go of `node` at tick `t` when the goal can be held
+    /// from tick `hold`: the static length plus the tick cost of the larger of the lattice
+    /// steps left and the ticks until `hold`.
+    fn heuristic(&self, node: u32, t: u32, hold: u32) -> f64 {
+        let ticks = self.steps[node as usize].max(hold.saturating_sub(t));
+        self.length_m[node as usize] + TICK_COST_M * f64::from(ticks)
+    }
+}
+
+/// Every arm's timed nodes on the common clock: all as long as the longest, an arm holding its
+/// goal after it arrives. `timed[k]` belongs to arm `order[k]`; the result is by arm index.
+fn common_clock(cspaces: &[CSpace], order: &[usize], timed: &[Vec<u32>]) -> Vec<ArmPath> {
+    let ticks = timed.iter().map(Vec::len).max().unwrap_or(0);
+    let mut paths = vec![
+        ArmPath {
+            nodes: Vec::new(),
+            configurations: Vec::new(),
+        };
+        order.len()
+    ];
+    for (&arm, nodes) in order.iter().zip(timed) {
+        let cs = &cspaces[arm];
+        let nodes: Vec<u32> = (0..ticks).map(|t| nodes[t.min(nodes.len() - 1)]).collect();
+        paths[arm] = ArmPath {
+            configurations: nodes.iter().map(|&n| cs.configuration(n)).collect(),
+            nodes,
+        };
+    }
+    paths
+}
+
+/// What every arm's search shares.
+struct World<'a> {
+    scene: &'a Scene,
+    cspaces: &'a [CSpace],
+    colliders: &'a [ArmCollider<'a>],
+    /// Per arm: the sorted nodes of its hint path (may be empty).
+    hints: &'a [Vec<u32>],
+    /// Per arm: its static distances to its goal.
+    distances: &'a [Option<GoalDistances>],
+    options: &'a PriorityOptions,
+}
+
+impl World<'_> {
+    /// Plans the arms of `order` in turn; the timed nodes of each, in `order`'s order, or why
+    /// the order failed.
+    fn plan_order(
+        &self,
+        order: &[usize],
+        memo: &mut BTreeMap<Vec<usize>, Result<Vec<u32>, String>>,
+        expanded: &mut usize,
+    ) -> Result<Vec<Vec<u32>>, String> {
+        let mut timed: Vec<Vec<u32>> = Vec::with_capacity(order.len());
+        let mut moving: Vec<Trajectory> = Vec::with_capacity(order.len());
+        for (k, &arm) in order.iter().enumerate() {
+            let prefix = order[..=k].to_vec();
+            let result = match memo.get(&prefix) {
+                Some(r) => r.clone(),
+                None => {
+                    let r = self.plan_arm(arm, &moving, expanded);
+                    memo.insert(prefix, r.clone());
+                    r
+                }
+            };
+            let nodes = result.map_err(|why| {
+                format!(
+                    "arm `{}` (priority {} of {}): {why}",
+                    self.scene.arms[arm].name,
+                    k + 1,
+                    order.len()
+                )
+            })?;
+            moving.push(Trajectory::new(
+                &self.colliders[arm],
+                &self.cspaces[arm],
+                &nodes,
+            ));
+            timed.push(nodes);
+        }
+        Ok(timed)
+    }
+
+    /// One arm's space-time A* among the `moving` arms: its timed nodes (start at tick 0, goal
+    /// at the last), or why there are none.
+    fn plan_arm(
+        &self,
+        arm: usize,
+        moving: &[Trajectory],
+        expanded: &mut usize,
+    ) -> Result<Vec<u32>, String> {
+        let Some(dist) = self.distances[arm].as_ref() else {
+            return Err("its goal is not a free node of its C-space".to_string());
+        };
+        let cs = &self.cspaces[arm];
+        if dist.steps[cs.start as usize] == u32::MAX {
+            return Err(
+                "its goal cannot be reached from its start among the static obstacles \
+                 (no lattice path)"
+                    .to_string(),
+            );
+        }
+        let mut st = SpaceTime::new(self, arm, moving);
+        let nodes = st.search(dist, &self.hints[arm], expanded)?;
+        st.check_static(&nodes)?;
+        Ok(nodes)
+    }
+}
+
+/// An arm's timed trajectory, posed at every tick, as a moving obstacle.
+struct Trajectory<'a> {
+    collider: &'a ArmCollider<'a>,
+    configurations: Vec<Vec<f64>>,
+    ssvs: Vec<Vec<Ssv>>,
+    balls: Vec<Vec<BoundingBall>>,
+    /// Per tick: a ball enclosing the whole arm.
+    hulls: Vec<BoundingBall>,
+    /// Per tick `t`: the displacement bound of the step `t → t + 1` (the last is 0).
+    deltas: Vec<f64>,
+}
+
+impl<'a> Trajectory<'a> {
+    fn new(collider: &'a ArmCollider<'a>, cs: &CSpace, nodes: &[u32]) -> Trajectory<'a> {
+        let configurations: Vec<Vec<f64>> = nodes.iter().map(|&n| cs.configuration(n)).collect();
+        let mut posed = collider.posed_buffer();
+        let (mut ssvs, mut balls, mut hulls) = (Vec::new(), Vec::new(), Vec::new());
+        for q in &configurations {
+            collider.pose(q, &mut posed);
+            hulls.push(hull(&posed.balls));
+            ssvs.push(posed.ssvs.clone());
+            balls.push(posed.balls.clone());
+        }
+        let mut deltas: Vec<f64> = configurations
+            .windows(2)
+            .map(|w| collider.bound.displacement(&w[0], &w[1]))
+            .collect();
+        deltas.push(0.0);
+        Trajectory {
+            collider,
+            configurations,
+            ssvs,
+            balls,
+            hulls,
+            deltas,
+        }
+    }
+
+    /// The last tick with motion; the arm holds its goal from here on.
+    fn last(&self) -> usize {
+        self.configurations.len() - 1
+    }
+
+    fn shapes(&self, t: usize) -> crate::collision::Shapes<'_> {
+        let k = t.min(self.last());
+        crate::collision::Shapes {
+            ssvs: &self.ssvs[k],
+            balls: &self.balls[k],
+        }
+    }
+}
+
+/// A ball enclosing every one of `balls` (centred on their centres' bounding box).
+fn hull(balls: &[BoundingBall]) -> BoundingBall {
+    let Some(first) = balls.first() else {
+        return BoundingBall {
+            center: nalgebra::Point3::origin(),
+            radius: f64::NEG_INFINITY,
+        };
+    };
+    let (mut lo, mut hi) = (first.center, first.center);
+    for b in balls {
+        lo = lo.inf(&b.center);
+        hi = hi.sup(&b.center);
+    }
+    let center = nalgebra::center(&lo, &hi);
+    let radius = balls
+        .iter()
+        .map(|b| (b.center - center).norm() + b.radius)
+        .fold(0.0, f64::max);
+    BoundingBall { center, radius }
+}
+
+/// The smallest gap (m) between any ball of `a` and any ball of `b`: a lower bound on the
+/// distance between the two arms.
+fn link_gap(a: &[BoundingBall], b: &[BoundingBall]) -> f64 {
+    a.iter()
+        .flat_map(|x| b.iter().map(move |y| ball_gap(x, y)))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A multiplicative hasher for the search's small integer keys (`SipHash` dominated the profile).
+/// Only lookups use it: no map's iteration order reaches a result.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u32(&mut self, n: u32) {
+        self.write_u64(u64::from(n));
+    }
+
+    fn write_usize(&mut self, n: usize) {
+        self.write_u64(n as u64);
+    }
+
+    fn write_u64(&mut self, n: u64) {
+        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type HashMap<K, V> = std::collections::HashMap<K, V, BuildHasherDefault<KeyHasher>>;
+
+/// One lattice node of the planned arm, posed once.
+struct NodePose {
+    q: Vec<f64>,
+    ssvs: Vec<Ssv>,
+    balls: Vec<BoundingBall>,
+    hull: BoundingBall,
+    /// Sign of det J (1 without singularity measures): a step between opposite signs crosses
+    /// a singularity and is not taken, as in the other strategies.
+    det_sign: f64,
+}
+
+/// A space-time state: lattice node and tick, with ticks past the moving arms' last one
+/// collapsed (nothing moves any more, so later copies of a state add nothing).
+type Key = (u32, u32);
+
+/// An open entry: f and g (m, as bits: both are non-negative, so the bits order like the
+/// values), deeper (larger g) first, on the hint path first, node, tick, parent.
+type Open = Reverse<(u64, Reverse<u64>, u8, u32, u32, Option<(u32, u32)>)>;
+
+/// The space-time search of one arm among moving ones.
+struct SpaceTime<'w, 'a> {
+    world: &'w World<'a>,
+    arm: usize,
+    cs: &'a CSpace,
+    collider: &'a ArmCollider<'a>,
+    moving: &'w [Trajectory<'a>],
+    /// The last tick at which any moving arm moves (0 without any).
+    horizon: usize,
+    margin: f64,
+    depth: u32,
+    poses: Vec<NodePose>,
+    pose_of: HashMap<u32, usize>,
+    /// Exact arm–arm clearance (m) of (node, tick capped at `horizon`, moving arm).
+    clearances: HashMap<(u32, u32, usize), f64>,
+    scratch: PosedArm,
+}
+
+impl<'w, 'a> SpaceTime<'w, 'a> {
+    fn new(world: &'w World<'a>, arm: usize, moving: &'w [Trajectory<'a>]) -> Self {
+        let collider = &world.colliders[arm];
+        SpaceTime {
+            world,
+            arm,
+            cs: &world.cspaces[arm],
+            collider,
+            moving,
+            horizon: moving.iter().map(Trajectory::last).max().unwrap_or(0),
+            margin: world.scene.safety_margin_m,
+            depth: world.options.max_subdivision_depth,
+            poses: Vec::new(),
+            pose_of: HashMap::default(),
+            clearances: HashMap::default(),
+            scratch: collider.posed_buffer(),
+        }
+    }
+
+    /// Index into `poses` of `node`, posing it on first use.
+    fn pose(&mut self, node: u32) -> usize {
+        if let Some(&i) = self.pose_of.get(&node) {
+            return i;
+        }
+        let q = self.cs.configuration(node);
+        self.collider.pose(&q, &mut self.scratch);
+        let arm = &self.world.scene.arms[self.arm];
+        let det_sign = arm
+            .robot
+            .singularity(&self.scratch.kin, arm.planning.singularity_threshold)
+            .map_or(1.0, |s| s.det.signum());
+        self.poses.push(NodePose {
+            q,
+            ssvs: self.scratch.ssvs.clone(),
+            balls: self.scratch.balls.clone(),
+            hull: hull(&self.scratch.balls),
+            det_sign,
+        });
+        let i = self.poses.len() - 1;
+        self.pose_of.insert(node, i);
+        i
+    }
+
+    /// Exact clearance (m) of the arm at `node` to moving arm `j` at tick `t`.
+    fn clearance(&mut self, node: u32, t: usize, j: usize) -> f64 {
+        let key = (node, t.min(self.horizon) as u32, j);
+        if let Some(&d) = self.clearances.get(&key) {
+            return d;
+        }
+        let p = self.pose(node);
+        let pose = &self.poses[p];
+        let mine = crate::collision::Shapes {
+            ssvs: &pose.ssvs,
+            balls: &pose.balls,
+        };
+        let d = arm_arm_clearance(mine, self.moving[j].shapes(t)).map_or(f64::INFINITY, |c| c.2);
+        self.clearances.insert(key, d);
+        d
+    }
+
+    /// Whether the arm at `node` is clear of every moving arm at tick `t`.
+    fn clear_at(&mut self, node: u32, t: usize) -> bool {
+        (0..self.moving.len()).all(|j| self.clearance(node, t, j) >= self.margin)
+    }
+
+    /// Whether the step `n → m` over ticks `t → t + 1` is certified against every moving arm
+    /// (and crosses no singularity): a cull by the arms' enclosing balls swept by their motion
+    /// bounds, then the exact end clearances, then [`certify_pair`] with subdivision.
+    fn step_clear(&mut self, n: u32, m: u32, t: usize) -> bool {
+        let (pn, pm) = (self.pose(n), self.pose(m));
+        if self.poses[pn].det_sign * self.poses[pm].det_sign < 0.0 {
+            return false;
+        }
+        let own = self
+            .collider
+            .bound
+            .displacement(&self.poses[pn].q, &self.poses[pm].q);
+        let moving = self.moving;
+        for (j, other) in moving.iter().enumerate() {
+            let (k0, k1) = (t.min(other.last()), (t + 1).min(other.last()));
+            let delta = own + other.deltas[k0];
+            let g0 = ball_gap(&self.poses[pn].hull, &other.hulls[k0]);
+            let g1 = ball_gap(&self.poses[pm].hull, &other.hulls[k1]);
+            if certified(g0, g1, delta, self.margin) {
+                continue;
+            }
+            // Per link: the smallest gap between the two arms' link balls.
+            let l0 = link_gap(&self.poses[pn].balls, &other.balls[k0]);
+            let l1 = link_gap(&self.poses[pm].balls, &other.balls[k1]);
+            if certified(l0, l1, delta, self.margin) {
+                continue;
+            }
+            let (d0, d1) = (self.clearance(n, t, j), self.clearance(m, t + 1, j));
+            if certified(d0, d1, delta, self.margin) {
+                continue;
+            }
+            if d0 < self.margin || d1 < self.margin {
+                return false;
+            }
+            let ok = certify_pair(
+                self.collider,
+                other.collider,
+                (&self.poses[pn].q, &self.poses[pm].q),
+                (&other.configurations[k0], &other.configurations[k1]),
+                d0,
+                d1,
+                self.depth,
+            );
+            if !ok {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The earliest tick from which the arm can hold its goal for ever among the moving arms,
+    /// or `None` when it never can (a moving arm's final pose is too close to it).
+    fn holds_from(&mut self) -> Option<usize> {
+        let goal = self.cs.goal;
+        if !self.clear_at(goal, self.horizon) {
+            return None;
+        }
+        let mut from = self.horizon;
+        while from > 0 && self.clear_at(goal, from - 1) && self.step_clear(goal, goal, from - 1) {
+            from -= 1;
+        }
+        Some(from)
+    }
+
+    /// A* over (node, tick) from (start, 0) to (goal, t) with `t` no earlier than
+    /// [`SpaceTime::holds_from`]. A move costs its TCP distance plus [`TICK_COST_M`], a wait
+    /// the tick cost alone; the heuristic is [`GoalDistances::heuristic`].
+    fn search(
+        &mut self,
+        dist: &GoalDistances,
+        hint: &[u32],
+        expanded: &mut usize,
+    ) -> Result<Vec<u32>, String> {
+        let (start, goal) = (self.cs.start, self.cs.goal);
+        if !self.clear_at(start, 0) {
+            return Err(
+                "its start is closer than the safety margin to an earlier arm at tick 0"
+                    .to_string(),
+            );
+        }
+        let Some(hold) = self.holds_from() else {
+            return Err(
+                "its goal is closer than the safety margin to an earlier arm's final \
+                 pose, so it can never stay there"
+                    .to_string(),
+            );
+        };
+        let options = self.world.options;
+        let max_ticks = options.max_ticks.min(u32::MAX as usize - 1);
+        if hold > max_ticks {
+            return Err(format!(
+                "it could hold its goal only from tick {hold}, after max_ticks = {max_ticks}"
+            ));
+        }
+        let hold = hold as u32;
+        let collapse = (self.horizon + 1) as u32;
+        let key = |node: u32, t: u32| -> Key { (node, t.min(collapse)) };
+        let on_hint = |node: u32| -> u8 { u8::from(hint.binary_search(&node).is_err()) };
+        let mut open: BinaryHeap<Open> = BinaryHeap::new();
+        let mut best: HashMap<Key, f64> = HashMap::default();
+        let mut closed: HashMap<Key, Option<(u32, u32)>> = HashMap::default();
+        let f0 = HEURISTIC_WEIGHT * dist.heuristic(start, 0, hold);
+        open.push(Reverse((
+            f0.to_bits(),
+            Reverse(0),
+            on_hint(start),
+            start,
+            0,
+            None,
+        )));
+        best.insert(key(start, 0), 0.0);
+        let mut here = 0usize;
+        let mut successors = Vec::with_capacity(27);
+        while let Some(Reverse((_, Reverse(g_bits), _, node, t, parent))) = open.pop() {
+            if closed.contains_key(&key(node, t)) {
+                continue;
+            }
+            closed.insert(key(node, t), parent);
+            if node == goal && t >= hold {
+                return Ok(self.unwind(&closed, node, t));
+            }
+            if *expanded >= options.max_expansions {
+                return Err(format!(
+                    "the work bound was reached: {} states expanded in all (this arm {here}, \
+                     max_expansions = {})",
+                    *expanded, options.max_expansions
+                ));
+            }
+            *expanded += 1;
+            here += 1;
+            if t as usize >= max_ticks {
+                continue;
+            }
+            let g = f64::from_bits(g_bits);
+            successors.clear();
+            successors.push(node);
+            self.cs
+                .lattice
+                .for_each_free_neighbour(node, |m| successors.push(m));
+            for &m in &successors {
+                let next = key(m, t + 1);
+                let g_next = g + TICK_COST_M + self.cs.edge_cost(node, m);
+                if closed.contains_key(&next)
+                    || best.get(&next).is_some_and(|&b| b <= g_next)
+                    || dist.steps[m as usize] == u32::MAX
+                    || !self.step_clear(node, m, t as usize)
+                {
+                    continue;
+                }
+                best.insert(next, g_next);
+                let f = g_next + HEURISTIC_WEIGHT * dist.heuristic(m, t + 1, hold);
+                open.push(Reverse((
+                    f.to_bits(),
+                    Reverse(g_next.to_bits()),
+                    on_hint(m),
+                    m,
+                    t + 1,
+                    Some((node, t)),
+                )));
+            }
+        }
+        Err(format!(
+            "no timed path arrives by max_ticks = {max_ticks} ({here} states expanded, every \
+             reachable one)"
+        ))
+    }
+
+    /// The timed nodes from tick 0 to (`node`, `t`), following the parents in `closed`.
+    fn unwind(&self, closed: &HashMap<Key, Option<(u32, u32)>>, node: u32, t: u32) -> Vec<u32> {
+        let collapse = (self.horizon + 1) as u32;
+        let mut out = vec![node];
+        let mut at = closed.get(&(node, t.min(collapse))).copied().flatten();
+        while let Some((n, tick)) = at {
+            out.push(n);
+            at = closed.get(&(n, tick.min(collapse))).copied().flatten();
+        }
+        out.reverse();
+        out
+    }
+
+    /// Certifies every move of `nodes` against the obstacles and the arm itself (the C-space's
+    /// margins already guarantee it; this is the same check the other strategies run).
+    fn check_static(&self, nodes: &[u32]) -> Result<(), String> {
+        for (t, w) in nodes.windows(2).enumerate() {
+            if w[0] == w[1] {
+                continue;
+            }
+            let (q0, q1) = (self.cs.configuration(w[0]), self.cs.configuration(w[1]));
+            if !self.collider.certify_static(&q0, &q1, self.depth) {
+                return Err(format!(
+                    "its step from tick {t} to {} fails static certification",
+                    t + 1
+                ));
+            }
+        }
+        Ok(())
+    }
+}
