@@ -35,6 +35,9 @@
 //!   code: hash, limits, endpoints, lattice steps, velocities, singularities and clearances at
 //!   and between ticks; a corrupted plan must be caught.
 //! - `planner`: C-space, two-step coordination, plan files, Table 2, no-path exit code.
+//! - `priority`: the `priority` strategy on `three_arms` and `four_arms`: step-1 paths conflict,
+//!   the timed plans replay in Rapier and pass a dense FK + exact-distance reference at and
+//!   between ticks (lattice steps or waits, start/goal); determinism; the work bound.
 //! - `process`: the hostile tests' shared helpers: the binary under a kill timeout, directory
 //!   hashes before and after.
 //! - `reference`: the independent Table 1 kinematics, Jacobian, determinant, SSV shapes, scene
