@@ -8,7 +8,7 @@
 //! plan file or the choice of strategy.
 
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+use std::collections::{BTreeMap, BinaryHeap};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::time::{Duration, Instant};
 
@@ -166,10 +166,11 @@ const DIJKSTRA_REACH: f64 = 1.25;
 struct GoalDistances {
     /// Shortest TCP path length (m) to the goal, scaled by `1 − 1e-12` against rounding
     /// (backward Dijkstra on [`CSpace::edge_cost`]), or a lower bound on it for nodes beyond
-    /// [`DIJKSTRA_REACH`] times the start's.
+    /// [`DIJKSTRA_REACH`] times the start's; infinity where the goal cannot be reached.
     length_m: Vec<f64>,
-    /// Fewest lattice steps to the goal (backward BFS); `u32::MAX` where unreachable.
-    steps: Vec<u32>,
+    /// Lattice coordinates of the goal: a node needs at least its Chebyshev distance to them in
+    /// lattice steps (each step changes every coordinate by at most one).
+    goal: [usize; 3],
 }
 
 impl GoalDistances {
@@ -178,25 +179,15 @@ impl GoalDistances {
         if !cs.lattice.is_free(cs.goal) {
             return None;
         }
-        let mut steps = vec![u32::MAX; cs.lattice.len()];
-        let mut queue = VecDeque::new();
-        steps[cs.goal as usize] = 0;
-        queue.push_back(cs.goal);
-        while let Some(n) = queue.pop_front() {
-            let next = steps[n as usize] + 1;
-            cs.lattice.for_each_free_neighbour(n, |m| {
-                if steps[m as usize] == u32::MAX {
-                    steps[m as usize] = next;
-                    queue.push_back(m);
-                }
-            });
-        }
-        // Dijkstra from the goal, stopped once it settles nodes 1.25 times as far as the start: a
-        // node not settled by then is at least that far, so `radius` is an admissible value
+        let goal = cs.lattice.coords(cs.goal)?;
+        // Dijkstra from the goal, stopped once it settles nodes 1.25 times as far as the start:
+        // a node not settled by then is at least that far, so `radius` is an admissible value
         // for it, and the search hardly ever strays that far from the static shortest path.
+        // When the queue runs dry instead, the nodes not settled cannot reach the goal.
         let mut length_m = vec![f64::INFINITY; cs.lattice.len()];
         let mut open = BinaryHeap::new();
         let mut radius = f64::INFINITY;
+        let mut stop = f64::INFINITY;
         length_m[cs.goal as usize] = 0.0;
         open.push(Reverse((0.0f64.to_bits(), cs.goal)));
         while let Some(Reverse((bits, n))) = open.pop() {
@@ -205,9 +196,9 @@ impl GoalDistances {
                 continue;
             }
             if n == cs.start {
-                radius = DIJKSTRA_REACH * d + TICK_COST_M;
+                stop = DIJKSTRA_REACH * d + TICK_COST_M;
             }
-            if d > radius {
+            if d > stop {
                 radius = d;
                 break;
             }
@@ -223,14 +214,23 @@ impl GoalDistances {
             // Settled nodes keep their distance; the rest are at least `radius` away.
             *d = d.min(radius) * (1.0 - 1e-12);
         }
-        Some(GoalDistances { length_m, steps })
+        Some(GoalDistances { length_m, goal })
     }
 
-    /// Admissible and consistent cost-to-go of `node` at tick `t` when the goal can be held
-    /// from tick `hold`: the static length plus the tick cost of the larger of the lattice
-    /// steps left and the ticks until `hold`.
-    fn heuristic(&self, node: u32, t: u32, hold: u32) -> f64 {
-        let ticks = self.steps[node as usize].max(hold.saturating_sub(t));
+    /// Whether the goal can be reached from `node` at all.
+    fn reachable(&self, node: u32) -> bool {
+        self.length_m[node as usize].is_finite()
+    }
+
+    /// Admissible and consistent cost-to-go of `node` (coordinates `coords`) at tick `t` when
+    /// the goal can be held from tick `hold`: the static length plus the tick cost of the
+    /// larger of the lattice steps left and the ticks until `hold`.
+    fn heuristic(&self, node: u32, coords: [usize; 3], t: u32, hold: u32) -> f64 {
+        let steps = (0..3)
+            .map(|a| coords[a].abs_diff(self.goal[a]))
+            .max()
+            .unwrap_or(0) as u32;
+        let ticks = steps.max(hold.saturating_sub(t));
         self.length_m[node as usize] + TICK_COST_M * f64::from(ticks)
     }
 }
@@ -320,7 +320,7 @@ impl World<'_> {
             return Err("its goal is not a free node of its C-space".to_string());
         };
         let cs = &self.cspaces[arm];
-        if dist.steps[cs.start as usize] == u32::MAX {
+        if !dist.reachable(cs.start) {
             return Err(
                 "its goal cannot be reached from its start among the static obstacles \
                  (no lattice path)"
@@ -649,7 +649,8 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         let mut open: BinaryHeap<Open> = BinaryHeap::new();
         let mut best: HashMap<Key, f64> = HashMap::default();
         let mut closed: HashMap<Key, Option<(u32, u32)>> = HashMap::default();
-        let f0 = HEURISTIC_WEIGHT * dist.heuristic(start, 0, hold);
+        let coords = |n: u32| self.cs.lattice.coords(n).unwrap_or_default();
+        let f0 = HEURISTIC_WEIGHT * dist.heuristic(start, coords(start), 0, hold);
         open.push(Reverse((
             f0.to_bits(),
             Reverse(0),
@@ -692,13 +693,13 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
                 let g_next = g + TICK_COST_M + self.cs.edge_cost(node, m);
                 if closed.contains_key(&next)
                     || best.get(&next).is_some_and(|&b| b <= g_next)
-                    || dist.steps[m as usize] == u32::MAX
+                    || !dist.reachable(m)
                     || !self.step_clear(node, m, t as usize)
                 {
                     continue;
                 }
                 best.insert(next, g_next);
-                let f = g_next + HEURISTIC_WEIGHT * dist.heuristic(m, t + 1, hold);
+                let f = g_next + HEURISTIC_WEIGHT * dist.heuristic(m, coords(m), t + 1, hold);
                 open.push(Reverse((
                     f.to_bits(),
                     Reverse(g_next.to_bits()),

@@ -167,6 +167,10 @@ fn plan_and_check(name: &str) -> (Scene, PriorityReport, Duration) {
     let t0 = Instant::now();
     let report = prioritized(&scene, &cs, Some(&initial), &PriorityOptions::default());
     let took = t0.elapsed();
+    eprintln!(
+        "{name}: prioritized in {took:?}, {} states expanded, order {:?}",
+        report.nodes_expanded, report.order
+    );
     assert!(report.order.is_some(), "{name}: {:#?}", report.orders_tried);
     let paths = assert_valid(&scene, &report);
     assert_replays(&scene, &paths);
