@@ -21,6 +21,7 @@ mod arm;
 mod conflicts;
 mod coordinator;
 mod planned;
+pub mod priority;
 mod resolve;
 pub mod schedule;
 mod strategy;
