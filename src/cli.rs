@@ -219,7 +219,11 @@ pub enum StrategyArg {
     Replan,
     /// Keep the step-1 paths and choose when each arm moves (arms wait).
     Schedule,
-    /// `schedule`; if no schedule exists, `replan` and then schedule the replanned paths.
+    /// Prioritized planning in configuration space-time (arms one after another, waits
+    /// allowed, the earlier arms moving obstacles).
+    Priority,
+    /// `schedule`; if no schedule exists, `replan` and then schedule the replanned paths; if
+    /// `replan` fails too, `priority`.
     Auto,
 }
 
@@ -228,6 +232,7 @@ impl From<StrategyArg> for crate::coordination::Strategy {
         match s {
             StrategyArg::Replan => crate::coordination::Strategy::Replan,
             StrategyArg::Schedule => crate::coordination::Strategy::Schedule,
+            StrategyArg::Priority => crate::coordination::Strategy::Priority,
             StrategyArg::Auto => crate::coordination::Strategy::Auto,
         }
     }
@@ -240,7 +245,9 @@ pub enum CompareStrategyArg {
     Replan,
     /// Schedule on the step-1 paths.
     Schedule,
-    /// `schedule`, then `replan`.
+    /// Prioritized planning in configuration space-time.
+    Priority,
+    /// `schedule`, then `replan`, then `priority`.
     Auto,
     /// Every strategy: one row per strategy and algorithm.
     All,

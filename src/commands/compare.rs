@@ -188,7 +188,12 @@ pub fn strategy_rows(
                     .stats
                     .iter()
                     .map(|s| s.initial_nodes_expanded + s.step2_nodes_expanded)
-                    .sum(),
+                    .sum::<u64>()
+                    // The space-time states of `priority` (beyond its step-1 searches).
+                    + report
+                        .priority
+                        .as_ref()
+                        .map_or(0, |p| p.nodes_expanded as u64),
                 diagram_cells_evaluated: report.cells_evaluated,
                 failures: report
                     .attempts
@@ -263,6 +268,7 @@ fn run_strategies(
     let strategies: Vec<Strategy> = match which {
         CompareStrategyArg::Replan => vec![Strategy::Replan],
         CompareStrategyArg::Schedule => vec![Strategy::Schedule],
+        CompareStrategyArg::Priority => vec![Strategy::Priority],
         CompareStrategyArg::Auto => vec![Strategy::Auto],
         CompareStrategyArg::All => Strategy::ALL.to_vec(),
     };

@@ -218,6 +218,21 @@ pub fn render_strategy(
         )),
         report.elapsed.as_secs_f64() * 1e3
     );
+    if let Some(p) = &report.priority {
+        let order: Vec<&str> = p
+            .order
+            .iter()
+            .flatten()
+            .map(|&i| scene.arms[i].name.as_str())
+            .collect();
+        let _ = writeln!(
+            out,
+            "    priority order {} ({} order(s) tried), {} space-time state(s) expanded",
+            order.join(" > "),
+            p.orders_tried.len(),
+            p.nodes_expanded
+        );
+    }
     for (arm, st) in plan.arms().iter().zip(&plan.statistics().arms) {
         let (moving, waits) = arm.motion();
         let _ = writeln!(

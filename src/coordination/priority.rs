@@ -38,13 +38,15 @@ pub struct PriorityOptions {
 }
 
 impl Default for PriorityOptions {
-    /// 24 orders (every order of four arms), 2 000 ticks, 1 000 000 expansions, depth 6 (as
+    /// 24 orders (every order of four arms), 2 000 ticks, 400 000 expansions (the shipped
+    /// three- and four-arm cells need about 88 000; a cell without a solution then fails in about
+    /// 9 s instead of 22 s), depth 6 (as
     /// the paper strategy's [`super::Options`]).
     fn default() -> Self {
         PriorityOptions {
             max_orders: 24,
             max_ticks: 2_000,
-            max_expansions: 1_000_000,
+            max_expansions: 400_000,
             max_subdivision_depth: 6,
         }
     }

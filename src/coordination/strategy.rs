@@ -1,6 +1,7 @@
 //! The strategy dispatch behind `--strategy`: `replan` (the paper's two steps), `schedule`
-//! (keep the step-1 paths, choose when each arm moves) and `auto` (`schedule`; if no schedule
-//! exists, `replan` and then schedule the replanned paths). One function, [`run_strategy`],
+//! (keep the step-1 paths, choose when each arm moves), `priority` (prioritized planning in
+//! configuration space-time, [`super::priority`]) and `auto` (`schedule`; if no schedule
+//! exists, `replan` and then schedule the replanned paths; if `replan` fails too, `priority`). One function, [`run_strategy`],
 //! returns the timed paths, the statistics and every attempt; it writes nothing.
 
 use std::fmt;
@@ -11,7 +12,8 @@ use crate::cspace::CSpace;
 use crate::plan::{ArmStats, Conflict, Plan, PlanError};
 use crate::scene::Scene;
 
-use super::arm::ArmModel;
+use super::arm::{ArmModel, path_length};
+use super::priority::{PriorityOptions, PriorityReport, prioritized};
 use super::schedule::{self, Diagram, Evaluation, NoSchedule, ScheduleReport};
 use super::{Algorithm, ArmPath, Coordinator, Options, Outcome, Report};
 
@@ -22,19 +24,29 @@ pub enum Strategy {
     Replan,
     /// Keep the step-1 paths and choose when each arm moves (waits allowed).
     Schedule,
-    /// `schedule`; if no schedule exists, `replan` and then `schedule` on its paths.
+    /// Prioritized planning in configuration space-time: arms one after another, each on its
+    /// lattice with a wait action, the earlier arms moving obstacles.
+    Priority,
+    /// `schedule`; if no schedule exists, `replan` and then `schedule` on its paths; if
+    /// `replan` fails too, `priority`.
     Auto,
 }
 
 impl Strategy {
     /// The strategies `compare --strategy all` runs, in its row order.
-    pub const ALL: [Strategy; 3] = [Strategy::Replan, Strategy::Schedule, Strategy::Auto];
+    pub const ALL: [Strategy; 4] = [
+        Strategy::Replan,
+        Strategy::Schedule,
+        Strategy::Priority,
+        Strategy::Auto,
+    ];
 
     /// The name on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
             Strategy::Replan => "replan",
             Strategy::Schedule => "schedule",
+            Strategy::Priority => "priority",
             Strategy::Auto => "auto",
         }
     }
@@ -87,6 +99,8 @@ pub struct StrategyReport {
     pub attempts: Vec<Attempt>,
     /// The last scheduling run, if any.
     pub schedule: Option<ScheduleReport>,
+    /// The `priority` run, when one was made: orders tried, states expanded.
+    pub priority: Option<PriorityReport>,
     /// Diagram cells (or space-time steps) certified over every scheduling run.
     pub cells_evaluated: u64,
     /// Wall time of everything.
@@ -129,6 +143,7 @@ pub fn run_strategy(
     let mut report = match strategy {
         Strategy::Replan => replan(scene, cspaces, algorithm, options, strategy, false),
         Strategy::Schedule => schedule_step1(scene, cspaces, algorithm, options, strategy),
+        Strategy::Priority => priority(scene, cspaces, algorithm, options, strategy, Vec::new()),
         Strategy::Auto => {
             let first = schedule_step1(scene, cspaces, algorithm, options, strategy);
             let step1_failed = matches!(first.coordination.outcome, Outcome::NoPath { .. });
@@ -138,9 +153,15 @@ pub fn run_strategy(
                 let mut then = replan(scene, cspaces, algorithm, options, strategy, true);
                 let mut attempts = first.attempts;
                 attempts.append(&mut then.attempts);
-                then.attempts = attempts;
                 then.cells_evaluated += first.cells_evaluated;
-                then
+                if then.timed.is_some() {
+                    then.attempts = attempts;
+                    then
+                } else {
+                    let mut last = priority(scene, cspaces, algorithm, options, strategy, attempts);
+                    last.cells_evaluated += then.cells_evaluated;
+                    last
+                }
             }
         }
     };
@@ -215,6 +236,7 @@ fn schedule_step1(
         initial_conflicts,
         attempts,
         schedule: Some(sched),
+        priority: None,
         cells_evaluated: evaluated,
         elapsed: Duration::ZERO,
     }
@@ -296,7 +318,84 @@ fn replan(
         initial_conflicts,
         attempts: Vec::new(),
         schedule: sched,
+        priority: None,
         cells_evaluated,
+        elapsed: Duration::ZERO,
+    }
+}
+
+/// Step 1 for the hint paths, then prioritized planning in configuration space-time; `earlier`
+/// are the attempts that failed before it (under `auto`).
+fn priority(
+    scene: &Scene,
+    cspaces: &[CSpace],
+    algorithm: Algorithm,
+    options: &StrategyOptions,
+    requested: Strategy,
+    earlier: Vec<Attempt>,
+) -> StrategyReport {
+    let mut coordinator = Coordinator::new(scene, cspaces, algorithm, &options.coordination);
+    let _ = coordinator.step1();
+    let coordination = coordinator.finish();
+    let hints: Option<Vec<ArmPath>> = match &coordination.outcome {
+        Outcome::Planned { initial, .. } | Outcome::Unresolved { initial, .. } => {
+            Some(initial.clone())
+        }
+        Outcome::NoPath { initial, .. } => initial.iter().cloned().collect(),
+    };
+    let prio_options = PriorityOptions {
+        max_subdivision_depth: options.coordination.max_subdivision_depth,
+        ..PriorityOptions::default()
+    };
+    let run = prioritized(scene, cspaces, hints.as_deref(), &prio_options);
+    let mut attempts = earlier;
+    if run.paths.is_none() {
+        let orders: Vec<String> = run
+            .orders_tried
+            .iter()
+            .map(|(order, why)| {
+                let names: Vec<&str> = order.iter().map(|&i| scene.arms[i].name.as_str()).collect();
+                format!("[{}]: {why}", names.join(", "))
+            })
+            .collect();
+        attempts.push(Attempt {
+            strategy: "priority",
+            reason: format!(
+                "no priority order works ({} tried, {} state(s) expanded): {}",
+                run.orders_tried.len(),
+                run.nodes_expanded,
+                orders.join("; ")
+            ),
+        });
+    }
+    let initial_conflicts = match &coordination.outcome {
+        Outcome::Planned {
+            initial_conflicts, ..
+        } => initial_conflicts.clone(),
+        Outcome::Unresolved { remaining, .. } => remaining.clone(),
+        Outcome::NoPath { .. } => Vec::new(),
+    };
+    // The final paths are the space-time ones: their moving steps and flange length (holds
+    // cost nothing), not step 1's.
+    let mut stats = coordination.stats.clone();
+    if let Some(paths) = &run.paths {
+        for ((st, path), cs) in stats.iter_mut().zip(paths).zip(cspaces) {
+            st.final_steps = path.nodes.windows(2).filter(|w| w[0] != w[1]).count();
+            st.final_length_m = path_length(cs, &path.nodes);
+        }
+    }
+    StrategyReport {
+        requested,
+        produced_by: run.paths.is_some().then_some("priority"),
+        stats,
+        coordination,
+        timed: run.paths.clone(),
+        rounds: 0,
+        initial_conflicts,
+        attempts,
+        schedule: None,
+        priority: Some(run),
+        cells_evaluated: 0,
         elapsed: Duration::ZERO,
     }
 }
@@ -317,6 +416,7 @@ fn failed(
         initial_conflicts: Vec::new(),
         attempts: vec![Attempt { strategy, reason }],
         schedule: None,
+        priority: None,
         cells_evaluated: 0,
         elapsed: Duration::ZERO,
     }

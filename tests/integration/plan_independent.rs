@@ -621,7 +621,7 @@ pub(crate) fn check_plan(label: &str, doc: &Value, algorithm: &str, ctx: &Contex
     }
 
     // Every instant: ticks and the interior instants of each step.
-    let mut det_sign = [0.0f64; 2];
+    let mut det_sign = vec![0.0f64; ctx.arms.len()];
     for t in 0..ticks {
         let subs = if t + 1 < ticks { SUBSTEPS } else { 1 };
         for k in 0..subs {

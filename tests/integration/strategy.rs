@@ -190,6 +190,13 @@ fn a_goal_blocking_the_other_path_has_no_schedule() {
     let schedule = stdout.find("strategy schedule failed").expect(&stdout);
     let replan = stdout.find("strategy replan failed").expect(&stdout);
     assert!(schedule < replan, "{stdout}");
+    // Then `priority`, which fails too: every strategy failed, each reason named, exit 3.
+    let priority = stdout.find("strategy priority failed").expect(&stdout);
+    assert!(replan < priority, "{stdout}");
+    assert!(
+        stdout.contains("no priority order works (2 tried"),
+        "{stdout}"
+    );
     assert!(stdout.contains("NO PLAN with strategy auto"), "{stdout}");
 }
 
@@ -219,7 +226,7 @@ fn compare_all_strategies_has_one_row_per_strategy_and_algorithm() {
         })
         .collect();
     let mut want = Vec::new();
-    for s in ["replan", "schedule", "auto"] {
+    for s in ["replan", "schedule", "priority", "auto"] {
         for a in ["bfs", "astar", "lpastar"] {
             want.push((s.to_string(), a.to_string()));
         }
@@ -230,6 +237,12 @@ fn compare_all_strategies_has_one_row_per_strategy_and_algorithm() {
         if s == Some("replan") {
             assert_eq!(r["success"], false, "{r}");
             assert!(!r["failures"].as_array().expect("failures").is_empty());
+        }
+        if s == Some("priority") {
+            // Space-time planning: the arms take turns on paths of its own.
+            assert_eq!(r["success"], true, "{r}");
+            assert_eq!(r["produced_by"], "priority");
+            continue;
         }
         if s != Some("replan") && a != Some("bfs") {
             assert_eq!(r["success"], true, "{r}");
@@ -306,4 +319,46 @@ fn plan_draws_the_coordination_diagram_of_its_schedule() {
     for w in points.windows(2) {
         assert!(w[1].0 >= w[0].0 && w[1].1 <= w[0].1, "not monotone: {w:?}");
     }
+}
+
+/// `--strategy priority` on the three-arm cell (two DH arms and one URDF arm): a plan in which
+/// some arm waits, passing `verify` and the independent checker (every arm pair, at and between
+/// ticks); `--diagram` then writes one file per pair of arms.
+#[test]
+fn priority_plans_three_arms_that_verify_and_pass_the_independent_check() {
+    let svg = scratch_file("strategy_priority", "d.svg", "");
+    let svg_s = svg.display().to_string();
+    let (code, stdout, bytes) = plan_scene(
+        "strategy_priority",
+        "scenes/three_arms.toml",
+        &["--strategy", "priority", "--diagram", &svg_s],
+    );
+    assert_eq!(code, 0, "{stdout}");
+    assert!(stdout.contains("plan by strategy priority"), "{stdout}");
+    assert!(stdout.contains("priority order R1 > R2 > R3"), "{stdout}");
+    for pair in ["R1-R2", "R1-R3", "R2-R3"] {
+        let file = svg.with_file_name(format!("d-{pair}.svg"));
+        let text = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{pair}: {e}"));
+        assert!(text.starts_with("<svg"), "{pair}");
+    }
+    let bytes = bytes.expect("a plan");
+    let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(doc["strategy"], "priority");
+    let waits: u64 = doc["arms"]
+        .as_array()
+        .expect("arms")
+        .iter()
+        .flat_map(|a| a["waits"].as_array().expect("waits").clone())
+        .map(|w| w["ticks"].as_u64().expect("ticks"))
+        .sum();
+    assert!(waits > 0, "nobody waits");
+    let scene = "scenes/three_arms.toml";
+    let ctx = crate::plan_independent::context_of(scene);
+    let r = crate::plan_independent::check_plan(scene, &doc, "lpastar", &ctx);
+    assert!(r.violations.is_empty(), "{scene}: {}", r.summary());
+    let out = scratch_file("strategy_priority", "verify.json", "");
+    std::fs::write(&out, &bytes).expect("write the plan");
+    let out_s = out.display().to_string();
+    let run = workcell(&["verify", scene, "--plan", &out_s, "--quiet"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
 }
