@@ -301,7 +301,7 @@ pub struct PlanArgs {
     pub cspace_out: Option<PathBuf>,
     /// Also draw the coordination diagram as an SVG: blocked and deadlock cells of the two
     /// arms' paths, the chosen schedule and the both-move diagonal. With more than two arms one
-    /// file per pair, named FILE-<A>-<B>.svg.
+    /// file per pair, named FILE-A-B.svg (A and B the arm names).
     #[arg(long, value_name = "FILE.svg")]
     pub diagram: Option<PathBuf>,
     #[command(flatten)]
