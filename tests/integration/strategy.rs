@@ -95,13 +95,7 @@ fn check_scheduled(test: &str, scene: &str) {
     let bytes = bytes.expect("a plan");
     let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
     assert_eq!(doc["strategy"], "schedule");
-    let waits: u64 = doc["arms"]
-        .as_array()
-        .expect("arms")
-        .iter()
-        .flat_map(|a| a["waits"].as_array().expect("waits").clone())
-        .map(|w| w["ticks"].as_u64().expect("ticks"))
-        .sum();
+    let waits = total_wait_ticks(&doc);
     assert!(waits > 0, "{scene}: nobody waits");
     let ctx = crate::plan_independent::context_of(scene);
     let r = crate::plan_independent::check_plan(scene, &doc, "lpastar", &ctx);
@@ -344,13 +338,7 @@ fn priority_plans_three_arms_that_verify_and_pass_the_independent_check() {
     let bytes = bytes.expect("a plan");
     let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
     assert_eq!(doc["strategy"], "priority");
-    let waits: u64 = doc["arms"]
-        .as_array()
-        .expect("arms")
-        .iter()
-        .flat_map(|a| a["waits"].as_array().expect("waits").clone())
-        .map(|w| w["ticks"].as_u64().expect("ticks"))
-        .sum();
+    let waits = total_wait_ticks(&doc);
     assert!(waits > 0, "nobody waits");
     let scene = "scenes/three_arms.toml";
     let ctx = crate::plan_independent::context_of(scene);
@@ -361,4 +349,15 @@ fn priority_plans_three_arms_that_verify_and_pass_the_independent_check() {
     let out_s = out.display().to_string();
     let run = workcell(&["verify", scene, "--plan", &out_s, "--quiet"]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
+/// Every arm's recorded waits of a plan document, in ticks.
+fn total_wait_ticks(doc: &serde_json::Value) -> u64 {
+    doc["arms"]
+        .as_array()
+        .expect("arms")
+        .iter()
+        .flat_map(|a| a["waits"].as_array().expect("waits").clone())
+        .map(|w| w["ticks"].as_u64().expect("ticks"))
+        .sum()
 }
