@@ -8,29 +8,19 @@
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+use common::build;
+
 use std::hint::black_box;
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use workcell::coordination::{Algorithm, Options, coordinate};
-use workcell::cspace::{BuildOptions, CSpace};
 use workcell::scene::Scene;
 use workcell::search::{LpaStar, astar};
 
 fn scene() -> Scene {
-    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml"))
-        .expect("paper scene")
-}
-
-fn build(scene: &Scene) -> Vec<CSpace> {
-    let options = BuildOptions {
-        threads: 2,
-        ..BuildOptions::default()
-    };
-    (0..scene.arms.len())
-        .map(|i| CSpace::build(scene, i, &options).expect("C-space"))
-        .collect()
+    common::shipped_scene("scenes/paper_workcell.toml")
 }
 
 fn bench_plan(c: &mut Criterion) {

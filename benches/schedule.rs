@@ -14,8 +14,10 @@
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+use common::build;
+
 use std::hint::black_box;
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -23,21 +25,10 @@ use workcell::coordination::{
     Algorithm, Coordinator, Evaluation, Options, Strategy, StrategyOptions, run_strategy,
     schedule_paths,
 };
-use workcell::cspace::{BuildOptions, CSpace};
 use workcell::scene::Scene;
 
 fn scene(name: &str) -> Scene {
-    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(name)).expect("scene")
-}
-
-fn build(scene: &Scene) -> Vec<CSpace> {
-    let options = BuildOptions {
-        threads: 2,
-        ..BuildOptions::default()
-    };
-    (0..scene.arms.len())
-        .map(|i| CSpace::build(scene, i, &options).expect("C-space"))
-        .collect()
+    common::shipped_scene(name)
 }
 
 fn bench_schedule(c: &mut Criterion) {
