@@ -499,10 +499,12 @@ fn render_diagrams(
     if ids.is_empty() {
         return Ok(Vec::new());
     }
+    // "No path" is an outcome (exit 3), not an error: the diagram is left out and said so.
     let Some(paths) = scheduled_paths(report) else {
-        anyhow::bail!(
-            "--diagram: no coordination diagram to draw, an arm has no path among the static obstacles"
+        print_err(
+            "--diagram: nothing drawn: an arm has no path among the static obstacles, so there is no coordination diagram\n",
         );
+        return Ok(Vec::new());
     };
     let diagrams = coordination::pairwise_diagrams(scene, &paths);
     let mut out = Vec::new();
