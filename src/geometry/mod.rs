@@ -2,10 +2,12 @@
 //! Knows nothing about robots or scenes; every function works on primitives in one common frame.
 
 mod distance;
+mod mesh;
 mod ssv;
 
 pub use distance::{
     SsvDistance, distance_line_line, distance_line_rect, distance_point_line, distance_point_point,
     distance_point_rect, distance_rect_rect, distance_ssv_ssv,
 };
+pub use mesh::TriMesh;
 pub use ssv::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv};
