@@ -1,8 +1,10 @@
 //! The `priority` strategy: prioritized planning in configuration space-time (Erdmann &
-//! Lozano-Pérez 1987). The arms are planned one after another in a priority order; each runs A*
-//! over (lattice node, tick) with the C-space's lattice moves plus "wait", treating the timed
+//! Lozano-Pérez 1987). The arms are planned one after another in a priority order; each searches
+//! its lattice in space-time with the C-space's lattice moves plus "wait", treating the timed
 //! trajectories of the arms planned before it as moving obstacles (an arm that has arrived holds
-//! its goal for ever). Every transition is certified against every earlier arm with
+//! its goal for ever). The search is safe-interval path planning (SIPP, Phillips & Likhachev
+//! 2011): a state is a node and one of its safe intervals, not a node and a tick, so waiting
+//! does not multiply the states by the ticks. Every transition is certified against every earlier arm with
 //! [`certify_pair`] after a bounding-ball cull; static obstacles and self-collision are the
 //! C-space's (free nodes). Owns the space-time search and the order loop, not the C-space, the
 //! plan file or the choice of strategy.
@@ -14,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use crate::collision::{ArmCollider, PosedArm, arm_arm_clearance, ball_gap, certify_pair};
 use crate::cspace::CSpace;
-use crate::geometry::{BoundingBall, Ssv};
+use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
 use crate::robot::motion::certified;
 use crate::scene::Scene;
 
@@ -39,9 +41,9 @@ pub struct PriorityOptions {
 
 impl Default for PriorityOptions {
     /// 24 orders (every order of four arms), 2 000 ticks, 400 000 expansions (the shipped
-    /// three- and four-arm cells need about 88 000; a cell without a solution then fails in about
-    /// 9 s instead of 22 s), depth 6 (as
-    /// the paper strategy's [`super::Options`]).
+    /// three- and four-arm cells need about 97 000 and `make_way` 126 000, which takes about
+    /// 15 s of one core; a cell that reaches the bound takes about three times that), depth 6
+    /// (as the paper strategy's [`super::Options`]).
     fn default() -> Self {
         PriorityOptions {
             max_orders: 24,
@@ -150,16 +152,6 @@ fn orders(n: usize, max: usize) -> Vec<Vec<usize>> {
     out
 }
 
-/// What a move or a wait costs per tick, on top of the TCP distance the move covers (m): a
-/// millimetre, so that among paths of one length the earlier arrival wins, and waiting a tick
-/// costs less than any detour of more than a millimetre.
-const TICK_COST_M: f64 = 1e-3;
-
-/// The heuristic's weight in the search's priority `g + w·h`. Above 1 the search dives towards
-/// the goal and finds a path with at most `w` times the least cost (weighted A*); the heuristic
-/// itself stays admissible.
-const HEURISTIC_WEIGHT: f64 = 2.0;
-
 /// How far the backward Dijkstra runs, as a multiple of the start's distance to the goal.
 const DIJKSTRA_REACH: f64 = 1.25;
 
@@ -198,7 +190,7 @@ impl GoalDistances {
                 continue;
             }
             if n == cs.start {
-                stop = DIJKSTRA_REACH * d + TICK_COST_M;
+                stop = DIJKSTRA_REACH * d + 1e-3;
             }
             if d > stop {
                 radius = d;
@@ -225,15 +217,18 @@ impl GoalDistances {
     }
 
     /// Admissible and consistent cost-to-go of `node` (coordinates `coords`) at tick `t` when
-    /// the goal can be held from tick `hold`: the static length plus the tick cost of the
-    /// larger of the lattice steps left and the ticks until `hold`.
-    fn heuristic(&self, node: u32, coords: [usize; 3], t: u32, hold: u32) -> f64 {
+    /// the goal can be held from tick `hold`, in the search's lexicographic cost: ticks (the
+    /// larger of the lattice steps left, each changing every coordinate by at most one, and
+    /// the ticks until `hold`), then metres (the static shortest TCP length).
+    fn heuristic(&self, node: u32, coords: [usize; 3], t: u32, hold: u32) -> (u32, f64) {
         let steps = (0..3)
             .map(|a| coords[a].abs_diff(self.goal[a]))
             .max()
             .unwrap_or(0) as u32;
-        let ticks = steps.max(hold.saturating_sub(t));
-        self.length_m[node as usize] + TICK_COST_M * f64::from(ticks)
+        (
+            steps.max(hold.saturating_sub(t)),
+            self.length_m[node as usize],
+        )
     }
 }
 
@@ -310,7 +305,7 @@ impl World<'_> {
         Ok(timed)
     }
 
-    /// One arm's space-time A* among the `moving` arms: its timed nodes (start at tick 0, goal
+    /// One arm's space-time search among the `moving` arms: its timed nodes (start at tick 0, goal
     /// at the last), or why there are none.
     fn plan_arm(
         &self,
@@ -346,7 +341,16 @@ struct Trajectory<'a> {
     hulls: Vec<BoundingBall>,
     /// Per tick `t`: the displacement bound of the step `t → t + 1` (the last is 0).
     deltas: Vec<f64>,
+    /// Per block of [`BLOCK_TICKS`] ticks: a ball enclosing the arm over the block's ticks and
+    /// the steps out of them (each tick's enclosing ball grown by its step's displacement
+    /// bound), so one test clears a node for the whole block.
+    blocks: Vec<BoundingBall>,
+    /// The same per block and link: each link ball grown by its step's bound, enclosed.
+    link_blocks: Vec<Vec<BoundingBall>>,
 }
+
+/// Ticks per block of [`Trajectory::blocks`].
+const BLOCK_TICKS: usize = 16;
 
 impl<'a> Trajectory<'a> {
     fn new(collider: &'a ArmCollider<'a>, cs: &CSpace, nodes: &[u32]) -> Trajectory<'a> {
@@ -364,6 +368,33 @@ impl<'a> Trajectory<'a> {
             .map(|w| collider.bound.displacement(&w[0], &w[1]))
             .collect();
         deltas.push(0.0);
+        let grown: Vec<BoundingBall> = hulls
+            .iter()
+            .zip(&deltas)
+            .map(|(h, d)| BoundingBall {
+                center: h.center,
+                radius: h.radius + d,
+            })
+            .collect();
+        let blocks = grown.chunks(BLOCK_TICKS).map(hull).collect();
+        let links = balls.first().map_or(0, Vec::len);
+        let link_blocks = (0..hulls.len().div_ceil(BLOCK_TICKS))
+            .map(|b| {
+                let ticks = b * BLOCK_TICKS..((b + 1) * BLOCK_TICKS).min(hulls.len());
+                (0..links)
+                    .map(|i| {
+                        let grown: Vec<BoundingBall> = ticks
+                            .clone()
+                            .map(|k| BoundingBall {
+                                center: balls[k][i].center,
+                                radius: balls[k][i].radius + deltas[k],
+                            })
+                            .collect();
+                        hull(&grown)
+                    })
+                    .collect()
+            })
+            .collect();
         Trajectory {
             collider,
             configurations,
@@ -371,12 +402,39 @@ impl<'a> Trajectory<'a> {
             balls,
             hulls,
             deltas,
+            blocks,
+            link_blocks,
         }
     }
 
     /// The last tick with motion; the arm holds its goal from here on.
     fn last(&self) -> usize {
         self.configurations.len() - 1
+    }
+
+    /// Whether an arm with link balls `balls` (enclosed by `hull`) is at least `margin` from
+    /// this arm over every tick of block `b` and the steps out of them (past the last tick:
+    /// from the held pose).
+    fn block_clear(
+        &self,
+        b: usize,
+        hull: &BoundingBall,
+        balls: &[BoundingBall],
+        margin: f64,
+    ) -> bool {
+        let (whole, links) = match (self.blocks.get(b), self.link_blocks.get(b)) {
+            (Some(w), Some(l)) => (w, l.as_slice()),
+            _ => (&self.hulls[self.last()], self.balls[self.last()].as_slice()),
+        };
+        ball_gap(hull, whole) >= margin || link_gap(balls, links) >= margin
+    }
+
+    /// The displacement bound of the steps into and out of tick `t`, the larger.
+    fn delta_around(&self, t: usize) -> f64 {
+        let before = t
+            .checked_sub(1)
+            .map_or(0.0, |k| self.deltas[k.min(self.last())]);
+        before.max(self.deltas[t.min(self.last())])
     }
 
     fn shapes(&self, t: usize) -> crate::collision::Shapes<'_> {
@@ -459,13 +517,24 @@ struct NodePose {
     det_sign: f64,
 }
 
-/// A space-time state: lattice node and tick, with ticks past the moving arms' last one
-/// collapsed (nothing moves any more, so later copies of a state add nothing).
+/// A safe-interval state: lattice node and the index of one of its safe intervals.
 type Key = (u32, u32);
 
-/// An open entry: f and g (m, as bits: both are non-negative, so the bits order like the
-/// values), deeper (larger g) first, on the hint path first, node, tick, parent.
-type Open = Reverse<(u64, Reverse<u64>, u8, u32, u32, Option<(u32, u32)>)>;
+/// A tick range `[from, to]` over which the arm can stay at one node: clear of every moving
+/// arm at each tick and certified while holding between them. `to == FOREVER` when it
+/// reaches past the moving arms' last tick (nothing moves any more).
+type Interval = (u32, u32);
+
+/// The end of an interval that lasts for ever.
+const FOREVER: u32 = u32::MAX;
+
+/// An open entry, least first: f in ticks, f in metres (bits: non-negative, so the bits order
+/// like the values), deeper (more metres so far) first, on the hint path first, the state,
+/// its arrival tick and its parent state.
+type Open = Reverse<(u32, u64, Reverse<u64>, u8, Key, u32, Option<Key>)>;
+
+/// A closed state: arrival tick and parent state.
+type Closed = HashMap<Key, (u32, Option<Key>)>;
 
 /// The space-time search of one arm among moving ones.
 struct SpaceTime<'w, 'a> {
@@ -482,6 +551,8 @@ struct SpaceTime<'w, 'a> {
     pose_of: HashMap<u32, usize>,
     /// Exact arm–arm clearance (m) of (node, tick capped at `horizon`, moving arm).
     clearances: HashMap<(u32, u32, usize), f64>,
+    /// Per node: its safe intervals, in time order.
+    intervals: HashMap<u32, Vec<Interval>>,
     scratch: PosedArm,
 }
 
@@ -500,6 +571,7 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             poses: Vec::new(),
             pose_of: HashMap::default(),
             clearances: HashMap::default(),
+            intervals: HashMap::default(),
             scratch: collider.posed_buffer(),
         }
     }
@@ -545,9 +617,15 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         d
     }
 
-    /// Whether the arm at `node` is clear of every moving arm at tick `t`.
-    fn clear_at(&mut self, node: u32, t: usize) -> bool {
-        (0..self.moving.len()).all(|j| self.clearance(node, t, j) >= self.margin)
+    /// The safe intervals of `node` (computed on first use): maximal runs of ticks at which
+    /// the arm there is clear of every moving arm, with every hold between consecutive ticks
+    /// certified. The last run reaches [`FOREVER`] when it includes the moving arms' last tick.
+    fn intervals(&mut self, node: u32) -> &[Interval] {
+        if !self.intervals.contains_key(&node) {
+            let runs = self.compute_intervals(node);
+            self.intervals.insert(node, runs);
+        }
+        self.intervals.get(&node).map_or(&[], Vec::as_slice)
     }
 
     /// Whether the step `n → m` over ticks `t → t + 1` is certified against every moving arm
@@ -600,23 +678,106 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         true
     }
 
-    /// The earliest tick from which the arm can hold its goal for ever among the moving arms,
-    /// or `None` when it never can (a moving arm's final pose is too close to it).
-    fn holds_from(&mut self) -> Option<usize> {
-        let goal = self.cs.goal;
-        if !self.clear_at(goal, self.horizon) {
-            return None;
+    /// [`SpaceTime::intervals`], computed: blocks of ticks whose balls are clear of the node's
+    /// balls are clear at once, with every hold in them; the rest tick by tick.
+    fn compute_intervals(&mut self, node: u32) -> Vec<Interval> {
+        let p = self.pose(node);
+        let ticks = self.horizon + 1;
+        // The arm cannot be here before the lattice steps from its start (each tick moves
+        // every coordinate by at most one), so earlier ticks are never asked about.
+        let first = self.earliest_tick(node).min(self.horizon);
+        // Per tick: clear, and whether it is clear by at least the steps' bounds around it
+        // (then the holds into and out of it need no further test).
+        let mut clear = vec![false; ticks];
+        let mut strong = vec![false; ticks];
+        for b in first / BLOCK_TICKS..ticks.div_ceil(BLOCK_TICKS) {
+            let range = (b * BLOCK_TICKS).max(first)..((b + 1) * BLOCK_TICKS).min(ticks);
+            let pose = &self.poses[p];
+            let far = self
+                .moving
+                .iter()
+                .all(|o| o.block_clear(b, &pose.hull, &pose.balls, self.margin));
+            for t in range {
+                if far {
+                    clear[t] = true;
+                    strong[t] = true;
+                } else {
+                    (clear[t], strong[t]) = self.tick_clearance(node, t);
+                }
+            }
         }
-        let mut from = self.horizon;
-        while from > 0 && self.clear_at(goal, from - 1) && self.step_clear(goal, goal, from - 1) {
-            from -= 1;
+        let mut runs: Vec<Interval> = Vec::new();
+        let mut open: Option<u32> = None;
+        for t in first..ticks {
+            let held = t > first
+                && clear[t - 1]
+                && clear[t]
+                && ((strong[t - 1] && strong[t]) || self.step_clear(node, node, t - 1));
+            match open {
+                Some(from) if !(clear[t] && held) => {
+                    runs.push((from, t as u32 - 1));
+                    open = clear[t].then_some(t as u32);
+                }
+                None if clear[t] => open = Some(t as u32),
+                _ => {}
+            }
         }
-        Some(from)
+        if let Some(from) = open {
+            runs.push((from, FOREVER));
+        }
+        runs
     }
 
-    /// A* over (node, tick) from (start, 0) to (goal, t) with `t` no earlier than
-    /// [`SpaceTime::holds_from`]. A move costs its TCP distance plus [`TICK_COST_M`], a wait
-    /// the tick cost alone; the heuristic is [`GoalDistances::heuristic`].
+    /// The lattice steps from the start to `node`: the earliest tick the arm can be there.
+    fn earliest_tick(&self, node: u32) -> usize {
+        let (Some(a), Some(b)) = (
+            self.cs.lattice.coords(node),
+            self.cs.lattice.coords(self.cs.start),
+        ) else {
+            return 0;
+        };
+        (0..3).map(|i| a[i].abs_diff(b[i])).max().unwrap_or(0)
+    }
+
+    /// Whether the arm at `node` is clear of every moving arm at tick `t`, and whether by at
+    /// least the moving arms' step bounds around `t` (so a hold into or out of `t` is
+    /// certified: `0.5·(d0 + d1 − δ) ≥ margin` when both ends are `margin + δ` away).
+    fn tick_clearance(&mut self, node: u32, t: usize) -> (bool, bool) {
+        let p = self.pose(node);
+        let pose = &self.poses[p];
+        let mut strong = true;
+        for other in self.moving {
+            let k = t.min(other.last());
+            let needed = self.margin + other.delta_around(t);
+            if ball_gap(&pose.hull, &other.hulls[k]) >= needed {
+                continue;
+            }
+            // A threshold query, not the clearance: only shape pairs whose balls are closer
+            // than `needed` are measured, and the first one inside the margin decides.
+            for (a, ball_a) in pose.ssvs.iter().zip(&pose.balls) {
+                for (b, ball_b) in other.ssvs[k].iter().zip(&other.balls[k]) {
+                    if ball_gap(ball_a, ball_b) >= needed {
+                        continue;
+                    }
+                    let d = distance_ssv_ssv(a, b).distance;
+                    if d < self.margin {
+                        return (false, false);
+                    }
+                    strong &= d >= needed;
+                }
+            }
+        }
+        (true, strong)
+    }
+
+    /// Safe-interval path planning (Phillips & Likhachev 2011) over the arm's lattice: A* over
+    /// (node, safe interval) from the start's first interval to the goal's last one (which
+    /// lasts for ever), each state reached at its earliest tick. A successor is a lattice move
+    /// departing at the earliest tick within both intervals whose step is certified; the arm
+    /// waits at its node until then. The cost is lexicographic: arrival tick first (the
+    /// makespan), then TCP path length; the heuristic (lattice steps left or ticks until the
+    /// goal can be held, then the static shortest length) is consistent, so the first goal
+    /// state popped arrives at the earliest tick any timed path can, and is the shortest such.
     fn search(
         &mut self,
         dist: &GoalDistances,
@@ -624,53 +785,57 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         expanded: &mut usize,
     ) -> Result<Vec<u32>, String> {
         let (start, goal) = (self.cs.start, self.cs.goal);
-        if !self.clear_at(start, 0) {
+        if self.intervals(start).first().is_none_or(|iv| iv.0 != 0) {
             return Err(
                 "its start is closer than the safety margin to an earlier arm at tick 0"
                     .to_string(),
             );
         }
-        let Some(hold) = self.holds_from() else {
+        let goal_intervals = self.intervals(goal).to_vec();
+        let Some(&(hold, FOREVER)) = goal_intervals.last() else {
             return Err(
                 "its goal is closer than the safety margin to an earlier arm's final \
                  pose, so it can never stay there"
                     .to_string(),
             );
         };
+        let final_goal: Key = (goal, goal_intervals.len() as u32 - 1);
         let options = self.world.options;
-        let max_ticks = options.max_ticks.min(u32::MAX as usize - 1);
+        let max_ticks = options.max_ticks.min(u32::MAX as usize - 1) as u32;
         if hold > max_ticks {
             return Err(format!(
                 "it could hold its goal only from tick {hold}, after max_ticks = {max_ticks}"
             ));
         }
-        let hold = hold as u32;
-        let collapse = (self.horizon + 1) as u32;
-        let key = |node: u32, t: u32| -> Key { (node, t.min(collapse)) };
         let on_hint = |node: u32| -> u8 { u8::from(hint.binary_search(&node).is_err()) };
         let mut open: BinaryHeap<Open> = BinaryHeap::new();
-        let mut best: HashMap<Key, f64> = HashMap::default();
-        let mut closed: HashMap<Key, Option<(u32, u32)>> = HashMap::default();
-        let coords = |n: u32| self.cs.lattice.coords(n).unwrap_or_default();
-        let f0 = HEURISTIC_WEIGHT * dist.heuristic(start, coords(start), 0, hold);
+        let mut best: HashMap<Key, (u32, u64)> = HashMap::default();
+        let mut closed: Closed = HashMap::default();
+        let f = |node: u32, t: u32, len: f64| -> (u32, u64) {
+            let coords = self.cs.lattice.coords(node).unwrap_or_default();
+            let (ticks, metres) = dist.heuristic(node, coords, t, hold);
+            (t.saturating_add(ticks), (len + metres).to_bits())
+        };
+        let (ft, fm) = f(start, 0, 0.0);
         open.push(Reverse((
-            f0.to_bits(),
+            ft,
+            fm,
             Reverse(0),
             on_hint(start),
-            start,
+            (start, 0),
             0,
             None,
         )));
-        best.insert(key(start, 0), 0.0);
+        best.insert((start, 0), (0, 0));
         let mut here = 0usize;
-        let mut successors = Vec::with_capacity(27);
-        while let Some(Reverse((_, Reverse(g_bits), _, node, t, parent))) = open.pop() {
-            if closed.contains_key(&key(node, t)) {
+        let mut neighbours = Vec::with_capacity(26);
+        while let Some(Reverse((_, _, Reverse(len_bits), _, state, t, parent))) = open.pop() {
+            if closed.contains_key(&state) {
                 continue;
             }
-            closed.insert(key(node, t), parent);
-            if node == goal && t >= hold {
-                return Ok(self.unwind(&closed, node, t));
+            closed.insert(state, (t, parent));
+            if state == final_goal {
+                return Ok(unwind(&closed, state));
             }
             if *expanded >= options.max_expansions {
                 return Err(format!(
@@ -681,35 +846,56 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             }
             *expanded += 1;
             here += 1;
-            if t as usize >= max_ticks {
-                continue;
-            }
-            let g = f64::from_bits(g_bits);
-            successors.clear();
-            successors.push(node);
+            let (node, iv) = state;
+            let stay_until = self.intervals(node)[iv as usize].1;
+            let len = f64::from_bits(len_bits);
+            neighbours.clear();
             self.cs
                 .lattice
-                .for_each_free_neighbour(node, |m| successors.push(m));
-            for &m in &successors {
-                let next = key(m, t + 1);
-                let g_next = g + TICK_COST_M + self.cs.edge_cost(node, m);
-                if closed.contains_key(&next)
-                    || best.get(&next).is_some_and(|&b| b <= g_next)
-                    || !dist.reachable(m)
-                    || !self.step_clear(node, m, t as usize)
-                {
+                .for_each_free_neighbour(node, |m| neighbours.push(m));
+            for &m in &neighbours {
+                if !dist.reachable(m) {
                     continue;
                 }
-                best.insert(next, g_next);
-                let f = g_next + HEURISTIC_WEIGHT * dist.heuristic(m, coords(m), t + 1, hold);
-                open.push(Reverse((
-                    f.to_bits(),
-                    Reverse(g_next.to_bits()),
-                    on_hint(m),
-                    m,
-                    t + 1,
-                    Some((node, t)),
-                )));
+                let len_next = len + self.cs.edge_cost(node, m);
+                let runs = self.intervals(m).to_vec();
+                for (k, (from, to)) in runs.into_iter().enumerate() {
+                    let next: Key = (m, k as u32);
+                    if closed.contains_key(&next) {
+                        continue;
+                    }
+                    // Departure ticks: at or after arrival here, while this node's interval
+                    // lasts, arriving within `m`'s interval, by max_ticks.
+                    let lo = t.max(from.saturating_sub(1));
+                    let hi = stay_until.min(to.saturating_sub(1)).min(max_ticks - 1);
+                    if lo > hi {
+                        if from > stay_until {
+                            break;
+                        }
+                        continue;
+                    }
+                    let Some(depart) = self.earliest_departure(node, m, lo, hi) else {
+                        continue;
+                    };
+                    let arrive = depart + 1;
+                    if best
+                        .get(&next)
+                        .is_some_and(|&b| b <= (arrive, len_next.to_bits()))
+                    {
+                        continue;
+                    }
+                    best.insert(next, (arrive, len_next.to_bits()));
+                    let (ft, fm) = f(m, arrive, len_next);
+                    open.push(Reverse((
+                        ft,
+                        fm,
+                        Reverse(len_next.to_bits()),
+                        on_hint(m),
+                        next,
+                        arrive,
+                        Some(state),
+                    )));
+                }
             }
         }
         Err(format!(
@@ -718,17 +904,11 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         ))
     }
 
-    /// The timed nodes from tick 0 to (`node`, `t`), following the parents in `closed`.
-    fn unwind(&self, closed: &HashMap<Key, Option<(u32, u32)>>, node: u32, t: u32) -> Vec<u32> {
-        let collapse = (self.horizon + 1) as u32;
-        let mut out = vec![node];
-        let mut at = closed.get(&(node, t.min(collapse))).copied().flatten();
-        while let Some((n, tick)) = at {
-            out.push(n);
-            at = closed.get(&(n, tick.min(collapse))).copied().flatten();
-        }
-        out.reverse();
-        out
+    /// The earliest tick in `lo..=hi` at which the step `n → m` can depart, certified. Past
+    /// the moving arms' last tick nothing changes, so one tick there stands for all later ones.
+    fn earliest_departure(&mut self, n: u32, m: u32, lo: u32, hi: u32) -> Option<u32> {
+        let last_distinct = (self.horizon as u32).max(lo);
+        (lo..=hi.min(last_distinct)).find(|&t| self.step_clear(n, m, t as usize))
     }
 
     /// Certifies every move of `nodes` against the obstacles and the arm itself (the C-space's
@@ -748,4 +928,25 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         }
         Ok(())
     }
+}
+
+/// The timed nodes from tick 0 to `state`'s arrival, one per tick: each state's node from its
+/// arrival until the tick before its successor's arrival (a wait), following the parents.
+fn unwind(closed: &Closed, state: Key) -> Vec<u32> {
+    let mut visits: Vec<(u32, u32)> = Vec::new();
+    let mut at = Some(state);
+    while let Some(key) = at {
+        let Some(&(t, parent)) = closed.get(&key) else {
+            break;
+        };
+        visits.push((key.0, t));
+        at = parent;
+    }
+    visits.reverse();
+    let mut out = Vec::new();
+    for (i, &(node, t)) in visits.iter().enumerate() {
+        let until = visits.get(i + 1).map_or(t + 1, |&(_, next)| next);
+        out.extend(std::iter::repeat_n(node, (until - t) as usize));
+    }
+    out
 }

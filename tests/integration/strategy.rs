@@ -147,50 +147,85 @@ fn schedule_is_deterministic_for_any_thread_count() {
     assert_eq!(plans[1], plans[2]);
 }
 
-/// The head-on arms swapping sides: each arm's goal is where the other starts, so an arm at its
-/// goal blocks the other's path for ever. `schedule` fails naming that (exit 3); `auto` then
-/// runs `replan` (which fails too here) and says why each failed.
+/// Issue 10's "only priority" cell (`scenes/make_way.toml`): R2 starts and ends in the middle,
+/// where R1 must pass. `schedule` (fixed paths) and `replan` fail with their reasons; the default
+/// strategy falls through to `priority`, in which R2 leaves its step-1 path to step aside and
+/// waits. The plan passes the independent checker and `verify`.
 #[test]
-fn a_goal_blocking_the_other_path_has_no_schedule() {
+fn make_way_is_solved_only_by_priority_with_a_detour_and_a_wait() {
+    let scene = "scenes/make_way.toml";
+    let (code, stdout, bytes) = plan_scene("strategy_make_way", scene, &[]);
+    assert_eq!(code, 0, "{stdout}");
+    let schedule = stdout.find("strategy schedule failed").expect(&stdout);
+    let replan = stdout.find("strategy replan failed").expect(&stdout);
+    let priority = stdout
+        .find("plan by strategy priority (asked: auto)")
+        .expect(&stdout);
+    assert!(schedule < replan && replan < priority, "{stdout}");
+    assert!(stdout.contains("at its goal blocks arm"), "{stdout}");
+    let bytes = bytes.expect("a plan");
+    let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(doc["strategy"], "priority");
+    // R2's step-1 path is the straight 20 steps of a1; the plan's is longer (a detour) and R2
+    // waits somewhere on it.
+    let r2 = &doc["arms"][1];
+    assert_eq!(r2["name"], "R2");
+    let moving = r2["moving_ticks"].as_u64().expect("moving_ticks");
+    assert!(moving > 20, "R2 moves only {moving} ticks: no detour");
+    let waits: u64 = r2["waits"]
+        .as_array()
+        .expect("waits")
+        .iter()
+        .map(|w| w["ticks"].as_u64().expect("ticks"))
+        .sum();
+    assert!(waits > 0, "R2 never waits");
+    let ctx = crate::plan_independent::context_of(scene);
+    let r = crate::plan_independent::check_plan(scene, &doc, "lpastar", &ctx);
+    assert!(r.violations.is_empty(), "{scene}: {}", r.summary());
+    let out = scratch_file("strategy_make_way", "verify.json", "");
+    std::fs::write(&out, &bytes).expect("write the plan");
+    let out_s = out.display().to_string();
+    let run = workcell(&["verify", scene, "--plan", &out_s, "--quiet"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
+/// A cell with no solution at all: the head-on arms with R2's base only 1.2 m from R1's. R1
+/// must pass a1 = 0 (its range does not wrap), and there it reaches R2's base column, wherever
+/// R2's arm is. Every strategy fails and says why (exit 3, no plan written); `priority` has
+/// searched every reachable timed state. Planned on joints 1 and 2 so the exhaustive search is
+/// quick.
+#[test]
+fn a_cell_without_any_solution_fails_every_strategy_with_its_reason() {
     let text = std::fs::read_to_string(repo("scenes/head_on.toml")).expect("scene");
     let robot = repo("robots/kuka_kr.dh.toml").display().to_string();
     let text = text
         .replace("../robots/kuka_kr.dh.toml", &robot)
+        .replace("joints = [1, 2, 3]", "joints = [1, 2]")
+        .replace("[1600.0, 0.0, 0.0]", "[1200.0, 0.0, 0.0]")
         .replace(
             "start_deg = [-60.0, -40.0, -180.0, -30.0, -120.0, 0.0]",
-            "start_deg = [60.0, -40.0, -180.0, -30.0, -120.0, 0.0]",
+            "start_deg = [90.0, -40.0, -180.0, 0.0, -120.0, 0.0]",
         )
         .replace(
             "goal_deg = [60.0, -40.0, -180.0, 30.0, -120.0, 0.0]",
-            "goal_deg = [-60.0, -40.0, -180.0, 30.0, -120.0, 0.0]",
+            "goal_deg = [80.0, -40.0, -180.0, 0.0, -120.0, 0.0]",
         );
-    let scene = scratch_file("strategy_swap", "swap.toml", &text);
+    assert_eq!(text.matches("1200.0").count(), 1, "the edit applied");
+    let scene = scratch_file("strategy_none", "none.toml", &text);
     let scene = scene.display().to_string();
-    let (code, stdout, bytes) = plan_scene(
-        "strategy_swap_schedule",
-        &scene,
-        &["--strategy", "schedule"],
-    );
+    let (code, stdout, bytes) = plan_scene("strategy_none", &scene, &[]);
     assert_eq!(code, 3, "{stdout}");
     assert!(bytes.is_none());
-    assert!(
-        stdout.contains(
-            "strategy schedule failed: no schedule in the `R1` × `R2` coordination diagram"
-        ) && stdout.contains("at its goal blocks arm"),
-        "{stdout}"
-    );
-    let (code, stdout, _) = plan_scene("strategy_swap_auto", &scene, &[]);
-    assert_eq!(code, 3, "{stdout}");
     let schedule = stdout.find("strategy schedule failed").expect(&stdout);
     let replan = stdout.find("strategy replan failed").expect(&stdout);
-    assert!(schedule < replan, "{stdout}");
-    // Then `priority`, which fails too: every strategy failed, each reason named, exit 3.
     let priority = stdout.find("strategy priority failed").expect(&stdout);
-    assert!(replan < priority, "{stdout}");
+    assert!(schedule < replan && replan < priority, "{stdout}");
+    assert!(stdout.contains("at its goal blocks arm"), "{stdout}");
     assert!(
         stdout.contains("no priority order works (2 tried"),
         "{stdout}"
     );
+    assert!(stdout.contains("every reachable one"), "{stdout}");
     assert!(stdout.contains("NO PLAN with strategy auto"), "{stdout}");
 }
 
