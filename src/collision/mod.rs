@@ -16,7 +16,9 @@ pub use clearance::{
     ArmClearance, PairClearance, arm_arm_clearance, arm_arm_nearest, arm_obstacle_nearest,
     arm_self_nearest,
 };
-pub use nearest::{Shapes, all_pairs, any_closer_than, ball_gap, distance_or_gap, nearest_pair};
+pub use nearest::{
+    Shapes, all_pairs, any_closer_than, ball_gap, distance_or_gap, enclosing_ball, nearest_pair,
+};
 pub use posed::PosedArm;
 pub use readiness::{Endpoint, EndpointReport, Problem, endpoint_reports};
 pub use refs::{Named, ObstacleRef, ShapeRef, VolumeRef};

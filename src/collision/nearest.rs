@@ -48,6 +48,28 @@ pub fn ball_gap(a: &BoundingBall, b: &BoundingBall) -> f64 {
     (a.center - b.center).norm() - a.radius - b.radius
 }
 
+/// A ball enclosing every one of `balls`, centred on their centres' bounding box (a negative
+/// radius for none, so it is clear of everything).
+pub fn enclosing_ball(balls: &[BoundingBall]) -> BoundingBall {
+    let Some(first) = balls.first() else {
+        return BoundingBall {
+            center: nalgebra::Point3::origin(),
+            radius: f64::NEG_INFINITY,
+        };
+    };
+    let (mut lo, mut hi) = (first.center, first.center);
+    for b in balls {
+        lo = lo.inf(&b.center);
+        hi = hi.sup(&b.center);
+    }
+    let center = nalgebra::center(&lo, &hi);
+    let radius = balls
+        .iter()
+        .map(|b| (b.center - center).norm() + b.radius)
+        .fold(0.0, f64::max);
+    BoundingBall { center, radius }
+}
+
 /// The exact signed distance (m) of `a` and `b` when their balls' gap is below `exact_below`,
 /// else that gap (a lower bound on the distance, itself at least `exact_below`).
 #[inline]

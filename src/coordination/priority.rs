@@ -14,7 +14,9 @@ use std::collections::{BTreeMap, BinaryHeap};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::time::{Duration, Instant};
 
-use crate::collision::{ArmCollider, PosedArm, arm_arm_clearance, ball_gap, certify_pair};
+use crate::collision::{
+    ArmCollider, PosedArm, arm_arm_clearance, ball_gap, certify_pair, enclosing_ball,
+};
 use crate::cspace::CSpace;
 use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
 use crate::robot::motion::certified;
@@ -132,7 +134,7 @@ pub fn prioritized(
 
 /// The first `max` permutations of `0..n` in lexicographic order (the identity, the scene
 /// order, is the first).
-fn orders(n: usize, max: usize) -> Vec<Vec<usize>> {
+pub(super) fn orders(n: usize, max: usize) -> Vec<Vec<usize>> {
     let mut out = Vec::new();
     let mut p: Vec<usize> = (0..n).collect();
     while out.len() < max {
@@ -359,7 +361,7 @@ impl<'a> Trajectory<'a> {
         let (mut ssvs, mut balls, mut hulls) = (Vec::new(), Vec::new(), Vec::new());
         for q in &configurations {
             collider.pose(q, &mut posed);
-            hulls.push(hull(&posed.balls));
+            hulls.push(enclosing_ball(&posed.balls));
             ssvs.push(posed.ssvs.clone());
             balls.push(posed.balls.clone());
         }
@@ -376,7 +378,7 @@ impl<'a> Trajectory<'a> {
                 radius: h.radius + d,
             })
             .collect();
-        let blocks = grown.chunks(BLOCK_TICKS).map(hull).collect();
+        let blocks = grown.chunks(BLOCK_TICKS).map(enclosing_ball).collect();
         let links = balls.first().map_or(0, Vec::len);
         let link_blocks = (0..hulls.len().div_ceil(BLOCK_TICKS))
             .map(|b| {
@@ -390,7 +392,7 @@ impl<'a> Trajectory<'a> {
                                 radius: balls[k][i].radius + deltas[k],
                             })
                             .collect();
-                        hull(&grown)
+                        enclosing_ball(&grown)
                     })
                     .collect()
             })
@@ -444,27 +446,6 @@ impl<'a> Trajectory<'a> {
             balls: &self.balls[k],
         }
     }
-}
-
-/// A ball enclosing every one of `balls` (centred on their centres' bounding box).
-fn hull(balls: &[BoundingBall]) -> BoundingBall {
-    let Some(first) = balls.first() else {
-        return BoundingBall {
-            center: nalgebra::Point3::origin(),
-            radius: f64::NEG_INFINITY,
-        };
-    };
-    let (mut lo, mut hi) = (first.center, first.center);
-    for b in balls {
-        lo = lo.inf(&b.center);
-        hi = hi.sup(&b.center);
-    }
-    let center = nalgebra::center(&lo, &hi);
-    let radius = balls
-        .iter()
-        .map(|b| (b.center - center).norm() + b.radius)
-        .fold(0.0, f64::max);
-    BoundingBall { center, radius }
 }
 
 /// The smallest gap (m) between any ball of `a` and any ball of `b`: a lower bound on the
@@ -592,7 +573,7 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             q,
             ssvs: self.scratch.ssvs.clone(),
             balls: self.scratch.balls.clone(),
-            hull: hull(&self.scratch.balls),
+            hull: enclosing_ball(&self.scratch.balls),
             det_sign,
         });
         let i = self.poses.len() - 1;

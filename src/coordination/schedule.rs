@@ -11,7 +11,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use crate::collision::{Shapes, arm_arm_clearance, certify_pair};
+use crate::collision::{arm_arm_clearance, ball_gap, certify_pair, enclosing_ball};
 use crate::geometry::BoundingBall;
 use crate::robot::motion::{certified, lerp};
 
@@ -416,34 +416,9 @@ fn astar_diagram(pair: &mut Pair<'_, '_>, deadlock: &[bool]) -> Option<Vec<(usiz
 
 /// The ball enclosing every shape's bounding ball at each entry of a posed path.
 fn enclosing_balls(posed: &PosedPath, entries: usize) -> Vec<BoundingBall> {
-    (0..entries).map(|t| enclose(posed.at(t))).collect()
-}
-
-fn enclose(shapes: Shapes<'_>) -> BoundingBall {
-    let Some(first) = shapes.balls.first() else {
-        return BoundingBall {
-            center: nalgebra::Point3::origin(),
-            radius: 0.0,
-        };
-    };
-    let n = shapes.balls.len() as f64;
-    let c = shapes
-        .balls
-        .iter()
-        .fold(nalgebra::Vector3::zeros(), |acc, b| acc + b.center.coords)
-        / n;
-    let center = nalgebra::Point3::from(c);
-    let radius = shapes
-        .balls
-        .iter()
-        .map(|b| (b.center - center).norm() + b.radius)
-        .fold(first.radius, f64::max);
-    BoundingBall { center, radius }
-}
-
-/// A lower bound (m) on the distance of two arms from their enclosing balls.
-fn ball_lower_bound(a: &BoundingBall, b: &BoundingBall) -> f64 {
-    (a.center - b.center).norm() - a.radius - b.radius
+    (0..entries)
+        .map(|t| enclosing_ball(posed.at(t).balls))
+        .collect()
 }
 
 /// One scheduled arm's timed trajectory, as the later arms see it.
@@ -494,8 +469,8 @@ impl SpaceTime<'_, '_> {
                 .bound
                 .displacement(&pb.configurations[b0], &pb.configurations[b1]);
             // Cull: the enclosing balls alone certify the step.
-            let l0 = ball_lower_bound(&self.balls[a][k0], &self.balls[s.arm][b0]);
-            let l1 = ball_lower_bound(&self.balls[a][k1], &self.balls[s.arm][b1]);
+            let l0 = ball_gap(&self.balls[a][k0], &self.balls[s.arm][b0]);
+            let l1 = ball_gap(&self.balls[a][k1], &self.balls[s.arm][b1]);
             if certified(l0, l1, da + db, margin) {
                 continue;
             }
@@ -589,29 +564,6 @@ fn unwind(parent: &[u32], width: usize, k: usize, t: usize) -> Vec<usize> {
     out
 }
 
-/// The priority orders tried, scene order first, then the other permutations in
-/// lexicographic order, at most [`MAX_ORDERS`].
-pub fn priority_orders(n: usize) -> Vec<Vec<usize>> {
-    let mut out = Vec::new();
-    let mut p: Vec<usize> = (0..n).collect();
-    loop {
-        out.push(p.clone());
-        if out.len() >= MAX_ORDERS || !next_permutation(&mut p) {
-            return out;
-        }
-    }
-}
-
-fn next_permutation(p: &mut [usize]) -> bool {
-    let Some(i) = (1..p.len()).rev().find(|&i| p[i - 1] < p[i]) else {
-        return false;
-    };
-    let j = (i..p.len()).rev().find(|&j| p[j] > p[i - 1]).unwrap_or(i);
-    p.swap(i - 1, j);
-    p[i..].reverse();
-    true
-}
-
 /// Prioritized scheduling of every arm along its fixed path.
 pub(super) fn schedule_prioritized(
     models: &[ArmModel<'_>],
@@ -632,7 +584,7 @@ pub(super) fn schedule_prioritized(
     };
     // Waiting for every other arm to finish first always fits in the sum of the lengths.
     let horizon: usize = paths.iter().map(|p| p.nodes.len()).sum::<usize>() + 1;
-    let orders = priority_orders(n);
+    let orders = super::priority::orders(n, MAX_ORDERS);
     let mut first_failure = None;
     for (tried, order) in orders.iter().enumerate() {
         let mut done: Vec<Scheduled<'_>> = Vec::with_capacity(n);
@@ -909,19 +861,5 @@ mod tests {
         assert!(timed.iter().all(|p| p.nodes.len() == timed[0].nodes.len()));
         let d = dense_min_distance(&scene, &timed);
         assert!(d >= scene.safety_margin_m, "{d}");
-    }
-
-    /// The orders tried: scene order first, then every other permutation once, at most 24.
-    #[test]
-    fn priority_orders_are_every_permutation_once() {
-        let three = priority_orders(3);
-        assert_eq!(three[0], vec![0, 1, 2]);
-        assert_eq!(three.len(), 6);
-        let mut sorted = three.clone();
-        sorted.sort();
-        sorted.dedup();
-        assert_eq!(sorted.len(), 6);
-        assert_eq!(priority_orders(4).len(), 24);
-        assert_eq!(priority_orders(5).len(), MAX_ORDERS);
     }
 }

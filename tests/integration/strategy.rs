@@ -386,6 +386,28 @@ fn priority_plans_three_arms_that_verify_and_pass_the_independent_check() {
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
 }
 
+/// The four-arm cell (two DH and two URDF arms, different bases and heights) with the default
+/// strategy, through the CLI: the plan passes the independent checker (every one of the six
+/// arm pairs at and between ticks) and `verify`.
+#[test]
+fn four_arms_by_the_default_strategy_pass_the_independent_check_and_verify() {
+    let scene = "scenes/four_arms.toml";
+    let (code, stdout, bytes) = plan_scene("strategy_four", scene, &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert!(stdout.contains("(asked: auto)"), "{stdout}");
+    let bytes = bytes.expect("a plan");
+    let doc: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(doc["arms"].as_array().map(Vec::len), Some(4));
+    let ctx = crate::plan_independent::context_of(scene);
+    let r = crate::plan_independent::check_plan(scene, &doc, "lpastar", &ctx);
+    assert!(r.violations.is_empty(), "{scene}: {}", r.summary());
+    let out = scratch_file("strategy_four", "verify.json", "");
+    std::fs::write(&out, &bytes).expect("write the plan");
+    let out_s = out.display().to_string();
+    let run = workcell(&["verify", scene, "--plan", &out_s, "--quiet"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+}
+
 /// Every arm's recorded waits of a plan document, in ticks.
 fn total_wait_ticks(doc: &serde_json::Value) -> u64 {
     doc["arms"]

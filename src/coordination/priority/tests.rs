@@ -47,7 +47,7 @@ fn the_hull_encloses_every_ball() {
         ball(1.0, 0.5, -0.2, 0.3),
         ball(-0.4, 2.0, 0.7, 0.05),
     ];
-    let h = hull(&balls);
+    let h = crate::collision::enclosing_ball(&balls);
     for b in &balls {
         assert!((b.center - h.center).norm() + b.radius <= h.radius + 1e-12);
     }
