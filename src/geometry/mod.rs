@@ -2,6 +2,7 @@
 //! Knows nothing about robots or scenes; every function works on primitives in one common frame.
 
 mod distance;
+pub mod fit;
 mod mesh;
 mod ssv;
 
