@@ -6,6 +6,7 @@
 mod chain;
 mod dh;
 pub mod motion;
+mod sidecar;
 mod singularity;
 mod urdf;
 
@@ -26,6 +27,10 @@ pub const MAX_JOINT_LIMIT_DEG: f64 = 3600.0;
 pub const MAX_ROBOT_NUMBER: f64 = 1e6;
 
 pub use chain::{Kinematics, joint_turned};
+pub use sidecar::{
+    MeshDigest, OVERLAP_BY_DESIGN, Sidecar, SidecarError, SidecarShape, check_fresh, read_sidecar,
+    recheck_containment, sha256_hex, sidecar_shapes, write_sidecar,
+};
 pub use singularity::{
     DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,
 };

@@ -29,7 +29,7 @@ pub(crate) fn split_mesh(mesh: &TriMesh, axis: &Vector3<f64>, cuts: &[f64]) -> V
 }
 
 /// The part of `mesh` with `lo <= p·axis <= hi`.
-fn slab(mesh: &TriMesh, axis: &Vector3<f64>, lo: f64, hi: f64) -> TriMesh {
+pub(crate) fn slab(mesh: &TriMesh, axis: &Vector3<f64>, lo: f64, hi: f64) -> TriMesh {
     let mut out = TriMesh::default();
     for t in 0..mesh.triangles.len() {
         let Some(tri) = mesh.triangle(t) else {

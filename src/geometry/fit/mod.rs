@@ -147,6 +147,26 @@ pub struct FittedPiece {
     pub outward_gap_m: f64,
     /// The piece's mesh (the clipped triangles for a split link; the whole link otherwise).
     pub mesh: TriMesh,
+    /// For a split link, the slab of the link's merged mesh this piece was clipped to.
+    pub slab: Option<Slab>,
+}
+
+/// The part of a mesh between two planes across a unit axis: `lo_m <= p·axis <= hi_m` (m,
+/// mesh frame); `lo_m` may be −∞ and `hi_m` +∞ (the end slabs are open).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slab {
+    /// Unit direction across the planes.
+    pub axis: Vector3<f64>,
+    /// Lower plane (m along `axis`), or −∞.
+    pub lo_m: f64,
+    /// Upper plane (m along `axis`), or +∞.
+    pub hi_m: f64,
+}
+
+/// The triangles of `mesh` clipped to `slab` (new vertices on the planes), as the fit and the
+/// load-time re-check both compute them.
+pub fn slab_of(mesh: &TriMesh, slab: &Slab) -> TriMesh {
+    clip::slab(mesh, &slab.axis, slab.lo_m, slab.hi_m)
 }
 
 /// The fitted SSVs of one link, in the link-body frame.
@@ -205,17 +225,29 @@ pub fn fit_link(meshes: &[TriMesh], options: &FitOptions) -> Result<LinkFit, Fit
 
 /// Fits each slab of `mesh` between `cuts` along `axis`; empty slabs are dropped.
 fn fit_split(mesh: &TriMesh, axis: &Vector3<f64>, cuts: &[f64]) -> Result<LinkFit, FitError> {
-    let pieces = clip::split_mesh(mesh, axis, cuts)
-        .into_iter()
-        .filter(|p| !p.is_empty())
-        .enumerate()
-        .map(|(k, p)| fit_piece(&p, k))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut pieces = Vec::new();
+    for (k, part) in clip::split_mesh(mesh, axis, cuts).into_iter().enumerate() {
+        if part.is_empty() {
+            continue;
+        }
+        let mut piece = fit_piece(&part, pieces.len())?;
+        piece.slab = Some(Slab {
+            axis: *axis,
+            lo_m: if k == 0 {
+                f64::NEG_INFINITY
+            } else {
+                cuts[k - 1]
+            },
+            hi_m: cuts.get(k).copied().unwrap_or(f64::INFINITY),
+        });
+        pieces.push(piece);
+    }
     Ok(LinkFit { pieces })
 }
 
-/// The meshes as one, with triangle indices checked and offset.
-fn merge(meshes: &[TriMesh]) -> Result<TriMesh, FitError> {
+/// The meshes as one (vertices concatenated, triangle indices checked and offset): the point
+/// set a link is fitted to.
+pub fn merge(meshes: &[TriMesh]) -> Result<TriMesh, FitError> {
     let mut out = TriMesh::default();
     for (m, mesh) in meshes.iter().enumerate() {
         let base = out.vertices.len() as u32;
@@ -256,6 +288,7 @@ fn fit_piece(mesh: &TriMesh, piece: usize) -> Result<FittedPiece, FitError> {
         worst_vertex: worst,
         outward_gap_m,
         mesh: mesh.clone(),
+        slab: None,
     })
 }
 
