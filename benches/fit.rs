@@ -17,9 +17,16 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
+use std::collections::BTreeMap;
+use std::path::Path;
 use workcell::geometry::TriMesh;
 use workcell::geometry::fit::shapes::{box_mesh, cylinder_mesh, icosphere_mesh, translated};
+
 use workcell::geometry::fit::{FitOptions, fit_link};
+use workcell::robot::{
+    MeshDigest, Sidecar, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
+    write_sidecar,
+};
 
 /// Seven links of about 5 000 triangles each.
 fn robot_meshes() -> Vec<TriMesh> {
@@ -64,5 +71,45 @@ fn bench_fit(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_fit);
+/// The sidecar text of the seven links (one SSV each) and the links' meshes by name.
+fn sidecar_text() -> (String, BTreeMap<String, TriMesh>) {
+    let mut shapes = Vec::new();
+    let mut meshes = BTreeMap::new();
+    for (k, m) in robot_meshes().into_iter().enumerate() {
+        let link = format!("link_{k}");
+        let fit = fit_link(std::slice::from_ref(&m), &FitOptions::default()).unwrap();
+        shapes.extend(sidecar_shapes(&link, &m, &fit).unwrap());
+        meshes.insert(link, m);
+    }
+    let sidecar = Sidecar {
+        robot: "bench.urdf".into(),
+        robot_sha256: sha256_hex(b"bench"),
+        meshes: (0..7)
+            .map(|k| MeshDigest {
+                uri: format!("package://bench/meshes/link_{k}.stl"),
+                sha256: sha256_hex(format!("{k}").as_bytes()),
+            })
+            .collect(),
+        options: FitOptions::default(),
+        shapes,
+        allowed_pairs: Vec::new(),
+    };
+    (write_sidecar(&sidecar), meshes)
+}
+
+fn bench_load(c: &mut Criterion) {
+    let (text, meshes) = sidecar_text();
+    let path = Path::new("bench.ssv.toml");
+    let mut g = c.benchmark_group("sidecar");
+    g.bench_function("parse_and_recheck_seven_links", |b| {
+        b.iter(|| {
+            let sidecar = read_sidecar(path, black_box(&text)).unwrap();
+            recheck_containment(&sidecar, path, &meshes).unwrap();
+            black_box(sidecar)
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_fit, bench_load);
 criterion_main!(benches);

@@ -189,49 +189,64 @@ impl LinkFit {
 pub fn fit_link(meshes: &[TriMesh], options: &FitOptions) -> Result<LinkFit, FitError> {
     let mesh = merge(meshes)?;
     let single = fit_piece(&mesh, 0)?;
-    let single_volume = single.ssv_volume_m3;
-    let mut best = LinkFit {
-        pieces: vec![single],
-    };
-    if options.max_per_link < 2 {
-        return Ok(best);
-    }
-    let hull = hull::convex_hull(&mesh.vertices, 0)?;
-    let (_, cov) = hull.surface_covariance();
+    let single_volume = single.0.ssv_volume_m3;
+    let (_, cov) = single.1.surface_covariance();
     let axis = hull::principal_axes(&cov)[0];
-    let (lo, hi) = hull
+    let (lo, hi) = single
+        .1
         .vertices
         .iter()
         .map(|p| p.coords.dot(&axis))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), d| {
             (l.min(d), h.max(d))
         });
+    let mut best = vec![single];
     let mut best_volume = single_volume * (1.0 - options.split_gain);
     for k in 2..=options.max_per_link {
         let cuts: Vec<f64> = (1..k)
             .map(|i| lo + (hi - lo) * i as f64 / k as f64)
             .collect();
-        let Ok(fit) = fit_split(&mesh, &axis, &cuts) else {
+        let Ok(pieces) = fit_split(&mesh, &axis, &cuts) else {
             continue;
         };
-        let v = fit.ssv_volume_m3();
+        let v: f64 = pieces.iter().map(|p| p.0.ssv_volume_m3).sum();
         if v <= best_volume {
             best_volume = v;
-            best = fit;
+            best = pieces;
         }
     }
-    Ok(best)
+    Ok(with_gaps(best))
+}
+
+/// The chosen pieces with their outward gaps, measured only now (the sampling is the costliest
+/// step, and rejected candidates do not need it).
+fn with_gaps(pieces: Vec<(FittedPiece, hull::Hull)>) -> LinkFit {
+    LinkFit {
+        pieces: pieces
+            .into_iter()
+            .map(|(mut piece, hull)| {
+                piece.outward_gap_m =
+                    prove::outward_gap(&piece.ssv, &hull.vertices, &hull.triangles)
+                        .unwrap_or(f64::NAN);
+                piece
+            })
+            .collect(),
+    }
 }
 
 /// Fits each slab of `mesh` between `cuts` along `axis`; empty slabs are dropped.
-fn fit_split(mesh: &TriMesh, axis: &Vector3<f64>, cuts: &[f64]) -> Result<LinkFit, FitError> {
+fn fit_split(
+    mesh: &TriMesh,
+    axis: &Vector3<f64>,
+    cuts: &[f64],
+) -> Result<Vec<(FittedPiece, hull::Hull)>, FitError> {
     let mut pieces = Vec::new();
     for (k, part) in clip::split_mesh(mesh, axis, cuts).into_iter().enumerate() {
         if part.is_empty() {
             continue;
         }
         let mut piece = fit_piece(&part, pieces.len())?;
-        piece.slab = Some(Slab {
+        piece.0.slab = Some(Slab {
             axis: *axis,
             lo_m: if k == 0 {
                 f64::NEG_INFINITY
@@ -242,7 +257,7 @@ fn fit_split(mesh: &TriMesh, axis: &Vector3<f64>, cuts: &[f64]) -> Result<LinkFi
         });
         pieces.push(piece);
     }
-    Ok(LinkFit { pieces })
+    Ok(pieces)
 }
 
 /// The meshes as one (vertices concatenated, triangle indices checked and offset): the point
@@ -269,7 +284,8 @@ pub fn merge(meshes: &[TriMesh]) -> Result<TriMesh, FitError> {
 
 /// Fits one piece: hull, the three candidate kinds, the choice, the proof (growing the radius
 /// if needed) and the tightness figures.
-fn fit_piece(mesh: &TriMesh, piece: usize) -> Result<FittedPiece, FitError> {
+/// The gap is left NaN for [`with_gaps`]; the hull is returned for it.
+fn fit_piece(mesh: &TriMesh, piece: usize) -> Result<(FittedPiece, hull::Hull), FitError> {
     let hull = hull::convex_hull(&mesh.vertices, piece)?;
     let (_, cov) = hull.surface_covariance();
     let axes = hull::principal_axes(&cov);
@@ -277,19 +293,18 @@ fn fit_piece(mesh: &TriMesh, piece: usize) -> Result<FittedPiece, FitError> {
     let (ssv, worst) = proven(mesh, ssv, piece)?;
     let hull_volume_m3 = hull.volume();
     let ssv_volume_m3 = ssv_volume(&ssv);
-    let outward_gap_m =
-        prove::outward_gap(&ssv, &hull.vertices, &hull.triangles).unwrap_or(f64::NAN);
-    Ok(FittedPiece {
+    let piece = FittedPiece {
         ssv,
         kind: ssv.kind(),
         hull_volume_m3,
         ssv_volume_m3,
         ratio: ssv_volume_m3 / hull_volume_m3,
         worst_vertex: worst,
-        outward_gap_m,
+        outward_gap_m: f64::NAN,
         mesh: mesh.clone(),
         slab: None,
-    })
+    };
+    Ok((piece, hull))
 }
 
 /// The least-volume SSV among the ball, the capsule and the rounded rectangle, where a more
