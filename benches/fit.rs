@@ -4,11 +4,14 @@
 //!
 //! Run: `cargo bench --bench fit -- --warm-up-time 1 --measurement-time 5`.
 //!
-//! Results (criterion median; 2-core VM shared with two other builds, so expect ±30 %):
+//! Results (criterion median; 2-core VM shared with two other builds, load 4–5, so expect up
+//! to 2x; 2026-12-16, branch `fit`):
 //!
 //! | benchmark | median | target |
 //! |-----------|-------:|-------:|
-//! | see the README table | | ≤ 1 s / ≤ 50 ms |
+//! | `fit/seven_links_one_ssv_each` | 217 ms (first run), 348 ms (load 4.8) | ≤ 1 s |
+//! | `fit/seven_links_up_to_3_each` | 871 ms, 1.44 s (load 4.8, gaps still measured for every candidate) | |
+//! | `sidecar/parse_and_recheck_seven_links` | 0.28 ms | ≤ 50 ms |
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
