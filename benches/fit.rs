@@ -9,9 +9,9 @@
 //!
 //! | benchmark | median | target |
 //! |-----------|-------:|-------:|
-//! | `fit/seven_links_one_ssv_each` | 217 ms (first run), 348 ms (load 4.8) | ≤ 1 s |
-//! | `fit/seven_links_up_to_3_each` | 871 ms, 1.44 s (load 4.8, gaps still measured for every candidate) | |
-//! | `sidecar/parse_and_recheck_seven_links` | 0.28 ms | ≤ 50 ms |
+//! | `fit/seven_links_one_ssv_each` | 217 ms (load ~4), 326 ms (load 5.3) | ≤ 1 s |
+//! | `fit/seven_links_up_to_3_each` | 1.12 s (load 5.3) | |
+//! | `sidecar/parse_and_recheck_seven_links` | 0.28–0.35 ms | ≤ 50 ms |
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
