@@ -1,0 +1,118 @@
+//! Fitting SSVs to a generated 7-link robot's meshes (about 5 000 triangles per link:
+//! cylinders, boxes and icospheres, 34 000 triangles in all), one link at a time on one thread,
+//! and loading a sidecar (parse + containment re-check of every piece against its meshes).
+//!
+//! Run: `cargo bench --bench fit -- --warm-up-time 1 --measurement-time 5`.
+//!
+//! Results (criterion median; 2-core VM shared with two other builds, load 4–5, so expect up
+//! to 2x; 2026-12-16, branch `fit`):
+//!
+//! | benchmark | median | target |
+//! |-----------|-------:|-------:|
+//! | `fit/seven_links_one_ssv_each` | 217 ms (load ~4), 326 ms (load 5.3) | ≤ 1 s |
+//! | `fit/seven_links_up_to_3_each` | 1.12 s (load 5.3) | |
+//! | `sidecar/parse_and_recheck_seven_links` | 0.28–0.35 ms | ≤ 50 ms |
+
+// Tests and benches may panic on a broken fixture: that is a failed run with a message.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+use std::path::Path;
+use workcell::geometry::TriMesh;
+use workcell::geometry::fit::shapes::{box_mesh, cylinder_mesh, icosphere_mesh, translated};
+
+use workcell::geometry::fit::{FitOptions, fit_link};
+use workcell::robot::{
+    MeshDigest, Sidecar, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
+    write_sidecar,
+};
+
+/// Seven links of about 5 000 triangles each.
+fn robot_meshes() -> Vec<TriMesh> {
+    vec![
+        box_mesh([0.4, 0.4, 0.2], 20),
+        cylinder_mesh(0.12, 0.4, 64, 38),
+        translated(
+            &box_mesh([0.7, 0.18, 0.15], 20),
+            Vector3::new(0.3, 0.0, 0.0),
+        ),
+        cylinder_mesh(0.08, 0.6, 64, 38),
+        icosphere_mesh(0.1, 4),
+        cylinder_mesh(0.05, 0.15, 64, 38),
+        icosphere_mesh(0.06, 4),
+    ]
+}
+
+fn bench_fit(c: &mut Criterion) {
+    let meshes = robot_meshes();
+    let triangles: usize = meshes.iter().map(|m| m.triangles.len()).sum();
+    eprintln!("fit: 7 links, {triangles} triangles");
+    let mut g = c.benchmark_group("fit");
+    g.sample_size(10);
+    g.bench_function("seven_links_one_ssv_each", |b| {
+        b.iter(|| {
+            for m in &meshes {
+                black_box(fit_link(std::slice::from_ref(m), &FitOptions::default()).unwrap());
+            }
+        });
+    });
+    g.bench_function("seven_links_up_to_3_each", |b| {
+        let opts = FitOptions {
+            max_per_link: 3,
+            ..FitOptions::default()
+        };
+        b.iter(|| {
+            for m in &meshes {
+                black_box(fit_link(std::slice::from_ref(m), &opts).unwrap());
+            }
+        });
+    });
+    g.finish();
+}
+
+/// The sidecar text of the seven links (one SSV each) and the links' meshes by name.
+fn sidecar_text() -> (String, BTreeMap<String, TriMesh>) {
+    let mut shapes = Vec::new();
+    let mut meshes = BTreeMap::new();
+    for (k, m) in robot_meshes().into_iter().enumerate() {
+        let link = format!("link_{k}");
+        let fit = fit_link(std::slice::from_ref(&m), &FitOptions::default()).unwrap();
+        shapes.extend(sidecar_shapes(&link, &m, &fit).unwrap());
+        meshes.insert(link, m);
+    }
+    let sidecar = Sidecar {
+        robot: "bench.urdf".into(),
+        robot_sha256: sha256_hex(b"bench"),
+        meshes: (0..7)
+            .map(|k| MeshDigest {
+                uri: format!("package://bench/meshes/link_{k}.stl"),
+                sha256: sha256_hex(format!("{k}").as_bytes()),
+            })
+            .collect(),
+        options: FitOptions::default(),
+        shapes,
+        allowed_pairs: Vec::new(),
+    };
+    (write_sidecar(&sidecar), meshes)
+}
+
+fn bench_load(c: &mut Criterion) {
+    let (text, meshes) = sidecar_text();
+    let path = Path::new("bench.ssv.toml");
+    let mut g = c.benchmark_group("sidecar");
+    g.bench_function("parse_and_recheck_seven_links", |b| {
+        b.iter(|| {
+            let sidecar = read_sidecar(path, black_box(&text)).unwrap();
+            recheck_containment(&sidecar, path, &meshes).unwrap();
+            black_box(sidecar)
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_fit, bench_load);
+criterion_main!(benches);
