@@ -43,9 +43,9 @@ pub struct PriorityOptions {
 
 impl Default for PriorityOptions {
     /// 24 orders (every order of four arms), 2 000 ticks, 400 000 expansions (the shipped
-    /// three- and four-arm cells need about 97 000 and `make_way` 126 000, which takes about
-    /// 15 s of one core; a cell that reaches the bound takes about three times that), depth 6
-    /// (as the paper strategy's [`super::Options`]).
+    /// three- and four-arm cells need about 14 000 and `make_way` 192 000, which takes about
+    /// 14 s of one core; a cell that reaches the bound takes about twice that), depth 6 (as the
+    /// paper strategy's [`super::Options`]).
     fn default() -> Self {
         PriorityOptions {
             max_orders: 24,
@@ -154,6 +154,16 @@ pub(super) fn orders(n: usize, max: usize) -> Vec<Vec<usize>> {
     out
 }
 
+/// What a move or a wait costs per tick, on top of the TCP distance the move covers (m): a
+/// millimetre, so that among paths of one length the earlier arrival wins, and waiting a tick
+/// costs less than any detour of more than a millimetre.
+const TICK_COST_M: f64 = 1e-3;
+
+/// The heuristic's weight in the search's priority `g + w·h`. Above 1 the search dives towards
+/// the goal and finds a path of at most about `w` times the least cost (weighted A*); the
+/// heuristic itself stays admissible.
+const HEURISTIC_WEIGHT: f64 = 2.0;
+
 /// How far the backward Dijkstra runs, as a multiple of the start's distance to the goal.
 const DIJKSTRA_REACH: f64 = 1.25;
 
@@ -192,7 +202,7 @@ impl GoalDistances {
                 continue;
             }
             if n == cs.start {
-                stop = DIJKSTRA_REACH * d + 1e-3;
+                stop = DIJKSTRA_REACH * d + TICK_COST_M;
             }
             if d > stop {
                 radius = d;
@@ -219,18 +229,15 @@ impl GoalDistances {
     }
 
     /// Admissible and consistent cost-to-go of `node` (coordinates `coords`) at tick `t` when
-    /// the goal can be held from tick `hold`, in the search's lexicographic cost: ticks (the
-    /// larger of the lattice steps left, each changing every coordinate by at most one, and
-    /// the ticks until `hold`), then metres (the static shortest TCP length).
-    fn heuristic(&self, node: u32, coords: [usize; 3], t: u32, hold: u32) -> (u32, f64) {
+    /// the goal can be held from tick `hold`: the static length plus the tick cost of the
+    /// larger of the lattice steps left and the ticks until `hold`.
+    fn heuristic(&self, node: u32, coords: [usize; 3], t: u32, hold: u32) -> f64 {
         let steps = (0..3)
             .map(|a| coords[a].abs_diff(self.goal[a]))
             .max()
             .unwrap_or(0) as u32;
-        (
-            steps.max(hold.saturating_sub(t)),
-            self.length_m[node as usize],
-        )
+        let ticks = steps.max(hold.saturating_sub(t));
+        self.length_m[node as usize] + TICK_COST_M * f64::from(ticks)
     }
 }
 
@@ -509,10 +516,10 @@ type Interval = (u32, u32);
 /// The end of an interval that lasts for ever.
 const FOREVER: u32 = u32::MAX;
 
-/// An open entry, least first: f in ticks, f in metres (bits: non-negative, so the bits order
-/// like the values), deeper (more metres so far) first, on the hint path first, the state,
-/// its arrival tick and its parent state.
-type Open = Reverse<(u32, u64, Reverse<u64>, u8, Key, u32, Option<Key>)>;
+/// An open entry, least first: f and g (m, as bits: both are non-negative, so the bits order
+/// like the values), deeper (larger g) first, on the hint path first, the state, its arrival
+/// tick and its parent state.
+type Open = Reverse<(u64, Reverse<u64>, u8, Key, u32, Option<Key>)>;
 
 /// A closed state: arrival tick and parent state.
 type Closed = HashMap<Key, (u32, Option<Key>)>;
@@ -751,14 +758,14 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         (true, strong)
     }
 
-    /// Safe-interval path planning (Phillips & Likhachev 2011) over the arm's lattice: A* over
-    /// (node, safe interval) from the start's first interval to the goal's last one (which
-    /// lasts for ever), each state reached at its earliest tick. A successor is a lattice move
-    /// departing at the earliest tick within both intervals whose step is certified; the arm
-    /// waits at its node until then. The cost is lexicographic: arrival tick first (the
-    /// makespan), then TCP path length; the heuristic (lattice steps left or ticks until the
-    /// goal can be held, then the static shortest length) is consistent, so the first goal
-    /// state popped arrives at the earliest tick any timed path can, and is the shortest such.
+    /// Safe-interval path planning (Phillips & Likhachev 2011) over the arm's lattice: weighted
+    /// A* over (node, safe interval) from the start's first interval to the goal's last one
+    /// (which lasts for ever). A successor is a lattice move departing at the earliest tick
+    /// within both intervals whose step is certified; the arm waits at its node until then. A
+    /// move costs its TCP distance plus [`TICK_COST_M`] per tick from arrival to arrival (so
+    /// waiting costs the tick cost alone). A state is expanded again when it is reached at a
+    /// strictly earlier tick than when it was expanded, so no timed path is lost to the cost
+    /// order: every state is eventually expanded at the earliest tick it can be reached.
     fn search(
         &mut self,
         dist: &GoalDistances,
@@ -790,28 +797,27 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         }
         let on_hint = |node: u32| -> u8 { u8::from(hint.binary_search(&node).is_err()) };
         let mut open: BinaryHeap<Open> = BinaryHeap::new();
-        let mut best: HashMap<Key, (u32, u64)> = HashMap::default();
+        // Per state: the best (arrival tick, g) pushed, and the arrival it was expanded at.
+        let mut best: HashMap<Key, (u32, f64)> = HashMap::default();
         let mut closed: Closed = HashMap::default();
-        let f = |node: u32, t: u32, len: f64| -> (u32, u64) {
+        let f = |node: u32, t: u32, g: f64| -> u64 {
             let coords = self.cs.lattice.coords(node).unwrap_or_default();
-            let (ticks, metres) = dist.heuristic(node, coords, t, hold);
-            (t.saturating_add(ticks), (len + metres).to_bits())
+            let h = dist.heuristic(node, coords, t, hold);
+            (g + HEURISTIC_WEIGHT * h).to_bits()
         };
-        let (ft, fm) = f(start, 0, 0.0);
         open.push(Reverse((
-            ft,
-            fm,
+            f(start, 0, 0.0),
             Reverse(0),
             on_hint(start),
             (start, 0),
             0,
             None,
         )));
-        best.insert((start, 0), (0, 0));
+        best.insert((start, 0), (0, 0.0));
         let mut here = 0usize;
         let mut neighbours = Vec::with_capacity(26);
-        while let Some(Reverse((_, _, Reverse(len_bits), _, state, t, parent))) = open.pop() {
-            if closed.contains_key(&state) {
+        while let Some(Reverse((_, Reverse(g_bits), _, state, t, parent))) = open.pop() {
+            if closed.get(&state).is_some_and(|&(at, _)| at <= t) {
                 continue;
             }
             closed.insert(state, (t, parent));
@@ -829,7 +835,7 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             here += 1;
             let (node, iv) = state;
             let stay_until = self.intervals(node)[iv as usize].1;
-            let len = f64::from_bits(len_bits);
+            let g = f64::from_bits(g_bits);
             neighbours.clear();
             self.cs
                 .lattice
@@ -838,13 +844,10 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
                 if !dist.reachable(m) {
                     continue;
                 }
-                let len_next = len + self.cs.edge_cost(node, m);
+                let edge = self.cs.edge_cost(node, m);
                 let runs = self.intervals(m).to_vec();
                 for (k, (from, to)) in runs.into_iter().enumerate() {
                     let next: Key = (m, k as u32);
-                    if closed.contains_key(&next) {
-                        continue;
-                    }
                     // Departure ticks: at or after arrival here, while this node's interval
                     // lasts, arriving within `m`'s interval, by max_ticks.
                     let lo = t.max(from.saturating_sub(1));
@@ -855,22 +858,31 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
                         }
                         continue;
                     }
+                    // Only an earlier arrival than the one expanded, or a cheaper one than
+                    // any pushed at least as early, can help.
+                    if closed.get(&next).is_some_and(|&(at, _)| at <= lo + 1)
+                        || best.get(&next).is_some_and(|&(at, bg)| {
+                            at <= lo + 1 && bg <= g + edge + TICK_COST_M * f64::from(lo + 1 - t)
+                        })
+                    {
+                        continue;
+                    }
                     let Some(depart) = self.earliest_departure(node, m, lo, hi) else {
                         continue;
                     };
                     let arrive = depart + 1;
-                    if best
-                        .get(&next)
-                        .is_some_and(|&b| b <= (arrive, len_next.to_bits()))
+                    let g_next = g + edge + TICK_COST_M * f64::from(arrive - t);
+                    if closed.get(&next).is_some_and(|&(at, _)| at <= arrive)
+                        || best
+                            .get(&next)
+                            .is_some_and(|&(at, bg)| at <= arrive && bg <= g_next)
                     {
                         continue;
                     }
-                    best.insert(next, (arrive, len_next.to_bits()));
-                    let (ft, fm) = f(m, arrive, len_next);
+                    best.insert(next, (arrive, g_next));
                     open.push(Reverse((
-                        ft,
-                        fm,
-                        Reverse(len_next.to_bits()),
+                        f(m, arrive, g_next),
+                        Reverse(g_next.to_bits()),
                         on_hint(m),
                         next,
                         arrive,
