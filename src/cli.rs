@@ -173,6 +173,8 @@ pub struct VerifyArgs {
     /// Print only the verdict line.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub packages: PackageArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -272,6 +274,36 @@ pub struct PlanningArgs {
     /// No progress bars on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub packages: PackageArgs,
+}
+
+/// Where `package://NAME/...` mesh URIs of URDF robots are found.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PackageArgs {
+    /// Directory of ROS package NAME for `package://NAME/...` mesh URIs (repeatable). Looked
+    /// up before the scene's [packages] table and ROS_PACKAGE_PATH.
+    #[arg(long = "package-path", value_name = "NAME=DIR", value_parser = parse_package_path)]
+    pub package_path: Vec<(String, PathBuf)>,
+}
+
+impl PackageArgs {
+    /// The mesh sources: these directories, then `ROS_PACKAGE_PATH`.
+    pub fn sources(&self) -> crate::robot::mesh::MeshSources {
+        crate::robot::mesh::MeshSources::from_env().with_cli(&self.package_path)
+    }
+}
+
+/// `--package-path NAME=DIR`: a non-empty name without `/` and a non-empty directory.
+fn parse_package_path(s: &str) -> Result<(String, PathBuf), String> {
+    match s.split_once('=') {
+        Some((name, dir)) if !name.trim().is_empty() && !name.contains('/') && !dir.is_empty() => {
+            Ok((name.to_string(), PathBuf::from(dir)))
+        }
+        _ => Err(format!(
+            "`{s}` is not NAME=DIR (a package name without `/`, `=`, then its directory)"
+        )),
+    }
 }
 
 /// `--max-rounds`: 1 to 10 000.
@@ -334,6 +366,8 @@ pub struct CheckArgs {
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub packages: PackageArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -349,4 +383,6 @@ pub struct InspectArgs {
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub packages: PackageArgs,
 }

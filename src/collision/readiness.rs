@@ -139,6 +139,7 @@ fn measure_of(s: &Singularity, kind: SingularityKind) -> f64 {
         SingularityKind::Shoulder => s.shoulder,
         SingularityKind::Elbow => s.elbow,
         SingularityKind::Wrist => s.wrist,
+        SingularityKind::Jacobian => s.jacobian,
     }
 }
 

@@ -18,7 +18,8 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         .scene
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENE));
-    let scene = Scene::load(&path).context("cannot load the scene")?;
+    let scene =
+        Scene::load_with(&path, &args.packages.sources()).context("cannot load the scene")?;
     // The same function `plan` calls before it starts: "usable" means the planner can start.
     let (reports, problems) = super::readiness(&scene, args.max_nodes)?;
     if args.json {

@@ -301,7 +301,7 @@ fn run_strategies(
 
 /// `workcell compare`: every algorithm on one scene.
 pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
-    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
+    let scene = load_usable_scene(args.scene.as_deref(), &args.planning)?;
     let cspaces = build_cspaces(&scene, &args.planning)?;
     if let Some(which) = args.strategy {
         return run_strategies(args, which, &scene, &cspaces);

@@ -7,7 +7,10 @@ use nalgebra::Isometry3;
 
 use crate::cli::InspectArgs;
 use crate::human::Num;
-use crate::record::json::{InspectJson, JointJson, PoseJson, SingularityJson, matrix6_rows};
+use crate::record::json::{
+    FrameJson, InspectJson, JointJson, MeshJson, NamedFrameJson, PoseJson, SingularityJson,
+    matrix6_rows,
+};
 use crate::robot::Robot;
 
 use super::Outcome;
@@ -55,7 +58,8 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
 
 /// `workcell inspect`: one robot at one configuration.
 pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
-    let robot = Robot::from_file(&args.robot).context("cannot load the robot model")?;
+    let robot = Robot::from_file_with(&args.robot, &args.packages.sources())
+        .context("cannot load the robot model")?;
     let q = parse_joints_deg(&args.joints_deg, &robot)?;
     let t = args.singularity_threshold;
     if !(0.0..1.0).contains(&t) {
@@ -78,6 +82,31 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
         pose: PoseJson::new(&robot, &kin, &ssvs),
         jacobian: matrix6_rows(&jacobian),
         singularity: singularity.as_ref().map(|s| SingularityJson::new(s, t)),
+        frames: robot
+            .frames
+            .iter()
+            .map(|f| NamedFrameJson {
+                body: robot.links.get(f.body).cloned().unwrap_or_default(),
+                frame: FrameJson::new(
+                    f.name.clone(),
+                    &(kin.world_from_link[f.body] * f.body_from_frame),
+                ),
+            })
+            .collect(),
+        tcp_frame: robot.tcp_frame.clone(),
+        singularity_measure: robot.singularity_measure().to_string(),
+        jacobian_measure: singularity.as_ref().map(|s| s.jacobian),
+        meshes: robot
+            .meshes
+            .iter()
+            .map(|m| MeshJson {
+                link: m.link.clone(),
+                uri: m.uri.clone(),
+                path: m.path.display().to_string(),
+                vertices: m.mesh.vertices.len(),
+                triangles: m.mesh.triangles.len(),
+            })
+            .collect(),
     };
     if args.json {
         let mut text = serde_json::to_string_pretty(&doc)?;
@@ -134,6 +163,35 @@ pub fn render_inspect(doc: &InspectJson) -> String {
         "flange          {}",
         v3(&doc.pose.flange.translation_m)
     );
+    let _ = writeln!(
+        out,
+        "named frames (world, mm; body in brackets), TCP = `{}`:",
+        doc.tcp_frame
+    );
+    for f in &doc.frames {
+        let r = f.frame.rotation_xyzw;
+        let _ = writeln!(
+            out,
+            "    {:<18} [{}] {}  [{:.4}, {:.4}, {:.4}, {:.4}]",
+            f.frame.name,
+            f.body,
+            v3(&f.frame.translation_m),
+            r[0],
+            r[1],
+            r[2],
+            r[3]
+        );
+    }
+    if !doc.meshes.is_empty() {
+        let _ = writeln!(out, "collision meshes (no SSVs fitted yet):");
+        for m in &doc.meshes {
+            let _ = writeln!(
+                out,
+                "    {:<18} {} ({} triangles, {} vertices) {}",
+                m.link, m.uri, m.triangles, m.vertices, m.path
+            );
+        }
+    }
     let _ = writeln!(out, "\nlink SSVs in world (mm):");
     for s in &doc.pose.ssvs {
         let pts: Vec<String> = s.points_m.iter().map(v3).collect();
@@ -153,6 +211,10 @@ pub fn render_inspect(doc: &InspectJson) -> String {
     for row in &doc.jacobian {
         let cells: Vec<String> = row.iter().map(|x| format!("{x:>9.4}")).collect();
         let _ = writeln!(out, "    {}", cells.join(" "));
+    }
+    let _ = writeln!(out, "\nsingularity measure: {}", doc.singularity_measure);
+    if let Some(j) = doc.jacobian_measure {
+        let _ = writeln!(out, "jacobian measure {j:.6}");
     }
     let Some(s) = &doc.singularity else {
         let _ = writeln!(

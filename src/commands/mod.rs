@@ -127,12 +127,13 @@ pub(crate) fn readiness(
 /// Loads a scene (default: the paper's cell) and refuses it when [`readiness`] finds a problem.
 pub(crate) fn load_usable_scene(
     path: Option<&std::path::Path>,
-    max_nodes: u64,
+    planning: &crate::cli::PlanningArgs,
 ) -> anyhow::Result<crate::scene::Scene> {
     use anyhow::Context as _;
     let path = path.unwrap_or(std::path::Path::new(crate::scene::DEFAULT_SCENE));
-    let scene = crate::scene::Scene::load(path).context("cannot load the scene")?;
-    let (_, problems) = readiness(&scene, max_nodes)?;
+    let scene = crate::scene::Scene::load_with(path, &planning.packages.sources())
+        .context("cannot load the scene")?;
+    let (_, problems) = readiness(&scene, planning.max_nodes)?;
     if !problems.is_empty() {
         let list: Vec<String> = problems.iter().map(|p| format!("  {p}")).collect();
         anyhow::bail!(

@@ -23,7 +23,7 @@ use super::{Outcome, build_cspaces, load_usable_scene, print_err, print_out, sce
 
 /// `workcell plan`: builds the C-spaces, coordinates, writes the plan.
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
-    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
+    let scene = load_usable_scene(args.scene.as_deref(), &args.planning)?;
     // Every output path is checked before the C-spaces are built: a bad one costs nothing.
     let mut outputs = OutputSet::new(&scene_inputs(&scene));
     // The directory first: `--out DIR/plan.json --cspace-out DIR` may name a new DIR.

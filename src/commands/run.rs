@@ -18,7 +18,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Outcome> {
         mcap_flag = "the default trace (<--out>.mcap; --mcap or --no-mcap to change)";
     }
     let options = super::verify::options(&replay_args)?;
-    let scene = load_usable_scene(args.scene.as_deref(), args.planning.max_nodes)?;
+    let scene = load_usable_scene(args.scene.as_deref(), &args.planning)?;
     // Every output (plan, trace, report, ...) is validated before planning starts.
     let mut outputs = OutputSet::new(&scene_inputs(&scene));
     let plan_id = outputs.add("--out", &args.out)?;

@@ -27,7 +27,8 @@ use super::{Outcome, print_err, print_out, scene_inputs};
 /// `workcell verify`: replays a plan file in Rapier and judges it.
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     let options = options(&args.replay)?;
-    let scene = Scene::load(&args.scene).context("cannot load the scene")?;
+    let scene =
+        Scene::load_with(&args.scene, &args.packages.sources()).context("cannot load the scene")?;
     let plan = PlanInput::read(&args.plan)?;
     let mut inputs = scene_inputs(&scene);
     inputs.push(("--plan".to_string(), plan.path.as_path()));
@@ -39,6 +40,7 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
             threads: None,
             max_nodes: crate::cspace::DEFAULT_MAX_NODES,
             quiet: args.quiet,
+            packages: args.packages.clone(),
         };
         super::build_cspaces(&scene, &planning).context("--mcap-cspace")?
     } else {

@@ -138,7 +138,7 @@ pub(super) fn build(
         blocked_obstacle: counts[Verdict::Obstacle as usize],
         blocked_self: counts[Verdict::SelfCollision as usize],
         blocked_singular: counts[Verdict::Singular as usize],
-        singularity_checked: arm.robot.spherical_wrist().is_some(),
+        singularity_checked: arm.robot.dof() > 0,
         elapsed: Duration::ZERO,
         threads,
     };
@@ -924,7 +924,12 @@ impl<'s, 'a> Checker<'s, 'a> {
     fn singular(&mut self) -> bool {
         let setup = self.setup;
         if !setup.wrist {
-            return false;
+            // No spherical wrist: the Jacobian measure at every node (no sweep bound for it,
+            // so it is evaluated at the nodes only).
+            return setup
+                .robot
+                .singularity(&self.kin, setup.threshold)
+                .is_some_and(|s| s.kind.is_some());
         }
         let [sh, el, wr] = [SHOULDER, ELBOW, WRIST].map(|m| setup.measure_sweep(m));
         if self.moved[sh] <= self.clear_until[sh]

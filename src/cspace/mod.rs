@@ -20,9 +20,10 @@
 //! obstacle, every pair of [`Robot::self_collision_pairs`](crate::robot::Robot) is at least
 //! that far apart (signed SSV distances, `>=` is clear), and
 //! [`Robot::singularity`](crate::robot::Robot) reports no `kind` at the arm's
-//! `singularity_threshold`. A robot without a spherical wrist has no singularity measures: its
-//! nodes are never blocked as singular and [`BuildStats::singularity_checked`] is false. A
-//! blocked node is counted once, under the first failing check in that order.
+//! `singularity_threshold`. A robot without a spherical wrist is judged by the normalised
+//! Jacobian measure (`Singularity::jacobian`, same threshold), evaluated at each node (the
+//! sweep bounds that skip nodes cover the spherical-wrist measures only). A blocked node is
+//! counted once, under the first failing check in that order.
 
 mod build;
 mod preflight;
@@ -97,7 +98,8 @@ pub struct BuildStats {
     pub blocked_self: usize,
     /// Clear of everything, but singular.
     pub blocked_singular: usize,
-    /// False when the robot has no spherical wrist (no node can be blocked as singular).
+    /// Whether nodes were checked for singularity (every robot with joints: spherical-wrist
+    /// measures or the Jacobian fallback).
     pub singularity_checked: bool,
     /// Wall time of the build.
     pub elapsed: Duration,

@@ -341,6 +341,30 @@ pub struct EndpointJson {
     pub singularity: Option<SingularityJson>,
 }
 
+#[derive(Debug, Serialize)]
+/// One named robot frame at the inspected configuration.
+pub struct NamedFrameJson {
+    /// The body (a link of `pose.link_frames`) the frame moves with.
+    pub body: String,
+    /// The frame in the world.
+    pub frame: FrameJson,
+}
+
+#[derive(Debug, Serialize)]
+/// One loaded collision mesh.
+pub struct MeshJson {
+    /// The URDF link.
+    pub link: String,
+    /// `<mesh filename>` as written.
+    pub uri: String,
+    /// The file it resolved to.
+    pub path: String,
+    /// Vertex count.
+    pub vertices: usize,
+    /// Triangle count.
+    pub triangles: usize,
+}
+
 /// The `check --json` document for `scene`: arms, obstacles, endpoint clearances and readiness.
 pub fn check_json(
     scene: &Scene,
@@ -452,4 +476,15 @@ pub struct InspectJson {
     pub jacobian: Vec<[f64; 6]>,
     /// `null` when the robot has no spherical wrist.
     pub singularity: Option<SingularityJson>,
+    /// Every named frame of the robot (URDF links, fixed frames included) in the world, with
+    /// the body it moves with.
+    pub frames: Vec<NamedFrameJson>,
+    /// The TCP frame's name (`pose.flange` is its pose).
+    pub tcp_frame: String,
+    /// Which singularity measure decides for this robot.
+    pub singularity_measure: String,
+    /// The normalised Jacobian measure in [0, 1] (see `Singularity::jacobian`).
+    pub jacobian_measure: Option<f64>,
+    /// Collision meshes, in link order.
+    pub meshes: Vec<MeshJson>,
 }

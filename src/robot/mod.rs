@@ -5,6 +5,7 @@
 
 mod chain;
 mod dh;
+pub mod mesh;
 pub mod motion;
 mod singularity;
 mod urdf;
@@ -27,7 +28,7 @@ pub const MAX_ROBOT_NUMBER: f64 = 1e6;
 
 pub use chain::{Kinematics, joint_turned};
 pub use singularity::{
-    DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SphericalWrist,
+    DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SingularityMeasure, SphericalWrist,
 };
 
 /// A serial chain of `joints.len()` revolute joints, its link shapes and allowed pairs.
@@ -54,9 +55,30 @@ pub struct Robot {
     pub shapes: Vec<LinkShape>,
     /// Link pairs whose shapes are never checked against each other.
     pub allowed_pairs: Vec<AllowedPair>,
-    /// The flange (tool mounting) frame in the last link's body frame.
+    /// The TCP frame in the last link's body frame: the frame [`Robot::tcp_frame`] names
+    /// (by default the flange: the last frame of the main chain). Kinematics calls it the
+    /// flange (`world_from_flange`); the planner's Cartesian cost and the C-space use it.
     pub link_n_from_flange: Isometry3<f64>,
+    /// Every named frame: each URDF link (fixed-joint frames such as `base`, `flange`,
+    /// `tool0` included) on the body it was merged into; for a DH table the bodies and
+    /// `flange`. Main chain first, then the fixed branches.
+    pub frames: Vec<Frame>,
+    /// The name of the frame `link_n_from_flange` is (see [`Robot::with_tcp`]).
+    pub tcp_frame: String,
+    /// Collision meshes in their bodies' frames, in link order (see [`Robot::unfitted_meshes`]).
+    pub meshes: Vec<mesh::LinkMesh>,
     wrist: Option<SphericalWrist>,
+}
+
+/// A named frame fixed to one body of the chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// The URDF link name (or `flange` / the body name for a DH table).
+    pub name: String,
+    /// Index into [`Robot::links`] of the body the frame moves with.
+    pub body: usize,
+    /// The frame in that body's frame.
+    pub body_from_frame: Isometry3<f64>,
 }
 
 /// One revolute joint. Limits apply to the joint variable `q`; the joint turns by
@@ -240,7 +262,7 @@ pub enum RobotError {
 
     /// A collision geometry we cannot represent as an SSV.
     #[error(
-        "{}: link `{link}` collision {index} is a {geometry} (allowed: sphere, capsule, box)",
+        "{}: link `{link}` collision {index} is a {geometry} (allowed: sphere, capsule, box, mesh)",
         at(path, location)
     )]
     UnsupportedGeometry {
@@ -255,6 +277,10 @@ pub enum RobotError {
         /// The geometry type found.
         geometry: &'static str,
     },
+
+    /// A collision mesh that is missing or unreadable.
+    #[error(transparent)]
+    Mesh(Box<mesh::MeshError>),
 
     /// Kinematics called with a joint vector of the wrong length.
     #[error("expected {expected} joint values, got {got}")]
@@ -274,7 +300,7 @@ fn file_extension(path: &Path) -> String {
         .to_ascii_lowercase()
 }
 
-fn at(path: &Path, location: &Option<Location>) -> String {
+pub(crate) fn at(path: &Path, location: &Option<Location>) -> String {
     match location {
         Some(l) => format!("{}:{}", path.display(), l),
         None => path.display().to_string(),
@@ -295,10 +321,14 @@ impl RobotError {
             | RobotError::NotSerialChain { path, .. }
             | RobotError::UnsupportedGeometry { path, .. }
             | RobotError::UnsupportedConstruct { path, .. } => Some(path),
+            RobotError::Mesh(e) => Some(e.path()),
             RobotError::JointCount { .. } => None,
         }
     }
 }
+
+/// The name of a DH table's flange frame (and of its default TCP).
+pub const DH_FLANGE_FRAME: &str = "flange";
 
 /// Longest robot, link, joint or shape name in a robot file.
 pub const MAX_MODEL_NAME_LEN: usize = 128;
@@ -317,12 +347,18 @@ pub fn model_name_ok(name: &str) -> bool {
 }
 
 impl Robot {
-    /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF.
+    /// Reads a robot: `.toml` is a DH table, `.urdf` or `.xml` is URDF. `package://` mesh
+    /// URIs are looked up in `ROS_PACKAGE_PATH` only ([`Robot::from_file_with`] adds more).
     pub fn from_file(path: &Path) -> Result<Robot, RobotError> {
+        Self::from_file_with(path, &mesh::MeshSources::from_env())
+    }
+
+    /// As [`Robot::from_file`], resolving `package://` mesh URIs through `sources`.
+    pub fn from_file_with(path: &Path, sources: &mesh::MeshSources) -> Result<Robot, RobotError> {
         let extension = file_extension(path);
         match extension.as_str() {
             "toml" => dh::read(path),
-            "urdf" | "xml" => urdf::read(path),
+            "urdf" | "xml" => urdf::read(path, sources),
             // A directory (`robots/`) has no extension either; say what it is, not that its
             // extension is wrong.
             _ if path.is_dir() => Err(RobotError::File(FileError::NotRegular {
@@ -342,7 +378,7 @@ impl Robot {
     pub fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         match file_extension(path).as_str() {
             "toml" => dh::from_source(&crate::files::TomlSource::from_text(path, text)),
-            "urdf" | "xml" => urdf::from_text(path, text),
+            "urdf" | "xml" => urdf::from_text_with(path, text, &mesh::MeshSources::from_env()),
             extension => Err(RobotError::UnsupportedExtension {
                 path: path.to_path_buf(),
                 extension: extension.to_string(),
@@ -360,6 +396,20 @@ impl Robot {
         allowed_pairs: Vec<AllowedPair>,
         link_n_from_flange: Isometry3<f64>,
     ) -> Robot {
+        let mut frames: Vec<Frame> = links
+            .iter()
+            .enumerate()
+            .map(|(body, name)| Frame {
+                name: name.clone(),
+                body,
+                body_from_frame: Isometry3::identity(),
+            })
+            .collect();
+        frames.push(Frame {
+            name: DH_FLANGE_FRAME.to_string(),
+            body: links.len().saturating_sub(1),
+            body_from_frame: link_n_from_flange,
+        });
         let mut robot = Robot {
             name,
             source,
@@ -368,10 +418,35 @@ impl Robot {
             shapes,
             allowed_pairs,
             link_n_from_flange,
+            frames,
+            tcp_frame: DH_FLANGE_FRAME.to_string(),
+            meshes: Vec::new(),
             wrist: None,
         };
         robot.wrist = SphericalWrist::detect(&robot);
         robot
+    }
+
+    /// The frames a TCP may be: those on the last body (the one the last joint moves).
+    pub fn tcp_candidates(&self) -> impl Iterator<Item = &Frame> {
+        let last = self.dof();
+        self.frames.iter().filter(move |f| f.body == last)
+    }
+
+    /// This robot with its TCP (`link_n_from_flange`, `world_from_flange`) at the frame
+    /// called `frame`; `None` when no frame of that name is on the last body
+    /// ([`Robot::tcp_candidates`]).
+    pub fn with_tcp(mut self, frame: &str) -> Option<Robot> {
+        let found = self.tcp_candidates().find(|f| f.name == frame)?.clone();
+        self.link_n_from_flange = found.body_from_frame;
+        self.tcp_frame = found.name;
+        Some(self)
+    }
+
+    /// The collision meshes that have no SSVs yet. The one check that planning and
+    /// verifying refuse such a robot (scene loading calls it): fitting replaces it.
+    pub fn unfitted_meshes(&self) -> &[mesh::LinkMesh] {
+        &self.meshes
     }
 
     /// Number of joints.

@@ -10,7 +10,7 @@
 
 use std::fmt;
 
-use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Vector3};
 
 use super::{Kinematics, Robot};
 
@@ -37,6 +37,34 @@ pub enum SingularityKind {
     Elbow,
     /// Wrist axes 4, 5, 6 coplanar.
     Wrist,
+    /// No spherical wrist: the normalised Jacobian measure ([`Singularity::jacobian`]) is
+    /// below the threshold.
+    Jacobian,
+}
+
+/// Which measure decides "singular" for a robot (see [`Robot::singularity_measure`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SingularityMeasure {
+    /// 6R with a spherical wrist: the shoulder, elbow and wrist measures.
+    SphericalWrist,
+    /// 6 joints without a spherical wrist: the normalised `|det J|` of the full 6×6 Jacobian.
+    DetJ,
+    /// Another joint count: the normalised manipulability `sqrt(det(J Jᵀ))` (`J` 6×n).
+    Manipulability,
+}
+
+impl fmt::Display for SingularityMeasure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SingularityMeasure::SphericalWrist => {
+                "spherical wrist (shoulder, elbow, wrist measures)"
+            }
+            SingularityMeasure::DetJ => "full 6x6 Jacobian: |det J'| / 8 (no spherical wrist)",
+            SingularityMeasure::Manipulability => {
+                "manipulability: sqrt(det(J' J'^T)), normalised (not 6 joints)"
+            }
+        })
+    }
 }
 
 impl fmt::Display for SingularityKind {
@@ -45,6 +73,7 @@ impl fmt::Display for SingularityKind {
             SingularityKind::Shoulder => "shoulder",
             SingularityKind::Elbow => "elbow",
             SingularityKind::Wrist => "wrist",
+            SingularityKind::Jacobian => "jacobian",
         })
     }
 }
@@ -76,6 +105,13 @@ pub struct Singularity {
     pub elbow: f64,
     /// Wrist measure in [0, 1]; 0 with the wrist axes coplanar.
     pub wrist: f64,
+    /// The Jacobian measure in [0, 1], for every robot: with `J'` the flange Jacobian whose
+    /// linear rows are divided by [`Robot::reach_bound_m`] (so every column has norm ≤ √2),
+    /// `|det J'| / 8` for 6 joints and `sqrt(det(J' J'ᵀ)) / 2^(n/2)` (n < 6) or
+    /// `sqrt(det(J' J'ᵀ)) / (8 sqrt(C(n, 6)))` (n > 6) otherwise (Hadamard and Cauchy–Binet
+    /// bounds). Zero exactly at a singularity. It decides `kind` only without a spherical
+    /// wrist; the shoulder, elbow and wrist measures are then NaN (not defined).
+    pub jacobian: f64,
     /// The smallest measure below the threshold; `None` when all are at or above it.
     pub kind: Option<SingularityKind>,
 }
@@ -162,7 +198,9 @@ impl Robot {
     /// Determinant, manipulability and the three measures (see [`Singularity`]) at `kin`;
     /// `kind` names the smallest measure below `threshold`. `None` without a spherical wrist.
     pub fn singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
-        let wrist = self.wrist.as_ref()?;
+        let Some(wrist) = self.wrist.as_ref() else {
+            return self.jacobian_singularity(kin, threshold);
+        };
         let c = self.wrist_center(kin)?.coords;
         // det J = det J_arm · det [z4 z5 z6] (module doc); for a square J,
         // sqrt(det(J Jᵀ)) = |det J|. Both are exact identities and ~5x cheaper than a 6x6 LU.
@@ -202,15 +240,109 @@ impl Robot {
                 kind = Some(k);
             }
         }
+        let reach = self.reach_bound_m();
         Some(Singularity {
             det,
             manipulability,
             shoulder,
             elbow,
             wrist: wrist_measure,
+            jacobian: (manipulability / (reach * reach * reach) / 8.0).clamp(0.0, 1.0),
             kind,
         })
     }
+
+    /// Which measure [`Robot::singularity`] decides with for this robot.
+    pub fn singularity_measure(&self) -> SingularityMeasure {
+        match (self.wrist.is_some(), self.dof()) {
+            (true, _) => SingularityMeasure::SphericalWrist,
+            (false, 6) => SingularityMeasure::DetJ,
+            (false, _) => SingularityMeasure::Manipulability,
+        }
+    }
+
+    /// An upper bound (m) on the distance from any joint's origin to the TCP in every
+    /// configuration: the sum of the joint-to-joint offsets after the first joint and the
+    /// last joint's offset to the TCP (each is fixed in a body frame). At least 1 mm.
+    pub fn reach_bound_m(&self) -> f64 {
+        let offsets: f64 = self
+            .joints
+            .iter()
+            .skip(1)
+            .map(|j| j.parent_from_joint.translation.vector.norm())
+            .sum();
+        (offsets + self.link_n_from_flange.translation.vector.norm()).max(1e-3)
+    }
+
+    /// The full geometric Jacobian `J` (6×n, at the TCP, world frame): column `i` is
+    /// `[z_i × (p_tcp − p_i); z_i]`, for every joint (unlike [`Robot::jacobian`], not capped
+    /// at six).
+    pub fn jacobian_full(&self, kin: &Kinematics) -> DMatrix<f64> {
+        let n = self.dof();
+        let p_tcp = kin.world_from_flange.translation.vector;
+        let mut jac = DMatrix::zeros(6, n);
+        for i in 0..n {
+            let (z, p) = self.joint_axis(kin, i);
+            let linear = z.cross(&(p_tcp - p));
+            for r in 0..3 {
+                jac[(r, i)] = linear[r];
+                jac[(r + 3, i)] = z[r];
+            }
+        }
+        jac
+    }
+
+    /// The fallback without a spherical wrist: `det J`, manipulability and the normalised
+    /// [`Singularity::jacobian`] measure; `kind` is [`SingularityKind::Jacobian`] when that is
+    /// below `threshold`. `None` only for a robot without joints.
+    fn jacobian_singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
+        let n = self.dof();
+        if n == 0 {
+            return None;
+        }
+        let jac = self.jacobian_full(kin);
+        let reach = self.reach_bound_m();
+        let mut scaled = jac.clone();
+        for r in 0..3 {
+            for c in 0..n {
+                scaled[(r, c)] /= reach;
+            }
+        }
+        let (det, manipulability, jacobian) = if n == 6 {
+            let det = jac.determinant();
+            let det_scaled = scaled.determinant();
+            (det, det.abs(), det_scaled.abs() / 8.0)
+        } else {
+            let gram = |m: &DMatrix<f64>| {
+                if n < 6 {
+                    (m.transpose() * m).determinant().max(0.0).sqrt()
+                } else {
+                    (m * m.transpose()).determinant().max(0.0).sqrt()
+                }
+            };
+            let bound = if n < 6 {
+                2f64.powf(n as f64 / 2.0)
+            } else {
+                8.0 * binomial(n, 6).sqrt()
+            };
+            (f64::NAN, gram(&jac), gram(&scaled) / bound)
+        };
+        let jacobian = jacobian.clamp(0.0, 1.0);
+        Some(Singularity {
+            det,
+            manipulability,
+            shoulder: f64::NAN,
+            elbow: f64::NAN,
+            wrist: f64::NAN,
+            jacobian,
+            kind: (jacobian < threshold).then_some(SingularityKind::Jacobian),
+        })
+    }
+}
+
+/// `C(n, k)` as a float (exact for the joint counts a robot file allows).
+fn binomial(n: usize, k: usize) -> f64 {
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
 #[cfg(test)]
@@ -364,7 +496,7 @@ mod tests {
             Some(SingularityKind::Shoulder) => s.shoulder,
             Some(SingularityKind::Elbow) => s.elbow,
             Some(SingularityKind::Wrist) => s.wrist,
-            None => f64::NAN,
+            Some(SingularityKind::Jacobian) | None => f64::NAN,
         };
         assert_eq!(named, smallest);
     }

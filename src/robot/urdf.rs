@@ -20,11 +20,12 @@ use crate::files::{FileError, Location};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
 use crate::human::Num;
 
-use super::{AllowedPair, Joint, LinkShape, Robot, RobotError};
+use super::mesh::{MeshSources, PendingMesh};
+use super::{AllowedPair, Frame, Joint, LinkShape, Robot, RobotError};
 
-pub(super) fn read(path: &Path) -> Result<Robot, RobotError> {
+pub(super) fn read(path: &Path, sources: &MeshSources) -> Result<Robot, RobotError> {
     let text = crate::files::read_input_text(path)?;
-    from_text(path, &text)
+    from_text_with(path, &text, sources)
 }
 
 /// One element of the document, with its position and the `<link>`/`<joint>` it is in.
@@ -214,14 +215,25 @@ impl<'t> Index<'t> {
 /// Reads a URDF document into a [`Robot`], in four phases: XML (positions, refused constructs,
 /// the urdf-rs model) → names and joint types → the serial chain (fixed joints merged) →
 /// collision geometry as SSVs, then the allowed pairs.
+#[cfg(test)]
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
+    from_text_with(path, text, &MeshSources::default())
+}
+
+/// As [`from_text`], with `package://` mesh URIs resolved through `sources`.
+pub(super) fn from_text_with(
+    path: &Path,
+    text: &str,
+    sources: &MeshSources,
+) -> Result<Robot, RobotError> {
     let (index, model) = parse_xml(path, text)?;
     let link_of = check_names(&index, &model)?;
     let order = serial_order(&index, &model)?;
     let chain = walk_chain(&index, &order)?;
-    let shapes = collision_shapes(&index, &link_of, &order, &chain)?;
+    let (shapes, pending) = collision_shapes(&index, &link_of, &order, &chain)?;
     let allowed_pairs = allowed_pairs(&index, &link_of, &chain)?;
-    Ok(Robot::assemble(
+    let (frames, tip) = (chain.frames, chain.tip);
+    let mut robot = Robot::assemble(
         model.name.clone(),
         path.to_path_buf(),
         chain.joints,
@@ -229,7 +241,11 @@ pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
         shapes,
         allowed_pairs,
         chain.link_n_from_flange,
-    ))
+    );
+    robot.frames = frames;
+    robot.tcp_frame = tip;
+    robot.meshes = super::mesh::load_all(path, &pending, sources)?;
+    Ok(robot)
 }
 
 /// XML phase: takes the text and returns the position index and the urdf-rs model, after
@@ -332,19 +348,31 @@ fn check_names<'m>(
     Ok(link_of)
 }
 
-/// The joints of a serial chain in order from its root link.
+/// The joints of the kinematic tree: the one serial chain that holds every revolute joint,
+/// and the fixed-joint branches hanging off it.
 #[derive(Debug)]
 struct SerialOrder<'m> {
     /// The one link that no joint moves.
     root: &'m str,
-    /// Every joint of the model, root first; joint `k`'s child is joint `k + 1`'s parent.
+    /// The main chain, root first; joint `k`'s child is joint `k + 1`'s parent. It holds every
+    /// revolute joint, the fixed joints between them, and after the last revolute joint the
+    /// fixed joints as long as each link has exactly one child joint (today's flange).
     joints: Vec<&'m urdf_rs::Joint>,
+    /// Every other joint (all fixed), each after its parent link's joint: depth first from the
+    /// main chain, in chain order, children in file order.
+    branches: Vec<&'m urdf_rs::Joint>,
 }
 
 impl SerialOrder<'_> {
-    /// The root and then each joint's child link, in chain order.
+    /// The root and then each main-chain joint's child link, in chain order.
     fn links(&self) -> impl Iterator<Item = &str> {
         std::iter::once(self.root).chain(self.joints.iter().map(|j| j.child.link.as_str()))
+    }
+
+    /// Every link of the tree: the main chain, then the branch links in branch order.
+    fn all_links(&self) -> impl Iterator<Item = &str> {
+        self.links()
+            .chain(self.branches.iter().map(|j| j.child.link.as_str()))
     }
 }
 
@@ -357,9 +385,10 @@ fn not_serial(index: &Index<'_>, location: Option<Location>, detail: String) -> 
     }
 }
 
-/// Chain phase, topology: takes the model (names already checked) and returns its joints in
-/// order from the one root link, refusing two parents, several or no roots, branches, cycles
-/// and joints off the chain.
+/// Chain phase, topology: takes the model (names already checked) and returns its kinematic
+/// tree as one main chain and its fixed branches, refusing two parents, several or no roots,
+/// cycles, joints off the tree, and a link with two child joints that both lead to revolute
+/// joints (two revolute branches).
 fn serial_order<'m>(
     index: &Index<'_>,
     model: &'m urdf_rs::Robot,
@@ -382,79 +411,140 @@ fn serial_order<'m>(
             .or_default()
             .push(joint);
     }
+    let root = tree_root(index, model, &parent_joint)?;
+    let preorder = tree_preorder(index, model, root, &child_joints)?;
+    // Whether a link's subtree holds a revolute joint, children before parents.
+    let mut moving: BTreeMap<&str, bool> = BTreeMap::new();
+    for joint in preorder.iter().rev() {
+        let below = joint.joint_type != urdf_rs::JointType::Fixed
+            || moving
+                .get(joint.child.link.as_str())
+                .copied()
+                .unwrap_or(false);
+        let parent = moving.entry(joint.parent.link.as_str()).or_insert(false);
+        *parent |= below;
+    }
+    let leads_to_revolute = |j: &urdf_rs::Joint| {
+        j.joint_type != urdf_rs::JointType::Fixed
+            || moving.get(j.child.link.as_str()).copied().unwrap_or(false)
+    };
+    let mut main: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut current = root;
+    loop {
+        let children = child_joints.get(current).map_or(&[][..], Vec::as_slice);
+        let next: Vec<&urdf_rs::Joint> = children
+            .iter()
+            .copied()
+            .filter(|j| leads_to_revolute(j))
+            .collect();
+        let step = match (next.as_slice(), children) {
+            ([one], _) => Some(*one),
+            // Past the last revolute joint: follow the fixed joints while they do not branch.
+            ([], [only]) => Some(*only),
+            ([], _) => None,
+            (several, _) => {
+                let names: Vec<&str> = several.iter().map(|j| j.name.as_str()).collect();
+                return Err(not_serial(
+                    index,
+                    index.at(index.top("link", current)),
+                    format!(
+                        "link `{current}` has {} child joints that lead to revolute joints ({}): branches of revolute joints are not supported (one serial chain, with fixed-joint branches off it)",
+                        several.len(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+        };
+        let Some(step) = step else { break };
+        main.push(step);
+        current = step.child.link.as_str();
+    }
+    // The branches, depth first below each off-chain joint, in preorder.
+    let on_main: std::collections::BTreeSet<&str> = main.iter().map(|j| j.name.as_str()).collect();
+    let branches = preorder
+        .iter()
+        .copied()
+        .filter(|j| !on_main.contains(j.name.as_str()))
+        .collect();
+    Ok(SerialOrder {
+        root,
+        joints: main,
+        branches,
+    })
+}
+
+/// The one link that no joint moves.
+fn tree_root<'m>(
+    index: &Index<'_>,
+    model: &'m urdf_rs::Robot,
+    parent_joint: &BTreeMap<&str, &urdf_rs::Joint>,
+) -> Result<&'m str, RobotError> {
     let roots: Vec<&str> = model
         .links
         .iter()
         .map(|l| l.name.as_str())
         .filter(|l| !parent_joint.contains_key(l))
         .collect();
-    let root = match roots.as_slice() {
-        [root] => *root,
-        [] => {
-            return Err(not_serial(
-                index,
-                index.at(index.elements.first()),
-                "every link is the child of a joint: the joints form a cycle".to_string(),
-            ));
-        }
-        [first, rest @ ..] => {
-            return Err(not_serial(
-                index,
-                index.at(index.top("link", rest.first().copied().unwrap_or(first))),
-                format!(
-                    "several root links (links that no joint moves): {}",
-                    roots.join(", ")
-                ),
-            ));
+    match roots.as_slice() {
+        [root] => Ok(*root),
+        [] => Err(not_serial(
+            index,
+            index.at(index.elements.first()),
+            "every link is the child of a joint: the joints form a cycle".to_string(),
+        )),
+        [first, rest @ ..] => Err(not_serial(
+            index,
+            index.at(index.top("link", rest.first().copied().unwrap_or(first))),
+            format!(
+                "several root links (links that no joint moves): {}",
+                roots.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Every joint reachable from `root`, depth first (a parent's joint before its children's,
+/// children in file order), without recursion; a joint not reached lies on a cycle.
+fn tree_preorder<'m>(
+    index: &Index<'_>,
+    model: &'m urdf_rs::Robot,
+    root: &str,
+    child_joints: &BTreeMap<&str, Vec<&'m urdf_rs::Joint>>,
+) -> Result<Vec<&'m urdf_rs::Joint>, RobotError> {
+    let mut preorder: Vec<&urdf_rs::Joint> = Vec::with_capacity(model.joints.len());
+    let mut stack: Vec<&urdf_rs::Joint> = Vec::new();
+    let push_children = |stack: &mut Vec<&'m urdf_rs::Joint>, link: &str| {
+        if let Some(children) = child_joints.get(link) {
+            stack.extend(children.iter().rev().copied());
         }
     };
-    let mut path_joints: Vec<&urdf_rs::Joint> = Vec::new();
-    let mut current = root;
-    loop {
-        match child_joints.get(current).map(Vec::as_slice) {
-            None | Some([]) => break,
-            Some([joint]) => {
-                path_joints.push(joint);
-                current = joint.child.link.as_str();
-                if path_joints.len() > model.joints.len() {
-                    return Err(not_serial(
-                        index,
-                        index.at(index.top("joint", &joint.name)),
-                        "the joints form a cycle".to_string(),
-                    ));
-                }
-            }
-            Some(several) => {
-                let names: Vec<&str> = several.iter().map(|j| j.name.as_str()).collect();
-                return Err(not_serial(
-                    index,
-                    index.at(index.top("link", current)),
-                    format!(
-                        "link `{current}` has {} child joints ({}): branches are not supported",
-                        several.len(),
-                        names.join(", ")
-                    ),
-                ));
-            }
+    push_children(&mut stack, root);
+    while let Some(joint) = stack.pop() {
+        preorder.push(joint);
+        if preorder.len() > model.joints.len() {
+            return Err(not_serial(
+                index,
+                index.at(index.top("joint", &joint.name)),
+                "the joints form a cycle".to_string(),
+            ));
         }
+        push_children(&mut stack, joint.child.link.as_str());
     }
-    if path_joints.len() < model.joints.len() {
-        let on_path: Vec<&str> = path_joints.iter().map(|j| j.name.as_str()).collect();
+    if preorder.len() < model.joints.len() {
+        let reached: std::collections::BTreeSet<&str> =
+            preorder.iter().map(|j| j.name.as_str()).collect();
         let stray = model
             .joints
             .iter()
-            .find(|j| !on_path.contains(&j.name.as_str()));
+            .find(|j| !reached.contains(j.name.as_str()));
         let name = stray.map_or("", |j| j.name.as_str());
         return Err(not_serial(
             index,
             index.at(index.top("joint", name)),
-            format!("joint `{name}` is not on the chain from the root link `{root}` (a cycle?)"),
+            format!("joint `{name}` is not on the tree below the root link `{root}` (a cycle?)"),
         ));
     }
-    Ok(SerialOrder {
-        root,
-        joints: path_joints,
-    })
+    Ok(preorder)
 }
 
 /// The kinematic chain after fixed joints are merged into their parent bodies.
@@ -468,6 +558,10 @@ struct MergedChain<'m> {
     joints: Vec<Joint>,
     /// The fixed joints after the last revolute one: the flange.
     link_n_from_flange: Isometry3<f64>,
+    /// Every URDF link as a named frame on its body, in [`SerialOrder::all_links`] order.
+    frames: Vec<Frame>,
+    /// The last link of the main chain: the default TCP frame (its pose is the flange).
+    tip: String,
 }
 
 /// Chain phase, kinematics: takes the joints in chain order and returns the bodies, with each
@@ -508,11 +602,38 @@ fn walk_chain<'m>(
             "the chain has no revolute joint".to_string(),
         ));
     }
+    // Branches: each joint comes after its parent's, so the parent is placed already.
+    for joint in &order.branches {
+        let at = index.top("joint", &joint.name);
+        let origin = pose(
+            index,
+            at,
+            &format!("joint[{}].origin", joint.name),
+            &joint.origin,
+        )?;
+        let Some(&(body, body_from_parent)) = body_of.get(joint.parent.link.as_str()) else {
+            continue;
+        };
+        body_of.insert(joint.child.link.as_str(), (body, body_from_parent * origin));
+    }
+    let frames = order
+        .all_links()
+        .filter_map(|name| {
+            body_of.get(name).map(|&(body, body_from_frame)| Frame {
+                name: name.to_string(),
+                body,
+                body_from_frame,
+            })
+        })
+        .collect();
+    let tip = order.links().last().unwrap_or(order.root).to_string();
     Ok(MergedChain {
         links,
         body_of,
         joints,
         link_n_from_flange: body_from_current,
+        frames,
+        tip,
     })
 }
 
@@ -610,16 +731,18 @@ fn revolute_joint(
 }
 
 /// Collision phase: takes the links and the merged chain and returns every `<collision>` of
-/// the chain's links as an SSV in its body frame, in chain order, with unique names (an
-/// unnamed one becomes `<link>_collision<k>`).
+/// the tree's links as an SSV in its body frame, in frame order, with unique names (an
+/// unnamed one becomes `<link>_collision<k>`), and every `<mesh>` collision, placed in its
+/// body and still to be read.
 fn collision_shapes(
     index: &Index<'_>,
     link_of: &BTreeMap<&str, &urdf_rs::Link>,
     order: &SerialOrder<'_>,
     chain: &MergedChain<'_>,
-) -> Result<Vec<LinkShape>, RobotError> {
+) -> Result<(Vec<LinkShape>, Vec<PendingMesh>), RobotError> {
     let mut shapes: Vec<LinkShape> = Vec::new();
-    for link_name in order.links() {
+    let mut pending: Vec<PendingMesh> = Vec::new();
+    for link_name in order.all_links() {
         let (Some(link), Some(&(body, body_from_link))) =
             (link_of.get(link_name), chain.body_of.get(link_name))
         else {
@@ -629,6 +752,29 @@ fn collision_shapes(
             let at = index.inside(("link", link_name), "collision", k);
             let f = |key: &str| format!("link[{link_name}].collision[{k}].{key}");
             let link_from_shape = pose(index, at, &f("origin"), &collision.origin)?;
+            if let urdf_rs::Geometry::Mesh { filename, scale } = &collision.geometry {
+                let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                if !scale
+                    .iter()
+                    .all(|v| v.is_finite() && *v != 0.0 && v.abs() <= MAX_URDF_LENGTH_M)
+                {
+                    return Err(index.invalid(
+                        at,
+                        f("geometry.mesh.scale"),
+                        format!("{} {} {}", Num(scale[0]), Num(scale[1]), Num(scale[2])),
+                        format!("three finite, non-zero factors within ±{MAX_URDF_LENGTH_M}"),
+                    ));
+                }
+                pending.push(PendingMesh {
+                    link: link_name.to_string(),
+                    body,
+                    body_from_mesh: body_from_link * link_from_shape,
+                    uri: filename.clone(),
+                    scale,
+                    location: index.at(at),
+                });
+                continue;
+            }
             let local = collision_ssv(index, at, link_name, k, &collision.geometry)?;
             let name = match &collision.name {
                 Some(n) if !n.is_empty() => n.clone(),
@@ -649,7 +795,7 @@ fn collision_shapes(
             });
         }
     }
-    Ok(shapes)
+    Ok((shapes, pending))
 }
 
 /// SSV phase: takes the `k`-th collision geometry of `link_name` and returns its SSV in the
@@ -986,9 +1132,22 @@ mod tests {
         }
     }
 
+    /// A fixed branch is a named frame on its parent's body (KUKA's `base`, a camera mount);
+    /// a second branch with a revolute joint is not one serial chain.
     #[test]
     fn branches_and_cycles_are_not_a_serial_chain() {
-        let branch = "<link name=\"extra\"/>\n  <joint name=\"x\" type=\"fixed\"><parent link=\"link2\"/><child link=\"extra\"/></joint>\n</robot>";
+        let fixed = "<link name=\"extra\"/>\n  <joint name=\"x\" type=\"fixed\"><parent link=\"link2\"/><child link=\"extra\"/><origin xyz=\"0 0.1 0\"/></joint>\n</robot>";
+        let robot = load(&shipped().replace("</robot>", fixed)).expect("a fixed branch loads");
+        let extra = robot
+            .frames
+            .iter()
+            .find(|f| f.name == "extra")
+            .expect("frame");
+        assert_eq!(extra.body, 2);
+        assert_eq!(extra.body_from_frame, Isometry3::translation(0.0, 0.1, 0.0));
+        assert_eq!(robot.dof(), 6);
+
+        let branch = "<link name=\"extra\"/>\n  <joint name=\"x\" type=\"revolute\"><parent link=\"link2\"/><child link=\"extra\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/></joint>\n</robot>";
         let text = shipped().replace("</robot>", branch);
         let err = load(&text).expect_err("branch");
         assert!(matches!(err, RobotError::NotSerialChain { .. }), "{err:?}");
@@ -1101,23 +1260,32 @@ mod tests {
     #[test]
     fn unsupported_geometry_is_rejected_with_what_is_allowed() {
         let collision_line = "<collision name=\"link2_upper_arm\">";
-        for (to, geometry) in [
-            ("<cylinder radius=\"0.12\" length=\"0.615\"/>", "cylinder"),
-            ("<mesh filename=\"package://kuka/upper_arm.stl\"/>", "mesh"),
-        ] {
-            let text = edit("<capsule radius=\"0.12\" length=\"0.615\"/>", to, 1);
-            let err = load(&text).expect_err(geometry);
-            assert!(
-                matches!(err, RobotError::UnsupportedGeometry { .. }),
-                "{err:?}"
-            );
-            assert_message(
-                &err,
-                &text,
-                collision_line,
-                &["`link2`", geometry, "sphere, capsule, box"],
-            );
-        }
+        let mesh = "<mesh filename=\"package://kuka/upper_arm.stl\"/>";
+        let text = edit("<capsule radius=\"0.12\" length=\"0.615\"/>", mesh, 1);
+        let err = load(&text).expect_err("no package directory");
+        assert!(
+            matches!(&err, RobotError::Mesh(e) if matches!(**e, super::super::mesh::MeshError::NotFound { .. })),
+            "{err:?}"
+        );
+        assert_message(
+            &err,
+            &text,
+            collision_line,
+            &["`link2`", "package://kuka/upper_arm.stl", "--package-path"],
+        );
+        let cylinder = "<cylinder radius=\"0.12\" length=\"0.615\"/>";
+        let text = edit("<capsule radius=\"0.12\" length=\"0.615\"/>", cylinder, 1);
+        let err = load(&text).expect_err("cylinder");
+        assert!(
+            matches!(err, RobotError::UnsupportedGeometry { .. }),
+            "{err:?}"
+        );
+        assert_message(
+            &err,
+            &text,
+            collision_line,
+            &["`link2`", "cylinder", "sphere, capsule, box"],
+        );
     }
 
     #[test]
@@ -1303,7 +1471,8 @@ mod tests {
         let link_of = check_names(&index, &model).expect("names");
         let order = serial_order(&index, &model).expect("serial");
         let chain = walk_chain(&index, &order).expect("chain");
-        let shapes = collision_shapes(&index, &link_of, &order, &chain).expect("shapes");
+        let (shapes, pending) = collision_shapes(&index, &link_of, &order, &chain).expect("shapes");
+        assert!(pending.is_empty());
         assert_eq!(shapes.len(), 1);
         assert_eq!((shapes[0].name.as_str(), shapes[0].link), ("stick", 1));
         let Ssv::Line(l) = shapes[0].ssv else {

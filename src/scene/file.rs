@@ -29,6 +29,10 @@ pub struct SceneFile {
     #[serde(default, rename = "box")]
     /// `[[box]]`: box obstacles (each becomes one rectangle SSV).
     pub boxes: Vec<BoxFile>,
+    #[serde(default)]
+    /// `[packages]`: `NAME = "DIR"`, the directory of ROS package NAME for `package://` mesh
+    /// URIs, relative to the scene file.
+    pub packages: std::collections::BTreeMap<String, String>,
 }
 
 /// Planning options shared by every arm; an arm's own `[arm.planning]` overrides them.
@@ -58,6 +62,10 @@ pub struct ArmFile {
     pub goal_deg: Vec<f64>,
     #[serde(default)]
     pub planning: Option<PlanningFile>,
+    /// The robot frame used as the TCP (Cartesian cost, C-space points); default the last frame
+    /// of the chain (the flange).
+    #[serde(default)]
+    pub tcp_link: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -11,6 +11,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use crate::files::{FileError, Location, TomlSource, at};
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv};
 use crate::human::Num;
+use crate::robot::mesh::MeshSources;
 use crate::robot::{Robot, RobotError};
 
 pub use file::SceneFile;
@@ -73,6 +74,25 @@ pub enum SceneError {
         #[source]
         /// Why the robot file failed.
         source: Box<RobotError>,
+    },
+    /// The arm's robot has collision meshes but no SSVs fitted to them. The one place that
+    /// refuses such a robot for planning and verifying (`Robot::unfitted_meshes`).
+    #[error(
+        "{}: arm `{arm}`: link {link} has mesh collision geometry; SSVs must be fitted (not wired yet): {}",
+        at(scene, location),
+        robot.display()
+    )]
+    UnfittedMesh {
+        /// The scene file.
+        scene: PathBuf,
+        /// Line and column of the arm's `robot` key, when known.
+        location: Option<Location>,
+        /// Arm name.
+        arm: String,
+        /// The first link with a mesh.
+        link: String,
+        /// The robot file.
+        robot: PathBuf,
     },
 }
 
@@ -168,10 +188,17 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Loads and validates the scene at `path`, with the robot files it names.
+    /// Loads and validates the scene at `path`, with the robot files it names (`package://`
+    /// meshes through the scene's `[packages]` and `ROS_PACKAGE_PATH`).
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        Self::load_with(path, &MeshSources::from_env())
+    }
+
+    /// As [`Scene::load`], with `package://` meshes looked up in `sources` (its `cli` entries
+    /// first, then the scene's `[packages]`, then its `ros_package_path`).
+    pub fn load_with(path: &Path, sources: &MeshSources) -> Result<Scene, SceneError> {
         let source = TomlSource::read(path)?;
-        Self::from_source(&source)
+        Self::from_source_with(&source, sources)
     }
 
     /// Parses a scene from `text` as if it had been read from `path`: `path` names the file in
@@ -185,12 +212,27 @@ impl Scene {
     /// of arms and obstacles → each arm (its robot file loaded) → each obstacle kind, in file
     /// order, so the first bad value in that order is the one reported.
     pub fn from_source(source: &TomlSource) -> Result<Scene, SceneError> {
+        Self::from_source_with(source, &MeshSources::from_env())
+    }
+
+    /// As [`Scene::from_source`], with `package://` meshes looked up as in
+    /// [`Scene::load_with`].
+    pub fn from_source_with(
+        source: &TomlSource,
+        sources: &MeshSources,
+    ) -> Result<Scene, SceneError> {
         let file: SceneFile = source.deserialize()?;
-        let v = Validator { source };
+        let dir = source.path.parent().unwrap_or_else(|| Path::new("."));
+        let sources = sources
+            .clone()
+            .with_scene(scene_packages(source, &file, dir)?);
+        let v = Validator {
+            source,
+            sources: &sources,
+        };
         let name = v.name("name", &file.name)?;
         let safety_margin_m = mm(v.non_negative("safety_margin_mm", file.safety_margin_mm)?);
         let defaults = v.planning("planning", &file.planning, None)?;
-        let dir = source.path.parent().unwrap_or_else(|| Path::new("."));
         let mut names = UniqueNames::default();
         check_counts(source, &file)?;
         let mut arms = Vec::with_capacity(file.arm.len());
@@ -309,6 +351,37 @@ fn point_mm(p: [f64; 3]) -> Point3<f64> {
 
 struct Validator<'a> {
     source: &'a TomlSource,
+    /// Where `package://` meshes of the arms' robots are found.
+    sources: &'a MeshSources,
+}
+
+/// The `[packages]` table: each `NAME = "DIR"` with DIR resolved against the scene's
+/// directory `dir`; names and directories must be non-empty, names without `/`.
+fn scene_packages(
+    source: &TomlSource,
+    file: &SceneFile,
+    dir: &Path,
+) -> Result<Vec<(String, PathBuf)>, FileError> {
+    let mut packages = Vec::with_capacity(file.packages.len());
+    for (name, path) in &file.packages {
+        let field = format!("packages.{name}");
+        if name.trim().is_empty() || name.contains('/') || name.chars().any(char::is_control) {
+            return Err(source.invalid(
+                &field,
+                format!("{name:?}"),
+                "a ROS package name (non-empty, no `/`, no control characters)",
+            ));
+        }
+        if path.trim().is_empty() || path.chars().any(char::is_control) {
+            return Err(source.invalid(
+                &field,
+                format!("{path:?}"),
+                "the package's directory, relative to the scene file",
+            ));
+        }
+        packages.push((name.clone(), dir.join(path)));
+    }
+    Ok(packages)
 }
 
 impl Validator<'_> {
@@ -339,13 +412,24 @@ impl Validator<'_> {
                 .into());
         }
         let robot_path = dir.join(&a.robot);
-        let robot = Robot::from_file(&robot_path).map_err(|e| SceneError::Robot {
-            scene: source.path.clone(),
-            location: source.locate(&f("robot")),
-            field: f("robot"),
-            arm: name.clone(),
-            source: Box::new(e),
-        })?;
+        let robot =
+            Robot::from_file_with(&robot_path, self.sources).map_err(|e| SceneError::Robot {
+                scene: source.path.clone(),
+                location: source.locate(&f("robot")),
+                field: f("robot"),
+                arm: name.clone(),
+                source: Box::new(e),
+            })?;
+        if let Some(mesh) = robot.unfitted_meshes().first() {
+            return Err(SceneError::UnfittedMesh {
+                scene: source.path.clone(),
+                location: source.locate(&f("robot")),
+                arm: name.clone(),
+                link: mesh.link.clone(),
+                robot: robot_path,
+            });
+        }
+        let robot = self.tcp(&f("tcp_link"), a.tcp_link.as_deref(), robot)?;
         let xyz = self.length3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
         let rpy = self.angle3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
         let world_from_base = pose(xyz, rpy);
@@ -369,6 +453,25 @@ impl Validator<'_> {
             start_rad,
             goal_rad,
             planning,
+        })
+    }
+
+    /// The arm's TCP: the frame `tcp_link` names (one on the robot's last body), or the
+    /// robot's default (the last frame of its chain) when absent.
+    fn tcp(&self, field: &str, tcp_link: Option<&str>, robot: Robot) -> Result<Robot, FileError> {
+        let Some(frame) = tcp_link else {
+            return Ok(robot);
+        };
+        let allowed: Vec<String> = robot.tcp_candidates().map(|f| f.name.clone()).collect();
+        robot.with_tcp(frame).ok_or_else(|| {
+            self.source.invalid(
+                field,
+                format!("\"{}\"", crate::human::echo(frame)),
+                format!(
+                    "one of the frames on the robot's last link: {}",
+                    allowed.join(", ")
+                ),
+            )
         })
     }
 
