@@ -501,3 +501,170 @@ mod tests {
         assert_eq!(named, smallest);
     }
 }
+
+#[cfg(test)]
+mod fallback_tests {
+    //! UR-like arms have no spherical wrist (the wrist axes are offset by `d5`, `d6`): the
+    //! measures fall back to the full Jacobian, which must be the derivative of the TCP pose.
+
+    use std::path::Path;
+
+    use nalgebra::Isometry3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::super::Robot;
+    use super::*;
+
+    /// A UR5 laid out as `universal_robot` publishes it (base_link_inertia turned by π,
+    /// fixed flange and tool0 after wrist_3), with capsules instead of meshes.
+    pub(crate) const UR5_LIKE: &str = r#"<robot name="ur5_like" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <link name="base_link"/>
+  <link name="base_link_inertia"><collision><geometry><capsule radius="0.08" length="0.05"/></geometry></collision></link>
+  <link name="shoulder_link"/><link name="upper_arm_link"/><link name="forearm_link"/>
+  <link name="wrist_1_link"/><link name="wrist_2_link"/><link name="wrist_3_link"/>
+  <link name="flange"/><link name="tool0"/><link name="base"/>
+  <joint name="base_link-base_link_inertia" type="fixed"><parent link="base_link"/><child link="base_link_inertia"/><origin xyz="0 0 0" rpy="0 0 3.141592653589793"/></joint>
+  <joint name="base_link-base_fixed_joint" type="fixed"><parent link="base_link"/><child link="base"/><origin xyz="0 0 0" rpy="0 0 3.141592653589793"/></joint>
+  <joint name="shoulder_pan_joint" type="revolute"><parent link="base_link_inertia"/><child link="shoulder_link"/><origin xyz="0 0 0.089159" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="150" velocity="3.14"/><safety_controller k_velocity="20" soft_lower_limit="-6" soft_upper_limit="6"/></joint>
+  <joint name="shoulder_lift_joint" type="revolute"><parent link="shoulder_link"/><child link="upper_arm_link"/><origin xyz="0 0 0" rpy="1.570796327 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="150" velocity="3.14"/></joint>
+  <joint name="elbow_joint" type="revolute"><parent link="upper_arm_link"/><child link="forearm_link"/><origin xyz="-0.425 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14" upper="3.14" effort="150" velocity="3.14"/></joint>
+  <joint name="wrist_1_joint" type="revolute"><parent link="forearm_link"/><child link="wrist_1_link"/><origin xyz="-0.39225 0 0.10915" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="28" velocity="3.14"/></joint>
+  <joint name="wrist_2_joint" type="revolute"><parent link="wrist_1_link"/><child link="wrist_2_link"/><origin xyz="0 -0.09465 0" rpy="1.570796327 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="28" velocity="3.14"/></joint>
+  <joint name="wrist_3_joint" type="revolute"><parent link="wrist_2_link"/><child link="wrist_3_link"/><origin xyz="0 0.0823 0" rpy="1.570796326589793 3.141592653589793 3.141592653589793"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="0" velocity="3.14"/></joint>
+  <joint name="wrist_3-flange" type="fixed"><parent link="wrist_3_link"/><child link="flange"/><origin xyz="0 0 0" rpy="0 -1.5707963267948966 -1.5707963267948966"/></joint>
+  <joint name="flange-tool0" type="fixed"><parent link="flange"/><child link="tool0"/><origin xyz="0 0 0" rpy="1.5707963267948966 0 1.5707963267948966"/></joint>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type></transmission>
+  <gazebo reference="base_link"><selfCollide>true</selfCollide></gazebo>
+</robot>
+"#;
+
+    fn ur5() -> Robot {
+        Robot::from_text(Path::new("ur5_like.urdf"), UR5_LIKE).expect("the UR-like tree loads")
+    }
+
+    #[test]
+    fn a_ur_arm_has_no_spherical_wrist_and_uses_det_j() {
+        let robot = ur5();
+        assert!(robot.spherical_wrist().is_none());
+        assert_eq!(robot.singularity_measure(), SingularityMeasure::DetJ);
+        assert_eq!(robot.dof(), 6);
+        assert_eq!(robot.tcp_frame, "tool0");
+    }
+
+    /// Column `i` of the full Jacobian is the derivative of the TCP position and orientation
+    /// by joint `i`: central differences of forward kinematics, at random configurations.
+    #[test]
+    fn the_full_jacobian_matches_finite_differences_of_fk() {
+        let robot = ur5();
+        let seed = 0x5eed_0011;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let h = 1e-6;
+        for case in 0..100 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-3.0..3.0)).collect();
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), &q)
+                .expect("fk");
+            let jac = robot.jacobian_full(&kin);
+            for i in 0..6 {
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[i] += h;
+                qm[i] -= h;
+                let kp = robot
+                    .forward_kinematics(&Isometry3::identity(), &qp)
+                    .expect("fk");
+                let km = robot
+                    .forward_kinematics(&Isometry3::identity(), &qm)
+                    .expect("fk");
+                let dp = (kp.world_from_flange.translation.vector
+                    - km.world_from_flange.translation.vector)
+                    / (2.0 * h);
+                let dr = (kp.world_from_flange.rotation * km.world_from_flange.rotation.inverse())
+                    .scaled_axis()
+                    / (2.0 * h);
+                for r in 0..3 {
+                    assert!(
+                        (jac[(r, i)] - dp[r]).abs() < 1e-6
+                            && (jac[(r + 3, i)] - dr[r]).abs() < 1e-6,
+                        "seed {seed:#x} case {case} joint {i} row {r}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A UR wrist is singular with wrist_2 at 0 (axes 4 and 6 parallel): the Jacobian measure
+    /// is 0 there and clearly positive at a generic configuration; `kind` follows it.
+    #[test]
+    fn the_jacobian_measure_vanishes_at_the_ur_wrist_singularity() {
+        let robot = ur5();
+        let at = |q: [f64; 6]| {
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), &q)
+                .expect("fk");
+            robot.singularity(&kin, 1e-2).expect("fallback measure")
+        };
+        let singular = at([0.3, -1.2, 1.5, -0.8, 0.0, 0.4]);
+        assert!(singular.jacobian < 1e-12, "{singular:?}");
+        assert_eq!(singular.kind, Some(SingularityKind::Jacobian));
+        assert!(singular.shoulder.is_nan());
+        let generic = at([0.3, -1.2, 1.5, -0.8, 1.2, 0.4]);
+        assert!(
+            generic.jacobian > 1e-3 && generic.jacobian <= 1.0,
+            "{generic:?}"
+        );
+        assert_eq!(generic.kind, None);
+        // |det J| is the unnormalised manipulability for 6 joints.
+        assert!((generic.det.abs() - generic.manipulability).abs() < 1e-15);
+    }
+
+    /// The UR tree's frames: `base` hangs off `base_link` (body 0), `flange` and `tool0` are
+    /// on the last body; the default TCP is the last frame of the chain (`tool0`), and
+    /// `with_tcp` moves `world_from_flange` to another frame on the last body only.
+    #[test]
+    fn fixed_frames_are_kept_and_the_tcp_can_be_chosen() {
+        let robot = ur5();
+        let names: Vec<&str> = robot.frames.iter().map(|f| f.name.as_str()).collect();
+        for n in [
+            "base_link",
+            "base_link_inertia",
+            "base",
+            "wrist_3_link",
+            "flange",
+            "tool0",
+        ] {
+            assert!(names.contains(&n), "{n} in {names:?}");
+        }
+        let base = robot
+            .frames
+            .iter()
+            .find(|f| f.name == "base")
+            .expect("base");
+        assert_eq!(base.body, 0);
+        let q = [0.3, -1.2, 1.5, -0.8, 1.2, 0.4];
+        let kin = robot
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        let flange_frame = robot
+            .frames
+            .iter()
+            .find(|f| f.name == "flange")
+            .expect("flange");
+        let world_from_named_flange = kin.world_from_link[6] * flange_frame.body_from_frame;
+        let at_flange = robot
+            .clone()
+            .with_tcp("flange")
+            .expect("flange is on the last body");
+        assert_eq!(at_flange.tcp_frame, "flange");
+        let kf = at_flange
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        let d = kf.world_from_flange.inverse() * world_from_named_flange;
+        assert!(d.translation.vector.norm() < 1e-15 && d.rotation.angle() < 1e-12);
+        // tool0 = flange rotated, same origin (the UR convention).
+        let dt = kin.world_from_flange.translation.vector - kf.world_from_flange.translation.vector;
+        assert!(dt.norm() < 1e-12);
+        assert!(robot.clone().with_tcp("base").is_none());
+        assert!(robot.with_tcp("nope").is_none());
+    }
+}
