@@ -211,7 +211,8 @@ pub fn resolve(uri: &str, urdf_dir: &Path, sources: &MeshSources) -> Result<Path
         let mut searched = Vec::new();
         for dir in package_dirs(name, sources) {
             let candidate = dir.join(rest);
-            if candidate.is_file() {
+            // Anything there (a FIFO, a directory) is taken: the input gate then says what it is.
+            if candidate.exists() {
                 return Ok(candidate);
             }
             searched.push(dir);

@@ -516,8 +516,8 @@ mod fallback_tests {
     use super::super::Robot;
     use super::*;
 
-    /// A UR5 laid out as `universal_robot` publishes it (base_link_inertia turned by π,
-    /// fixed flange and tool0 after wrist_3), with capsules instead of meshes.
+    /// A UR5 laid out as `universal_robot` publishes it (`base_link_inertia` turned by π,
+    /// fixed flange and tool0 after `wrist_3`), with capsules instead of meshes.
     pub(crate) const UR5_LIKE: &str = r#"<robot name="ur5_like" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <link name="base_link"/>
   <link name="base_link_inertia"><collision><geometry><capsule radius="0.08" length="0.05"/></geometry></collision></link>
@@ -593,7 +593,7 @@ mod fallback_tests {
         }
     }
 
-    /// A UR wrist is singular with wrist_2 at 0 (axes 4 and 6 parallel): the Jacobian measure
+    /// A UR wrist is singular with `wrist_2` at 0 (axes 4 and 6 parallel): the Jacobian measure
     /// is 0 there and clearly positive at a generic configuration; `kind` follows it.
     #[test]
     fn the_jacobian_measure_vanishes_at_the_ur_wrist_singularity() {
