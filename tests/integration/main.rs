@@ -29,6 +29,7 @@
 //!   above their dense reference minimum; outputs and processes at the boundary.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
+//! - `mesh_gen`: the generator of `mesh_robot`'s arm (also used by `benches/mesh_load.rs`).
 //! - `mesh_robot`: a generated ROS-Industrial-style arm (Table 1 sizes, `base`/`flange`/`tool0`,
 //!   negative axes, STL/OBJ/DAE meshes in a `package://` layout): each resolution route, frames
 //!   against an independent 4×4 FK, meshes in their body frames, `tcp_link`, error paths.
@@ -72,6 +73,7 @@ mod hostile_rt1;
 mod hostile_rt2;
 mod independent;
 mod layers;
+mod mesh_gen;
 mod mesh_robot;
 mod plan_independent;
 mod planner;
