@@ -1,10 +1,10 @@
 //! Loading a URDF robot with collision meshes: the generated Table-1-shaped arm of
-//! `tests/integration/mesh_gen.rs` (seven links; binary and ASCII STL, OBJ, DAE; 1 104
+//! `tests/integration/mesh_gen.rs` (seven links; binary and ASCII STL, OBJ, DAE; 444
 //! triangles), resolved through `package://` and read, parsed and placed in the body frames.
 //!
 //! | date       | machine                  | median  |
 //! |------------|--------------------------|---------|
-//! | 2026-12-16 | 2 shared cores (busy)    | see README |
+//! | 2026-12-16 | 2 cores shared with two other builds | 1.72 ms |
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
