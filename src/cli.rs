@@ -282,7 +282,7 @@ pub struct PlanningArgs {
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct PackageArgs {
     /// Directory of ROS package NAME for `package://NAME/...` mesh URIs (repeatable). Looked
-    /// up before the scene's [packages] table and ROS_PACKAGE_PATH.
+    /// up before the scene's packages table and ROS_PACKAGE_PATH.
     #[arg(long = "package-path", value_name = "NAME=DIR", value_parser = parse_package_path)]
     pub package_path: Vec<(String, PathBuf)>,
 }
