@@ -458,3 +458,44 @@ fn tcp_link_must_name_a_frame_on_the_last_link() {
         "only frames on the last body are allowed: {err}"
     );
 }
+
+/// Plain relative filenames resolve against the URDF's directory, `file://` URIs are absolute
+/// paths; both give the same meshes as `package://`.
+#[test]
+fn relative_and_file_uris_resolve_without_any_package_source() {
+    let dir = scratch("relative_and_file");
+    let urdf = write_package(&dir);
+    let meshes = dir.join("my_robot_support/meshes/collision");
+    let urdf_dir = urdf.parent().unwrap().to_path_buf();
+    let by_package = {
+        let sources = workcell::robot::mesh::MeshSources::default()
+            .with_cli(&[("my_robot_support".into(), dir.join("my_robot_support"))]);
+        workcell::robot::Robot::from_file_with(&urdf, &sources).unwrap()
+    };
+    for (name, uri) in [
+        (
+            "relative.urdf",
+            Box::new(|f: &str| format!("../meshes/collision/{f}")) as Box<dyn Fn(&str) -> String>,
+        ),
+        (
+            "file_uri.urdf",
+            Box::new(move |f: &str| format!("file://{}", meshes.join(f).display())),
+        ),
+    ] {
+        let path = urdf_dir.join(name);
+        std::fs::write(&path, super::mesh_gen::urdf(&*uri)).unwrap();
+        let robot = workcell::robot::Robot::from_file_with(
+            &path,
+            &workcell::robot::mesh::MeshSources::default(),
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        assert_eq!(robot.meshes.len(), by_package.meshes.len());
+        for (a, b) in robot.meshes.iter().zip(&by_package.meshes) {
+            assert_eq!(a.mesh, b.mesh, "{name}: {}", a.link);
+            assert_eq!(
+                std::fs::canonicalize(&a.path).unwrap(),
+                std::fs::canonicalize(&b.path).unwrap()
+            );
+        }
+    }
+}
