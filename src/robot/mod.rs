@@ -1,5 +1,6 @@
-//! Robot models: one serial chain of revolute joints with link SSVs, read from a DH table (TOML)
-//! or a URDF file; forward kinematics, the geometric Jacobian and singularity measures.
+//! Robot models: one serial chain of revolute joints with link SSVs, named frames and collision
+//! meshes, read from a DH table (TOML) or a URDF file; forward kinematics, the geometric
+//! Jacobian and singularity measures.
 //! Owns the link shapes in their link-body frames and which shape pairs need self-collision
 //! checks; it does not compute distances (that is `geometry`) nor know about scenes.
 

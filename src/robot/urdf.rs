@@ -1,6 +1,7 @@
-//! The URDF robot file: a serial chain of revolute joints (fixed joints are merged into their
-//! parent body), collision capsules/spheres/boxes as SSVs, and `<disable_collisions>`
-//! allowed pairs. urdf-rs parses the model; a quick-xml pass over the same text supplies
+//! The URDF robot file: a kinematic tree whose revolute joints form one serial chain (fixed
+//! joints are merged into their parent body; fixed branches become named frames), collision
+//! capsules/spheres/boxes as SSVs, `<mesh>` collisions handed to `robot::mesh`, and
+//! `<disable_collisions>` allowed pairs. urdf-rs parses the model; a quick-xml pass over the same text supplies
 //! line/column positions, the URDF 1.2 `acceleration` attribute and the allowed pairs.
 //!
 //! Geometry mapping (link-body frames, after the `<collision><origin>`):
@@ -8,7 +9,8 @@
 //! `-length/2` to `+length/2` (URDF's `length` is the cylinder part; it must be > 0, a ball is
 //! a `<sphere>`); `<box size>` → rect SSV in the plane of its two largest sizes, radius half
 //! the smallest size, half extents half the other two (covers the box, rounds its rim
-//! outwards). `<cylinder>` and `<mesh>` are rejected.
+//! outwards); `<mesh filename scale>` → a [`super::mesh::LinkMesh`] in the body frame.
+//! `<cylinder>` is rejected.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -212,9 +214,10 @@ impl<'t> Index<'t> {
     }
 }
 
-/// Reads a URDF document into a [`Robot`], in four phases: XML (positions, refused constructs,
-/// the urdf-rs model) → names and joint types → the serial chain (fixed joints merged) →
-/// collision geometry as SSVs, then the allowed pairs.
+/// Reads a URDF document into a [`Robot`], in phases: XML (positions, refused constructs,
+/// the urdf-rs model) → names and joint types → the tree as one serial chain and fixed
+/// branches (fixed joints merged, every link a named frame) → collision geometry as SSVs and
+/// pending meshes → the allowed pairs → the meshes resolved and read through `sources`.
 #[cfg(test)]
 pub(super) fn from_text(path: &Path, text: &str) -> Result<Robot, RobotError> {
     from_text_with(path, text, &MeshSources::default())
