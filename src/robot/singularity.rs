@@ -10,7 +10,7 @@
 
 use std::fmt;
 
-use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Vector3};
 
 use super::{Kinematics, Robot};
 
@@ -37,6 +37,34 @@ pub enum SingularityKind {
     Elbow,
     /// Wrist axes 4, 5, 6 coplanar.
     Wrist,
+    /// No spherical wrist: the normalised Jacobian measure ([`Singularity::jacobian`]) is
+    /// below the threshold.
+    Jacobian,
+}
+
+/// Which measure decides "singular" for a robot (see [`Robot::singularity_measure`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SingularityMeasure {
+    /// 6R with a spherical wrist: the shoulder, elbow and wrist measures.
+    SphericalWrist,
+    /// 6 joints without a spherical wrist: the normalised `|det J|` of the full 6×6 Jacobian.
+    DetJ,
+    /// Another joint count: the normalised manipulability `sqrt(det(J Jᵀ))` (`J` 6×n).
+    Manipulability,
+}
+
+impl fmt::Display for SingularityMeasure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SingularityMeasure::SphericalWrist => {
+                "spherical wrist (shoulder, elbow, wrist measures)"
+            }
+            SingularityMeasure::DetJ => "full 6x6 Jacobian: |det J'| / 8 (no spherical wrist)",
+            SingularityMeasure::Manipulability => {
+                "manipulability: sqrt(det(J' J'^T)), normalised (not 6 joints)"
+            }
+        })
+    }
 }
 
 impl fmt::Display for SingularityKind {
@@ -45,6 +73,7 @@ impl fmt::Display for SingularityKind {
             SingularityKind::Shoulder => "shoulder",
             SingularityKind::Elbow => "elbow",
             SingularityKind::Wrist => "wrist",
+            SingularityKind::Jacobian => "jacobian",
         })
     }
 }
@@ -76,6 +105,13 @@ pub struct Singularity {
     pub elbow: f64,
     /// Wrist measure in [0, 1]; 0 with the wrist axes coplanar.
     pub wrist: f64,
+    /// The Jacobian measure in [0, 1], for every robot: with `J'` the flange Jacobian whose
+    /// linear rows are divided by [`Robot::reach_bound_m`] (so every column has norm ≤ √2),
+    /// `|det J'| / 8` for 6 joints and `sqrt(det(J' J'ᵀ)) / 2^(n/2)` (n < 6) or
+    /// `sqrt(det(J' J'ᵀ)) / (8 sqrt(C(n, 6)))` (n > 6) otherwise (Hadamard and Cauchy–Binet
+    /// bounds). Zero exactly at a singularity. It decides `kind` only without a spherical
+    /// wrist; the shoulder, elbow and wrist measures are then NaN (not defined).
+    pub jacobian: f64,
     /// The smallest measure below the threshold; `None` when all are at or above it.
     pub kind: Option<SingularityKind>,
 }
@@ -162,7 +198,9 @@ impl Robot {
     /// Determinant, manipulability and the three measures (see [`Singularity`]) at `kin`;
     /// `kind` names the smallest measure below `threshold`. `None` without a spherical wrist.
     pub fn singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
-        let wrist = self.wrist.as_ref()?;
+        let Some(wrist) = self.wrist.as_ref() else {
+            return self.jacobian_singularity(kin, threshold);
+        };
         let c = self.wrist_center(kin)?.coords;
         // det J = det J_arm · det [z4 z5 z6] (module doc); for a square J,
         // sqrt(det(J Jᵀ)) = |det J|. Both are exact identities and ~5x cheaper than a 6x6 LU.
@@ -202,15 +240,109 @@ impl Robot {
                 kind = Some(k);
             }
         }
+        let reach = self.reach_bound_m();
         Some(Singularity {
             det,
             manipulability,
             shoulder,
             elbow,
             wrist: wrist_measure,
+            jacobian: (manipulability / (reach * reach * reach) / 8.0).clamp(0.0, 1.0),
             kind,
         })
     }
+
+    /// Which measure [`Robot::singularity`] decides with for this robot.
+    pub fn singularity_measure(&self) -> SingularityMeasure {
+        match (self.wrist.is_some(), self.dof()) {
+            (true, _) => SingularityMeasure::SphericalWrist,
+            (false, 6) => SingularityMeasure::DetJ,
+            (false, _) => SingularityMeasure::Manipulability,
+        }
+    }
+
+    /// An upper bound (m) on the distance from any joint's origin to the TCP in every
+    /// configuration: the sum of the joint-to-joint offsets after the first joint and the
+    /// last joint's offset to the TCP (each is fixed in a body frame). At least 1 mm.
+    pub fn reach_bound_m(&self) -> f64 {
+        let offsets: f64 = self
+            .joints
+            .iter()
+            .skip(1)
+            .map(|j| j.parent_from_joint.translation.vector.norm())
+            .sum();
+        (offsets + self.link_n_from_flange.translation.vector.norm()).max(1e-3)
+    }
+
+    /// The full geometric Jacobian `J` (6×n, at the TCP, world frame): column `i` is
+    /// `[z_i × (p_tcp − p_i); z_i]`, for every joint (unlike [`Robot::jacobian`], not capped
+    /// at six).
+    pub fn jacobian_full(&self, kin: &Kinematics) -> DMatrix<f64> {
+        let n = self.dof();
+        let p_tcp = kin.world_from_flange.translation.vector;
+        let mut jac = DMatrix::zeros(6, n);
+        for i in 0..n {
+            let (z, p) = self.joint_axis(kin, i);
+            let linear = z.cross(&(p_tcp - p));
+            for r in 0..3 {
+                jac[(r, i)] = linear[r];
+                jac[(r + 3, i)] = z[r];
+            }
+        }
+        jac
+    }
+
+    /// The fallback without a spherical wrist: `det J`, manipulability and the normalised
+    /// [`Singularity::jacobian`] measure; `kind` is [`SingularityKind::Jacobian`] when that is
+    /// below `threshold`. `None` only for a robot without joints.
+    fn jacobian_singularity(&self, kin: &Kinematics, threshold: f64) -> Option<Singularity> {
+        let n = self.dof();
+        if n == 0 {
+            return None;
+        }
+        let jac = self.jacobian_full(kin);
+        let reach = self.reach_bound_m();
+        let mut scaled = jac.clone();
+        for r in 0..3 {
+            for c in 0..n {
+                scaled[(r, c)] /= reach;
+            }
+        }
+        let (det, manipulability, jacobian) = if n == 6 {
+            let det = jac.determinant();
+            let det_scaled = scaled.determinant();
+            (det, det.abs(), det_scaled.abs() / 8.0)
+        } else {
+            let gram = |m: &DMatrix<f64>| {
+                if n < 6 {
+                    (m.transpose() * m).determinant().max(0.0).sqrt()
+                } else {
+                    (m * m.transpose()).determinant().max(0.0).sqrt()
+                }
+            };
+            let bound = if n < 6 {
+                2f64.powf(n as f64 / 2.0)
+            } else {
+                8.0 * binomial(n, 6).sqrt()
+            };
+            (f64::NAN, gram(&jac), gram(&scaled) / bound)
+        };
+        let jacobian = jacobian.clamp(0.0, 1.0);
+        Some(Singularity {
+            det,
+            manipulability,
+            shoulder: f64::NAN,
+            elbow: f64::NAN,
+            wrist: f64::NAN,
+            jacobian,
+            kind: (jacobian < threshold).then_some(SingularityKind::Jacobian),
+        })
+    }
+}
+
+/// `C(n, k)` as a float (exact for the joint counts a robot file allows).
+fn binomial(n: usize, k: usize) -> f64 {
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
 #[cfg(test)]
@@ -364,8 +496,175 @@ mod tests {
             Some(SingularityKind::Shoulder) => s.shoulder,
             Some(SingularityKind::Elbow) => s.elbow,
             Some(SingularityKind::Wrist) => s.wrist,
-            None => f64::NAN,
+            Some(SingularityKind::Jacobian) | None => f64::NAN,
         };
         assert_eq!(named, smallest);
+    }
+}
+
+#[cfg(test)]
+mod fallback_tests {
+    //! UR-like arms have no spherical wrist (the wrist axes are offset by `d5`, `d6`): the
+    //! measures fall back to the full Jacobian, which must be the derivative of the TCP pose.
+
+    use std::path::Path;
+
+    use nalgebra::Isometry3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::super::Robot;
+    use super::*;
+
+    /// A UR5 laid out as `universal_robot` publishes it (`base_link_inertia` turned by π,
+    /// fixed flange and tool0 after `wrist_3`), with capsules instead of meshes.
+    pub(crate) const UR5_LIKE: &str = r#"<robot name="ur5_like" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <link name="base_link"/>
+  <link name="base_link_inertia"><collision><geometry><capsule radius="0.08" length="0.05"/></geometry></collision></link>
+  <link name="shoulder_link"/><link name="upper_arm_link"/><link name="forearm_link"/>
+  <link name="wrist_1_link"/><link name="wrist_2_link"/><link name="wrist_3_link"/>
+  <link name="flange"/><link name="tool0"/><link name="base"/>
+  <joint name="base_link-base_link_inertia" type="fixed"><parent link="base_link"/><child link="base_link_inertia"/><origin xyz="0 0 0" rpy="0 0 3.141592653589793"/></joint>
+  <joint name="base_link-base_fixed_joint" type="fixed"><parent link="base_link"/><child link="base"/><origin xyz="0 0 0" rpy="0 0 3.141592653589793"/></joint>
+  <joint name="shoulder_pan_joint" type="revolute"><parent link="base_link_inertia"/><child link="shoulder_link"/><origin xyz="0 0 0.089159" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="150" velocity="3.14"/><safety_controller k_velocity="20" soft_lower_limit="-6" soft_upper_limit="6"/></joint>
+  <joint name="shoulder_lift_joint" type="revolute"><parent link="shoulder_link"/><child link="upper_arm_link"/><origin xyz="0 0 0" rpy="1.570796327 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="150" velocity="3.14"/></joint>
+  <joint name="elbow_joint" type="revolute"><parent link="upper_arm_link"/><child link="forearm_link"/><origin xyz="-0.425 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14" upper="3.14" effort="150" velocity="3.14"/></joint>
+  <joint name="wrist_1_joint" type="revolute"><parent link="forearm_link"/><child link="wrist_1_link"/><origin xyz="-0.39225 0 0.10915" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="28" velocity="3.14"/></joint>
+  <joint name="wrist_2_joint" type="revolute"><parent link="wrist_1_link"/><child link="wrist_2_link"/><origin xyz="0 -0.09465 0" rpy="1.570796327 0 0"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="28" velocity="3.14"/></joint>
+  <joint name="wrist_3_joint" type="revolute"><parent link="wrist_2_link"/><child link="wrist_3_link"/><origin xyz="0 0.0823 0" rpy="1.570796326589793 3.141592653589793 3.141592653589793"/><axis xyz="0 0 1"/><limit lower="-6.28" upper="6.28" effort="0" velocity="3.14"/></joint>
+  <joint name="wrist_3-flange" type="fixed"><parent link="wrist_3_link"/><child link="flange"/><origin xyz="0 0 0" rpy="0 -1.5707963267948966 -1.5707963267948966"/></joint>
+  <joint name="flange-tool0" type="fixed"><parent link="flange"/><child link="tool0"/><origin xyz="0 0 0" rpy="1.5707963267948966 0 1.5707963267948966"/></joint>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type></transmission>
+  <gazebo reference="base_link"><selfCollide>true</selfCollide></gazebo>
+</robot>
+"#;
+
+    fn ur5() -> Robot {
+        Robot::from_text(Path::new("ur5_like.urdf"), UR5_LIKE).expect("the UR-like tree loads")
+    }
+
+    #[test]
+    fn a_ur_arm_has_no_spherical_wrist_and_uses_det_j() {
+        let robot = ur5();
+        assert!(robot.spherical_wrist().is_none());
+        assert_eq!(robot.singularity_measure(), SingularityMeasure::DetJ);
+        assert_eq!(robot.dof(), 6);
+        assert_eq!(robot.tcp_frame, "tool0");
+    }
+
+    /// Column `i` of the full Jacobian is the derivative of the TCP position and orientation
+    /// by joint `i`: central differences of forward kinematics, at random configurations.
+    #[test]
+    fn the_full_jacobian_matches_finite_differences_of_fk() {
+        let robot = ur5();
+        let seed = 0x5eed_0011;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let h = 1e-6;
+        for case in 0..100 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-3.0..3.0)).collect();
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), &q)
+                .expect("fk");
+            let jac = robot.jacobian_full(&kin);
+            for i in 0..6 {
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[i] += h;
+                qm[i] -= h;
+                let kp = robot
+                    .forward_kinematics(&Isometry3::identity(), &qp)
+                    .expect("fk");
+                let km = robot
+                    .forward_kinematics(&Isometry3::identity(), &qm)
+                    .expect("fk");
+                let dp = (kp.world_from_flange.translation.vector
+                    - km.world_from_flange.translation.vector)
+                    / (2.0 * h);
+                let dr = (kp.world_from_flange.rotation * km.world_from_flange.rotation.inverse())
+                    .scaled_axis()
+                    / (2.0 * h);
+                for r in 0..3 {
+                    assert!(
+                        (jac[(r, i)] - dp[r]).abs() < 1e-6
+                            && (jac[(r + 3, i)] - dr[r]).abs() < 1e-6,
+                        "seed {seed:#x} case {case} joint {i} row {r}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A UR wrist is singular with `wrist_2` at 0 (axes 4 and 6 parallel): the Jacobian measure
+    /// is 0 there and clearly positive at a generic configuration; `kind` follows it.
+    #[test]
+    fn the_jacobian_measure_vanishes_at_the_ur_wrist_singularity() {
+        let robot = ur5();
+        let at = |q: [f64; 6]| {
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), &q)
+                .expect("fk");
+            robot.singularity(&kin, 1e-2).expect("fallback measure")
+        };
+        let singular = at([0.3, -1.2, 1.5, -0.8, 0.0, 0.4]);
+        assert!(singular.jacobian < 1e-12, "{singular:?}");
+        assert_eq!(singular.kind, Some(SingularityKind::Jacobian));
+        assert!(singular.shoulder.is_nan());
+        let generic = at([0.3, -1.2, 1.5, -0.8, 1.2, 0.4]);
+        assert!(
+            generic.jacobian > 1e-3 && generic.jacobian <= 1.0,
+            "{generic:?}"
+        );
+        assert_eq!(generic.kind, None);
+        // |det J| is the unnormalised manipulability for 6 joints.
+        assert!((generic.det.abs() - generic.manipulability).abs() < 1e-15);
+    }
+
+    /// The UR tree's frames: `base` hangs off `base_link` (body 0), `flange` and `tool0` are
+    /// on the last body; the default TCP is the last frame of the chain (`tool0`), and
+    /// `with_tcp` moves `world_from_flange` to another frame on the last body only.
+    #[test]
+    fn fixed_frames_are_kept_and_the_tcp_can_be_chosen() {
+        let robot = ur5();
+        let names: Vec<&str> = robot.frames.iter().map(|f| f.name.as_str()).collect();
+        for n in [
+            "base_link",
+            "base_link_inertia",
+            "base",
+            "wrist_3_link",
+            "flange",
+            "tool0",
+        ] {
+            assert!(names.contains(&n), "{n} in {names:?}");
+        }
+        let base = robot
+            .frames
+            .iter()
+            .find(|f| f.name == "base")
+            .expect("base");
+        assert_eq!(base.body, 0);
+        let q = [0.3, -1.2, 1.5, -0.8, 1.2, 0.4];
+        let kin = robot
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        let flange_frame = robot
+            .frames
+            .iter()
+            .find(|f| f.name == "flange")
+            .expect("flange");
+        let world_from_named_flange = kin.world_from_link[6] * flange_frame.body_from_frame;
+        let at_flange = robot
+            .clone()
+            .with_tcp("flange")
+            .expect("flange is on the last body");
+        assert_eq!(at_flange.tcp_frame, "flange");
+        let kf = at_flange
+            .forward_kinematics(&Isometry3::identity(), &q)
+            .expect("fk");
+        let d = kf.world_from_flange.inverse() * world_from_named_flange;
+        assert!(d.translation.vector.norm() < 1e-15 && d.rotation.angle() < 1e-12);
+        // tool0 = flange rotated, same origin (the UR convention).
+        let dt = kin.world_from_flange.translation.vector - kf.world_from_flange.translation.vector;
+        assert!(dt.norm() < 1e-12);
+        assert!(robot.clone().with_tcp("base").is_none());
+        assert!(robot.with_tcp("nope").is_none());
     }
 }
