@@ -24,6 +24,7 @@ mod planned;
 pub mod priority;
 mod resolve;
 pub mod schedule;
+mod step;
 mod strategy;
 #[cfg(test)]
 mod tests;

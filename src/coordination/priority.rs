@@ -5,7 +5,7 @@
 //! its goal for ever). The search is safe-interval path planning (SIPP, Phillips & Likhachev
 //! 2011): a state is a node and one of its safe intervals, not a node and a tick, so waiting
 //! does not multiply the states by the ticks. Every transition is certified against every earlier arm with
-//! [`certify_pair`] after a bounding-ball cull; static obstacles and self-collision are the
+//! [`certify_pair`](crate::collision::certify_pair) after a bounding-ball cull; static obstacles and self-collision are the
 //! C-space's (free nodes). Owns the space-time search and the order loop, not the C-space, the
 //! plan file or the choice of strategy.
 
@@ -14,15 +14,13 @@ use std::collections::{BTreeMap, BinaryHeap};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::time::{Duration, Instant};
 
-use crate::collision::{
-    ArmCollider, PosedArm, arm_arm_clearance, ball_gap, certify_pair, enclosing_ball,
-};
+use crate::collision::{ArmCollider, PosedArm, arm_arm_clearance, ball_gap, enclosing_ball};
 use crate::cspace::CSpace;
 use crate::geometry::{BoundingBall, Ssv, distance_ssv_ssv};
-use crate::robot::motion::certified;
 use crate::scene::Scene;
 
 use super::ArmPath;
+use super::step::{StepBalls, certified_with_ends, closest_balls, culled};
 
 #[cfg(test)]
 mod tests;
@@ -435,7 +433,7 @@ impl<'a> Trajectory<'a> {
             (Some(w), Some(l)) => (w, l.as_slice()),
             _ => (&self.hulls[self.last()], self.balls[self.last()].as_slice()),
         };
-        ball_gap(hull, whole) >= margin || link_gap(balls, links) >= margin
+        ball_gap(hull, whole) >= margin || closest_balls(balls, links) >= margin
     }
 
     /// The displacement bound of the steps into and out of tick `t`, the larger.
@@ -453,14 +451,6 @@ impl<'a> Trajectory<'a> {
             balls: &self.balls[k],
         }
     }
-}
-
-/// The smallest gap (m) between any ball of `a` and any ball of `b`: a lower bound on the
-/// distance between the two arms.
-fn link_gap(a: &[BoundingBall], b: &[BoundingBall]) -> f64 {
-    a.iter()
-        .flat_map(|x| b.iter().map(move |y| ball_gap(x, y)))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// A multiplicative hasher for the search's small integer keys (`SipHash` dominated the profile).
@@ -618,7 +608,7 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
 
     /// Whether the step `n → m` over ticks `t → t + 1` is certified against every moving arm
     /// (and crosses no singularity): a cull by the arms' enclosing balls swept by their motion
-    /// bounds, then the exact end clearances, then [`certify_pair`] with subdivision.
+    /// bounds, then the exact end clearances, then [`certify_pair`](crate::collision::certify_pair) with subdivision.
     fn step_clear(&mut self, n: u32, m: u32, t: usize) -> bool {
         let (pn, pm) = (self.pose(n), self.pose(m));
         if self.poses[pn].det_sign * self.poses[pm].det_sign < 0.0 {
@@ -632,31 +622,27 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
         for (j, other) in moving.iter().enumerate() {
             let (k0, k1) = (t.min(other.last()), (t + 1).min(other.last()));
             let delta = own + other.deltas[k0];
-            let g0 = ball_gap(&self.poses[pn].hull, &other.hulls[k0]);
-            let g1 = ball_gap(&self.poses[pm].hull, &other.hulls[k1]);
-            if certified(g0, g1, delta, self.margin) {
+            let mine = StepBalls {
+                hulls: (&self.poses[pn].hull, &self.poses[pm].hull),
+                shapes: (&self.poses[pn].balls, &self.poses[pm].balls),
+            };
+            let theirs = StepBalls {
+                hulls: (&other.hulls[k0], &other.hulls[k1]),
+                shapes: (&other.balls[k0], &other.balls[k1]),
+            };
+            if culled(mine, theirs, delta, self.margin) {
                 continue;
             }
-            // Per link: the smallest gap between the two arms' link balls.
-            let l0 = link_gap(&self.poses[pn].balls, &other.balls[k0]);
-            let l1 = link_gap(&self.poses[pm].balls, &other.balls[k1]);
-            if certified(l0, l1, delta, self.margin) {
-                continue;
-            }
-            let (d0, d1) = (self.clearance(n, t, j), self.clearance(m, t + 1, j));
-            if certified(d0, d1, delta, self.margin) {
-                continue;
-            }
-            if d0 < self.margin || d1 < self.margin {
-                return false;
-            }
-            let ok = certify_pair(
-                self.collider,
-                other.collider,
-                (&self.poses[pn].q, &self.poses[pm].q),
-                (&other.configurations[k0], &other.configurations[k1]),
-                d0,
-                d1,
+            let ends = (self.clearance(n, t, j), self.clearance(m, t + 1, j));
+            let ok = certified_with_ends(
+                (self.collider, (&self.poses[pn].q, &self.poses[pm].q)),
+                (
+                    other.collider,
+                    (&other.configurations[k0], &other.configurations[k1]),
+                ),
+                ends,
+                delta,
+                self.margin,
                 self.depth,
             );
             if !ok {

@@ -11,12 +11,13 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use crate::collision::{arm_arm_clearance, ball_gap, certify_pair, enclosing_ball};
+use crate::collision::{arm_arm_clearance, certify_pair, enclosing_ball};
 use crate::geometry::BoundingBall;
-use crate::robot::motion::{certified, lerp};
+use crate::robot::motion::lerp;
 
 use super::ArmPath;
 use super::arm::{ArmModel, PosedPath};
+use super::step::{StepBalls, certified_with_ends, culled};
 
 /// How often a diagram cell's rectangle may be split into quadrants while certifying it
 /// (4^depth pieces at most).
@@ -468,10 +469,19 @@ impl SpaceTime<'_, '_> {
                 .collider
                 .bound
                 .displacement(&pb.configurations[b0], &pb.configurations[b1]);
-            // Cull: the enclosing balls alone certify the step.
-            let l0 = ball_gap(&self.balls[a][k0], &self.balls[s.arm][b0]);
-            let l1 = ball_gap(&self.balls[a][k1], &self.balls[s.arm][b1]);
-            if certified(l0, l1, da + db, margin) {
+            let delta = da + db;
+            let mine = StepBalls {
+                hulls: (&self.balls[a][k0], &self.balls[a][k1]),
+                shapes: (self.posed[a].at(k0).balls, self.posed[a].at(k1).balls),
+            };
+            let theirs = StepBalls {
+                hulls: (&self.balls[s.arm][b0], &self.balls[s.arm][b1]),
+                shapes: (
+                    self.posed[s.arm].at(b0).balls,
+                    self.posed[s.arm].at(b1).balls,
+                ),
+            };
+            if culled(mine, theirs, delta, margin) {
                 continue;
             }
             self.evaluated += 1;
@@ -479,20 +489,21 @@ impl SpaceTime<'_, '_> {
                 arm_arm_clearance(self.posed[a].at(k), self.posed[s.arm].at(b))
                     .map_or(f64::INFINITY, |c| c.2)
             };
-            let (d0, d1) = (d(k0, b0), d(k1, b1));
-            if d0 < margin || d1 < margin {
-                return false;
-            }
-            let ok = certify_pair(
-                &ma.collider,
-                &mb.collider,
+            let ok = certified_with_ends(
                 (
-                    &self.paths[a].configurations[k0],
-                    &self.paths[a].configurations[k1],
+                    &ma.collider,
+                    (
+                        &self.paths[a].configurations[k0],
+                        &self.paths[a].configurations[k1],
+                    ),
                 ),
-                (&pb.configurations[b0], &pb.configurations[b1]),
-                d0,
-                d1,
+                (
+                    &mb.collider,
+                    (&pb.configurations[b0], &pb.configurations[b1]),
+                ),
+                (d(k0, b0), d(k1, b1)),
+                delta,
+                margin,
                 self.depth,
             );
             if !ok {
