@@ -147,6 +147,35 @@ fn schedule_is_deterministic_for_any_thread_count() {
     assert_eq!(plans[1], plans[2]);
 }
 
+/// Every strategy is deterministic: on the paper scene each of `replan`, `schedule`,
+/// `priority` and `auto` writes byte-identical plans with 1 and 2 threads.
+#[test]
+fn every_strategy_writes_the_same_bytes_for_any_thread_count() {
+    for strategy in ["replan", "schedule", "priority", "auto"] {
+        let mut plans = Vec::new();
+        for threads in ["1", "2"] {
+            let (code, stdout, bytes) = plan_scene(
+                &format!("strategy_det_{strategy}_{threads}"),
+                "scenes/paper_workcell.toml",
+                &["--strategy", strategy, "--threads", threads],
+            );
+            assert_eq!(code, 0, "{strategy}: {stdout}");
+            plans.push(bytes.expect("a plan"));
+        }
+        assert!(
+            plans[0] == plans[1],
+            "{strategy}: plans differ between 1 and 2 threads"
+        );
+        let doc: serde_json::Value = serde_json::from_slice(&plans[0]).expect("json");
+        let want = if strategy == "auto" {
+            "schedule"
+        } else {
+            strategy
+        };
+        assert_eq!(doc["strategy"], want);
+    }
+}
+
 /// Issue 10's "only priority" cell (`scenes/make_way.toml`): R2 starts and ends in the middle,
 /// where R1 must pass. `schedule` (fixed paths) and `replan` fail with their reasons; the default
 /// strategy falls through to `priority`, in which R2 leaves its step-1 path to step aside and
