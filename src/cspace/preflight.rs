@@ -15,11 +15,12 @@ use crate::scene::{Arm, Scene};
 use super::build::{LatticeOf, Verdict, lattice_of};
 use super::{Axis, CSpaceError, Margins, Rule};
 
-/// Default of `--max-nodes`: C-space nodes per arm. Three times the paper's 1° lattice
-/// (1 299 506 nodes); at [`BYTES_PER_NODE`] about 290 MB per arm, so the most arms a scene may
-/// have ([`crate::scene::MAX_ARMS`]) stay near 2 GB on a 2-core, 8 GB machine. Building and
-/// searching that many nodes takes a few seconds per arm here.
-pub const DEFAULT_MAX_NODES: u64 = 4_000_000;
+/// Default of `--max-nodes`: C-space nodes per arm. Enough for an industrial 6-axis arm's
+/// three main joints at 1° over their full ranges (a KUKA KR 16-2 has 371 × 191 × 285 =
+/// 20 195 385 nodes; a two-KR 16 cell planned in 11.9 s with a measured peak of 779 MB here),
+/// which users reach for first. At [`BYTES_PER_NODE`] the estimate is 1.7 GB per arm, an
+/// upper bound: measured peaks are about a third of it.
+pub const DEFAULT_MAX_NODES: u64 = 24_000_000;
 
 /// Upper estimate of the memory one C-space node costs while planning (bytes): the free mask
 /// and the f32 TCP (13), the same again in the builder's per-unit blocks (13), the two search

@@ -327,7 +327,7 @@ fn oversized_lattices_are_refused_before_allocation() {
                 1,
                 &[
                     estimate,
-                    "the limit is 4 000 000 nodes per arm",
+                    "the limit is 24 000 000 nodes per arm",
                     "--max-nodes",
                 ],
                 &[],
