@@ -26,6 +26,7 @@ use workcell::geometry::TriMesh;
 use workcell::geometry::fit::shapes::{box_mesh, cylinder_mesh, icosphere_mesh, translated};
 
 use workcell::geometry::fit::{FitOptions, fit_link};
+use workcell::robot::fitted::{DEFAULT_SELF_CHECK, fit_sidecar, load_sidecar};
 use workcell::robot::{
     MeshDigest, Sidecar, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
     write_sidecar,
@@ -96,6 +97,7 @@ fn sidecar_text() -> (String, BTreeMap<String, TriMesh>) {
         options: FitOptions::default(),
         shapes,
         allowed_pairs: Vec::new(),
+        self_check: None,
     };
     (write_sidecar(&sidecar), meshes)
 }
@@ -114,5 +116,37 @@ fn bench_load(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_fit, bench_load);
+#[allow(dead_code)]
+#[path = "../tests/integration/mesh_gen.rs"]
+mod mesh_gen;
+
+/// The generated arm of `tests/integration/mesh_gen.rs` through the real loader: `workcell
+/// fit`'s work (fit, prove, digests, allowed-pair sampling; no file written) and loading the
+/// URDF with its sidecar (URDF + meshes read, digests, freshness, containment re-proven).
+fn bench_generated_arm(c: &mut Criterion) {
+    let dir = mesh_gen::scratch("bench_fit_generated");
+    let urdf = mesh_gen::write_package(&dir);
+    let sources = workcell::robot::mesh::MeshSources::default()
+        .with_cli(&[("my_robot_support".into(), dir.join("my_robot_support"))]);
+    let robot = workcell::robot::Robot::from_file_with(&urdf, &sources).unwrap();
+    let sidecar = fit_sidecar(&robot, &FitOptions::default(), &DEFAULT_SELF_CHECK).unwrap();
+    let path = dir.join("my_robot.ssv.toml");
+    std::fs::write(&path, write_sidecar(&sidecar)).unwrap();
+    let mut g = c.benchmark_group("generated_arm");
+    g.sample_size(20);
+    g.bench_function("fit_sidecar_7_links", |b| {
+        b.iter(|| {
+            black_box(fit_sidecar(&robot, &FitOptions::default(), &DEFAULT_SELF_CHECK).unwrap())
+        });
+    });
+    g.bench_function("load_urdf_with_sidecar", |b| {
+        b.iter(|| {
+            let robot = workcell::robot::Robot::from_file_with(&urdf, &sources).unwrap();
+            black_box(load_sidecar(robot, &path).unwrap())
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_fit, bench_load, bench_generated_arm);
 criterion_main!(benches);

@@ -29,6 +29,10 @@ pub enum Command {
     /// Forward kinematics, world-frame link SSVs, Jacobian and singularity measures of one robot
     /// model at one configuration (base at the world origin).
     Inspect(InspectArgs),
+    /// Fit SSVs to a URDF robot's collision meshes, prove each contains its mesh, find the
+    /// link pairs that overlap by design, and write the sidecar (ROBOT.ssv.toml) that scenes
+    /// name with `ssv = "..."`. Prints a table per link and piece.
+    Fit(FitArgs),
     /// Plan coordinated, certified paths for every arm of a scene (the paper's two-step
     /// strategy) and write them as a JSON plan. Exit 3 when no path is found.
     Plan(PlanArgs),
@@ -385,4 +389,42 @@ pub struct InspectArgs {
     pub json: bool,
     #[command(flatten)]
     pub packages: PackageArgs,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    /// Robot model: a `.urdf` file with mesh collision geometry.
+    pub robot: PathBuf,
+    /// Where to write the sidecar (TOML), e.g. ROBOT.ssv.toml.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// At most K SSVs per link (1 to 64); with K >= 2 a link is split into slabs along its
+    /// principal axis when that saves --split-gain of the volume.
+    #[arg(long, value_name = "K", default_value_t = 1, allow_negative_numbers = true, value_parser = parse_max_per_link)]
+    pub max_per_link: usize,
+    /// A split is kept only when it cuts the link's total SSV volume by at least this
+    /// fraction (>= 0 and < 1).
+    #[arg(long, value_name = "G", default_value_t = crate::geometry::fit::DEFAULT_SPLIT_GAIN, allow_negative_numbers = true, value_parser = parse_split_gain)]
+    pub split_gain: f64,
+    #[command(flatten)]
+    pub packages: PackageArgs,
+}
+
+/// `--max-per-link`: 1 to the sidecar's limit.
+fn parse_max_per_link(s: &str) -> Result<usize, String> {
+    let max = crate::robot::MAX_PIECES_PER_LINK;
+    match s.parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is not a whole number of SSVs per link from 1 to {max}"
+        )),
+    }
+}
+
+/// `--split-gain`: a fraction in [0, 1).
+fn parse_split_gain(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(g) if (0.0..1.0).contains(&g) => Ok(g),
+        _ => Err(format!("`{s}` is not a fraction >= 0 and < 1")),
+    }
 }

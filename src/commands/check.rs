@@ -20,6 +20,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<Outcome> {
         .unwrap_or_else(|| PathBuf::from(DEFAULT_SCENE));
     let scene =
         Scene::load_with(&path, &args.packages.sources()).context("cannot load the scene")?;
+    super::print_fit_notices(&scene);
     // The same function `plan` calls before it starts: "usable" means the planner can start.
     let (reports, problems) = super::readiness(&scene, args.max_nodes)?;
     if args.json {

@@ -4,6 +4,7 @@
 pub mod batch;
 pub mod check;
 pub mod compare;
+pub mod fit;
 pub mod inspect;
 pub mod merge_junit;
 pub mod plan;
@@ -85,8 +86,27 @@ pub(crate) fn scene_inputs(scene: &crate::scene::Scene) -> Vec<(String, &std::pa
             format!("robot file of arm `{}`", arm.name),
             arm.robot_path.as_path(),
         ));
+        if let crate::robot::fitted::SsvOrigin::Sidecar { path } = &arm.robot.ssv_origin {
+            inputs.push((format!("ssv sidecar of arm `{}`", arm.name), path.as_path()));
+        }
+        for m in &arm.robot.meshes {
+            inputs.push((
+                format!("mesh {} of arm `{}`", m.uri, arm.name),
+                m.path.as_path(),
+            ));
+        }
     }
     inputs
+}
+
+/// Prints on stderr, per arm whose robot was fitted on load, how many links took how long and
+/// that `workcell fit` writes a sidecar to skip it.
+pub(crate) fn print_fit_notices(scene: &crate::scene::Scene) {
+    for arm in &scene.arms {
+        if let Some(notice) = arm.robot.ssv_origin.notice(&arm.robot.name) {
+            print_err(&format!("arm `{}`: {notice}\n", arm.name));
+        }
+    }
 }
 
 /// Runs one parsed command line.
@@ -94,6 +114,7 @@ pub fn run(cli: crate::cli::Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         crate::cli::Command::Check(args) => check::run(&args),
         crate::cli::Command::Inspect(args) => inspect::run(&args),
+        crate::cli::Command::Fit(args) => fit::run(&args),
         crate::cli::Command::Plan(args) => plan::run(&args),
         crate::cli::Command::Compare(args) => compare::run(&args),
         crate::cli::Command::Verify(args) => verify::run(&args),
@@ -133,6 +154,7 @@ pub(crate) fn load_usable_scene(
     let path = path.unwrap_or(std::path::Path::new(crate::scene::DEFAULT_SCENE));
     let scene = crate::scene::Scene::load_with(path, &planning.packages.sources())
         .context("cannot load the scene")?;
+    print_fit_notices(&scene);
     let (_, problems) = readiness(&scene, planning.max_nodes)?;
     if !problems.is_empty() {
         let list: Vec<String> = problems.iter().map(|p| format!("  {p}")).collect();

@@ -29,6 +29,7 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     let options = options(&args.replay)?;
     let scene =
         Scene::load_with(&args.scene, &args.packages.sources()).context("cannot load the scene")?;
+    super::print_fit_notices(&scene);
     let plan = PlanInput::read(&args.plan)?;
     let mut inputs = scene_inputs(&scene);
     inputs.push(("--plan".to_string(), plan.path.as_path()));

@@ -6,6 +6,7 @@
 
 mod chain;
 mod dh;
+pub mod fitted;
 pub mod mesh;
 pub mod motion;
 mod sidecar;
@@ -30,8 +31,9 @@ pub const MAX_ROBOT_NUMBER: f64 = 1e6;
 
 pub use chain::{Kinematics, joint_turned};
 pub use sidecar::{
-    MeshDigest, OVERLAP_BY_DESIGN, Sidecar, SidecarError, SidecarShape, check_fresh, read_sidecar,
-    recheck_containment, sha256_hex, sidecar_shapes, write_sidecar,
+    MAX_PIECES_PER_LINK, MeshDigest, OVERLAP_BY_DESIGN, SelfCheck, Sidecar, SidecarError,
+    SidecarShape, check_fresh, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
+    write_sidecar,
 };
 pub use singularity::{
     DEFAULT_SINGULARITY_THRESHOLD, Singularity, SingularityKind, SingularityMeasure, SphericalWrist,
@@ -73,6 +75,9 @@ pub struct Robot {
     pub tcp_frame: String,
     /// Collision meshes in their bodies' frames, in link order (see [`Robot::unfitted_meshes`]).
     pub meshes: Vec<mesh::LinkMesh>,
+    /// Where the SSVs of the mesh bodies came from; while [`fitted::SsvOrigin::Primitives`]
+    /// with meshes present, the robot cannot be planned ([`Robot::unfitted_meshes`]).
+    pub ssv_origin: fitted::SsvOrigin,
     wrist: Option<SphericalWrist>,
 }
 
@@ -427,6 +432,7 @@ impl Robot {
             frames,
             tcp_frame: DH_FLANGE_FRAME.to_string(),
             meshes: Vec::new(),
+            ssv_origin: fitted::SsvOrigin::Primitives,
             wrist: None,
         };
         robot.wrist = SphericalWrist::detect(&robot);
@@ -449,10 +455,14 @@ impl Robot {
         Some(self)
     }
 
-    /// The collision meshes that have no SSVs yet. The one check that planning and
-    /// verifying refuse such a robot (scene loading calls it): fitting replaces it.
+    /// The collision meshes that have no SSVs yet: all of them until a sidecar or a fit on
+    /// load ([`fitted`]) gave them SSVs, none after. Scene loading fits on load, so a scene's
+    /// robots never have any; planning code may rely on that.
     pub fn unfitted_meshes(&self) -> &[mesh::LinkMesh] {
-        &self.meshes
+        match self.ssv_origin {
+            fitted::SsvOrigin::Primitives => &self.meshes,
+            _ => &[],
+        }
     }
 
     /// Number of joints.

@@ -57,6 +57,21 @@ pub struct Sidecar {
     pub shapes: Vec<SidecarShape>,
     /// Link pairs never checked for self-collision.
     pub allowed_pairs: Vec<AllowedPair>,
+    /// How the allowed pairs that overlap by design were found (`[self_check]`), when recorded.
+    pub self_check: Option<SelfCheck>,
+}
+
+/// The self-collision sampling that found the "overlap by design" pairs: a pair that overlaps
+/// at the zero configuration and stays closer than `margin_m` at every one of `samples` uniform
+/// joint samples (`SplitMix64` from `seed`) is allowed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfCheck {
+    /// Random joint samples within the limits.
+    pub samples: usize,
+    /// The sample stream's seed.
+    pub seed: u64,
+    /// The distance (m) the pair must stay below at every sample.
+    pub margin_m: f64,
 }
 
 /// A mesh file and its digest.
@@ -404,6 +419,15 @@ pub fn write_sidecar(sidecar: &Sidecar) -> String {
         "split_gain = {}",
         fixed(sidecar.options.split_gain, RATIO)
     );
+    if let Some(c) = &sidecar.self_check {
+        let _ = writeln!(
+            t,
+            "\n[self_check]\nsamples = {}\nseed = {}\nmargin_mm = {}",
+            c.samples,
+            c.seed,
+            fixed(c.margin_m * MM_PER_M, LEN)
+        );
+    }
     for m in &sidecar.meshes {
         let _ = writeln!(
             t,
@@ -485,6 +509,8 @@ struct SidecarFile {
     robot: String,
     robot_sha256: String,
     fit: FitEntry,
+    #[serde(default)]
+    self_check: Option<SelfCheckEntry>,
     #[serde(rename = "mesh", default)]
     meshes: Vec<MeshEntry>,
     #[serde(rename = "shape", default)]
@@ -498,6 +524,14 @@ struct SidecarFile {
 struct FitEntry {
     max_per_link: usize,
     split_gain: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SelfCheckEntry {
+    samples: usize,
+    seed: u64,
+    margin_mm: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -570,6 +604,21 @@ pub fn read_sidecar(path: &Path, text: &str) -> Result<Sidecar, SidecarError> {
             )
             .into());
     }
+    let self_check = match &file.self_check {
+        None => None,
+        Some(c) => {
+            if !(c.margin_mm.is_finite() && c.margin_mm >= 0.0) {
+                return Err(src
+                    .invalid("self_check.margin_mm", c.margin_mm, "a distance >= 0 (mm)")
+                    .into());
+            }
+            Some(SelfCheck {
+                samples: c.samples,
+                seed: c.seed,
+                margin_m: c.margin_mm * M_PER_MM,
+            })
+        }
+    };
     for (k, m) in file.meshes.iter().enumerate() {
         check_sha(&src, &format!("mesh[{k}].sha256"), &m.sha256)?;
     }
@@ -612,6 +661,7 @@ pub fn read_sidecar(path: &Path, text: &str) -> Result<Sidecar, SidecarError> {
                 reason: p.reason,
             })
             .collect(),
+        self_check,
     })
 }
 
@@ -993,6 +1043,11 @@ mod tests {
                 b: "link_2".into(),
                 reason: OVERLAP_BY_DESIGN.into(),
             }],
+            self_check: Some(SelfCheck {
+                samples: 2000,
+                seed: 7,
+                margin_m: 0.02,
+            }),
         };
         (sidecar, meshes)
     }

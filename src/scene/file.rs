@@ -66,6 +66,10 @@ pub struct ArmFile {
     /// of the chain (the flange).
     #[serde(default)]
     pub tcp_link: Option<String>,
+    /// The robot's SSV sidecar (`workcell fit --out`), relative to the scene file; without it a
+    /// robot with collision meshes is fitted on load.
+    #[serde(default)]
+    pub ssv: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -75,24 +75,24 @@ pub enum SceneError {
         /// Why the robot file failed.
         source: Box<RobotError>,
     },
-    /// The arm's robot has collision meshes but no SSVs fitted to them. The one place that
-    /// refuses such a robot for planning and verifying (`Robot::unfitted_meshes`).
+    /// The arm's robot meshes could not be given SSVs: the sidecar its `ssv` key names is
+    /// unreadable, stale or unproven, or fitting on load failed.
     #[error(
-        "{}: arm `{arm}`: link {link} has mesh collision geometry; SSVs must be fitted (not wired yet): {}",
-        at(scene, location),
-        robot.display()
+        "{}: `{field}` of arm `{arm}`: cannot give the robot's meshes SSVs",
+        at(scene, location)
     )]
-    UnfittedMesh {
+    Ssv {
         /// The scene file.
         scene: PathBuf,
-        /// Line and column of the arm's `robot` key, when known.
+        /// Line and column of the arm's `ssv` (or `robot`) key, when known.
         location: Option<Location>,
+        /// The field path, e.g. `arm[1].ssv`.
+        field: String,
         /// Arm name.
         arm: String,
-        /// The first link with a mesh.
-        link: String,
-        /// The robot file.
-        robot: PathBuf,
+        #[source]
+        /// Why.
+        source: Box<crate::robot::fitted::FittedError>,
     },
 }
 
@@ -420,15 +420,7 @@ impl Validator<'_> {
                 arm: name.clone(),
                 source: Box::new(e),
             })?;
-        if let Some(mesh) = robot.unfitted_meshes().first() {
-            return Err(SceneError::UnfittedMesh {
-                scene: source.path.clone(),
-                location: source.locate(&f("robot")),
-                arm: name.clone(),
-                link: mesh.link.clone(),
-                robot: robot_path,
-            });
-        }
+        let robot = self.ssvs(&f, a.ssv.as_deref(), dir, &name, robot)?;
         let robot = self.tcp(&f("tcp_link"), a.tcp_link.as_deref(), robot)?;
         let xyz = self.length3(&f("base_xyz_mm"), a.base_xyz_mm.unwrap_or([0.0; 3]))?;
         let rpy = self.angle3(&f("base_rpy_deg"), a.base_rpy_deg.unwrap_or([0.0; 3]))?;
@@ -454,6 +446,43 @@ impl Validator<'_> {
             goal_rad,
             planning,
         })
+    }
+
+    /// The arm's mesh SSVs: from the sidecar `ssv` names (relative to `dir`), else fitted on
+    /// load when the robot has meshes (`Robot::unfitted_meshes` is empty afterwards, the
+    /// one condition planning relies on).
+    fn ssvs(
+        &self,
+        f: &dyn Fn(&str) -> String,
+        ssv: Option<&str>,
+        dir: &Path,
+        arm: &str,
+        robot: Robot,
+    ) -> Result<Robot, SceneError> {
+        let source = self.source;
+        let key = if ssv.is_some() { "ssv" } else { "robot" };
+        let err = |e: crate::robot::fitted::FittedError| SceneError::Ssv {
+            scene: source.path.clone(),
+            location: source.locate(&f(key)),
+            field: f(key),
+            arm: arm.to_string(),
+            source: Box::new(e),
+        };
+        match ssv {
+            Some(file) => {
+                if file.trim().is_empty() || file.chars().any(char::is_control) {
+                    return Err(source
+                        .invalid(
+                            &f("ssv"),
+                            format!("{file:?}"),
+                            "a path to the robot's .ssv.toml sidecar (written by `workcell fit`), without control characters",
+                        )
+                        .into());
+                }
+                crate::robot::fitted::load_sidecar(robot, &dir.join(file)).map_err(err)
+            }
+            None => crate::robot::fitted::fit_on_load(robot).map_err(err),
+        }
     }
 
     /// The arm's TCP: the frame `tcp_link` names (one on the robot's last body), or the

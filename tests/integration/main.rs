@@ -29,6 +29,9 @@
 //!   above their dense reference minimum; outputs and processes at the boundary.
 //! - `independent`: `inspect --json` and `check --json` against Table 1 FK, finite-difference
 //!   Jacobians, Gaussian-elimination determinants and brute-force SSV distances written in the test.
+//! - `mesh_cell`: two generated mesh arms facing each other: `fit` writes the sidecar, `plan`
+//!   and `verify` pass, fit-on-load plans the same; every mesh vertex inside the loaded SSVs
+//!   at 50 random configurations (independent FK and distances); stale and shrunk sidecars.
 //! - `mesh_gen`: the generator of `mesh_robot`'s arm (also used by `benches/mesh_load.rs`).
 //! - `mesh_robot`: a generated ROS-Industrial-style arm (Table 1 sizes, `base`/`flange`/`tool0`,
 //!   negative axes, STL/OBJ/DAE meshes in a `package://` layout): each resolution route, frames
@@ -73,6 +76,7 @@ mod hostile_rt1;
 mod hostile_rt2;
 mod independent;
 mod layers;
+mod mesh_cell;
 mod mesh_gen;
 mod mesh_robot;
 mod plan_independent;

@@ -276,7 +276,7 @@ fn ros_package_path_finds_the_package_by_its_package_xml_one_level_deep() {
 /// The scene's `[packages]` table resolves (relative to the scene); planning such a robot
 /// is refused with the one "not fitted yet" message until SSV fitting is wired in.
 #[test]
-fn a_scene_packages_table_resolves_and_unfitted_meshes_refuse_planning() {
+fn a_scene_packages_table_resolves_and_meshes_are_fitted_on_load() {
     let dir = scratch("scene_table");
     let urdf = write_package(&dir);
     let scene = |packages: &str| {
@@ -291,17 +291,14 @@ fn a_scene_packages_table_resolves_and_unfitted_meshes_refuse_planning() {
         scene("[packages]\nmy_robot_support = \"my_robot_support\"\n"),
     )
     .unwrap();
-    for cmd in ["check", "plan"] {
-        let (code, _, err) = workcell(&[cmd, with_table.to_str().unwrap()], &[]);
-        assert_eq!(code, 1, "{cmd}: {err}");
-        assert!(
-            err.contains(
-                "link base_link has mesh collision geometry; SSVs must be fitted (not wired yet)"
-            ),
-            "{cmd}: {err}"
-        );
-        assert!(err.contains("with.toml:"), "{err}");
-    }
+    // Loads (the meshes fitted on load, which `check` says on stderr); the full joint ranges
+    // make a C-space larger than the default --max-nodes, so the scene is not usable.
+    let (code, out, err) = workcell(&["check", with_table.to_str().unwrap()], &[]);
+    assert!(
+        err.contains("arm `a`: fitted 7 links of my_robot on load in"),
+        "{out}{err}"
+    );
+    assert!(!err.contains("cannot load"), "{code}: {err}");
     let without = dir.join("without.toml");
     std::fs::write(&without, scene("")).unwrap();
     let (code, _, err) = workcell(&["check", without.to_str().unwrap()], &[]);
