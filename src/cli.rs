@@ -387,6 +387,10 @@ pub struct InspectArgs {
     /// Print one JSON document on stdout instead of text.
     #[arg(long)]
     pub json: bool,
+    /// The robot's SSV sidecar (written by `workcell fit`); without it a robot with collision
+    /// meshes is fitted on load.
+    #[arg(long, value_name = "FILE.ssv.toml")]
+    pub ssv: Option<PathBuf>,
     #[command(flatten)]
     pub packages: PackageArgs,
 }

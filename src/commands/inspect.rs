@@ -8,8 +8,8 @@ use nalgebra::Isometry3;
 use crate::cli::InspectArgs;
 use crate::human::Num;
 use crate::record::json::{
-    FrameJson, InspectJson, JointJson, MeshJson, NamedFrameJson, PoseJson, SingularityJson,
-    matrix6_rows,
+    FittedJson, FrameJson, InspectJson, JointJson, MeshJson, NamedFrameJson, PoseJson,
+    SingularityJson, matrix6_rows,
 };
 use crate::robot::Robot;
 
@@ -60,6 +60,15 @@ pub fn parse_joints_deg(text: &str, robot: &Robot) -> anyhow::Result<Vec<f64>> {
 pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
     let robot = Robot::from_file_with(&args.robot, &args.packages.sources())
         .context("cannot load the robot model")?;
+    // The same SSVs a scene would give it: the sidecar's, else fitted on load.
+    let robot = match &args.ssv {
+        Some(path) => crate::robot::fitted::load_sidecar(robot, path),
+        None => crate::robot::fitted::fit_on_load(robot),
+    }
+    .context("cannot give the robot's meshes SSVs")?;
+    if let Some(notice) = robot.ssv_origin.notice(&robot.name) {
+        super::print_err(&format!("{notice}\n"));
+    }
     let q = parse_joints_deg(&args.joints_deg, &robot)?;
     let t = args.singularity_threshold;
     if !(0.0..1.0).contains(&t) {
@@ -107,6 +116,7 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<Outcome> {
                 triangles: m.mesh.triangles.len(),
             })
             .collect(),
+        fitted: FittedJson::new(&robot.ssv_origin),
     };
     if args.json {
         let mut text = serde_json::to_string_pretty(&doc)?;
@@ -183,12 +193,30 @@ pub fn render_inspect(doc: &InspectJson) -> String {
         );
     }
     if !doc.meshes.is_empty() {
-        let _ = writeln!(out, "collision meshes (no SSVs fitted yet):");
+        let _ = writeln!(out, "collision meshes:");
         for m in &doc.meshes {
             let _ = writeln!(
                 out,
                 "    {:<18} {} ({} triangles, {} vertices) {}",
                 m.link, m.uri, m.triangles, m.vertices, m.path
+            );
+        }
+    }
+    if let Some(f) = &doc.fitted {
+        let from = f
+            .sidecar
+            .as_deref()
+            .map_or(String::new(), |p| format!(" {p}"));
+        let _ = writeln!(
+            out,
+            "mesh SSVs ({}{from}; ratio = SSV volume / hull volume, gap sampled):",
+            f.source
+        );
+        for s in &f.shapes {
+            let _ = writeln!(
+                out,
+                "    {:<18} [{}] {:<5} ratio {:.3}  worst vertex {:.6} mm  gap {:.1} mm",
+                s.name, s.link, s.kind, s.volume_ratio, s.worst_distance_mm, s.outward_gap_mm
             );
         }
     }

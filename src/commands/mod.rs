@@ -86,7 +86,7 @@ pub(crate) fn scene_inputs(scene: &crate::scene::Scene) -> Vec<(String, &std::pa
             format!("robot file of arm `{}`", arm.name),
             arm.robot_path.as_path(),
         ));
-        if let crate::robot::fitted::SsvOrigin::Sidecar { path } = &arm.robot.ssv_origin {
+        if let crate::robot::fitted::SsvOrigin::Sidecar { path, .. } = &arm.robot.ssv_origin {
             inputs.push((format!("ssv sidecar of arm `{}`", arm.name), path.as_path()));
         }
         for m in &arm.robot.meshes {

@@ -487,4 +487,65 @@ pub struct InspectJson {
     pub jacobian_measure: Option<f64>,
     /// Collision meshes, in link order.
     pub meshes: Vec<MeshJson>,
+    /// Where the meshes' SSVs came from and how tight they are; absent for a robot without
+    /// meshes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fitted: Option<FittedJson>,
+}
+
+/// The mesh SSVs of an `inspect`ed robot.
+#[derive(Debug, Serialize)]
+pub struct FittedJson {
+    /// `sidecar` or `fitted on load`.
+    pub source: String,
+    /// The sidecar file, when one was read.
+    pub sidecar: Option<String>,
+    /// One entry per fitted SSV.
+    pub shapes: Vec<FittedShapeJson>,
+}
+
+/// One fitted SSV's figures.
+#[derive(Debug, Serialize)]
+pub struct FittedShapeJson {
+    /// Shape name (`LINK` or `LINK.K`).
+    pub name: String,
+    /// The link it is on.
+    pub link: String,
+    /// `point`, `line` or `rect`.
+    pub kind: String,
+    /// SSV volume over hull volume.
+    pub volume_ratio: f64,
+    /// Signed distance (mm) of the worst mesh vertex (≤ 1e-6: proven inside).
+    pub worst_distance_mm: f64,
+    /// Largest outward gap (mm), sampled (an estimate from below).
+    pub outward_gap_mm: f64,
+}
+
+impl FittedJson {
+    /// The figures of `origin`, `None` for a robot's own primitives.
+    pub fn new(origin: &crate::robot::fitted::SsvOrigin) -> Option<FittedJson> {
+        use crate::robot::fitted::SsvOrigin;
+        let (source, sidecar, shapes) = match origin {
+            SsvOrigin::Primitives => return None,
+            SsvOrigin::Sidecar { path, shapes } => {
+                ("sidecar", Some(path.display().to_string()), shapes)
+            }
+            SsvOrigin::FittedOnLoad { shapes, .. } => ("fitted on load", None, shapes),
+        };
+        Some(FittedJson {
+            source: source.to_string(),
+            sidecar,
+            shapes: shapes
+                .iter()
+                .map(|s| FittedShapeJson {
+                    name: s.name.clone(),
+                    link: s.link.clone(),
+                    kind: s.kind.to_string(),
+                    volume_ratio: s.volume_ratio,
+                    worst_distance_mm: s.worst_distance_mm,
+                    outward_gap_mm: s.outward_gap_mm,
+                })
+                .collect(),
+        })
+    }
 }

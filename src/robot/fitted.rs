@@ -47,6 +47,8 @@ pub enum SsvOrigin {
     Sidecar {
         /// The sidecar file.
         path: PathBuf,
+        /// Its shapes' figures, in sidecar order.
+        shapes: Vec<FittedShape>,
     },
     /// The meshes were fitted while loading (no sidecar given).
     FittedOnLoad {
@@ -54,14 +56,50 @@ pub enum SsvOrigin {
         links: usize,
         /// Wall-clock time of the fit (ms), for the notice only (never in an output file).
         elapsed_ms: f64,
+        /// The shapes' figures, in fit order.
+        shapes: Vec<FittedShape>,
     },
+}
+
+/// The tightness figures of one fitted SSV of the robot, for `inspect`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedShape {
+    /// The sidecar's shape name (`LINK` or `LINK.K`).
+    pub name: String,
+    /// The body it is on.
+    pub link: String,
+    /// `point`, `line` or `rect`.
+    pub kind: &'static str,
+    /// SSV volume over hull volume.
+    pub volume_ratio: f64,
+    /// Signed distance (mm) of the piece's worst vertex (≤ 1e-6: proven).
+    pub worst_distance_mm: f64,
+    /// Largest outward gap (mm), sampled: an estimate from below.
+    pub outward_gap_mm: f64,
+}
+
+fn figures(sidecar: &Sidecar) -> Vec<FittedShape> {
+    sidecar
+        .shapes
+        .iter()
+        .map(|s| FittedShape {
+            name: s.name.clone(),
+            link: s.link.clone(),
+            kind: s.ssv.kind(),
+            volume_ratio: s.volume_ratio,
+            worst_distance_mm: s.worst_distance_mm,
+            outward_gap_mm: s.outward_gap_mm,
+        })
+        .collect()
 }
 
 impl SsvOrigin {
     /// The notice a command prints for a robot fitted on load, `None` otherwise.
     pub fn notice(&self, robot: &str) -> Option<String> {
         match self {
-            SsvOrigin::FittedOnLoad { links, elapsed_ms } => Some(format!(
+            SsvOrigin::FittedOnLoad {
+                links, elapsed_ms, ..
+            } => Some(format!(
                 "fitted {links} links of {robot} on load in {elapsed_ms:.0} ms; `workcell fit` writes a sidecar to skip this"
             )),
             _ => None,
@@ -338,6 +376,7 @@ pub fn load_sidecar(robot: Robot, path: &Path) -> Result<Robot, FittedError> {
     let mut robot = with_shapes(robot, &sidecar);
     robot.ssv_origin = SsvOrigin::Sidecar {
         path: path.to_path_buf(),
+        shapes: figures(&sidecar),
     };
     Ok(robot)
 }
@@ -354,6 +393,77 @@ pub fn fit_on_load(robot: Robot) -> Result<Robot, FittedError> {
     robot.ssv_origin = SsvOrigin::FittedOnLoad {
         links: mesh_bodies(&robot)?.len(),
         elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
+        shapes: figures(&sidecar),
     };
     Ok(robot)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three z joints at the origin chain; `base_link` a ball of 0.3 m. `link_2`'s ball sits on
+    /// the common axis 0.1 m up, so it overlaps the base ball at every configuration;
+    /// `link_3`'s ball (r 0.2) is 0.25 m off its axis at 0.3 m: its centre is 0.05 m from the
+    /// base centre at zero (overlap) and 0.55 m at q3 = π (0.05 m clear: more than the margin).
+    const URDF: &str = r#"<?xml version="1.0"?>
+<robot name="three">
+  <link name="base_link"><collision><geometry><sphere radius="0.3"/></geometry></collision></link>
+  <link name="link_1"><collision><origin xyz="1 0 0"/><geometry><sphere radius="0.05"/></geometry></collision></link>
+  <link name="link_2"><collision><origin xyz="0 0 0.1"/><geometry><sphere radius="0.2"/></geometry></collision></link>
+  <link name="link_3"><collision><origin xyz="-0.25 0 0"/><geometry><sphere radius="0.2"/></geometry></collision></link>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="link_1"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" velocity="1" effort="0"/></joint>
+  <joint name="j2" type="revolute"><parent link="link_1"/><child link="link_2"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" velocity="1" effort="0"/></joint>
+  <joint name="j3" type="revolute"><parent link="link_2"/><child link="link_3"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3.14159" upper="3.14159" velocity="1" effort="0"/></joint>
+</robot>
+"#;
+
+    fn robot() -> Robot {
+        Robot::from_text(Path::new("three.urdf"), URDF).expect("the test robot loads")
+    }
+
+    #[test]
+    fn only_the_pair_that_overlaps_everywhere_is_allowed_by_design() {
+        let robot = robot();
+        let pairs = overlap_by_design(&robot, &DEFAULT_SELF_CHECK);
+        let names: Vec<(&str, &str, &str)> = pairs
+            .iter()
+            .map(|p| (p.a.as_str(), p.b.as_str(), p.reason.as_str()))
+            .collect();
+        assert_eq!(names, [("base_link", "link_2", OVERLAP_BY_DESIGN)]);
+        // Deterministic, and a seed that samples nothing keeps every pair overlapping at zero.
+        assert_eq!(pairs, overlap_by_design(&robot, &DEFAULT_SELF_CHECK));
+        let none = SelfCheck {
+            samples: 0,
+            ..DEFAULT_SELF_CHECK
+        };
+        let zero_only: Vec<_> = overlap_by_design(&robot, &none)
+            .into_iter()
+            .map(|p| (p.a, p.b))
+            .collect();
+        assert_eq!(
+            zero_only,
+            [
+                ("base_link".to_string(), "link_2".to_string()),
+                ("base_link".to_string(), "link_3".to_string())
+            ]
+        );
+    }
+
+    #[test]
+    fn a_robot_without_meshes_is_unchanged_by_fit_on_load() {
+        let robot = robot();
+        let fitted = fit_on_load(robot.clone()).expect("no meshes");
+        assert_eq!(fitted.shapes, robot.shapes);
+        assert_eq!(fitted.ssv_origin, SsvOrigin::Primitives);
+        assert!(fitted.ssv_origin.notice("three").is_none());
+    }
+
+    #[test]
+    fn the_sample_stream_is_splitmix64() {
+        // First outputs of SplitMix64 seeded with 0 (the reference implementation's values).
+        let mut r = SplitMix64(0);
+        assert_eq!(r.next(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next(), 0x6E78_9E6A_A1B9_65F4);
+    }
 }

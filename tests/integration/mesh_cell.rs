@@ -104,6 +104,33 @@ fn two_mesh_arms_fit_plan_and_verify_and_fit_on_load_plans_the_same() {
     ] {
         assert!(table.contains(link), "{link}: {table}");
     }
+    // `inspect` with the sidecar lists every fitted shape with its source and ratio.
+    let pkg = package_path(&urdf);
+    let (code, json, err) = workcell(
+        &[
+            "inspect",
+            s(&urdf),
+            "--package-path",
+            &pkg,
+            "--joints-deg",
+            "0,-50,60,0,-40,0",
+            "--ssv",
+            s(&sidecar),
+            "--json",
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "inspect: {err}");
+    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(doc["fitted"]["source"], "sidecar");
+    let shapes = doc["fitted"]["shapes"].as_array().unwrap();
+    assert_eq!(shapes.len(), 7);
+    assert!(
+        shapes
+            .iter()
+            .all(|s| s["volume_ratio"].as_f64().unwrap() >= 1.0)
+    );
+    assert_eq!(doc["pose"]["ssvs"].as_array().unwrap().len(), 7);
     let first = std::fs::read(&sidecar).unwrap();
     fit(&urdf, &sidecar);
     assert_eq!(
