@@ -1,6 +1,7 @@
 //! Fitting SSVs to a generated 7-link robot's meshes (about 5 000 triangles per link:
 //! cylinders, boxes and icospheres, 34 000 triangles in all), one link at a time on one thread,
-//! and loading a sidecar (parse + containment re-check of every piece against its meshes).
+//! and loading a sidecar (parse + containment re-check of every piece against its meshes);
+//! then the generated mesh arm through the real loader (`generated_arm`).
 //!
 //! Run: `cargo bench --bench fit -- --warm-up-time 1 --measurement-time 5`.
 //!
@@ -12,6 +13,15 @@
 //! | `fit/seven_links_one_ssv_each` | 217 ms (load ~4), 326 ms (load 5.3) | ≤ 1 s |
 //! | `fit/seven_links_up_to_3_each` | 1.12 s (load 5.3) | |
 //! | `sidecar/parse_and_recheck_seven_links` | 0.28–0.35 ms | ≤ 50 ms |
+//!
+//! Through the real loader, the generated arm of `tests/integration/mesh_gen.rs` (7 mesh links,
+//! 444 triangles; 2026-12-16, branch `wire`, load 1.6–3; same run: the two rows above 217 ms
+//! and 0.22 ms, `up_to_3` 715 ms):
+//!
+//! | benchmark | median | target |
+//! |-----------|-------:|-------:|
+//! | `generated_arm/fit_sidecar_7_links` (fit, prove, digests, 2 000-sample pair check) | 14.5 ms | |
+//! | `generated_arm/load_urdf_with_sidecar` (URDF + meshes read, digests, fresh, re-proof) | 1.01 ms | ≤ 50 ms |
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
