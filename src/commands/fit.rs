@@ -89,13 +89,13 @@ pub fn render_fit(sidecar: &Sidecar) -> String {
     );
     let _ = writeln!(
         out,
-        "{:<12} {:<12} {:<5} {:>14} {:>14} {:>8} {:>12} {:>12}  parameters (mm)",
+        "{:<12} {:<12} {:<5} {:>14} {:>14} {:>8} {:>12} {:>12}  parameters (mm); worst vertex (mm)",
         "shape", "link", "kind", "hull mm3", "ssv mm3", "ratio", "worst mm", "gap mm*"
     );
     for s in &sidecar.shapes {
         let _ = writeln!(
             out,
-            "{:<12} {:<12} {:<5} {:>14.0} {:>14.0} {:>8.3} {:>12.6} {:>12.1}  {}",
+            "{:<12} {:<12} {:<5} {:>14.0} {:>14.0} {:>8.3} {:>12.6} {:>12.1}  {}; at ({:.1}, {:.1}, {:.1})",
             s.name,
             s.link,
             s.ssv.kind(),
@@ -104,7 +104,10 @@ pub fn render_fit(sidecar: &Sidecar) -> String {
             s.volume_ratio,
             s.worst_distance_mm,
             s.outward_gap_mm,
-            parameters(&s.ssv)
+            parameters(&s.ssv),
+            s.worst_vertex_mm[0],
+            s.worst_vertex_mm[1],
+            s.worst_vertex_mm[2]
         );
     }
     let _ = writeln!(
