@@ -361,4 +361,25 @@ fn fit_flags_are_validated_and_a_robot_without_meshes_is_an_error() {
     );
     assert_eq!(code, 0, "{err}");
     assert!(table.contains("max 3 per link"), "{table}");
+    // A split sidecar loads too: each piece re-clipped from the meshes and proven again.
+    let (code, json, err) = workcell(
+        &[
+            "inspect",
+            s(&urdf),
+            "--package-path",
+            &pkg,
+            "--joints-deg",
+            "0,-50,60,0,-40,0",
+            "--ssv",
+            s(&out),
+            "--json",
+        ],
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let pieces = doc["fitted"]["shapes"].as_array().unwrap().len();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(pieces, text.matches("[[shape]]").count());
+    assert!(pieces >= 7, "{pieces} pieces");
 }
