@@ -193,7 +193,8 @@ pub fn fit_sidecar(
 ) -> Result<Sidecar, FittedError> {
     let bodies = mesh_bodies(robot)?;
     let mut shapes = Vec::new();
-    for link in robot.links.iter().filter(|l| bodies.contains_key(*l)) {
+    // Chain order (not the map's name order), so the sidecar lists base to tip.
+    for link in &robot.links {
         let Some(mesh) = bodies.get(link) else {
             continue;
         };
@@ -280,11 +281,12 @@ pub fn overlap_by_design(robot: &Robot, check: &SelfCheck) -> Vec<AllowedPair> {
         .map(|j| 0.0_f64.clamp(j.lower_rad, j.upper_rad))
         .collect();
     let mut posed = Vec::new();
+    if !pose_at(robot, &zero, &mut posed) {
+        return Vec::new();
+    }
     let mut alive: Vec<(usize, usize)> = candidates
         .into_iter()
-        .filter(|&(a, b)| {
-            pose_at(robot, &zero, &mut posed) && link_distance(robot, &posed, a, b) < 0.0
-        })
+        .filter(|&(a, b)| link_distance(robot, &posed, a, b) < 0.0)
         .collect();
     let mut rng = SplitMix64(check.seed);
     let mut q = vec![0.0; robot.dof()];
