@@ -15,7 +15,7 @@ use crate::geometry::{Ssv, TriMesh, distance_ssv_ssv};
 
 use super::{
     AllowedPair, LinkShape, MeshDigest, OVERLAP_BY_DESIGN, Robot, SelfCheck, Sidecar, SidecarError,
-    check_fresh, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
+    SidecarShape, check_fresh, read_sidecar, recheck_containment, sha256_hex, sidecar_shapes,
 };
 
 /// Random joint samples (within the limits) a pair that overlaps at the zero configuration must
@@ -121,6 +121,14 @@ pub enum FittedError {
         #[source]
         source: FitError,
     },
+    /// A fitting thread stopped without a result (it panicked).
+    #[error("{}: link `{link}`: the fitting thread stopped without a result", robot.display())]
+    Worker {
+        /// The robot file.
+        robot: PathBuf,
+        /// The body it was fitting.
+        link: String,
+    },
     /// The sidecar is unreadable, malformed, stale or unproven.
     #[error(transparent)]
     Sidecar(#[from] SidecarError),
@@ -192,19 +200,15 @@ pub fn fit_sidecar(
     check: &SelfCheck,
 ) -> Result<Sidecar, FittedError> {
     let bodies = mesh_bodies(robot)?;
-    let mut shapes = Vec::new();
     // Chain order (not the map's name order), so the sidecar lists base to tip.
-    for link in &robot.links {
-        let Some(mesh) = bodies.get(link) else {
-            continue;
-        };
-        let fit =
-            fit_link(std::slice::from_ref(mesh), options).map_err(|source| FittedError::Fit {
-                robot: robot.source.clone(),
-                link: link.clone(),
-                source,
-            })?;
-        shapes.extend(sidecar_shapes(link, mesh, &fit)?);
+    let links: Vec<(&String, &TriMesh)> = robot
+        .links
+        .iter()
+        .filter_map(|l| bodies.get(l).map(|m| (l, m)))
+        .collect();
+    let mut shapes = Vec::new();
+    for fitted in fit_links_in_parallel(robot, &links, options) {
+        shapes.extend(fitted?);
     }
     let (robot_sha256, meshes) = digests(robot)?;
     let mut sidecar = Sidecar {
@@ -223,6 +227,67 @@ pub fn fit_sidecar(
     let fitted = with_shapes(robot.clone(), &sidecar);
     sidecar.allowed_pairs = overlap_by_design(&fitted, check);
     Ok(sidecar)
+}
+
+/// Fits `links` (name, merged mesh) on every core, one link per task; the results come back in
+/// `links`' order and each link is fitted alone, so they are the same for any core count. (The
+/// largest ROS-Industrial robot tried, FANUC's CR-35iA with 55 000 triangles, took 1.4 s on
+/// one core.)
+fn fit_links_in_parallel(
+    robot: &Robot,
+    links: &[(&String, &TriMesh)],
+    options: &FitOptions,
+) -> Vec<Result<Vec<SidecarShape>, FittedError>> {
+    let one = |(link, mesh): (&String, &TriMesh)| -> Result<Vec<SidecarShape>, FittedError> {
+        let fit =
+            fit_link(std::slice::from_ref(mesh), options).map_err(|source| FittedError::Fit {
+                robot: robot.source.clone(),
+                link: link.clone(),
+                source,
+            })?;
+        Ok(sidecar_shapes(link, mesh, &fit)?)
+    };
+    let workers = std::thread::available_parallelism()
+        .map_or(1, std::num::NonZeroUsize::get)
+        .min(links.len());
+    if workers <= 1 {
+        return links.iter().map(|&l| one(l)).collect();
+    }
+    // Worker w takes links w, w + workers, ...; the results are put back in order.
+    let mut slots: Vec<Option<Result<Vec<SidecarShape>, FittedError>>> =
+        (0..links.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|w| {
+                let one = &one;
+                scope.spawn(move || {
+                    (w..links.len())
+                        .step_by(workers)
+                        .map(|i| (i, one(links[i])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for handle in handles {
+            if let Ok(done) = handle.join() {
+                for (i, r) in done {
+                    slots[i] = Some(r);
+                }
+            }
+        }
+    });
+    slots
+        .into_iter()
+        .zip(links)
+        .map(|(slot, (link, _))| {
+            slot.unwrap_or_else(|| {
+                Err(FittedError::Worker {
+                    robot: robot.source.clone(),
+                    link: (*link).clone(),
+                })
+            })
+        })
+        .collect()
 }
 
 /// `robot` with the sidecar's shapes added to their bodies (names made unique with `_ssv` if a
