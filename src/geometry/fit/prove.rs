@@ -167,20 +167,17 @@ pub(crate) fn surface_samples(ssv: &Ssv) -> Vec<Point3<f64>> {
     out
 }
 
-/// How many of the surface samples with the largest plane bound get parry's exact distance in
-/// [`outward_gap`].
-const GAP_REFINED: usize = 64;
-
 /// Estimate (m) of the largest outward gap: the maximum, over [`surface_samples`] of the SSV,
-/// of the distance to the convex hull (`hull_vertices`, `hull_triangles`). Every sample first
-/// gets a cheap lower bound, its largest signed distance to a hull face plane; the
-/// [`GAP_REFINED`] samples with the largest bounds then get the exact distance (parry's GJK,
-/// exact to its tolerance). A sampled maximum, so it can only under-state the true gap; `None`
+/// of the distance to the convex hull (`hull_vertices`, `hull_triangles`), each exact to
+/// parry's GJK tolerance. A sampled maximum, so it can only under-state the true gap; `None`
 /// when parry cannot build the polyhedron.
 ///
-/// Why not GJK for every sample: parry's polyhedron support map scans every hull vertex, and
-/// on FANUC's CR-35iA (55 000 triangles) GJK for all 2 000 samples per link took 46 % of
-/// `workcell fit`'s 2.2 s.
+/// Branch and bound, with the same result as GJK on every sample: a ball of radius `r` about
+/// the vertices' centroid `c` lies inside the hull (`r` is the centroid's least distance to a
+/// face plane), so a sample `p` is at most `|p − c| − r` from the hull. Samples are measured in
+/// decreasing order of that bound until it falls to the largest distance found. Why not GJK for
+/// every sample: parry's polyhedron support map scans every hull vertex, and on FANUC's CR-35iA
+/// (55 000 triangles) that took 46 % of `workcell fit`'s 2.2 s.
 pub(crate) fn outward_gap(
     ssv: &Ssv,
     hull_vertices: &[Point3<f64>],
@@ -191,41 +188,49 @@ pub(crate) fn outward_gap(
         .map(|p| ParryVector::new(p.x, p.y, p.z))
         .collect();
     let poly = ConvexPolyhedron::from_convex_mesh(pts, hull_triangles)?;
-    let planes = face_planes(hull_vertices, hull_triangles);
+    let (centroid, planes) = face_planes(hull_vertices, hull_triangles);
+    // The inscribed ball's radius, a little smaller against rounding (so the bounds stay
+    // bounds); 0 when the centroid is not strictly inside.
+    let inner = planes
+        .iter()
+        .map(|(n, d)| d - n.dot(&centroid))
+        .fold(f64::INFINITY, f64::min);
+    let inner = if inner.is_finite() && inner > 0.0 {
+        inner * (1.0 - 1e-9)
+    } else {
+        0.0
+    };
     let samples = surface_samples(ssv);
-    let mut bounds: Vec<(f64, usize)> = samples
+    let mut order: Vec<(f64, usize)> = samples
         .iter()
         .enumerate()
-        .map(|(i, p)| {
-            let b = planes
-                .iter()
-                .map(|(n, d)| n.dot(&p.coords) - d)
-                .fold(f64::NEG_INFINITY, f64::max);
-            (b, i)
-        })
+        .map(|(i, p)| ((p.coords - centroid).norm() - inner, i))
         .collect();
-    bounds.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
-    let gap = bounds
-        .iter()
-        .take(GAP_REFINED)
-        .map(|&(_, i)| {
-            let p = samples[i];
-            poly.distance_to_local_point(ParryVector::new(p.x, p.y, p.z), true)
-        })
-        .fold(0.0, f64::max);
+    order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+    let mut gap = 0.0f64;
+    for (bound, i) in order {
+        if bound <= gap {
+            break;
+        }
+        let p = samples[i];
+        gap = gap.max(poly.distance_to_local_point(ParryVector::new(p.x, p.y, p.z), true));
+    }
     Some(gap)
 }
 
-/// The hull's face planes as (outward unit normal, offset): a point `p` is `n·p − d` outside
-/// the plane. Normals are turned to face away from the vertices' centroid, so the triangles'
-/// winding does not matter; degenerate triangles are skipped.
-fn face_planes(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(Vector3<f64>, f64)> {
+/// The vertices' centroid and the hull's face planes as (outward unit normal, offset): a point
+/// `p` is `n·p − d` outside the plane. Normals are turned to face away from the centroid, so the
+/// triangles' winding does not matter; degenerate triangles are skipped.
+fn face_planes(
+    vertices: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+) -> (Vector3<f64>, Vec<(Vector3<f64>, f64)>) {
     let n = vertices.len().max(1) as f64;
     let centroid = vertices
         .iter()
         .fold(Vector3::zeros(), |acc, p| acc + p.coords)
         / n;
-    triangles
+    let planes = triangles
         .iter()
         .filter_map(|t| {
             let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
@@ -241,5 +246,6 @@ fn face_planes(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<(Vector3
             }
             Some((normal, normal.dot(&a.coords)))
         })
-        .collect()
+        .collect();
+    (centroid, planes)
 }

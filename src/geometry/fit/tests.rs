@@ -349,3 +349,49 @@ fn prover_names_the_worst_vertex() {
     assert!((c.worst_vertex_position.x + 0.5).abs() < 1e-15);
     assert_eq!(mesh.vertices[c.worst_vertex], c.worst_vertex_position);
 }
+
+/// The outward gap's branch and bound (ball upper bounds, GJK until they fall below the best)
+/// against the plain definition: parry's distance for every surface sample, the maximum. The
+/// bounds are upper bounds, so the two must agree; the branch and bound can never exceed it (it
+/// takes the maximum over a subset of the same distances). A first shortcut, plane lower bounds
+/// with GJK on the best 64 samples only, failed here (random seed 1: 94.15 mm for 94.77 mm).
+#[test]
+fn the_outward_gap_branch_and_bound_matches_gjk_on_every_sample() {
+    use parry3d_f64::math::Vector as ParryVector;
+    use parry3d_f64::query::PointQuery;
+    use parry3d_f64::shape::ConvexPolyhedron;
+    let mut meshes = vec![
+        ("cylinder".to_string(), cylinder_mesh(0.1, 0.6, 48, 4)),
+        ("box".to_string(), box_mesh([0.4, 0.3, 0.2], 4)),
+        ("icosphere".to_string(), icosphere_mesh(0.2, 2)),
+    ];
+    for seed in 0..12u64 {
+        meshes.push((format!("random seed {seed}"), random_convex(seed)));
+    }
+    for (what, mesh) in &meshes {
+        let fit = fit_link(std::slice::from_ref(mesh), &FitOptions::default()).expect("fit");
+        for piece in &fit.pieces {
+            let hull = hull::convex_hull(&piece.mesh.vertices, 0).expect("hull");
+            let got = prove::outward_gap(&piece.ssv, &hull.vertices, &hull.triangles)
+                .expect("a polyhedron");
+            let pts: Vec<ParryVector> = hull
+                .vertices
+                .iter()
+                .map(|p| ParryVector::new(p.x, p.y, p.z))
+                .collect();
+            let poly = ConvexPolyhedron::from_convex_mesh(pts, &hull.triangles).expect("poly");
+            let want = prove::surface_samples(&piece.ssv)
+                .iter()
+                .map(|p| poly.distance_to_local_point(ParryVector::new(p.x, p.y, p.z), true))
+                .fold(0.0, f64::max);
+            assert!(
+                got <= want,
+                "{what}: shortcut {got} above the plain maximum {want}"
+            );
+            assert!(
+                (want - got).abs() <= 1e-12,
+                "{what}: shortcut {got} m, plain maximum {want} m"
+            );
+        }
+    }
+}
