@@ -165,7 +165,18 @@ pub(super) struct ArmModel<'a> {
     pub(super) collider: ArmCollider<'a>,
 }
 
-impl ArmModel<'_> {
+impl<'a> ArmModel<'a> {
+    /// One model per arm of `scene`, in arm order.
+    pub(super) fn all(scene: &'a Scene) -> Vec<ArmModel<'a>> {
+        (0..scene.arms.len())
+            .map(|i| ArmModel {
+                scene,
+                index: i,
+                collider: ArmCollider::new(scene, i),
+            })
+            .collect()
+    }
+
     pub(super) fn posed(&self, path: &ArmPath) -> PosedPath {
         let mut posed = self.collider.posed_buffer();
         let (mut ssvs, mut balls) = (Vec::new(), Vec::new());

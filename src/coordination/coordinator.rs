@@ -5,7 +5,6 @@
 
 use std::time::Instant;
 
-use crate::collision::ArmCollider;
 use crate::cspace::CSpace;
 use crate::plan::{ArmStats, Conflict};
 use crate::scene::Scene;
@@ -82,13 +81,7 @@ impl<'a, R: Resolution> Coordinator<'a, R> {
     ) -> Self {
         let started = Instant::now();
         let n = scene.arms.len();
-        let models = (0..n)
-            .map(|i| ArmModel {
-                scene,
-                index: i,
-                collider: ArmCollider::new(scene, i),
-            })
-            .collect();
+        let models = ArmModel::all(scene);
         let searches = cspaces
             .iter()
             .map(|c| ArmSearch::new(c, algorithm))

@@ -717,7 +717,7 @@ mod tests {
     use std::collections::VecDeque;
 
     use super::*;
-    use crate::collision::{ArmCollider, PosedArm};
+    use crate::collision::PosedArm;
     use crate::coordination::{Algorithm, Coordinator, Options};
     use crate::cspace::{BuildOptions, CSpace};
     use crate::geometry::distance_ssv_ssv;
@@ -740,16 +740,6 @@ mod tests {
         let mut c = Coordinator::new(scene, &cspaces, Algorithm::AStar, &Options::default());
         let _ = c.step1();
         c.paths().to_vec()
-    }
-
-    fn models(scene: &Scene) -> Vec<ArmModel<'_>> {
-        (0..scene.arms.len())
-            .map(|i| ArmModel {
-                scene,
-                index: i,
-                collider: ArmCollider::new(scene, i),
-            })
-            .collect()
     }
 
     /// The smallest arm–arm SSV distance (m) of the timed paths at every tick and at 16
@@ -810,7 +800,7 @@ mod tests {
     fn the_paper_schedule_is_minimal_clear_and_the_same_lazy_or_full() {
         let scene = crate::scene::test_support::paper_scene();
         let paths = step1_paths(&scene);
-        let m = models(&scene);
+        let m = ArmModel::all(&scene);
         let full = schedule(&m, &paths, Evaluation::Full, 6);
         let lazy = schedule(&m, &paths, Evaluation::Lazy, 6);
         let (df, dl) = (
@@ -858,7 +848,7 @@ mod tests {
                goal_deg = [-60.0, -35.0, -170.0, 30.0, -150.0, 90.0]\n";
         let scene = Scene::from_text(&paper.path, &text).expect("three arms");
         let paths = step1_paths(&scene);
-        let report = schedule(&models(&scene), &paths, Evaluation::Lazy, 6);
+        let report = schedule(&ArmModel::all(&scene), &paths, Evaluation::Lazy, 6);
         let timed = report.result.expect("a schedule");
         assert_eq!(timed.orders_tried, 1);
         assert_eq!(timed.order, vec![0, 1, 2]);

@@ -7,7 +7,6 @@
 use std::fmt;
 use std::time::{Duration, Instant};
 
-use crate::collision::ArmCollider;
 use crate::cspace::CSpace;
 use crate::plan::{ArmStats, Conflict, Plan, PlanError};
 use crate::scene::Scene;
@@ -169,16 +168,6 @@ pub fn run_strategy(
     report
 }
 
-fn models(scene: &Scene) -> Vec<ArmModel<'_>> {
-    (0..scene.arms.len())
-        .map(|i| ArmModel {
-            scene,
-            index: i,
-            collider: ArmCollider::new(scene, i),
-        })
-        .collect()
-}
-
 /// Step-1 paths, then a schedule on them.
 fn schedule_step1(
     scene: &Scene,
@@ -207,7 +196,7 @@ fn schedule_step1(
             return failed(requested, coordination, "schedule", reason);
         }
     };
-    let models = models(scene);
+    let models = ArmModel::all(scene);
     let sched = schedule::schedule(
         &models,
         &paths,
@@ -294,7 +283,7 @@ fn replan(
     let stats = coordination.stats.clone();
     let (mut timed, mut sched, mut produced_by) = (paths.clone(), None, "replan");
     if then_schedule {
-        let models = models(scene);
+        let models = ArmModel::all(scene);
         let s = schedule::schedule(
             &models,
             &paths,
@@ -431,7 +420,7 @@ pub fn schedule_paths(
     options: &Options,
 ) -> ScheduleReport {
     schedule::schedule(
-        &models(scene),
+        &ArmModel::all(scene),
         paths,
         evaluation,
         options.max_subdivision_depth,
@@ -441,7 +430,7 @@ pub fn schedule_paths(
 /// Every pairwise coordination diagram of `paths` (one per arm of `scene`), each cell
 /// certified, with its deadlock cells and schedule: what the picture of N arms shows.
 pub fn pairwise_diagrams(scene: &Scene, paths: &[ArmPath]) -> Vec<Diagram> {
-    schedule::pairwise_diagrams(&models(scene), paths)
+    schedule::pairwise_diagrams(&ArmModel::all(scene), paths)
 }
 
 /// One line on why no schedule exists, with the arms' names.
