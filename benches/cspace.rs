@@ -63,5 +63,75 @@ fn bench_build(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_build);
+/// Every arm of the paper scene: one build after the other (as `workcell plan` did before the
+/// joint build) against [`CSpace::build_all`] (one pool over all arms' work units).
+fn bench_all_arms(c: &mut Criterion) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
+    let scene = Scene::load(&path).expect("paper scene");
+    let mut group = c.benchmark_group("cspace_all_arms");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    for threads in [1, 2] {
+        let options = BuildOptions {
+            threads,
+            ..BuildOptions::default()
+        };
+        group.bench_function(format!("one_after_the_other_threads_{threads}"), |b| {
+            b.iter(|| {
+                let spaces: Vec<CSpace> = (0..scene.arms.len())
+                    .map(|a| CSpace::build(&scene, a, &options).expect("builds"))
+                    .collect();
+                black_box(spaces)
+            });
+        });
+        group.bench_function(format!("together_threads_{threads}"), |b| {
+            b.iter(|| black_box(CSpace::build_all(&scene, &options, &mut ()).expect("builds")));
+        });
+    }
+    group.finish();
+}
+
+/// How the build grows with the cell: the paper scene at 2°, 1° and 0.5°, and the shipped
+/// cells with 2, 3 and 4 arms, every arm built together on all threads. Prints nodes per
+/// second beside criterion's times.
+fn bench_scaling(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let options = BuildOptions::default();
+    let mut cells: Vec<(String, Scene)> = Vec::new();
+    for deg in [2.0f64, 1.0, 0.5] {
+        let mut scene = Scene::load(&root.join("scenes/paper_workcell.toml")).expect("scene");
+        for arm in &mut scene.arms {
+            arm.planning.resolution_rad = deg.to_radians();
+        }
+        cells.push((format!("paper_{deg}deg"), scene));
+    }
+    for name in ["three_arms", "four_arms"] {
+        let scene = Scene::load(&root.join(format!("scenes/{name}.toml"))).expect("scene");
+        cells.push((name.to_string(), scene));
+    }
+    let mut group = c.benchmark_group("cspace_scaling");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for (name, scene) in &cells {
+        let started = std::time::Instant::now();
+        let spaces = CSpace::build_all(scene, &options, &mut ()).expect("builds");
+        let secs = started.elapsed().as_secs_f64();
+        let nodes: usize = spaces.iter().map(|s| s.stats.nodes).sum();
+        eprintln!(
+            "cspace_scaling/{name}: {} arm(s), {nodes} nodes, {} threads, one build {:.0} ms = {:.2} M nodes/s",
+            spaces.len(),
+            options.threads,
+            secs * 1e3,
+            nodes as f64 / secs / 1e6
+        );
+        group.bench_function(name.as_str(), |b| {
+            b.iter(|| black_box(CSpace::build_all(scene, &options, &mut ()).expect("builds")));
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_build, bench_all_arms, bench_scaling);
 criterion_main!(benches);

@@ -167,12 +167,11 @@ pub(crate) fn load_usable_scene(
     Ok(scene)
 }
 
-/// Builds every arm's C-space, with a progress bar when asked and stderr is a terminal.
+/// Builds every arm's C-space (all together, on one pool of workers), with a progress bar when asked and stderr is a terminal.
 pub(crate) fn build_cspaces(
     scene: &crate::scene::Scene,
     args: &crate::cli::PlanningArgs,
 ) -> anyhow::Result<Vec<crate::cspace::CSpace>> {
-    use anyhow::Context as _;
     use std::io::IsTerminal as _;
     let options = crate::cspace::BuildOptions {
         threads: args
@@ -182,14 +181,11 @@ pub(crate) fn build_cspaces(
         max_nodes: args.max_nodes,
     };
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
-    (0..scene.arms.len())
-        .map(|i| {
-            let mut bar = progress::CSpaceBar::new(show_progress);
-            let built = crate::cspace::CSpace::build_with_progress(scene, i, &options, &mut bar);
-            bar.finish();
-            built.with_context(|| {
-                format!("cannot build the C-space of arm `{}`", scene.arms[i].name)
-            })
-        })
-        .collect()
+    let mut bar = progress::CSpaceBar::new(show_progress);
+    let built = crate::cspace::CSpace::build_all(scene, &options, &mut bar);
+    bar.finish();
+    built.map_err(|e| {
+        let name = scene.arms.get(e.arm).map_or("?", |a| a.name.as_str());
+        anyhow::Error::new(*e.source).context(format!("cannot build the C-space of arm `{name}`"))
+    })
 }

@@ -65,7 +65,8 @@ use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
 
 use super::{
-    Axis, BuildOptions, BuildStats, CSpace, CSpaceError, Margins, Rule, lattice_coordinate,
+    ArmBuildError, Axis, BuildOptions, BuildStats, CSpace, CSpaceError, Margins, Rule,
+    lattice_coordinate,
 };
 
 /// Extra gap (m) a bounding-sphere test needs before it may skip an exact distance.
@@ -100,28 +101,95 @@ pub(super) fn build(
     options: &BuildOptions,
     progress: &mut dyn Progress,
 ) -> Result<CSpace, CSpaceError> {
-    let started = Instant::now();
-    // The size estimate comes first: nothing per node is allocated before it passed.
-    let super::preflight::Prepared {
-        axes,
-        rule,
-        start_coords,
-        goal_coords,
-        margins,
-        ..
-    } = super::preflight::prepare(scene, arm_index, options.max_nodes)?;
-    let arm = &scene.arms[arm_index];
-    let mut dims = [1usize; 3];
-    for (d, axis) in dims.iter_mut().zip(&axes) {
-        *d = axis.count;
-    }
-    // Validates the size before any work.
-    let nodes = Lattice::new(dims)?.len();
-    // More workers than work units (values of the first planning joint) would only idle.
-    let threads = options.threads.clamp(1, dims[0].max(1));
+    let mut built = build_many(scene, &[arm_index], options, progress).map_err(|e| *e.source)?;
+    built.pop().ok_or(CSpaceError::NoSuchArm {
+        arm: arm_index,
+        arms: scene.arms.len(),
+    })
+}
 
-    let setup = Setup::new(scene, arm, &rule, &axes, &margins);
-    let mut blocks = check_units(&setup, &rule, dims, threads, progress, nodes);
+/// One arm's prepared build: its lattice, margins and the workers' shared setup.
+struct Job<'a> {
+    arm_index: usize,
+    prepared: super::preflight::Prepared,
+    dims: [usize; 3],
+    nodes: usize,
+    setup: Setup<'a>,
+}
+
+/// Builds the C-spaces of `arms` together: every arm is validated and its size estimated
+/// first (nothing per node is allocated before all passed), then one pool of workers checks
+/// the work units of all arms (arm by arm, claimed dynamically), so no core idles between
+/// two arms' builds. Each C-space is identical to a build of its arm alone, for every thread
+/// count. The first arm (in `arms` order) that fails is the error. `stats.elapsed` of each
+/// arm runs from the common start to its last unit; `stats.threads` is the pool's size.
+pub(super) fn build_many(
+    scene: &Scene,
+    arms: &[usize],
+    options: &BuildOptions,
+    progress: &mut dyn Progress,
+) -> Result<Vec<CSpace>, ArmBuildError> {
+    let started = Instant::now();
+    let mut jobs = Vec::with_capacity(arms.len());
+    for &arm_index in arms {
+        let failed = |source| ArmBuildError {
+            arm: arm_index,
+            source: Box::new(source),
+        };
+        // The size estimate comes first: nothing per node is allocated before it passed.
+        let prepared =
+            super::preflight::prepare(scene, arm_index, options.max_nodes).map_err(failed)?;
+        let arm = &scene.arms[arm_index];
+        let mut dims = [1usize; 3];
+        for (d, axis) in dims.iter_mut().zip(&prepared.axes) {
+            *d = axis.count;
+        }
+        // Validates the size before any work.
+        let nodes = Lattice::new(dims).map_err(|e| failed(e.into()))?.len();
+        let setup = Setup::new(
+            scene,
+            arm,
+            &prepared.rule,
+            &prepared.axes,
+            &prepared.margins,
+        );
+        jobs.push(Job {
+            arm_index,
+            prepared,
+            dims,
+            nodes,
+            setup,
+        });
+    }
+    let units: usize = jobs.iter().map(|j| j.dims[0]).sum();
+    // More workers than work units (values of the first planning joint) would only idle.
+    let threads = options.threads.clamp(1, units.max(1));
+    let (mut blocks, finished_at) = check_units(&jobs, threads, progress);
+    let mut built = Vec::with_capacity(jobs.len());
+    for (j, job) in jobs.iter().enumerate() {
+        let mine = std::mem::take(&mut blocks[j]);
+        let elapsed = finished_at[j].map_or(Duration::ZERO, |t| t.duration_since(started));
+        let cspace =
+            assemble(scene, job, mine, threads, elapsed).map_err(|source| ArmBuildError {
+                arm: job.arm_index,
+                source: Box::new(source),
+            })?;
+        built.push(cspace);
+    }
+    Ok(built)
+}
+
+/// One arm's blocks turned into its C-space: gathered into node order, counted, and the
+/// endpoints located.
+fn assemble(
+    scene: &Scene,
+    job: &Job<'_>,
+    mut blocks: Vec<Block>,
+    threads: usize,
+    elapsed: Duration,
+) -> Result<CSpace, CSpaceError> {
+    let arm = &scene.arms[job.arm_index];
+    let (dims, nodes) = (job.dims, job.nodes);
     // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
     // each block is read at one offset per (c1, c2), a few cache lines per block at a time).
     blocks.sort_unstable_by_key(|b| b.unit);
@@ -139,7 +207,7 @@ pub(super) fn build(
         blocked_self: counts[Verdict::SelfCollision as usize],
         blocked_singular: counts[Verdict::Singular as usize],
         singularity_checked: arm.robot.dof() > 0,
-        elapsed: Duration::ZERO,
+        elapsed,
         threads,
     };
     let lattice = Lattice::with_free(dims, free)?;
@@ -151,62 +219,76 @@ pub(super) fn build(
                 endpoint,
             })
     };
-    let (start, goal) = (index(start_coords, "start")?, index(goal_coords, "goal")?);
-    let mut cspace = CSpace {
-        arm: arm_index,
+    let prepared = &job.prepared;
+    let (start, goal) = (
+        index(prepared.start_coords, "start")?,
+        index(prepared.goal_coords, "goal")?,
+    );
+    Ok(CSpace {
+        arm: job.arm_index,
         lattice,
-        axes,
+        axes: prepared.axes.clone(),
         start,
         goal,
         stats,
-        margins,
-        rule,
+        margins: prepared.margins.clone(),
+        rule: prepared.rule.clone(),
         tcp_m,
-    };
-    cspace.stats.elapsed = started.elapsed();
-    Ok(cspace)
+    })
 }
 
-/// Checks every work unit (one value of the first planning joint) on `threads` workers that
-/// claim units dynamically, reporting progress every 100 ms; the blocks come back in any order.
+/// Checks every work unit (one value of the first planning joint) of every job on `threads`
+/// workers that claim units dynamically, in job order, reporting progress every 100 ms. The
+/// blocks come back per job, in any order, with the time each job's last unit finished.
 fn check_units(
-    setup: &Setup<'_>,
-    rule: &Rule,
-    dims: [usize; 3],
+    jobs: &[Job<'_>],
     threads: usize,
     progress: &mut dyn Progress,
-    nodes: usize,
-) -> Vec<Block> {
-    let mut blocks: Vec<Block> = Vec::with_capacity(dims[0]);
+) -> (Vec<Vec<Block>>, Vec<Option<Instant>>) {
+    // `first_unit[j]`: the global number of job `j`'s unit 0.
+    let mut first_unit = Vec::with_capacity(jobs.len() + 1);
+    let mut total = 0usize;
+    for job in jobs {
+        first_unit.push(total);
+        total += job.dims[0];
+    }
+    first_unit.push(total);
+    let nodes: usize = jobs.iter().map(|j| j.nodes).sum();
+    let mut blocks: Vec<Vec<Block>> = jobs.iter().map(|j| Vec::with_capacity(j.dims[0])).collect();
+    let mut finished_at: Vec<Option<Instant>> = vec![None; jobs.len()];
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
     std::thread::scope(|scope| {
-        let (sender, receiver) = mpsc::channel::<Vec<Block>>();
+        let (sender, receiver) = mpsc::channel::<(usize, Block, Instant)>();
         for _ in 0..threads {
             let sender = sender.clone();
-            let (setup, rule, next_unit, done_nodes) = (&setup, &rule, &next_unit, &done_nodes);
+            let (first_unit, next_unit, done_nodes) = (&first_unit, &next_unit, &done_nodes);
             scope.spawn(move || {
-                let mut checker = Checker::new(setup);
-                let mut mine = Vec::new();
+                // One checker per job, made when the worker first claims one of its units.
+                let mut checkers: Vec<Option<Checker<'_, '_>>> =
+                    jobs.iter().map(|_| None).collect();
                 loop {
-                    let unit = next_unit.fetch_add(1, Ordering::Relaxed);
-                    if unit >= dims[0] {
+                    let global = next_unit.fetch_add(1, Ordering::Relaxed);
+                    if global >= total {
                         break;
                     }
-                    mine.push(checker.unit(rule, dims, unit));
-                    done_nodes.fetch_add(dims[1] * dims[2], Ordering::Relaxed);
+                    // The job whose units contain `global` (first_unit is increasing).
+                    let j = first_unit.partition_point(|&f| f <= global) - 1;
+                    let job = &jobs[j];
+                    let checker = checkers[j].get_or_insert_with(|| Checker::new(&job.setup));
+                    let block = checker.unit(&job.prepared.rule, job.dims, global - first_unit[j]);
+                    done_nodes.fetch_add(job.dims[1] * job.dims[2], Ordering::Relaxed);
+                    // The receiver outlives every worker (it is dropped after the scope joins).
+                    let _ = sender.send((j, block, Instant::now()));
                 }
-                // The receiver outlives every worker (it is dropped after the scope joins).
-                let _ = sender.send(mine);
             });
         }
         drop(sender);
-        let mut finished = 0;
-        while finished < threads {
+        loop {
             match receiver.recv_timeout(Duration::from_millis(100)) {
-                Ok(mine) => {
-                    blocks.extend(mine);
-                    finished += 1;
+                Ok((j, block, at)) => {
+                    blocks[j].push(block);
+                    finished_at[j] = Some(finished_at[j].map_or(at, |t| t.max(at)));
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     let done = done_nodes.load(Ordering::Relaxed);
@@ -216,7 +298,7 @@ fn check_units(
             }
         }
     });
-    blocks
+    (blocks, finished_at)
 }
 
 /// The blocks (sorted by unit) gathered into node order: the free mask and the TCPs.

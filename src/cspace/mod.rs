@@ -65,6 +65,17 @@ pub struct Axis {
     pub count: usize,
 }
 
+/// Why [`CSpace::build_all`] failed: the arm (index into `scene.arms`) and its error.
+#[derive(Debug, thiserror::Error)]
+#[error("arm {arm}: {source}")]
+pub struct ArmBuildError {
+    /// Index of the failing arm in `scene.arms`.
+    pub arm: usize,
+    /// What went wrong with it (boxed: the error is large and the success path common).
+    #[source]
+    pub source: Box<CSpaceError>,
+}
+
 /// Options of [`CSpace::build`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BuildOptions {
@@ -372,6 +383,19 @@ impl CSpace {
         progress: &mut dyn Progress,
     ) -> Result<CSpace, CSpaceError> {
         build::build(scene, arm, options, progress)
+    }
+
+    /// The C-spaces of every arm of `scene`, in arm order, built together on one pool of
+    /// `options.threads` workers (no core idles between two arms' builds), telling `progress`
+    /// about the nodes of all of them. Each is identical to [`CSpace::build`] of its arm. Every
+    /// arm is validated before any node is checked; the first failing arm is the error.
+    pub fn build_all(
+        scene: &Scene,
+        options: &BuildOptions,
+        progress: &mut dyn Progress,
+    ) -> Result<Vec<CSpace>, ArmBuildError> {
+        let arms: Vec<usize> = (0..scene.arms.len()).collect();
+        build::build_many(scene, &arms, options, progress)
     }
 
     /// The full joint vector (rad) of `node` into `q` (`q.len()` = the robot's dof). Nodes out

@@ -210,6 +210,60 @@ fn one_and_two_threads_give_identical_masks_and_tcps() {
     }
 }
 
+/// Guards the joint build: all arms on one pool must give each arm exactly its own build
+/// (units of different arms share workers and a checker is made per arm and worker).
+#[test]
+fn building_all_arms_together_equals_building_each_alone() {
+    let (scene, spaces) = paper_cspaces();
+    for threads in [1, 2, 3] {
+        let options = BuildOptions {
+            threads,
+            ..BuildOptions::default()
+        };
+        let together = CSpace::build_all(scene, &options, &mut ()).expect("builds");
+        assert_eq!(together.len(), spaces.len());
+        for (t, alone) in together.iter().zip(spaces) {
+            assert_eq!(t.arm, alone.arm);
+            assert_eq!(t.stats.threads, threads, "one pool of {threads}");
+            assert!(
+                t.lattice.free_mask() == alone.lattice.free_mask(),
+                "arm {} with {threads} threads",
+                t.arm
+            );
+            assert_eq!(t.tcp_m, alone.tcp_m, "arm {} with {threads} threads", t.arm);
+            assert_eq!((t.start, t.goal), (alone.start, alone.goal));
+            assert_eq!(
+                (t.stats.free, t.stats.blocked_obstacle, t.stats.blocked_self),
+                (
+                    alone.stats.free,
+                    alone.stats.blocked_obstacle,
+                    alone.stats.blocked_self
+                )
+            );
+        }
+    }
+}
+
+/// A bad second arm fails the joint build before any node is checked, naming that arm.
+#[test]
+fn joint_build_names_the_first_failing_arm() {
+    let mut scene = paper_scene();
+    scene.arms[1].goal_rad[0] += 0.3f64.to_radians();
+    let err = CSpace::build_all(&scene, &BuildOptions::default(), &mut ()).expect_err("off");
+    assert_eq!(err.arm, 1, "{err}");
+    assert!(
+        matches!(
+            *err.source,
+            CSpaceError::NotOnLattice {
+                endpoint: "goal",
+                joint: 1,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
 #[test]
 fn edge_cost_is_symmetric_and_heuristic_consistent() {
     let (_, spaces) = paper_cspaces();
