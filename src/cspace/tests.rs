@@ -151,6 +151,50 @@ fn fast_builder_equals_reference_on_paper_lattice_sample() {
     }
 }
 
+/// The acceptance test of the builder: on every shipped scene, 10⁶ seeded random nodes per
+/// arm (plus every neighbour of the start and the goal) get the reference's verdict and TCP.
+/// The arms' C-spaces come from the joint build; the samples are checked on two threads.
+#[test]
+fn fast_builder_equals_reference_on_a_million_nodes_per_arm_of_every_scene() {
+    const SAMPLES: usize = 1_000_000;
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("scenes/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 6, "the shipped scenes: {files:?}");
+    let seed = 0x0c5a_ce10_u64;
+    for file in &files {
+        let scene = Scene::load(file).expect("shipped scene");
+        let spaces = CSpace::build_all(&scene, &BuildOptions::default(), &mut ()).expect("builds");
+        for cspace in &spaces {
+            let arm_seed = seed ^ ((cspace.arm as u64) << 32) ^ file.as_os_str().len() as u64;
+            let mut rng = ChaCha8Rng::seed_from_u64(arm_seed);
+            let n = cspace.lattice.len() as u32;
+            let mut nodes: Vec<u32> = (0..SAMPLES).map(|_| rng.random_range(0..n)).collect();
+            for end in [cspace.start, cspace.goal] {
+                nodes.push(end);
+                nodes.extend(cspace.lattice.neighbours(end));
+            }
+            let what = format!(
+                "{} arm {} (seed {arm_seed:#x})",
+                file.display(),
+                scene.arms[cspace.arm].name
+            );
+            let half = nodes.len() / 2;
+            let (a, b) = nodes.split_at(half);
+            std::thread::scope(|scope| {
+                for part in [a, b] {
+                    let (scene, what) = (&scene, &what);
+                    scope.spawn(move || compare(scene, cspace, part.iter().copied(), what));
+                }
+            });
+        }
+    }
+}
+
 #[test]
 fn start_and_goal_are_free_and_carry_the_scene_configurations() {
     let (scene, spaces) = paper_cspaces();
