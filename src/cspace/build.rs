@@ -190,10 +190,10 @@ fn assemble(
 ) -> Result<CSpace, CSpaceError> {
     let arm = &scene.arms[job.arm_index];
     let (dims, nodes) = (job.dims, job.nodes);
-    // Blocks hold axis 2 fastest, the lattice axis 0: gather in node order (sequential writes;
-    // each block is read at one offset per (c1, c2), a few cache lines per block at a time).
+    // Blocks hold one value of axis 0 each, the lattice's fastest axis: gather them in node
+    // order (`gather`).
     blocks.sort_unstable_by_key(|b| b.unit);
-    let (free, tcp_m) = gather(&blocks, dims, nodes);
+    let (free, tcp_m) = gather(&blocks, dims, nodes, threads);
     let mut counts = [0usize; 4];
     for block in &blocks {
         for (c, n) in counts.iter_mut().zip(block.counts) {
@@ -301,19 +301,46 @@ fn check_units(
     (blocks, finished_at)
 }
 
-/// The blocks (sorted by unit) gathered into node order: the free mask and the TCPs.
-fn gather(blocks: &[Block], dims: [usize; 3], nodes: usize) -> (Vec<bool>, Vec<[f32; 3]>) {
-    let mut free = Vec::with_capacity(nodes);
-    let mut tcp_m = Vec::with_capacity(nodes);
-    for c2 in 0..dims[2] {
-        for c1 in 0..dims[1] {
-            let b = c1 * dims[2] + c2;
-            for block in blocks {
-                free.push(block.verdicts[b] == Verdict::Free);
-                tcp_m.push(block.tcp_m[b]);
-            }
+/// The blocks (sorted by unit) gathered into node order (axis 0 fastest): the free mask and
+/// the TCPs. A block holds axis 1 fastest, so for one value of axis 2 every block is read in
+/// one short contiguous run; the values of axis 2 are split among `threads` workers, each
+/// writing its own part of the output. (Reading the blocks axis 2 fastest, as before, took
+/// 30 ms of a 190 ms one-thread build of the paper arm: about two cache misses per node.)
+fn gather(
+    blocks: &[Block],
+    dims: [usize; 3],
+    nodes: usize,
+    threads: usize,
+) -> (Vec<bool>, Vec<[f32; 3]>) {
+    let mut free = vec![false; nodes];
+    let mut tcp_m = vec![[0.0f32; 3]; nodes];
+    // Nodes per value of axis 2, and values of axis 2 per worker.
+    let plane = (dims[0] * dims[1]).max(1);
+    let per = dims[2].div_ceil(threads.max(1)).max(1);
+    std::thread::scope(|scope| {
+        let parts = free
+            .chunks_mut(per * plane)
+            .zip(tcp_m.chunks_mut(per * plane));
+        for (k, (free, tcp)) in parts.enumerate() {
+            scope.spawn(move || {
+                let planes = free.chunks_mut(plane).zip(tcp.chunks_mut(plane));
+                for (i, (free, tcp)) in planes.enumerate() {
+                    let c2 = k * per + i;
+                    for c1 in 0..dims[1] {
+                        let b = c2 * dims[1] + c1;
+                        let row = c1 * dims[0];
+                        let out = free[row..row + dims[0]]
+                            .iter_mut()
+                            .zip(&mut tcp[row..row + dims[0]]);
+                        for ((f, t), block) in out.zip(blocks) {
+                            *f = block.verdicts[b] == Verdict::Free;
+                            *t = block.tcp_m[b];
+                        }
+                    }
+                }
+            });
         }
-    }
+    });
     (free, tcp_m)
 }
 
@@ -405,7 +432,7 @@ pub(super) fn lattice_of(arm: &Arm) -> Result<LatticeOf, CSpaceError> {
     Ok((axes, rule, start_coords, goal_coords))
 }
 
-/// Results of one work unit (one value of axis 0), in iteration order (axis 2 fastest).
+/// Results of one work unit (one value of axis 0), axis 1 fastest (see `gather`).
 struct Block {
     unit: usize,
     verdicts: Vec<Verdict>,
@@ -758,7 +785,8 @@ impl<'s, 'a> Checker<'s, 'a> {
                 step = Step::Axis2;
                 let p = self.tcp;
                 counts[verdict as usize] += 1;
-                let b = c1 * dims[2] + c2;
+                // Axis 1 fastest within the block (see `gather`).
+                let b = c2 * dims[1] + c1;
                 verdicts[b] = verdict;
                 tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
             }
