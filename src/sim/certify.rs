@@ -20,6 +20,8 @@
 //! on the true minimum), or the evaluation budget is spent. Either way the figure reported is a
 //! valid lower bound.
 
+use std::borrow::Cow;
+
 use nalgebra::Isometry3;
 
 use crate::robot::motion::MotionBound;
@@ -69,15 +71,16 @@ impl Default for CertifyOptions {
     }
 }
 
-/// One end of a piece: fractional tick, replay time, configurations and their clearances.
+/// One end of a piece: fractional tick, replay time, configurations and their clearances
+/// (borrowed from the replay at a physics sample, owned at a point the certifier evaluated).
 #[derive(Clone)]
-struct End {
+struct End<'c> {
     tick: f64,
     time_s: f64,
-    q: Vec<Vec<f64>>,
+    q: Cow<'c, [Vec<f64>]>,
     /// Per channel index (infinity for a channel without shapes).
     d: Vec<f64>,
-    clearances: StepClearances,
+    clearances: Cow<'c, StepClearances>,
 }
 
 /// A certified piece of one channel, kept for the refinement pass.
@@ -102,6 +105,9 @@ struct ChannelLeaves {
     kept: Vec<Leaf>,
     dropped_lower: f64,
     least_evaluated: f64,
+    /// Index in `kept` of its highest bound (the last of equal ones) while `kept` is full;
+    /// `None` when not known yet.
+    highest: Option<usize>,
 }
 
 /// Certifies the planned motion of one scene, step by step.
@@ -167,7 +173,7 @@ impl<'a> Certifier<'a> {
     }
 
     /// Our FK of the planned configuration at fractional tick `tick` and its clearances.
-    fn evaluate(&mut self, monitor: &mut Monitor<'_>, tick: f64, time_s: f64) -> End {
+    fn evaluate(&mut self, monitor: &mut Monitor<'_>, tick: f64, time_s: f64) -> End<'static> {
         let q = self.trajectory.configuration_at_tick(tick);
         for ((arm, qa), links) in self.scene.arms.iter().zip(&q).zip(self.links.iter_mut()) {
             links.clear();
@@ -179,11 +185,18 @@ impl<'a> Certifier<'a> {
         self.evaluations += 1;
         self.step_evaluations += 1;
         self.total_evaluations += 1;
-        end_of(tick, time_s, q, clearances, monitor.channels().len())
+        end_of(
+            tick,
+            time_s,
+            Cow::Owned(q),
+            Cow::Owned(clearances),
+            monitor.channels().len(),
+        )
     }
 
     /// Certifies the planned motion from the sample at (`tick0`, `time0_s`), whose planned
-    /// clearances are `plan0`, to the one at (`tick1`, `time1_s`) with `plan1`. Records the
+    /// configuration is `q0` (the trajectory's at `tick0`) and planned clearances `plan0`, to
+    /// the one at (`tick1`, `time1_s`) with `q1` and `plan1`. Records the
     /// certified bounds, violations and undecided pieces in `monitor`. Once one has failed, later
     /// steps are not certified any more (the verdict is FAIL; the bounds reported are those of
     /// the part before).
@@ -191,22 +204,28 @@ impl<'a> Certifier<'a> {
     pub fn step(
         &mut self,
         monitor: &mut Monitor<'_>,
-        tick0: f64,
-        time0_s: f64,
-        plan0: &StepClearances,
-        tick1: f64,
-        time1_s: f64,
-        plan1: &StepClearances,
+        (tick0, time0_s, q0, plan0): (f64, f64, &[Vec<f64>], &StepClearances),
+        (tick1, time1_s, q1, plan1): (f64, f64, &[Vec<f64>], &StepClearances),
     ) {
         if self.stop {
             return;
         }
         self.step_evaluations = 0;
         let channels = monitor.channels().len();
-        let q0 = self.trajectory.configuration_at_tick(tick0);
-        let q1 = self.trajectory.configuration_at_tick(tick1);
-        let first = end_of(tick0, time0_s, q0, plan0.clone(), channels);
-        let last = end_of(tick1, time1_s, q1, plan1.clone(), channels);
+        let first = end_of(
+            tick0,
+            time0_s,
+            Cow::Borrowed(q0),
+            Cow::Borrowed(plan0),
+            channels,
+        );
+        let last = end_of(
+            tick1,
+            time1_s,
+            Cow::Borrowed(q1),
+            Cow::Borrowed(plan1),
+            channels,
+        );
         let required = monitor.required_m();
         for end in [&first, &last] {
             if report_below(monitor, end, required) {
@@ -242,7 +261,7 @@ impl<'a> Certifier<'a> {
     }
 
     /// Per channel: the bound `δ` on how much its clearance can change over the piece.
-    fn channel_bounds(&self, monitor: &Monitor<'_>, a: &End, b: &End) -> Vec<f64> {
+    fn channel_bounds(&self, monitor: &Monitor<'_>, a: &End<'_>, b: &End<'_>) -> Vec<f64> {
         let moved: Vec<f64> = self
             .bounds
             .iter()
@@ -268,8 +287,8 @@ impl<'a> Certifier<'a> {
         &mut self,
         monitor: &mut Monitor<'_>,
         span: (f64, f64, f64, f64),
-        a: &End,
-        b: &End,
+        a: &End<'_>,
+        b: &End<'_>,
         depth: u32,
     ) -> Flow {
         if b.tick <= a.tick {
@@ -323,7 +342,7 @@ impl<'a> Certifier<'a> {
     }
 
     /// Keeps the piece's bound of every channel among that channel's lowest pieces.
-    fn record(&mut self, monitor: &Monitor<'_>, a: &End, b: &End, lower: &[f64]) {
+    fn record(&mut self, monitor: &Monitor<'_>, a: &End<'_>, b: &End<'_>, lower: &[f64]) {
         let channels = monitor.channels().len();
         if self.leaves.len() < channels {
             self.leaves.resize(
@@ -332,14 +351,19 @@ impl<'a> Certifier<'a> {
                     kept: Vec::new(),
                     dropped_lower: f64::INFINITY,
                     least_evaluated: f64::INFINITY,
+                    highest: None,
                 },
             );
         }
         for (c, l) in lower.iter().enumerate() {
-            let Some(bound) = bound_of(a, b, c, *l) else {
+            if !l.is_finite() {
+                continue;
+            }
+            let Some(near) = nearer_clearance(a, b, c) else {
                 continue;
             };
-            let leaf = Leaf {
+            // Built only when kept: most pieces are far above a channel's lowest ones.
+            let leaf = || Leaf {
                 from_tick: a.tick,
                 to_tick: b.tick,
                 from_s: a.time_s,
@@ -348,7 +372,7 @@ impl<'a> Certifier<'a> {
                 d_to: b.d[c],
                 lower: *l,
                 depth: 0,
-                bound,
+                bound: bound_from(near, a, b, *l),
             };
             if self.recent.len() <= c {
                 self.recent.resize(c + 1, f64::INFINITY);
@@ -356,7 +380,7 @@ impl<'a> Certifier<'a> {
             self.recent[c] = self.recent[c].min(*l);
             let slot = &mut self.leaves[c];
             slot.least_evaluated = slot.least_evaluated.min(a.d[c]).min(b.d[c]);
-            keep_lowest(slot, leaf, self.options.keep_lowest.max(1));
+            keep_lowest(slot, *l, leaf, self.options.keep_lowest.max(1));
         }
     }
 
@@ -425,11 +449,11 @@ impl<'a> Certifier<'a> {
                 End {
                     tick,
                     time_s,
-                    q: self.trajectory.configuration_at_tick(tick),
+                    q: Cow::Owned(self.trajectory.configuration_at_tick(tick)),
                     d: ds,
-                    clearances: StepClearances {
+                    clearances: Cow::Owned(StepClearances {
                         channels: Vec::new(),
-                    },
+                    }),
                 }
             };
             let from = stored(leaf.from_tick, leaf.from_s, leaf.d_from);
@@ -467,30 +491,48 @@ impl<'a> Certifier<'a> {
     }
 }
 
-/// Adds `leaf` to the lowest `k` pieces of its channel; the highest one beyond `k` is dropped,
-/// keeping its bound in `dropped_lower`.
-fn keep_lowest(slot: &mut ChannelLeaves, leaf: Leaf, k: usize) {
-    slot.kept.push(leaf);
-    if slot.kept.len() > k
-        && let Some(i) = slot
-            .kept
-            .iter()
-            .enumerate()
-            .max_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
-            .map(|(i, _)| i)
-    {
-        let dropped = slot.kept.swap_remove(i);
+/// Adds the piece with bound `lower` (made by `leaf`) to the lowest `k` pieces of its channel;
+/// the highest one beyond `k` is dropped, keeping its bound in `dropped_lower`.
+///
+/// The same as pushing the leaf and then removing the last of the highest bounds
+/// (`max_by(total_cmp)`, `swap_remove`): when the new bound is at least the kept highest, the
+/// new leaf is that last highest and goes, so it is never built; else it takes the place of the
+/// kept highest.
+fn keep_lowest(slot: &mut ChannelLeaves, lower: f64, leaf: impl FnOnce() -> Leaf, k: usize) {
+    if slot.kept.len() < k {
+        slot.kept.push(leaf());
+        slot.highest = None;
+        return;
+    }
+    let h = match slot.highest {
+        Some(h) => h,
+        None => highest(&slot.kept),
+    };
+    if lower.total_cmp(&slot.kept[h].lower).is_ge() {
+        slot.dropped_lower = slot.dropped_lower.min(lower);
+        slot.highest = Some(h);
+    } else {
+        let dropped = std::mem::replace(&mut slot.kept[h], leaf());
         slot.dropped_lower = slot.dropped_lower.min(dropped.lower);
+        slot.highest = Some(highest(&slot.kept));
     }
 }
 
-fn end_of(
+/// Index of the last of the highest bounds in `kept` (non-empty), as `max_by(total_cmp)`.
+fn highest(kept: &[Leaf]) -> usize {
+    kept.iter()
+        .enumerate()
+        .max_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
+        .map_or(0, |(i, _)| i)
+}
+
+fn end_of<'c>(
     tick: f64,
     time_s: f64,
-    q: Vec<Vec<f64>>,
-    clearances: StepClearances,
+    q: Cow<'c, [Vec<f64>]>,
+    clearances: Cow<'c, StepClearances>,
     channels: usize,
-) -> End {
+) -> End<'c> {
     let mut d = vec![f64::INFINITY; channels];
     for c in &clearances.channels {
         if let Some(slot) = d.get_mut(c.channel) {
@@ -524,7 +566,7 @@ fn below(c: &StepClearances, required: f64) -> Option<&Clearance> {
 
 /// Hands the smallest clearance of `end` below `required` to the monitor as a violation;
 /// whether there was one.
-fn report_below(monitor: &mut Monitor<'_>, end: &End, required: f64) -> bool {
+fn report_below(monitor: &mut Monitor<'_>, end: &End<'_>, required: f64) -> bool {
     match below(&end.clearances, required) {
         Some(c) => {
             monitor.violation(TimedClearance {
@@ -550,13 +592,23 @@ fn time_at(tick0: f64, time0_s: f64, tick1: f64, time1_s: f64, tick: f64) -> f64
 
 /// The bound of channel `c` over the piece `a`–`b`, named after the nearest pair at the nearer
 /// end; `None` for a channel without shapes.
-fn bound_of(a: &End, b: &End, c: usize, lower_bound_m: f64) -> Option<CertifiedBound> {
+fn bound_of(a: &End<'_>, b: &End<'_>, c: usize, lower_bound_m: f64) -> Option<CertifiedBound> {
     if !lower_bound_m.is_finite() {
         return None;
     }
+    Some(bound_from(nearer_clearance(a, b, c)?, a, b, lower_bound_m))
+}
+
+/// Channel `c`'s nearest pair at the nearer end of the piece `a`–`b` (`None` for a channel
+/// without shapes).
+fn nearer_clearance<'e>(a: &'e End<'_>, b: &'e End<'_>, c: usize) -> Option<&'e Clearance> {
     let near = if a.d[c] <= b.d[c] { a } else { b };
-    let cl = near.clearances.channels.iter().find(|x| x.channel == c)?;
-    Some(CertifiedBound {
+    near.clearances.channels.iter().find(|x| x.channel == c)
+}
+
+/// The bound `lower_bound_m` over the piece `a`–`b`, named after the pair `cl`.
+fn bound_from(cl: &Clearance, a: &End<'_>, b: &End<'_>, lower_bound_m: f64) -> CertifiedBound {
+    CertifiedBound {
         class: cl.class,
         arm_a: cl.arm_a,
         arm_b: cl.arm_b,
@@ -567,7 +619,7 @@ fn bound_of(a: &End, b: &End, c: usize, lower_bound_m: f64) -> Option<CertifiedB
         to_s: b.time_s,
         a: cl.a.clone(),
         b: cl.b.clone(),
-    })
+    }
 }
 
 #[cfg(test)]

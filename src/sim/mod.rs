@@ -9,6 +9,7 @@ mod certify;
 mod monitor;
 mod replay;
 mod trajectory;
+mod warm;
 mod world;
 
 pub use budget::{

@@ -7,12 +7,11 @@ use nalgebra::{Isometry3, Point3};
 
 use std::sync::Arc;
 
-use crate::collision::{
-    PosedArm, ShapeRef, Shapes, arm_arm_nearest, arm_obstacle_nearest, arm_self_nearest,
-};
+use crate::collision::{PosedArm, ShapeRef, Shapes};
 use crate::geometry::BoundingBall;
 use crate::scene::Scene;
 
+use super::warm::{Pairs, nearest_warm};
 use super::world::{ColliderOwner, RapierContact};
 
 /// Which kind of pair a clearance or contact is about.
@@ -283,6 +282,10 @@ pub struct Monitor<'a> {
     /// Each arm's shapes on Rapier's poses (b) and on our FK of the plan (c).
     posed: Vec<PosedArm>,
     planned: Vec<PosedArm>,
+    /// Per channel, the position (in its pair order) of the nearest pair last found on Rapier's
+    /// poses and on the planned ones: measured first next time (`warm`), which only saves work.
+    warm_posed: Vec<Option<usize>>,
+    warm_planned: Vec<Option<usize>>,
     obstacle_bounds: Vec<BoundingBall>,
     /// `[arm][shape]`: (`arm/shape`, `arm/link`).
     shape_names: Vec<Vec<(Arc<str>, Arc<str>)>>,
@@ -312,6 +315,7 @@ impl<'a> Monitor<'a> {
                 channels.push(Channel::Own(a));
             }
         }
+        let count = channels.len();
         Monitor {
             scene,
             channels,
@@ -356,6 +360,8 @@ impl<'a> Monitor<'a> {
             },
             posed: scene.arms.iter().map(PosedArm::empty).collect(),
             planned: scene.arms.iter().map(PosedArm::empty).collect(),
+            warm_posed: vec![None; count],
+            warm_planned: vec![None; count],
             obstacle_bounds: scene
                 .obstacles
                 .iter()
@@ -405,37 +411,49 @@ impl<'a> Monitor<'a> {
         self.shape_names[arm][shape].clone()
     }
 
-    /// The clearance of every channel for the posed arms `arms` (all of the scene's).
-    fn clearances(&self, arms: &[PosedArm]) -> StepClearances {
+    /// The clearance of every channel for the posed arms `arms` (all of the scene's), each
+    /// channel's search warm-started at `warm[channel]` (updated to its answer).
+    fn clearances(&self, arms: &[PosedArm], warm: &mut [Option<usize>]) -> StepClearances {
         let shapes: Vec<Shapes<'_>> = arms.iter().map(PosedArm::shapes).collect();
         let mut out = Vec::with_capacity(self.channels.len());
-        for (channel, ch) in self.channels.iter().enumerate() {
+        for ((channel, ch), hint) in self.channels.iter().enumerate().zip(warm) {
             let c = match *ch {
-                Channel::Arms(a, b) => arm_arm_nearest(shapes[a], shapes[b]).map(|(i, j, d)| {
-                    let (na, la) = self.shape_names(a, i);
-                    let (nb, lb) = self.shape_names(b, j);
-                    (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
-                }),
+                Channel::Arms(a, b) => {
+                    let (x, y) = (shapes[a], shapes[b]);
+                    let pairs = Pairs::All {
+                        n: x.len(),
+                        m: y.len(),
+                    };
+                    nearest_warm(x, y, pairs, hint).map(|(i, j, d)| {
+                        let (na, la) = self.shape_names(a, i);
+                        let (nb, lb) = self.shape_names(b, j);
+                        (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
+                    })
+                }
                 Channel::Obstacle(a, o) => {
-                    let obstacle = &self.scene.obstacles[o].ssv;
-                    arm_obstacle_nearest(shapes[a], obstacle, &self.obstacle_bounds[o]).map(
-                        |(i, d)| {
-                            let (na, la) = self.shape_names(a, i);
-                            let name = self.obstacle_names[o].clone();
-                            (
-                                PairClass::ArmObstacle,
-                                (a, None),
-                                na,
-                                name.clone(),
-                                la,
-                                name,
-                                d,
-                            )
-                        },
-                    )
+                    let obstacle =
+                        Shapes::one(&self.scene.obstacles[o].ssv, &self.obstacle_bounds[o]);
+                    let pairs = Pairs::All {
+                        n: shapes[a].len(),
+                        m: 1,
+                    };
+                    nearest_warm(shapes[a], obstacle, pairs, hint).map(|(i, _, d)| {
+                        let (na, la) = self.shape_names(a, i);
+                        let name = self.obstacle_names[o].clone();
+                        (
+                            PairClass::ArmObstacle,
+                            (a, None),
+                            na,
+                            name.clone(),
+                            la,
+                            name,
+                            d,
+                        )
+                    })
                 }
                 Channel::Own(a) => {
-                    arm_self_nearest(shapes[a], &self.self_pairs[a]).map(|(i, j, d)| {
+                    let pairs = Pairs::List(&self.self_pairs[a]);
+                    nearest_warm(shapes[a], shapes[a], pairs, hint).map(|(i, j, d)| {
                         let (na, la) = self.shape_names(a, i);
                         let (nb, lb) = self.shape_names(a, j);
                         (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
@@ -687,7 +705,10 @@ impl<'a> Monitor<'a> {
         {
             posed.set_links(arm, links);
         }
-        self.clearances(&self.planned)
+        let mut warm = std::mem::take(&mut self.warm_planned);
+        let out = self.clearances(&self.planned, &mut warm);
+        self.warm_planned = warm;
+        out
     }
 
     /// (b): the clearances of every channel on the link poses Rapier reports.
@@ -701,7 +722,10 @@ impl<'a> Monitor<'a> {
         {
             posed.set_links(arm, links);
         }
-        self.clearances(&self.posed)
+        let mut warm = std::mem::take(&mut self.warm_posed);
+        let out = self.clearances(&self.posed, &mut warm);
+        self.warm_posed = warm;
+        out
     }
 
     /// Servo mode: records the tracking error of `arm` at one sample and fails beyond the

@@ -403,14 +403,11 @@ fn certify_to(
     to: Option<(&Sample, &StepClearances)>,
 ) {
     let (next, plan_next) = to.unwrap_or((current, plan_now));
+    // A sample's `q` is the trajectory's configuration at its `tick`, bit for bit.
     certifier.step(
         monitor,
-        current.tick,
-        current.time_s,
-        plan_now,
-        next.tick,
-        next.time_s,
-        plan_next,
+        (current.tick, current.time_s, &current.q, plan_now),
+        (next.tick, next.time_s, &next.q, plan_next),
     );
 }
 
