@@ -194,6 +194,43 @@ impl<'a> Certifier<'a> {
         )
     }
 
+    /// As [`Certifier::evaluate`] for channel `c` alone (the refinement follows one channel):
+    /// the other channels' clearances are left out (infinity in `d`), so only the channel's arms
+    /// are posed. Channel `c`'s clearance is the same as in a full evaluation; it counts as one
+    /// evaluation too.
+    fn evaluate_channel(
+        &mut self,
+        monitor: &mut Monitor<'_>,
+        c: usize,
+        tick: f64,
+        time_s: f64,
+    ) -> End<'static> {
+        let q = self.trajectory.configuration_at_tick(tick);
+        for a in monitor.channel_arms(c) {
+            let (arm, links) = (&self.scene.arms[a], &mut self.links[a]);
+            links.clear();
+            if let Ok(kin) = arm.robot.forward_kinematics(&arm.world_from_base, &q[a]) {
+                links.extend(kin.world_from_link);
+            }
+        }
+        let clearances = StepClearances {
+            channels: monitor
+                .planned_channel_clearance(&self.links, c)
+                .into_iter()
+                .collect(),
+        };
+        self.evaluations += 1;
+        self.step_evaluations += 1;
+        self.total_evaluations += 1;
+        end_of(
+            tick,
+            time_s,
+            Cow::Owned(q),
+            Cow::Owned(clearances),
+            monitor.channels().len(),
+        )
+    }
+
     /// Certifies the planned motion from the sample at (`tick0`, `time0_s`), whose planned
     /// configuration is `q0` (the trajectory's at `tick0`) and planned clearances `plan0`, to
     /// the one at (`tick1`, `time1_s`) with `q1` and `plan1`. Records the
@@ -258,6 +295,21 @@ impl<'a> Certifier<'a> {
         monitor.count_certification(e, b);
         self.evaluations = 0;
         self.bisections = 0;
+    }
+
+    /// Channel `c`'s entry of [`Certifier::channel_bounds`], computed alone (same operations,
+    /// same value).
+    fn channel_bound(&self, monitor: &Monitor<'_>, c: usize, a: &End<'_>, b: &End<'_>) -> f64 {
+        let moved = |arm: usize| self.bounds[arm].displacement(&a.q[arm], &b.q[arm]);
+        match monitor.channels()[c] {
+            Channel::Arms(x, y) => moved(x) + moved(y),
+            Channel::Obstacle(x, _) => moved(x),
+            Channel::Own(x) => monitor
+                .self_pairs(x)
+                .iter()
+                .map(|&(i, k)| self.bounds[x].relative_displacement(i, k, &a.q[x], &b.q[x]))
+                .fold(0.0, f64::max),
+        }
     }
 
     /// Per channel: the bound `δ` on how much its clearance can change over the piece.
@@ -437,7 +489,7 @@ impl<'a> Certifier<'a> {
             let leaf = slot.kept.swap_remove(lowest);
             let mid_tick = 0.5 * (leaf.from_tick + leaf.to_tick);
             let mid_s = 0.5 * (leaf.from_s + leaf.to_s);
-            let mid = self.evaluate(monitor, mid_tick, mid_s);
+            let mid = self.evaluate_channel(monitor, c, mid_tick, mid_s);
             spent += 1;
             self.bisections += 1;
             slot.least_evaluated = slot.least_evaluated.min(mid.d[c]);
@@ -459,8 +511,8 @@ impl<'a> Certifier<'a> {
             let from = stored(leaf.from_tick, leaf.from_s, leaf.d_from);
             let to = stored(leaf.to_tick, leaf.to_s, leaf.d_to);
             for (a, b) in [(&from, &mid), (&mid, &to)] {
-                let delta = self.channel_bounds(monitor, a, b);
-                let lower = lower_bound(a.d[c], b.d[c], delta[c]);
+                let delta = self.channel_bound(monitor, c, a, b);
+                let lower = lower_bound(a.d[c], b.d[c], delta);
                 // Named after the nearer end: the midpoint's pair, or the parent's.
                 let bound = if mid.d[c] <= a.d[c].min(b.d[c]) {
                     bound_of(a, b, c, lower)
@@ -642,5 +694,67 @@ mod tests {
     fn time_inside_a_step_is_linear_in_ticks() {
         assert_eq!(time_at(2.0, 1.0, 3.0, 2.0, 2.5), 1.5);
         assert_eq!(time_at(2.0, 1.0, 2.0, 2.0, 2.0), 1.0);
+    }
+
+    /// The lazy `keep_lowest` (leaf built only when kept, highest index cached) against the
+    /// plain rule it replaced (push, then `swap_remove` the last of the highest bounds), on
+    /// random bounds with many ties: the same leaves in the same order, the same dropped bound.
+    #[test]
+    fn lazy_keep_lowest_equals_push_then_drop_the_highest() {
+        use rand::{Rng, SeedableRng};
+        let leaf = |lower: f64, id: f64| Leaf {
+            from_tick: id,
+            to_tick: id,
+            from_s: 0.0,
+            to_s: 0.0,
+            d_from: 0.0,
+            d_to: 0.0,
+            lower,
+            depth: 0,
+            bound: CertifiedBound {
+                class: super::super::monitor::PairClass::ArmArm,
+                arm_a: 0,
+                arm_b: Some(1),
+                lower_bound_m: lower,
+                from_tick: id,
+                to_tick: id,
+                from_s: 0.0,
+                to_s: 0.0,
+                a: "a".into(),
+                b: "b".into(),
+            },
+        };
+        let empty = || ChannelLeaves {
+            kept: Vec::new(),
+            dropped_lower: f64::INFINITY,
+            least_evaluated: f64::INFINITY,
+            highest: None,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x1ea7_u64);
+        for case in 0..200 {
+            let k = rng.random_range(1..8);
+            let (mut lazy, mut plain) = (empty(), empty());
+            for n in 0..60 {
+                // Few distinct values, so ties with the highest are common.
+                let lower = f64::from(rng.random_range(0..6u8)) * 0.01;
+                keep_lowest(&mut lazy, lower, || leaf(lower, f64::from(n)), k);
+                plain.kept.push(leaf(lower, f64::from(n)));
+                if plain.kept.len() > k {
+                    let i = plain
+                        .kept
+                        .iter()
+                        .enumerate()
+                        .max_by(|x, y| x.1.lower.total_cmp(&y.1.lower))
+                        .map(|(i, _)| i)
+                        .expect("non-empty");
+                    let dropped = plain.kept.swap_remove(i);
+                    plain.dropped_lower = plain.dropped_lower.min(dropped.lower);
+                }
+                let ids =
+                    |s: &ChannelLeaves| s.kept.iter().map(|l| l.from_tick).collect::<Vec<_>>();
+                assert_eq!(ids(&lazy), ids(&plain), "case {case} k {k} after {n}");
+                assert_eq!(lazy.dropped_lower, plain.dropped_lower, "case {case}");
+            }
+        }
     }
 }

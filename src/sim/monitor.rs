@@ -11,7 +11,7 @@ use crate::collision::{PosedArm, ShapeRef, Shapes};
 use crate::geometry::BoundingBall;
 use crate::scene::Scene;
 
-use super::warm::{Pairs, nearest_warm};
+use super::warm::{Memory, Odometer, PairMemory, Pairs, nearest_warm};
 use super::world::{ColliderOwner, RapierContact};
 
 /// Which kind of pair a clearance or contact is about.
@@ -270,6 +270,42 @@ pub struct Summary {
     pub first_failure: Option<FirstFailure>,
 }
 
+/// What the nearest-pair searches of one stream of poses (Rapier's, or the planned ones)
+/// remember between calls, per channel and per arm (see `warm`).
+#[derive(Debug, Default)]
+struct Stream {
+    /// Per channel: the position of its last answer in its pair order.
+    hints: Vec<Option<usize>>,
+    /// Per channel: the pairs' remembered lower bounds.
+    pairs: Vec<PairMemory>,
+    /// Per arm: how far its shapes have moved in this stream.
+    odometers: Vec<Odometer>,
+}
+
+impl Stream {
+    fn new(scene: &Scene, channels: usize) -> Stream {
+        Stream {
+            hints: vec![None; channels],
+            pairs: vec![PairMemory::default(); channels],
+            odometers: vec![Odometer::default(); scene.arms.len()],
+        }
+    }
+}
+
+/// The memory of one channel between arm `x` and arm `y` (`None`: a static obstacle).
+fn memory_of<'m>(
+    pairs: &'m mut PairMemory,
+    odometers: &'m [Odometer],
+    x: usize,
+    y: Option<usize>,
+) -> Memory<'m> {
+    Memory {
+        pairs,
+        travelled_a: &odometers[x].travelled_m,
+        travelled_b: y.map_or(&[0.0][..], |y| &odometers[y].travelled_m),
+    }
+}
+
 /// Accumulates the judgement over samples.
 pub struct Monitor<'a> {
     scene: &'a Scene,
@@ -282,10 +318,10 @@ pub struct Monitor<'a> {
     /// Each arm's shapes on Rapier's poses (b) and on our FK of the plan (c).
     posed: Vec<PosedArm>,
     planned: Vec<PosedArm>,
-    /// Per channel, the position (in its pair order) of the nearest pair last found on Rapier's
-    /// poses and on the planned ones: measured first next time (`warm`), which only saves work.
-    warm_posed: Vec<Option<usize>>,
-    warm_planned: Vec<Option<usize>>,
+    /// What the searches on Rapier's poses (b) and on the planned ones (c) remember from one
+    /// pose to the next (`warm`); it only saves work, the answers do not depend on it.
+    warm_posed: Stream,
+    warm_planned: Stream,
     obstacle_bounds: Vec<BoundingBall>,
     /// `[arm][shape]`: (`arm/shape`, `arm/link`).
     shape_names: Vec<Vec<(Arc<str>, Arc<str>)>>,
@@ -360,8 +396,8 @@ impl<'a> Monitor<'a> {
             },
             posed: scene.arms.iter().map(PosedArm::empty).collect(),
             planned: scene.arms.iter().map(PosedArm::empty).collect(),
-            warm_posed: vec![None; count],
-            warm_planned: vec![None; count],
+            warm_posed: Stream::new(scene, count),
+            warm_planned: Stream::new(scene, count),
             obstacle_bounds: scene
                 .obstacles
                 .iter()
@@ -412,71 +448,106 @@ impl<'a> Monitor<'a> {
     }
 
     /// The clearance of every channel for the posed arms `arms` (all of the scene's), each
-    /// channel's search warm-started at `warm[channel]` (updated to its answer).
-    fn clearances(&self, arms: &[PosedArm], warm: &mut [Option<usize>]) -> StepClearances {
-        let shapes: Vec<Shapes<'_>> = arms.iter().map(PosedArm::shapes).collect();
+    /// channel's search warm-started from `warm` (whose odometers are at `arms`' poses).
+    fn clearances(&self, arms: &[PosedArm], warm: &mut Stream) -> StepClearances {
         let mut out = Vec::with_capacity(self.channels.len());
-        for ((channel, ch), hint) in self.channels.iter().enumerate().zip(warm) {
-            let c = match *ch {
-                Channel::Arms(a, b) => {
-                    let (x, y) = (shapes[a], shapes[b]);
-                    let pairs = Pairs::All {
-                        n: x.len(),
-                        m: y.len(),
-                    };
-                    nearest_warm(x, y, pairs, hint).map(|(i, j, d)| {
-                        let (na, la) = self.shape_names(a, i);
-                        let (nb, lb) = self.shape_names(b, j);
-                        (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
-                    })
-                }
-                Channel::Obstacle(a, o) => {
-                    let obstacle =
-                        Shapes::one(&self.scene.obstacles[o].ssv, &self.obstacle_bounds[o]);
-                    let pairs = Pairs::All {
-                        n: shapes[a].len(),
-                        m: 1,
-                    };
-                    nearest_warm(shapes[a], obstacle, pairs, hint).map(|(i, _, d)| {
-                        let (na, la) = self.shape_names(a, i);
-                        let name = self.obstacle_names[o].clone();
-                        (
-                            PairClass::ArmObstacle,
-                            (a, None),
-                            na,
-                            name.clone(),
-                            la,
-                            name,
-                            d,
-                        )
-                    })
-                }
-                Channel::Own(a) => {
-                    let pairs = Pairs::List(&self.self_pairs[a]);
-                    nearest_warm(shapes[a], shapes[a], pairs, hint).map(|(i, j, d)| {
-                        let (na, la) = self.shape_names(a, i);
-                        let (nb, lb) = self.shape_names(a, j);
-                        (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
-                    })
-                }
-            };
-            if let Some((class, (arm_a, arm_b), a, b, link_a, link_b, d)) = c {
-                out.push(Clearance {
-                    channel,
-                    class,
-                    arm_a,
-                    arm_b,
-                    a,
-                    b,
-                    link_a,
-                    link_b,
-                    distance_m: d.distance,
-                    witness_a: d.witness_a,
-                    witness_b: d.witness_b,
-                });
-            }
+        for channel in 0..self.channels.len() {
+            out.extend(self.channel_clearance(arms, channel, warm));
         }
         StepClearances { channels: out }
+    }
+
+    /// The clearance of `channel` for the posed arms `arms` (only the channel's arms are read),
+    /// warm-started from `warm`; `None` for a channel without shapes.
+    fn channel_clearance(
+        &self,
+        arms: &[PosedArm],
+        channel: usize,
+        warm: &mut Stream,
+    ) -> Option<Clearance> {
+        let shapes = |a: usize| arms[a].shapes();
+        let Stream {
+            hints,
+            pairs: memories,
+            odometers,
+        } = warm;
+        let (hint, pair_memory) = (&mut hints[channel], &mut memories[channel]);
+        let (class, (arm_a, arm_b), a, b, link_a, link_b, d) = match self.channels[channel] {
+            Channel::Arms(a, b) => {
+                let (x, y) = (shapes(a), shapes(b));
+                let pairs = Pairs::All {
+                    n: x.len(),
+                    m: y.len(),
+                };
+                nearest_warm(
+                    x,
+                    y,
+                    pairs,
+                    hint,
+                    Some(memory_of(pair_memory, odometers, a, Some(b))),
+                )
+                .map(|(i, j, d)| {
+                    let (na, la) = self.shape_names(a, i);
+                    let (nb, lb) = self.shape_names(b, j);
+                    (PairClass::ArmArm, (a, Some(b)), na, nb, la, lb, d)
+                })
+            }
+            Channel::Obstacle(a, o) => {
+                let obstacle = Shapes::one(&self.scene.obstacles[o].ssv, &self.obstacle_bounds[o]);
+                let pairs = Pairs::All {
+                    n: shapes(a).len(),
+                    m: 1,
+                };
+                nearest_warm(
+                    shapes(a),
+                    obstacle,
+                    pairs,
+                    hint,
+                    Some(memory_of(pair_memory, odometers, a, None)),
+                )
+                .map(|(i, _, d)| {
+                    let (na, la) = self.shape_names(a, i);
+                    let name = self.obstacle_names[o].clone();
+                    (
+                        PairClass::ArmObstacle,
+                        (a, None),
+                        na,
+                        name.clone(),
+                        la,
+                        name,
+                        d,
+                    )
+                })
+            }
+            Channel::Own(a) => {
+                let pairs = Pairs::List(&self.self_pairs[a]);
+                nearest_warm(
+                    shapes(a),
+                    shapes(a),
+                    pairs,
+                    hint,
+                    Some(memory_of(pair_memory, odometers, a, Some(a))),
+                )
+                .map(|(i, j, d)| {
+                    let (na, la) = self.shape_names(a, i);
+                    let (nb, lb) = self.shape_names(a, j);
+                    (PairClass::ArmSelf, (a, Some(a)), na, nb, la, lb, d)
+                })
+            }
+        }?;
+        Some(Clearance {
+            channel,
+            class,
+            arm_a,
+            arm_b,
+            a,
+            b,
+            link_a,
+            link_b,
+            distance_m: d.distance,
+            witness_a: d.witness_a,
+            witness_b: d.witness_b,
+        })
     }
 
     /// Keeps the earliest failure; at the same sample a Rapier contact wins over the others.
@@ -705,10 +776,41 @@ impl<'a> Monitor<'a> {
         {
             posed.set_links(arm, links);
         }
+        for (odometer, posed) in self.warm_planned.odometers.iter_mut().zip(&self.planned) {
+            odometer.pose(&posed.ssvs);
+        }
         let mut warm = std::mem::take(&mut self.warm_planned);
         let out = self.clearances(&self.planned, &mut warm);
         self.warm_planned = warm;
         out
+    }
+
+    /// (c) for one channel: its clearance for our FK of the planned configuration, the same
+    /// value and pair as that channel's entry of [`Monitor::planned_clearances`]. Only the
+    /// channel's arms are posed and read (`planned_links` of the others may be stale), which is
+    /// why the certificate's refinement, which follows one channel, calls this instead.
+    pub(super) fn planned_channel_clearance(
+        &mut self,
+        planned_links: &[Vec<Isometry3<f64>>],
+        channel: usize,
+    ) -> Option<Clearance> {
+        for a in self.channel_arms(channel) {
+            self.planned[a].set_links(&self.scene.arms[a], &planned_links[a]);
+            self.warm_planned.odometers[a].pose(&self.planned[a].ssvs);
+        }
+        let mut warm = std::mem::take(&mut self.warm_planned);
+        let out = self.channel_clearance(&self.planned, channel, &mut warm);
+        self.warm_planned = warm;
+        out
+    }
+
+    /// The arms a channel reads: one or two.
+    pub(super) fn channel_arms(&self, channel: usize) -> impl Iterator<Item = usize> + use<> {
+        let (a, b) = match self.channels[channel] {
+            Channel::Arms(a, b) => (a, Some(b)),
+            Channel::Obstacle(a, _) | Channel::Own(a) => (a, None),
+        };
+        std::iter::once(a).chain(b)
     }
 
     /// (b): the clearances of every channel on the link poses Rapier reports.
@@ -721,6 +823,9 @@ impl<'a> Monitor<'a> {
             .zip(rapier_links)
         {
             posed.set_links(arm, links);
+        }
+        for (odometer, posed) in self.warm_posed.odometers.iter_mut().zip(&self.posed) {
+            odometer.pose(&posed.ssvs);
         }
         let mut warm = std::mem::take(&mut self.warm_posed);
         let out = self.clearances(&self.posed, &mut warm);
