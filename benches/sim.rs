@@ -8,8 +8,16 @@
 //! | date       | machine             | kinematic replay    | servo replay        | Rapier step | monitor/sample |
 //! |------------|---------------------|---------------------|---------------------|-------------|----------------|
 //! | 2026-12-13 | 2 cores, rustc 1.95 | 22-24 µs/step, 160-180x | 58-72 µs/step, 54-67x | 14-17 µs | 5.7 µs |
+//! | 2026-12-16 old (`2c899f1`), load 7.6-8.0 | 69 µs/step (75.2 ms), 56x | 154 µs/step (166.9 ms), 25x | 30.7 µs | 9.8 µs |
+//! | 2026-12-16 new (`replay` branch), same run | 60 µs/step (65.4 ms), 65x | 153 µs/step (165.7 ms), 26x | 34.8 µs | 8.4 µs |
 //!
-//! (1087 physics steps for the 4.23 s LPA* plan; kinematic misses its 200x goal by about 10 %.)
+//! (1087 physics steps for the 4.23 s LPA* plan. The 2026-12-16 rows are one run of the old and
+//! the new bench binary back to back, criterion medians, on 2 cores shared with three other
+//! engineers' builds (load average 7.6-8.0), so every figure is 2-3x the quiet 2026-12-13 row;
+//! compare the two rows with each other only. `replay_kinematic_certify_unrefined`: old 66.3 ms,
+//! new 63.7 ms (the refinement now costs ~2 ms instead of ~9 ms). Rapier's step is unchanged
+//! code (30.7 vs 34.8 µs is load); in kinematic mode it is now about two thirds of the replay
+//! (perf), so the 200x goal needs a cheaper Rapier step, not a cheaper monitor.)
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
