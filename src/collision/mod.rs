@@ -4,13 +4,16 @@
 //! clearance (`cspace`, `coordination`, `sim`, `check`) goes through it. It owns no scene
 //! model (that is `scene`), no lattice and no search.
 
+pub mod batch;
 mod certify;
 mod clearance;
 mod nearest;
 mod posed;
 mod readiness;
 mod refs;
+mod verdict;
 
+pub use batch::{BatchChecker, BatchStats};
 pub use certify::{ArmCollider, StaticEnds, certify_pair};
 pub use clearance::{
     ArmClearance, PairClearance, arm_arm_clearance, arm_arm_nearest, arm_obstacle_nearest,
@@ -22,3 +25,4 @@ pub use nearest::{
 pub use posed::PosedArm;
 pub use readiness::{Endpoint, EndpointReport, Problem, endpoint_reports};
 pub use refs::{Named, ObstacleRef, ShapeRef, VolumeRef};
+pub use verdict::{Verdict, VerdictLimits, scalar_verdict};

@@ -84,15 +84,8 @@ pub fn default_threads() -> usize {
 /// Most worker threads a build uses (`--threads` accepts no more).
 pub const MAX_THREADS: usize = 1024;
 
-/// Why a node is blocked; `Free` when it is not. The first failing check, in this order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub(super) enum Verdict {
-    Free = 0,
-    Obstacle = 1,
-    SelfCollision = 2,
-    Singular = 3,
-}
+/// Why a node is blocked; `Free` when it is not (one definition, in `collision`).
+pub(super) use crate::collision::Verdict;
 
 pub(super) fn build(
     scene: &Scene,

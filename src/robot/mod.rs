@@ -4,6 +4,7 @@
 //! Owns the link shapes in their link-body frames and which shape pairs need self-collision
 //! checks; it does not compute distances (that is `geometry`) nor know about scenes.
 
+pub mod batch;
 mod chain;
 mod dh;
 pub mod fitted;

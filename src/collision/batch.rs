@@ -1,0 +1,742 @@
+//! The batched collision kernel: verdicts of [`LANES`] configurations of one arm at once, equal
+//! to the scalar f64 verdict ([`scalar_verdict`]) bit for bit by proof. Lanes are posed by
+//! `robot::batch` (whose `E_pos` bounds their distance from the scalar poses), culled by their
+//! bounding balls in SIMD, and decided with a slack; a lane that the slack cannot decide is
+//! recomputed by the scalar path. It does not build lattices or know about other arms.
+//!
+//! # Why the verdicts are exact
+//! Let `E = E_pos` ([`BatchChain::pose_error_m`]) and `ρ = 1e-9` m the rounding of
+//! `distance_ssv_ssv` (documented in `geometry/distance.rs`). Each path's posed cores are
+//! within `E` of the exactly posed ones (the bound is the sum of the two paths' errors, so it
+//! bounds each), and a core distance is 1-Lipschitz in each core's points, so:
+//! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one;
+//! - a ball gap computed here is at most the exact-pose ball gap plus `2E` plus its own
+//!   rounding (`< ρ`), and the exact-pose ball gap is at most the exact-pose distance, which
+//!   is at most the scalar distance plus `2E + ρ`.
+//!
+//! With `slack = 4E + 2ρ` a (lane, pair) is *clear* when its gap or distance is
+//! `>= margin + slack`, *blocked* when its distance is `< margin − slack`, else *undecided*
+//! (NaN included). A lane's category (obstacle, then self) is blocked when any pair is
+//! blocked, clear when all are clear; otherwise the lane goes to the scalar path, and so does
+//! a lane whose singularity measures are within their slacks of the threshold
+//! ([`LaneSingularity::decide`]), a lane out of the bound's angle range, and every lane of a
+//! robot without a spherical wrist that reaches the singularity check.
+
+use nalgebra::{Isometry3, Point3};
+use wide::f64x4;
+
+use crate::geometry::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
+use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, Vec4x3};
+use crate::robot::{Kinematics, RobotError};
+use crate::scene::Arm;
+
+use super::posed::PosedArm;
+use super::verdict::{Verdict, VerdictLimits, scalar_verdict};
+
+/// Rounding of `distance_ssv_ssv` (m), as documented in `geometry/distance.rs`.
+const DISTANCE_ROUNDING_M: f64 = 1e-9;
+
+/// A robot shape in its link frame with its link-frame bounding ball.
+#[derive(Debug, Clone)]
+struct LaneShape {
+    link: usize,
+    ssv: Ssv,
+    ball_center: [f64; 3],
+    ball_radius: f64,
+}
+
+/// A shape posed in lanes: its core points (point: `[centre, –]`, line: `[a, b]`, rect:
+/// `[centre, –]`), a rectangle's axes, and its ball centre.
+#[derive(Debug, Clone, Copy)]
+struct PosedLanes {
+    points: [Vec4x3; 2],
+    axes: [Vec4x3; 2],
+    ball: Vec4x3,
+}
+
+/// Counters of what the kernel did, for tests and benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BatchStats {
+    /// Lanes checked.
+    pub lanes: u64,
+    /// Lanes recomputed by the scalar path.
+    pub fallback_lanes: u64,
+    /// Exact (lane, pair) distances computed after the ball cull.
+    pub exact_distances: u64,
+    /// Flange origins whose f32 rounding was not certain and were recomputed.
+    pub tcp_recomputed: u64,
+}
+
+/// Verdicts of one arm's configurations, [`LANES`] at a time, against fixed obstacles, self
+/// pairs and margins.
+#[derive(Debug, Clone)]
+pub struct BatchChecker<'a> {
+    arm: &'a Arm,
+    chain: BatchChain,
+    kin: BatchKinematics,
+    shapes: Vec<LaneShape>,
+    posed: Vec<PosedLanes>,
+    obstacles: Vec<Ssv>,
+    obstacle_balls: Vec<BoundingBall>,
+    pairs: Vec<(usize, usize)>,
+    obstacle_margins_m: Vec<f64>,
+    pair_margins_m: Vec<f64>,
+    threshold: f64,
+    slack_m: f64,
+    scalar: PosedArm,
+    scalar_kin: Kinematics,
+    stats: BatchStats,
+}
+
+/// `|x|` of a point.
+fn norm_of(p: &Point3<f64>) -> f64 {
+    p.coords.norm()
+}
+
+impl<'a> BatchChecker<'a> {
+    /// A checker for `arm` against world-frame `obstacles`, with the self pairs `pairs` (shape
+    /// indices), a margin per shape (`obstacle_margins_m`, one per robot shape) and per pair,
+    /// and the singularity `threshold`. The lengths should match; a missing margin counts as `−∞`
+    /// (never blocked), as the scalar reference, which zips them, never compares it.
+    pub fn new(
+        arm: &'a Arm,
+        obstacles: &[Ssv],
+        pairs: &[(usize, usize)],
+        obstacle_margins_m: &[f64],
+        pair_margins_m: &[f64],
+        threshold: f64,
+    ) -> BatchChecker<'a> {
+        let robot = &arm.robot;
+        let shapes: Vec<LaneShape> = robot
+            .shapes
+            .iter()
+            .map(|s| {
+                let ball = s.ssv.bounding_ball();
+                LaneShape {
+                    link: s.link,
+                    ssv: s.ssv,
+                    ball_center: [ball.center.x, ball.center.y, ball.center.z],
+                    ball_radius: ball.radius,
+                }
+            })
+            .collect();
+        let extent = robot
+            .shapes
+            .iter()
+            .map(|s| match &s.ssv {
+                Ssv::Point(p) => norm_of(&p.center),
+                Ssv::Line(l) => norm_of(&l.a).max(norm_of(&l.b)),
+                Ssv::Rect(r) => norm_of(&r.center) + r.half_extents[0] + r.half_extents[1],
+            })
+            .fold(0.0, f64::max);
+        let chain = BatchChain::new(robot, &arm.world_from_base, extent);
+        let slack_m = 4.0 * chain.pose_error_m() + 2.0 * DISTANCE_ROUNDING_M;
+        let zero: Vec4x3 = [f64x4::ZERO; 3];
+        // Extra margins are ignored and missing ones are −∞ (see `Self::new`'s doc).
+        let pad = |m: &[f64], n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|i| m.get(i).copied().unwrap_or(f64::NEG_INFINITY))
+                .collect()
+        };
+        BatchChecker {
+            arm,
+            kin: BatchKinematics::new(robot.dof()),
+            posed: vec![
+                PosedLanes {
+                    points: [zero; 2],
+                    axes: [zero; 2],
+                    ball: zero,
+                };
+                shapes.len()
+            ],
+            obstacle_margins_m: pad(obstacle_margins_m, shapes.len()),
+            pair_margins_m: pad(pair_margins_m, pairs.len()),
+            shapes,
+            obstacles: obstacles.to_vec(),
+            obstacle_balls: obstacles.iter().map(Ssv::bounding_ball).collect(),
+            pairs: pairs.to_vec(),
+            threshold,
+            slack_m,
+            chain,
+            scalar: PosedArm::empty(arm),
+            scalar_kin: Kinematics::new(robot.dof()),
+            stats: BatchStats::default(),
+        }
+    }
+
+    /// The slack (m) of the clear/blocked decisions: `4·E_pos + 2e-9`.
+    pub fn slack_m(&self) -> f64 {
+        self.slack_m
+    }
+
+    /// The lanes' chain and its error bounds.
+    pub fn chain(&self) -> &BatchChain {
+        &self.chain
+    }
+
+    /// The frames of the last batch.
+    pub fn kinematics(&self) -> &BatchKinematics {
+        &self.kin
+    }
+
+    /// What the checker did so far.
+    pub fn stats(&self) -> BatchStats {
+        self.stats
+    }
+
+    /// Verdicts of the configurations `q[joint][lane]`, each equal to [`scalar_verdict`] of
+    /// that lane. Consecutive calls that share the first joints' values (a C-space row along
+    /// its last axis) recompute only the frames from the first changed joint on. Fails only
+    /// when `q` does not have one entry per joint.
+    pub fn verdicts(&mut self, q: &[[f64; LANES]]) -> Result<[Verdict; LANES], RobotError> {
+        self.chain.forward_kinematics(q, &mut self.kin)?;
+        self.pose();
+        self.stats.lanes += LANES as u64;
+        let mut verdicts = [Verdict::Free; LANES];
+        let mut active: u32 = 0;
+        let mut fallback: u32 = 0;
+        for (lane, &ok) in self.kin.in_range.iter().enumerate() {
+            if ok {
+                active |= 1 << lane;
+            } else {
+                fallback |= 1 << lane;
+            }
+        }
+        let undecided = self.obstacle_phase(&mut verdicts, &mut active);
+        fallback |= undecided;
+        active &= !undecided;
+        let undecided = self.self_phase(&mut verdicts, &mut active);
+        fallback |= undecided;
+        active &= !undecided;
+        if active != 0 && self.arm.robot.dof() > 0 {
+            match self.chain.singularity(&self.kin) {
+                Some(s) => {
+                    for (lane, decided) in s.decide(self.threshold).into_iter().enumerate() {
+                        if active & (1 << lane) == 0 {
+                            continue;
+                        }
+                        match decided {
+                            Some(true) => verdicts[lane] = Verdict::Singular,
+                            Some(false) => {}
+                            None => fallback |= 1 << lane,
+                        }
+                    }
+                }
+                None => fallback |= active,
+            }
+        }
+        for (lane, verdict) in verdicts.iter_mut().enumerate() {
+            if fallback & (1 << lane) != 0 {
+                *verdict = self.scalar_lane(lane)?;
+            }
+        }
+        Ok(verdicts)
+    }
+
+    /// As [`BatchChecker::verdicts`] for [`LANES`] configurations given one by one.
+    pub fn verdicts_of(
+        &mut self,
+        configs: [&[f64]; LANES],
+    ) -> Result<[Verdict; LANES], RobotError> {
+        let n = self.arm.robot.dof();
+        if let Some(bad) = configs.iter().find(|c| c.len() != n) {
+            return Err(RobotError::JointCount {
+                expected: n,
+                got: bad.len(),
+            });
+        }
+        let q: Vec<[f64; LANES]> = (0..n)
+            .map(|j| std::array::from_fn(|lane| configs[lane][j]))
+            .collect();
+        self.verdicts(&q)
+    }
+
+    /// The flange origin of `lane` in the last batch rounded to f32, when it is certainly the
+    /// f32 rounding of the scalar f64 origin: both ends of `x ± 2·E_pos` round to the same f32
+    /// (rounding is monotone, and the scalar origin lies between them), else `None`.
+    pub fn tcp_f32_if_certain(&self, lane: usize) -> Option<[f32; 3]> {
+        if !self.kin.in_range.get(lane).copied().unwrap_or(false) {
+            return None;
+        }
+        let e = 2.0 * self.chain.pose_error_m();
+        let mut out = [0.0f32; 3];
+        for (o, axis) in out.iter_mut().zip(&self.kin.flange) {
+            let x = axis.as_array()[lane];
+            let (lo, hi) = ((x - e) as f32, (x + e) as f32);
+            // False for NaN.
+            if lo != hi {
+                return None;
+            }
+            *o = lo;
+        }
+        Some(out)
+    }
+
+    /// The f32 rounding of the scalar f64 flange origin of `lane` in the last batch: from the
+    /// lanes when certain ([`BatchChecker::tcp_f32_if_certain`]), else by scalar kinematics.
+    pub fn tcp_f32(&mut self, lane: usize) -> Result<[f32; 3], RobotError> {
+        if let Some(t) = self.tcp_f32_if_certain(lane) {
+            return Ok(t);
+        }
+        self.stats.tcp_recomputed += 1;
+        let q: Vec<f64> = self.kin.q.iter().map(|j| j[lane % LANES]).collect();
+        self.arm.robot.forward_kinematics_into(
+            &self.arm.world_from_base,
+            &q,
+            &mut self.scalar_kin,
+        )?;
+        let t = self.scalar_kin.world_from_flange.translation.vector;
+        Ok([t.x as f32, t.y as f32, t.z as f32])
+    }
+
+    /// Robot shape `shape` of `lane` in the last batch, posed by the lanes (within
+    /// `E_pos` of the scalar pose in every core point).
+    pub fn posed_ssv(&self, shape: usize, lane: usize) -> Ssv {
+        let at = |v: &Vec4x3| {
+            Point3::new(
+                v[0].as_array()[lane],
+                v[1].as_array()[lane],
+                v[2].as_array()[lane],
+            )
+        };
+        let p = &self.posed[shape];
+        match &self.shapes[shape].ssv {
+            Ssv::Point(s) => Ssv::Point(PointSsv {
+                center: at(&p.points[0]),
+                radius: s.radius,
+            }),
+            Ssv::Line(s) => Ssv::Line(LineSsv {
+                a: at(&p.points[0]),
+                b: at(&p.points[1]),
+                radius: s.radius,
+            }),
+            Ssv::Rect(s) => Ssv::Rect(RectSsv {
+                center: at(&p.points[0]),
+                axes: [at(&p.axes[0]).coords, at(&p.axes[1]).coords],
+                half_extents: s.half_extents,
+                radius: s.radius,
+            }),
+        }
+    }
+
+    /// Shape `shape`'s bounding ball per lane: centre lanes and radius (m).
+    pub fn ball(&self, shape: usize) -> (Vec4x3, f64) {
+        (self.posed[shape].ball, self.shapes[shape].ball_radius)
+    }
+
+    /// Poses every shape on the lanes' link frames (a shape of a link without a frame stays
+    /// where it is, as `LinkShape::posed` leaves it).
+    fn pose(&mut self) {
+        let identity = LaneFrame::splat(&Isometry3::identity());
+        for (shape, posed) in self.shapes.iter().zip(self.posed.iter_mut()) {
+            let frame = self
+                .kin
+                .world_from_link
+                .get(shape.link)
+                .unwrap_or(&identity);
+            let p = |x: &Point3<f64>| frame.transform_point(&[x.x, x.y, x.z]);
+            match &shape.ssv {
+                Ssv::Point(s) => {
+                    posed.points[0] = p(&s.center);
+                    posed.ball = posed.points[0];
+                }
+                Ssv::Line(s) => {
+                    posed.points = [p(&s.a), p(&s.b)];
+                    posed.ball = frame.transform_point(&shape.ball_center);
+                }
+                Ssv::Rect(s) => {
+                    posed.points[0] = p(&s.center);
+                    posed.axes = s.axes.map(|a| frame.transform_vector(&[a.x, a.y, a.z]));
+                    posed.ball = posed.points[0];
+                }
+            }
+        }
+    }
+
+    /// The obstacle category of the `active` lanes: blocked lanes get [`Verdict::Obstacle`]
+    /// and leave `active`; returns the lanes still active that some pair left undecided.
+    fn obstacle_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
+        let mut undecided = 0u32;
+        for i in 0..self.shapes.len() {
+            let margin = self.obstacle_margins_m[i];
+            let (ball, radius) = (self.posed[i].ball, self.shapes[i].ball_radius);
+            for j in 0..self.obstacles.len() {
+                if *active & !undecided == 0 {
+                    return undecided & *active;
+                }
+                let o = &self.obstacle_balls[j];
+                let limit = margin + self.slack_m + radius + o.radius;
+                let center = [o.center.x, o.center.y, o.center.z].map(f64x4::splat);
+                let clear = distance_lanes(&ball, &center).simd_ge(f64x4::splat(limit));
+                let need = !clear.to_bitmask() & *active & !undecided;
+                for lane in lanes(need) {
+                    self.stats.exact_distances += 1;
+                    let d = distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance;
+                    self.classify(
+                        d,
+                        margin,
+                        lane,
+                        Verdict::Obstacle,
+                        verdicts,
+                        active,
+                        &mut undecided,
+                    );
+                }
+            }
+        }
+        undecided & *active
+    }
+
+    /// The self category, as [`BatchChecker::obstacle_phase`].
+    fn self_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
+        let mut undecided = 0u32;
+        for p in 0..self.pairs.len() {
+            if *active & !undecided == 0 {
+                break;
+            }
+            let (i, k) = self.pairs[p];
+            let margin = self.pair_margins_m[p];
+            let limit =
+                margin + self.slack_m + self.shapes[i].ball_radius + self.shapes[k].ball_radius;
+            let clear = distance_lanes(&self.posed[i].ball, &self.posed[k].ball)
+                .simd_ge(f64x4::splat(limit));
+            let need = !clear.to_bitmask() & *active & !undecided;
+            for lane in lanes(need) {
+                self.stats.exact_distances += 1;
+                let d =
+                    distance_ssv_ssv(&self.posed_ssv(i, lane), &self.posed_ssv(k, lane)).distance;
+                self.classify(
+                    d,
+                    margin,
+                    lane,
+                    Verdict::SelfCollision,
+                    verdicts,
+                    active,
+                    &mut undecided,
+                );
+            }
+        }
+        undecided & *active
+    }
+
+    /// One (lane, pair) distance `d` against `margin`: blocked (the lane gets `blocked` and
+    /// leaves `active`), clear, or undecided.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn classify(
+        &self,
+        d: f64,
+        margin: f64,
+        lane: usize,
+        blocked: Verdict,
+        verdicts: &mut [Verdict; LANES],
+        active: &mut u32,
+        undecided: &mut u32,
+    ) {
+        if d < margin - self.slack_m {
+            verdicts[lane] = blocked;
+            *active &= !(1 << lane);
+        } else if d
+            .partial_cmp(&(margin + self.slack_m))
+            .is_none_or(std::cmp::Ordering::is_lt)
+        {
+            // Not surely clear (NaN included).
+            *undecided |= 1 << lane;
+        }
+    }
+
+    /// The scalar reference verdict of `lane` of the last batch.
+    fn scalar_lane(&mut self, lane: usize) -> Result<Verdict, RobotError> {
+        self.stats.fallback_lanes += 1;
+        let q: Vec<f64> = self.kin.q.iter().map(|j| j[lane]).collect();
+        let limits = VerdictLimits {
+            obstacles: &self.obstacles,
+            pairs: &self.pairs,
+            obstacle_margins_m: &self.obstacle_margins_m,
+            pair_margins_m: &self.pair_margins_m,
+            singularity_threshold: self.threshold,
+        };
+        scalar_verdict(self.arm, &limits, &q, &mut self.scalar)
+    }
+}
+
+/// `|a − b|` per lane.
+#[inline]
+fn distance_lanes(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
+    let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    (x * x + y * y + z * z).sqrt()
+}
+
+/// The lanes whose bit is set in `mask`, ascending.
+#[inline]
+fn lanes(mask: u32) -> impl Iterator<Item = usize> {
+    (0..LANES).filter(move |lane| mask & (1 << lane) != 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::scene::Scene;
+
+    /// Every shipped scene.
+    fn scenes() -> Vec<(String, Scene)> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut paths: Vec<_> = std::fs::read_dir(&dir)
+            .expect("scenes/")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        paths.sort();
+        paths
+            .into_iter()
+            .map(|p| {
+                let name = p.file_name().expect("name").to_string_lossy().into_owned();
+                (name, Scene::load(&p).expect("shipped scene loads"))
+            })
+            .collect()
+    }
+
+    /// One arm's limits as the tests use them: the scene's margin plus a per-shape and
+    /// per-pair extra (as the C-space's motion allowance varies), owned.
+    struct Limits {
+        obstacles: Vec<Ssv>,
+        pairs: Vec<(usize, usize)>,
+        obstacle_m: Vec<f64>,
+        pairs_m: Vec<f64>,
+        threshold: f64,
+    }
+
+    impl Limits {
+        fn of(scene: &Scene, arm: &Arm, threshold: f64) -> Limits {
+            let pairs = arm.robot.self_collision_pairs();
+            let m = scene.safety_margin_m;
+            Limits {
+                obstacles: scene.obstacles.iter().map(|o| o.ssv).collect(),
+                obstacle_m: (0..arm.robot.shapes.len())
+                    .map(|i| m + 0.004 * i as f64)
+                    .collect(),
+                pairs_m: (0..pairs.len())
+                    .map(|p| m + 0.003 * (p % 5) as f64)
+                    .collect(),
+                pairs,
+                threshold,
+            }
+        }
+
+        fn checker<'a>(&self, arm: &'a Arm) -> BatchChecker<'a> {
+            BatchChecker::new(
+                arm,
+                &self.obstacles,
+                &self.pairs,
+                &self.obstacle_m,
+                &self.pairs_m,
+                self.threshold,
+            )
+        }
+
+        /// The independent reference: full scalar kinematics, every distance exact, no
+        /// culling, categories in order (written out here, not `scalar_verdict`).
+        fn reference(&self, arm: &Arm, q: &[f64]) -> Verdict {
+            let kin = arm
+                .robot
+                .forward_kinematics(&arm.world_from_base, q)
+                .expect("fk");
+            let mut ssvs = Vec::new();
+            arm.robot.posed_shapes(&kin, &mut ssvs);
+            for (i, s) in ssvs.iter().enumerate() {
+                for o in &self.obstacles {
+                    if distance_ssv_ssv(s, o).distance < self.obstacle_m[i] {
+                        return Verdict::Obstacle;
+                    }
+                }
+            }
+            for (p, &(i, k)) in self.pairs.iter().enumerate() {
+                if distance_ssv_ssv(&ssvs[i], &ssvs[k]).distance < self.pairs_m[p] {
+                    return Verdict::SelfCollision;
+                }
+            }
+            match arm.robot.singularity(&kin, self.threshold) {
+                Some(s) if s.kind.is_some() => Verdict::Singular,
+                _ => Verdict::Free,
+            }
+        }
+    }
+
+    fn random_q(arm: &Arm, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        arm.robot
+            .joints
+            .iter()
+            .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+            .collect()
+    }
+
+    /// `samples` random configurations per arm of every shipped scene, at the scene's
+    /// threshold and at 0.8 (many singular nodes): every verdict and every f32 flange origin
+    /// equals the scalar reference. Returns (lanes, fallbacks) over all.
+    fn compare_every_scene(samples: usize) -> (u64, u64) {
+        let (mut lanes, mut fallbacks) = (0, 0);
+        let mut counts = [0usize; 4];
+        for (name, scene) in scenes() {
+            for (a, arm) in scene.arms.iter().enumerate() {
+                for (t, threshold) in [arm.planning.singularity_threshold, 0.8]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let limits = Limits::of(&scene, arm, threshold);
+                    let mut checker = limits.checker(arm);
+                    let seed = 0xba7c_1000 + (a as u64) * 16 + t as u64;
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    let per = if t == 0 { samples } else { samples / 4 };
+                    for _ in 0..per / LANES {
+                        let qs: [Vec<f64>; LANES] =
+                            std::array::from_fn(|_| random_q(arm, &mut rng));
+                        let got = checker
+                            .verdicts_of(std::array::from_fn(|l| qs[l].as_slice()))
+                            .expect("verdicts");
+                        for (lane, q) in qs.iter().enumerate() {
+                            let want = limits.reference(arm, q);
+                            assert_eq!(
+                                got[lane], want,
+                                "{name} arm {} (seed {seed:#x}) q = {q:?}",
+                                arm.name
+                            );
+                            counts[want as usize] += 1;
+                            let kin = arm
+                                .robot
+                                .forward_kinematics(&arm.world_from_base, q)
+                                .expect("fk");
+                            let t = kin.world_from_flange.translation.vector;
+                            let tcp = checker.tcp_f32(lane).expect("tcp");
+                            assert_eq!(tcp, [t.x as f32, t.y as f32, t.z as f32], "{name}: tcp");
+                        }
+                    }
+                    let s = checker.stats();
+                    lanes += s.lanes;
+                    fallbacks += s.fallback_lanes;
+                }
+            }
+        }
+        println!(
+            "verdicts (free, obstacle, self, singular) = {counts:?}; {fallbacks} of {lanes} lanes fell back"
+        );
+        // Every category occurs, so each decision path ran.
+        assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
+        (lanes, fallbacks)
+    }
+
+    /// Guards the soundness argument of the module doc on random configurations (10⁵ per arm
+    /// here; the ignored test below runs 10⁶).
+    #[test]
+    fn batched_verdicts_equal_the_scalar_reference_on_every_scene() {
+        compare_every_scene(100_000);
+    }
+
+    /// As above with 10⁶ configurations per arm (`cargo test --release -- --ignored`).
+    #[test]
+    #[ignore = "10^6 per arm: about a minute in release"]
+    fn batched_verdicts_equal_the_scalar_reference_on_a_million_per_arm() {
+        compare_every_scene(1_000_000);
+    }
+
+    /// Adversarial: pairs of configurations bisected (along the segment between two random
+    /// ones with different verdicts) until they are one f64 apart, so a distance or measure
+    /// lies within ~1e-15 of its margin. Each such pair must make the slack undecided, so the
+    /// scalar fallback fires, and the verdicts must still equal the reference.
+    #[test]
+    fn configurations_on_a_margin_fall_back_and_still_equal_the_reference() {
+        let scene = crate::scene::test_support::paper_scene();
+        let seed = 0xba7c_2000;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut cases = 0;
+        let mut closest = 0.0f64;
+        for (a, arm) in scene.arms.iter().enumerate() {
+            for threshold in [arm.planning.singularity_threshold, 0.8] {
+                let limits = Limits::of(&scene, arm, threshold);
+                let mut checker = limits.checker(arm);
+                for _ in 0..150 {
+                    let (qa, qb) = (random_q(arm, &mut rng), random_q(arm, &mut rng));
+                    let (va, vb) = (limits.reference(arm, &qa), limits.reference(arm, &qb));
+                    if va == vb {
+                        continue;
+                    }
+                    let at = |t: f64| -> Vec<f64> {
+                        qa.iter().zip(&qb).map(|(x, y)| x + t * (y - x)).collect()
+                    };
+                    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+                    for _ in 0..200 {
+                        let mid = 0.5 * (lo + hi);
+                        if mid == lo || mid == hi || at(mid) == at(lo) || at(mid) == at(hi) {
+                            break;
+                        }
+                        if limits.reference(arm, &at(mid)) == va {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    let (q_lo, q_hi) = (at(lo), at(hi));
+                    let before = checker.stats().fallback_lanes;
+                    let got = checker
+                        .verdicts_of([&q_lo, &q_hi, &q_hi, &q_lo])
+                        .expect("verdicts");
+                    let want = [&q_lo, &q_hi, &q_hi, &q_lo].map(|q| limits.reference(arm, q));
+                    assert_eq!(got, want, "seed {seed:#x} arm {a}: q = {q_lo:?} / {q_hi:?}");
+                    assert_ne!(want[0], want[1]);
+                    let fell = checker.stats().fallback_lanes - before;
+                    assert!(
+                        fell >= 2,
+                        "seed {seed:#x} arm {a}: no fallback at a verdict boundary {q_lo:?}"
+                    );
+                    let dq = q_lo
+                        .iter()
+                        .zip(&q_hi)
+                        .map(|(x, y)| (x - y).abs())
+                        .fold(0.0, f64::max);
+                    closest = closest.max(dq);
+                    cases += 1;
+                }
+            }
+        }
+        println!("{cases} boundary pairs, largest joint gap inside a pair {closest:.2e} rad");
+        assert!(cases >= 100, "only {cases} boundary pairs");
+    }
+
+    /// Lanes out of the angle range and with a NaN joint go to the scalar path (which poses NaN
+    /// shapes: clear, as its comparisons are false), never a panic.
+    #[test]
+    fn non_finite_and_out_of_range_lanes_fall_back() {
+        let scene = crate::scene::test_support::paper_scene();
+        let arm = &scene.arms[0];
+        let limits = Limits::of(&scene, arm, arm.planning.singularity_threshold);
+        let mut checker = limits.checker(arm);
+        let good = arm.start_rad.clone();
+        let mut nan = good.clone();
+        nan[2] = f64::NAN;
+        let mut far = good.clone();
+        far[5] += 2.0 * crate::robot::batch::MAX_LANE_ANGLE_RAD;
+        let got = checker
+            .verdicts_of([&good, &nan, &far, &good])
+            .expect("verdicts");
+        for (lane, q) in [&good, &nan, &far, &good].into_iter().enumerate() {
+            assert_eq!(got[lane], limits.reference(arm, q), "lane {lane}");
+        }
+        assert_eq!(checker.stats().fallback_lanes, 2);
+        assert!(checker.tcp_f32_if_certain(1).is_none());
+        assert!(checker.tcp_f32_if_certain(2).is_none());
+        let err = checker
+            .verdicts_of([&good[..5], &good, &good, &good])
+            .expect_err("5 joints");
+        assert!(matches!(
+            err,
+            RobotError::JointCount {
+                expected: 6,
+                got: 5
+            }
+        ));
+    }
+}
