@@ -8,6 +8,20 @@
 //! for the peer), so branches are not trivially predicted; the reported time is per call.
 //! parry3d is built with its default `f32` scalar; ours is `f64`.
 //!
+//! The verdict benchmarks (issue 12): per configuration, (a) `check/full_configuration` as
+//! above, (b) `check/scalar_verdict`: the C-space's per-node reference (`PosedArm`, culled
+//! nearest pairs, stopping at the first failing category, singularity last) with the margins
+//! of the paper's 1° C-space of this arm, (c) `check/batched_verdict_x4`:
+//! `collision::BatchChecker` on the same 256 configurations as 64 batches of 4 lanes (divide
+//! by 4 for a configuration), whose verdicts are asserted equal to (b)'s before timing.
+//!
+//! SIMD dispatch: `wide` picks its instructions at compile time from the target features. The
+//! default x86-64 build has only SSE2, so every `f64x4` operation runs as two `f64x2` ones;
+//! with `RUSTFLAGS="-C target-cpu=native"` (or `[build] rustflags = ["-C",
+//! "target-cpu=native"]` in `.cargo/config.toml`) an AVX2 machine runs it as one 256-bit
+//! operation, and with FMA `mul_add` fuses (the pose bound assumes no fusing; fusing only
+//! removes roundings).
+//!
 //! Run: `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3`.
 //!
 //! Results (criterion median per call, from `estimates.json`; 2-core VM shared with other
@@ -19,6 +33,21 @@
 //! | `check/forward_kinematics_and_posed_shapes`      |       183 |             182 – 185 |
 //! | `capsule_pair/workcell` (closed form, f64)       |      17.2 |           17.2 – 17.2 |
 //! | `capsule_pair/parry3d_gjk` (GJK, f32)            |       884 |             882 – 888 |
+//!
+//! Verdicts, one run of `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3
+//! check/` (default build, SSE2; load average 5–6 from three other engineers' builds on the
+//! 2 cores, so every number is about 2× the unloaded one; branch `kernel`):
+//!
+//! | benchmark                                   | median per call | per configuration | vs (a) |
+//! |---------------------------------------------|----------------:|------------------:|-------:|
+//! | (a) `check/full_configuration`              |         1.75 µs |           1.75 µs |   1.0× |
+//! | (b) `check/scalar_verdict`                  |         1.97 µs |           1.97 µs |   0.9× |
+//! | (c) `check/batched_verdict_x4`              |         2.63 µs |            658 ns |   2.7× |
+//!
+//! (c) computed 530 exact distances over the 256 lanes (2.1 per configuration: most random
+//! configurations are blocked by a self pair, which takes one exact distance to prove) and
+//! fell back on none. A profile of (c): forward kinematics ≈ 30 %, the exact distances ≈ 30 %,
+//! posing and culling ≈ 35 %, singularity measures ≈ 5 %. The 8× goal is not reached yet.
 //!
 //! On the 1024 capsule pairs parry's distance was above ours by 9e-9 m to 8.1 mm over the
 //! separated pairs (GJK over-estimates clearance; see FACTS.md), never below.
@@ -35,8 +64,11 @@ use parry3d::math::{Pose, Vector};
 use parry3d::shape::Capsule;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use workcell::geometry::{LineSsv, Ssv, distance_line_line, distance_ssv_ssv};
+use workcell::collision::{BatchChecker, PosedArm, Shapes, all_pairs, nearest_pair};
+use workcell::cspace::{BuildOptions, CSpace};
+use workcell::geometry::{BoundingBall, LineSsv, Ssv, distance_line_line, distance_ssv_ssv};
 use workcell::robot::Kinematics;
+use workcell::robot::batch::LANES;
 use workcell::scene::Scene;
 
 const N: usize = 256;
@@ -97,6 +129,87 @@ fn check(c: &mut Criterion) {
                 nearest = nearest.min(distance_ssv_ssv(&ssvs[a], &ssvs[b]).distance);
             }
             nearest
+        });
+    });
+
+    // (b) and (c): the C-space's verdict of a node (obstacle → self → singular, the first
+    // failing category), with the margins of the paper's 1° C-space of this arm.
+    let margins = CSpace::build(&scene, 0, &BuildOptions::default())
+        .expect("paper cspace")
+        .margins;
+    let balls: Vec<BoundingBall> = obstacles.iter().map(Ssv::bounding_ball).collect();
+    let threshold = arm.planning.singularity_threshold;
+    let mut posed = PosedArm::empty(arm);
+    // The scalar reference per node, as `cspace::preflight::check_node` decides it: culled
+    // nearest pairs per shape, stopping at the first failing category.
+    let mut scalar_verdict = |q: &[f64]| -> u8 {
+        posed.set(arm, q).expect("pose");
+        let all = Shapes {
+            ssvs: &obstacles,
+            balls: &balls,
+        };
+        for (i, (s, ball)) in posed.ssvs.iter().zip(&posed.balls).enumerate() {
+            if let Some((_, _, d)) =
+                nearest_pair(Shapes::one(s, ball), all, all_pairs(1, obstacles.len()))
+                && d.distance < margins.obstacle_m[i]
+            {
+                return 1;
+            }
+        }
+        for (p, &(i, k)) in self_pairs.iter().enumerate() {
+            if distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance < margins.pairs_m[p] {
+                return 2;
+            }
+        }
+        u8::from(
+            robot
+                .singularity(&posed.kin, threshold)
+                .and_then(|s| s.kind)
+                .is_some(),
+        ) * 3
+    };
+    c.bench_function("check/scalar_verdict", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % N;
+            scalar_verdict(black_box(&configs[i]))
+        });
+    });
+    let mut checker = BatchChecker::new(
+        arm,
+        &obstacles,
+        &self_pairs,
+        &margins.obstacle_m,
+        &margins.pairs_m,
+        threshold,
+    );
+    // The same 256 configurations as 64 batches, joint-major.
+    let batches: Vec<Vec<[f64; LANES]>> = configs
+        .chunks(LANES)
+        .map(|c| {
+            (0..robot.dof())
+                .map(|j| std::array::from_fn(|l| c[l][j]))
+                .collect()
+        })
+        .collect();
+    let mut agree = 0;
+    for (k, batch) in batches.iter().enumerate() {
+        let got = checker.verdicts(batch).expect("verdicts");
+        for (lane, v) in got.iter().enumerate() {
+            agree += usize::from(*v as u8 == scalar_verdict(&configs[k * LANES + lane]));
+        }
+    }
+    assert_eq!(agree, N, "batched verdicts differ from the scalar ones");
+    let stats = checker.stats();
+    eprintln!(
+        "batched verdicts: {} exact distances and {} fallbacks over {} lanes",
+        stats.exact_distances, stats.fallback_lanes, stats.lanes
+    );
+    c.bench_function("check/batched_verdict_x4", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % batches.len();
+            checker.verdicts(black_box(&batches[i])).expect("verdicts")
         });
     });
 

@@ -12,7 +12,9 @@
 //! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one;
 //! - a ball gap computed here is at most the exact-pose ball gap plus `2E` plus its own
 //!   rounding (`< ρ`), and the exact-pose ball gap is at most the exact-pose distance, which
-//!   is at most the scalar distance plus `2E + ρ`.
+//!   is at most the scalar distance plus `2E + ρ`. Against an obstacle the "gap" is the
+//!   distance from the shape's ball centre to the obstacle's core (segment, rectangle: a large
+//!   platform's own ball would cull nothing) minus both radii, the same kind of lower bound.
 //!
 //! With `slack = 4E + 2ρ` a (lane, pair) is *clear* when its gap or distance is
 //! `>= margin + slack`, *blocked* when its distance is `< margin − slack`, else *undecided*
@@ -25,7 +27,7 @@
 use nalgebra::{Isometry3, Point3};
 use wide::f64x4;
 
-use crate::geometry::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
+use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
 use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, Vec4x3};
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
@@ -77,7 +79,6 @@ pub struct BatchChecker<'a> {
     shapes: Vec<LaneShape>,
     posed: Vec<PosedLanes>,
     obstacles: Vec<Ssv>,
-    obstacle_balls: Vec<BoundingBall>,
     pairs: Vec<(usize, usize)>,
     obstacle_margins_m: Vec<f64>,
     pair_margins_m: Vec<f64>,
@@ -86,6 +87,8 @@ pub struct BatchChecker<'a> {
     scalar: PosedArm,
     scalar_kin: Kinematics,
     stats: BatchStats,
+    /// The frame of a shape whose link has none (it stays where it is).
+    identity: LaneFrame,
 }
 
 /// `|x|` of a point.
@@ -153,7 +156,6 @@ impl<'a> BatchChecker<'a> {
             pair_margins_m: pad(pair_margins_m, pairs.len()),
             shapes,
             obstacles: obstacles.to_vec(),
-            obstacle_balls: obstacles.iter().map(Ssv::bounding_ball).collect(),
             pairs: pairs.to_vec(),
             threshold,
             slack_m,
@@ -161,6 +163,7 @@ impl<'a> BatchChecker<'a> {
             scalar: PosedArm::empty(arm),
             scalar_kin: Kinematics::new(robot.dof()),
             stats: BatchStats::default(),
+            identity: LaneFrame::splat(&Isometry3::identity()),
         }
     }
 
@@ -327,13 +330,12 @@ impl<'a> BatchChecker<'a> {
     /// Poses every shape on the lanes' link frames (a shape of a link without a frame stays
     /// where it is, as `LinkShape::posed` leaves it).
     fn pose(&mut self) {
-        let identity = LaneFrame::splat(&Isometry3::identity());
         for (shape, posed) in self.shapes.iter().zip(self.posed.iter_mut()) {
             let frame = self
                 .kin
                 .world_from_link
                 .get(shape.link)
-                .unwrap_or(&identity);
+                .unwrap_or(&self.identity);
             let p = |x: &Point3<f64>| frame.transform_point(&[x.x, x.y, x.z]);
             match &shape.ssv {
                 Ssv::Point(s) => {
@@ -364,10 +366,9 @@ impl<'a> BatchChecker<'a> {
                 if *active & !undecided == 0 {
                     return undecided & *active;
                 }
-                let o = &self.obstacle_balls[j];
-                let limit = margin + self.slack_m + radius + o.radius;
-                let center = [o.center.x, o.center.y, o.center.z].map(f64x4::splat);
-                let clear = distance_lanes(&ball, &center).simd_ge(f64x4::splat(limit));
+                let o = &self.obstacles[j];
+                let limit = margin + self.slack_m + radius + o.radius();
+                let clear = core_distance_lanes(&ball, o).simd_ge(f64x4::splat(limit));
                 let need = !clear.to_bitmask() & *active & !undecided;
                 for lane in lanes(need) {
                     self.stats.exact_distances += 1;
@@ -465,6 +466,54 @@ impl<'a> BatchChecker<'a> {
 fn distance_lanes(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
     let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
     (x * x + y * y + z * z).sqrt()
+}
+
+/// The distance (m) from the points `p` to the core of `o` (its centre, segment or
+/// rectangle), per lane: the closest core point by clamped projection. Its rounding (a
+/// clamped parameter off by `~u·|p − o|`, so a core point that far from the closest one) is
+/// `< 1e-12` m at workcell scale: a shape inside the ball of radius `r` around `p` is then at
+/// least this minus `r` minus the obstacle's radius from it, up to that rounding.
+#[inline]
+fn core_distance_lanes(p: &Vec4x3, o: &Ssv) -> f64x4 {
+    let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z].map(f64x4::splat);
+    let delta = |c: &Point3<f64>| -> Vec4x3 {
+        let c = v3(&c.coords);
+        [p[0] - c[0], p[1] - c[1], p[2] - c[2]]
+    };
+    let dot = |a: &Vec4x3, b: &Vec4x3| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    match o {
+        Ssv::Point(s) => {
+            let d = delta(&s.center);
+            dot(&d, &d).sqrt()
+        }
+        Ssv::Line(s) => {
+            let d = delta(&s.a);
+            let ab = s.b - s.a;
+            let len2 = ab.norm_squared();
+            let ab = v3(&ab);
+            let t = if len2 > 0.0 {
+                (dot(&d, &ab) / f64x4::splat(len2))
+                    .max(f64x4::ZERO)
+                    .min(f64x4::ONE)
+            } else {
+                f64x4::ZERO
+            };
+            let r: Vec4x3 = std::array::from_fn(|k| d[k] - ab[k] * t);
+            dot(&r, &r).sqrt()
+        }
+        Ssv::Rect(s) => {
+            let d = delta(&s.center);
+            let (a0, a1) = (v3(&s.axes[0]), v3(&s.axes[1]));
+            let (h0, h1) = (
+                f64x4::splat(s.half_extents[0]),
+                f64x4::splat(s.half_extents[1]),
+            );
+            let u = dot(&d, &a0).max(-h0).min(h0);
+            let w = dot(&d, &a1).max(-h1).min(h1);
+            let r: Vec4x3 = std::array::from_fn(|k| d[k] - a0[k] * u - a1[k] * w);
+            dot(&r, &r).sqrt()
+        }
+    }
 }
 
 /// The lanes whose bit is set in `mask`, ascending.
