@@ -21,8 +21,9 @@
 //! (NaN included). A lane's category (obstacle, then self) is blocked when any pair is
 //! blocked, clear when all are clear; otherwise the lane goes to the scalar path, and so does
 //! a lane whose singularity measures are within their slacks of the threshold
-//! ([`LaneSingularity::decide`]), a lane out of the bound's angle range, and every lane of a
-//! robot without a spherical wrist that reaches the singularity check.
+//! ([`crate::robot::batch::LaneSingularity::decide`]), a lane out of the bound's angle
+//! range, and every lane of a robot without a spherical wrist that reaches the singularity
+//! check.
 
 use nalgebra::{Isometry3, Point3};
 use wide::f64x4;
