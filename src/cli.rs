@@ -265,8 +265,8 @@ pub struct PlanningArgs {
     /// 10 000: every round is a search over each arm's C-space).
     #[arg(long, default_value_t = 200, allow_negative_numbers = true, value_parser = parse_max_rounds)]
     pub max_rounds: usize,
-    /// Threads for building each C-space (default: every available core; at most 1024). The
-    /// results are identical for every count.
+    /// Threads for building each C-space and for the arms' step-1 searches, one arm per thread
+    /// (default: every available core; at most 1024). The results are identical for every count.
     #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Option<u16>,
     /// Most C-space nodes per arm (lattice values of the planning joints multiplied); a larger

@@ -308,6 +308,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     }
     let options = Options {
         max_rounds: args.planning.max_rounds,
+        threads: super::threads(&args.planning),
         ..Options::default()
     };
     let reports: Vec<Report> = Algorithm::ALL

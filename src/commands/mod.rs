@@ -167,6 +167,14 @@ pub(crate) fn load_usable_scene(
     Ok(scene)
 }
 
+/// `--threads`, else every available core; at least 1. The C-space builds and the
+/// coordination's per-arm work use it; their results are identical for every count.
+pub(crate) fn threads(args: &crate::cli::PlanningArgs) -> usize {
+    args.threads
+        .map_or_else(crate::cspace::default_threads, usize::from)
+        .max(1)
+}
+
 /// Builds every arm's C-space, with a progress bar when asked and stderr is a terminal.
 pub(crate) fn build_cspaces(
     scene: &crate::scene::Scene,
@@ -175,10 +183,7 @@ pub(crate) fn build_cspaces(
     use anyhow::Context as _;
     use std::io::IsTerminal as _;
     let options = crate::cspace::BuildOptions {
-        threads: args
-            .threads
-            .map_or_else(crate::cspace::default_threads, usize::from)
-            .max(1),
+        threads: threads(args),
         max_nodes: args.max_nodes,
     };
     let show_progress = !args.quiet && std::io::stderr().is_terminal();

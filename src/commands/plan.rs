@@ -124,6 +124,7 @@ pub fn run_strategy(
     let options = StrategyOptions {
         coordination: Options {
             max_rounds: planning.max_rounds,
+            threads: super::threads(planning),
             ..Options::default()
         },
         evaluation: Evaluation::Lazy,

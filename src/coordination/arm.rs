@@ -7,7 +7,9 @@ use crate::cspace::CSpace;
 use crate::geometry::{BoundingBall, Ssv};
 use crate::robot::Kinematics;
 use crate::scene::Scene;
-use crate::search::{Lattice, LpaStar, SearchOutcome, SearchStats, astar, bfs};
+use crate::search::{
+    EdgeCost, Heuristic, Lattice, LpaStar, SearchOutcome, SearchStats, astar, bfs,
+};
 
 use super::{Algorithm, ArmPath};
 
@@ -18,9 +20,26 @@ pub(super) struct ArmSearch<'a> {
     lpa: Option<LpaSearch<'a>>,
 }
 
-type BoxCost<'a> = Box<dyn Fn(u32, u32) -> f64 + 'a>;
-type BoxHeuristic<'a> = Box<dyn Fn(u32) -> f64 + 'a>;
-type LpaSearch<'a> = LpaStar<BoxCost<'a>, BoxHeuristic<'a>, 3>;
+/// The C-space's edge cost and heuristic as a named type, so that LPA*'s loop calls them
+/// directly (they were boxed closures: an indirect call per edge, and not `Send`).
+#[derive(Clone, Copy)]
+pub(super) struct TcpCost<'a>(&'a CSpace);
+
+impl EdgeCost for TcpCost<'_> {
+    #[inline]
+    fn cost(&self, a: u32, b: u32) -> f64 {
+        self.0.edge_cost(a, b)
+    }
+}
+
+impl Heuristic for TcpCost<'_> {
+    #[inline]
+    fn estimate(&self, node: u32) -> f64 {
+        self.0.heuristic(node)
+    }
+}
+
+type LpaSearch<'a> = LpaStar<TcpCost<'a>, TcpCost<'a>, 3>;
 
 impl<'a> ArmSearch<'a> {
     pub(super) fn new(cspace: &'a CSpace, algorithm: Algorithm) -> Self {
@@ -29,8 +48,8 @@ impl<'a> ArmSearch<'a> {
                 cspace.lattice.clone(),
                 cspace.start,
                 cspace.goal,
-                Box::new(move |a, b| cspace.edge_cost(a, b)) as BoxCost<'a>,
-                Box::new(move |n| cspace.heuristic(n)) as BoxHeuristic<'a>,
+                TcpCost(cspace),
+                TcpCost(cspace),
             )
         });
         ArmSearch {

@@ -12,6 +12,7 @@ use crate::search::SearchStats;
 
 use super::arm::{ArmModel, ArmSearch, PosedPath, certified_search, path_length};
 use super::conflicts::{all_conflicts, conflicts};
+use super::parallel;
 use super::resolve::{RemoveAndReplan, Resolution, ResolveContext, Resolved};
 use super::{Algorithm, ArmPath, Options, Outcome, Report};
 
@@ -140,28 +141,38 @@ impl<'a, R: Resolution> Coordinator<'a, R> {
                 .map_or(Progress::Settled, |(arm, _)| Progress::NoPath { arm });
         }
         let n = self.scene.arms.len();
-        let mut initial: Vec<Option<ArmPath>> = Vec::with_capacity(n);
-        for i in 0..n {
-            let stats = &mut self.stats[i];
-            let mut totals = SearchStats::default();
-            let t0 = Instant::now();
-            let path = certified_search(
-                &mut self.searches[i],
-                &self.models[i],
-                self.algorithm,
-                self.options.max_subdivision_depth,
-                &mut totals,
-                &mut stats.removed_static,
-            );
-            stats.search_time += t0.elapsed();
-            stats.initial_nodes_expanded = totals.nodes_expanded;
-            stats.initial_nodes_generated = totals.nodes_generated;
-            if let Some(p) = &path {
-                stats.initial_steps = p.nodes.len() - 1;
-                stats.initial_length_m = path_length(&self.cspaces[i], &p.nodes);
-            }
-            initial.push(path);
-        }
+        // Each arm's step 1 depends on its own C-space only, so the arms run side by side and
+        // every result lands in its arm's slot: the same for any thread count.
+        let (algorithm, depth) = (self.algorithm, self.options.max_subdivision_depth);
+        let models = &self.models;
+        let cspaces = self.cspaces;
+        let mut jobs: Vec<(&mut ArmSearch<'a>, &mut ArmStats)> = self
+            .searches
+            .iter_mut()
+            .zip(self.stats.iter_mut())
+            .collect();
+        let initial: Vec<Option<ArmPath>> =
+            parallel::map_mut(&mut jobs, self.options.threads, |i, (search, stats)| {
+                let mut totals = SearchStats::default();
+                let t0 = Instant::now();
+                let path = certified_search(
+                    search,
+                    &models[i],
+                    algorithm,
+                    depth,
+                    &mut totals,
+                    &mut stats.removed_static,
+                );
+                stats.search_time += t0.elapsed();
+                stats.initial_nodes_expanded = totals.nodes_expanded;
+                stats.initial_nodes_generated = totals.nodes_generated;
+                if let Some(p) = &path {
+                    stats.initial_steps = p.nodes.len() - 1;
+                    stats.initial_length_m = path_length(&cspaces[i], &p.nodes);
+                }
+                path
+            });
+        debug_assert_eq!(initial.len(), n);
         let missing = initial.iter().position(Option::is_none);
         if let Some(arm) = missing {
             self.initial = Some(initial);

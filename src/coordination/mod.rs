@@ -20,6 +20,7 @@ use crate::scene::Scene;
 mod arm;
 mod conflicts;
 mod coordinator;
+mod parallel;
 mod planned;
 pub mod priority;
 mod resolve;
@@ -85,6 +86,9 @@ pub struct Options {
     pub max_rounds: usize,
     /// How often a step may be halved while certifying it (2^depth pieces at most).
     pub max_subdivision_depth: u32,
+    /// Threads for the work that is independent per arm (step 1's searches, one arm per
+    /// thread). Results are identical for every count; 0 counts as 1.
+    pub threads: usize,
 }
 
 impl Default for Options {
@@ -92,6 +96,7 @@ impl Default for Options {
         Options {
             max_rounds: 200,
             max_subdivision_depth: 6,
+            threads: 1,
         }
     }
 }

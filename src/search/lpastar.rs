@@ -2,51 +2,39 @@
 //! become blocked, instead of starting again.
 
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::time::Instant;
 
 use super::lattice::Lattice;
 use super::outcome::{Path, SearchOutcome, SearchStats, path_cost};
-use super::store::InfVec;
+use super::queue::{Entry, IndexedHeap};
+use super::store::InfPairVec;
 
-/// Priority-queue entry. Order: smallest key `[k1; k2]` lexicographically, then smallest node.
-#[derive(Clone, Copy, Debug)]
-struct QueueEntry {
-    k1: f64,
-    k2: f64,
-    node: u32,
-    /// Entry is live only while it equals `LpaStar::version[node]` (lazy deletion).
-    version: u32,
+/// An edge cost for [`LpaStar`]: any `Fn(u32, u32) -> f64`, or a type of its own so that the
+/// search's hot loop calls it directly (a boxed closure costs an indirect call per edge).
+pub trait EdgeCost {
+    /// The cost of the edge `a → b` (see [`LpaStar`] for the contract).
+    fn cost(&self, a: u32, b: u32) -> f64;
 }
 
-impl QueueEntry {
-    fn key_cmp(&self, k1: f64, k2: f64) -> Ordering {
-        self.k1.total_cmp(&k1).then_with(|| self.k2.total_cmp(&k2))
+impl<F: Fn(u32, u32) -> f64> EdgeCost for F {
+    #[inline]
+    fn cost(&self, a: u32, b: u32) -> f64 {
+        self(a, b)
     }
 }
 
-impl Ord for QueueEntry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // Max-heap: reverse so the smallest key is on top.
-        other
-            .key_cmp(self.k1, self.k2)
-            .then_with(|| other.node.cmp(&self.node))
-    }
+/// A heuristic for [`LpaStar`]: any `Fn(u32) -> f64`, or a type of its own (see [`EdgeCost`]).
+pub trait Heuristic {
+    /// The estimated cost from `node` to the goal (see [`LpaStar`] for the contract).
+    fn estimate(&self, node: u32) -> f64;
 }
 
-impl PartialOrd for QueueEntry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+impl<F: Fn(u32) -> f64> Heuristic for F {
+    #[inline]
+    fn estimate(&self, node: u32) -> f64 {
+        self(node)
     }
 }
-
-impl PartialEq for QueueEntry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for QueueEntry {}
 
 /// Incremental A* (LPA*) from a fixed `start` to a fixed `goal` on a lattice whose nodes can
 /// become blocked between searches.
@@ -71,11 +59,11 @@ pub struct LpaStar<C, H, const D: usize = 3> {
     goal: u32,
     cost: C,
     heuristic: H,
-    g: InfVec,
-    rhs: InfVec,
-    /// Bumped whenever a node leaves U or is reinserted; see [`QueueEntry::version`].
-    version: Vec<u32>,
-    queue: BinaryHeap<QueueEntry>,
+    /// g (first) and rhs (second) of every node, side by side: the search reads them together.
+    values: InfPairVec,
+    /// U: every locally inconsistent node once, with its current key (an indexed heap, so a
+    /// key change moves the node's entry and no stale entries pile up).
+    queue: IndexedHeap,
     /// Queue insertions made by `remove_nodes`, reported by the next search.
     pending_generated: u64,
     /// False between `remove_nodes` and the next `compute_shortest_path`.
@@ -86,8 +74,8 @@ pub struct LpaStar<C, H, const D: usize = 3> {
 
 impl<C, H, const D: usize> LpaStar<C, H, D>
 where
-    C: Fn(u32, u32) -> f64,
-    H: Fn(u32) -> f64,
+    C: EdgeCost,
+    H: Heuristic,
 {
     /// Prepares a search on `lattice` (taken over: blocking goes through
     /// [`remove_nodes`](Self::remove_nodes)). Does no search yet. Out-of-range or blocked
@@ -100,16 +88,14 @@ where
             goal,
             cost,
             heuristic,
-            g: InfVec::new(n),
-            rhs: InfVec::new(n),
-            version: vec![0; n],
-            queue: BinaryHeap::new(),
+            values: InfPairVec::new(n),
+            queue: IndexedHeap::new(n),
             pending_generated: 0,
             up_to_date: false,
             scratch: Vec::new(),
         };
         if search.lattice.contains(start) {
-            search.rhs.set(start, 0.0);
+            search.values.set_second(start, 0.0);
             search.update_queue(start);
         }
         search
@@ -133,7 +119,7 @@ where
     /// Current g of `node` (+infinity when unknown or out of range).
     pub fn g(&self, node: u32) -> f64 {
         if self.lattice.contains(node) {
-            self.g.get(node)
+            self.values.first(node)
         } else {
             f64::INFINITY
         }
@@ -142,31 +128,28 @@ where
     /// Current rhs of `node` (+infinity when unknown or out of range).
     pub fn rhs(&self, node: u32) -> f64 {
         if self.lattice.contains(node) {
-            self.rhs.get(node)
+            self.values.second(node)
         } else {
             f64::INFINITY
         }
     }
 
-    fn key(&self, node: u32) -> (f64, f64) {
-        let m = self.g.get(node).min(self.rhs.get(node));
-        (m + (self.heuristic)(node), m)
+    fn key(&self, node: u32) -> Entry {
+        let (g, rhs) = self.values.both(node);
+        let m = g.min(rhs);
+        Entry::new(m + self.heuristic.estimate(node), m, node)
     }
 
     /// The queue half of `UpdateVertex`: remove `node` from U, reinsert it if inconsistent.
+    /// Returns 1 when it is (re)inserted, the count `nodes_generated` adds up.
     fn update_queue(&mut self, node: u32) -> u64 {
-        let version = self.version[node as usize].wrapping_add(1);
-        self.version[node as usize] = version;
-        if self.g.get(node) != self.rhs.get(node) {
-            let (k1, k2) = self.key(node);
-            self.queue.push(QueueEntry {
-                k1,
-                k2,
-                node,
-                version,
-            });
+        let (g, rhs) = self.values.both(node);
+        if g != rhs {
+            let key = self.key(node);
+            self.queue.insert_or_update(key);
             1
         } else {
+            self.queue.remove(node);
             0
         }
     }
@@ -175,22 +158,12 @@ where
     fn recompute_rhs(&self, node: u32) -> f64 {
         let mut best = f64::INFINITY;
         self.lattice.for_each_free_neighbour(node, |pred| {
-            let candidate = self.g.get(pred) + (self.cost)(pred, node);
+            let candidate = self.values.first(pred) + self.cost.cost(pred, node);
             if candidate < best {
                 best = candidate;
             }
         });
         best
-    }
-
-    /// Drops stale entries from the top of the queue.
-    fn clean_top(&mut self) {
-        while let Some(top) = self.queue.peek() {
-            if top.version == self.version[top.node as usize] {
-                break;
-            }
-            self.queue.pop();
-        }
     }
 
     /// Runs LPA*'s `ComputeShortestPath` until the goal is locally consistent and no queued key is
@@ -211,55 +184,49 @@ where
             return SearchOutcome::NoPath { stats };
         }
         let goal = self.goal;
-        loop {
-            self.clean_top();
-            let Some(&top) = self.queue.peek() else {
-                break;
-            };
-            let (goal_k1, goal_k2) = self.key(goal);
-            let top_is_smaller = top.key_cmp(goal_k1, goal_k2) == Ordering::Less;
-            if !top_is_smaller && self.rhs.get(goal) == self.g.get(goal) {
+        while let Some(&top) = self.queue.peek() {
+            let top_is_smaller = top.key_cmp(&self.key(goal)) == Ordering::Less;
+            let (g_goal, rhs_goal) = self.values.both(goal);
+            if !top_is_smaller && rhs_goal == g_goal {
                 break;
             }
+            // u leaves U.
             self.queue.pop();
             let u = top.node;
-            // u leaves U.
-            self.version[u as usize] = self.version[u as usize].wrapping_add(1);
             stats.nodes_expanded += 1;
-            let g_u = self.g.get(u);
-            let rhs_u = self.rhs.get(u);
+            let (g_u, rhs_u) = self.values.both(u);
             if g_u > rhs_u {
                 // Overconsistent: settle g and relax successors.
-                self.g.set(u, rhs_u);
+                self.values.set_first(u, rhs_u);
                 let mut improved = std::mem::take(&mut self.scratch);
                 self.lattice.for_each_free_neighbour(u, |s| {
                     if s != self.start {
-                        let candidate = rhs_u + (self.cost)(u, s);
-                        if candidate < self.rhs.get(s) {
+                        let candidate = rhs_u + self.cost.cost(u, s);
+                        if candidate < self.values.second(s) {
                             improved.push((s, candidate));
                         }
                     }
                 });
                 for &(s, candidate) in &improved {
-                    self.rhs.set(s, candidate);
+                    self.values.set_second(s, candidate);
                     stats.nodes_generated += self.update_queue(s);
                 }
                 improved.clear();
                 self.scratch = improved;
             } else {
                 // Underconsistent: raise g to infinity and repair everything that used it.
-                self.g.set(u, f64::INFINITY);
+                self.values.set_first(u, f64::INFINITY);
                 let mut dependent = std::mem::take(&mut self.scratch);
                 self.lattice.for_each_free_neighbour(u, |s| {
                     // rhs(s) was built as g(u) + cost(u, s) with the same operands when u was its
                     // best predecessor, so the float comparison is exact.
-                    if s != self.start && self.rhs.get(s) == g_u + (self.cost)(u, s) {
+                    if s != self.start && self.values.second(s) == g_u + self.cost.cost(u, s) {
                         dependent.push((s, 0.0));
                     }
                 });
                 for &(s, _) in &dependent {
                     let rhs_s = self.recompute_rhs(s);
-                    self.rhs.set(s, rhs_s);
+                    self.values.set_second(s, rhs_s);
                     stats.nodes_generated += self.update_queue(s);
                 }
                 dependent.clear();
@@ -309,7 +276,7 @@ where
             } else {
                 f64::INFINITY
             };
-            self.rhs.set(s, rhs_s);
+            self.values.set_second(s, rhs_s);
             self.pending_generated += self.update_queue(s);
         }
     }
@@ -322,7 +289,7 @@ where
         if !self.up_to_date
             || !self.lattice.is_free(self.start)
             || !self.lattice.is_free(self.goal)
-            || self.g.get(self.goal) == f64::INFINITY
+            || self.values.first(self.goal) == f64::INFINITY
         {
             return None;
         }
@@ -334,7 +301,7 @@ where
             }
             let mut best = (f64::INFINITY, u);
             self.lattice.for_each_free_neighbour(u, |pred| {
-                let candidate = self.g.get(pred) + (self.cost)(pred, u);
+                let candidate = self.values.first(pred) + self.cost.cost(pred, u);
                 if candidate < best.0 {
                     best = (candidate, pred);
                 }
@@ -346,7 +313,7 @@ where
             nodes.push(u);
         }
         nodes.reverse();
-        let cost = path_cost(&nodes, &self.cost);
+        let cost = path_cost(&nodes, |a, b| self.cost.cost(a, b));
         Some(Path::new(nodes, cost))
     }
 }

@@ -9,6 +9,7 @@ mod dijkstra;
 mod lattice;
 mod lpastar;
 mod outcome;
+mod queue;
 mod store;
 
 #[cfg(test)]
@@ -18,5 +19,5 @@ pub use astar::astar;
 pub use bfs::bfs;
 pub use dijkstra::dijkstra;
 pub use lattice::{Lattice, LatticeError};
-pub use lpastar::LpaStar;
+pub use lpastar::{EdgeCost, Heuristic, LpaStar};
 pub use outcome::{Path, SearchOutcome, SearchStats, path_cost};
