@@ -526,11 +526,17 @@ struct SpaceTime<'w, 'a> {
     margin: f64,
     depth: u32,
     poses: Vec<NodePose>,
-    pose_of: HashMap<u32, usize>,
+    /// Per lattice node: its index in `poses` + 1, or 0 before it is posed (a flat array: the
+    /// search asks for a pose several times per step, and a hash lookup dominated).
+    pose_of: Vec<u32>,
     /// Exact arm–arm clearance (m) of (node, tick capped at `horizon`, moving arm).
     clearances: HashMap<(u32, u32, usize), f64>,
-    /// Per node: its safe intervals, in time order.
-    intervals: HashMap<u32, Vec<Interval>>,
+    /// Per node: where its safe intervals (in time order) lie in `interval_store`, as
+    /// (first, count).
+    intervals: HashMap<u32, (u32, u32)>,
+    /// Every node's safe intervals, back to back, so that the search reads a node's intervals
+    /// in place instead of copying them out per successor.
+    interval_store: Vec<Interval>,
     scratch: PosedArm,
 }
 
@@ -547,17 +553,18 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             margin: world.scene.safety_margin_m,
             depth: world.options.max_subdivision_depth,
             poses: Vec::new(),
-            pose_of: HashMap::default(),
+            pose_of: vec![0; world.cspaces[arm].lattice.len()],
             clearances: HashMap::default(),
             intervals: HashMap::default(),
+            interval_store: Vec::new(),
             scratch: collider.posed_buffer(),
         }
     }
 
     /// Index into `poses` of `node`, posing it on first use.
     fn pose(&mut self, node: u32) -> usize {
-        if let Some(&i) = self.pose_of.get(&node) {
-            return i;
+        if let Some(&i @ 1..) = self.pose_of.get(node as usize) {
+            return i as usize - 1;
         }
         let q = self.cs.configuration(node);
         self.collider.pose(&q, &mut self.scratch);
@@ -574,7 +581,9 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
             det_sign,
         });
         let i = self.poses.len() - 1;
-        self.pose_of.insert(node, i);
+        if let Some(slot) = self.pose_of.get_mut(node as usize) {
+            *slot = i as u32 + 1;
+        }
         i
     }
 
@@ -599,11 +608,23 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
     /// the arm there is clear of every moving arm, with every hold between consecutive ticks
     /// certified. The last run reaches [`FOREVER`] when it includes the moving arms' last tick.
     fn intervals(&mut self, node: u32) -> &[Interval] {
-        if !self.intervals.contains_key(&node) {
-            let runs = self.compute_intervals(node);
-            self.intervals.insert(node, runs);
-        }
-        self.intervals.get(&node).map_or(&[], Vec::as_slice)
+        let (first, count) = self.interval_span(node);
+        &self.interval_store[first..first + count]
+    }
+
+    /// Where [`SpaceTime::intervals`] of `node` lie in `interval_store`: (first, count).
+    fn interval_span(&mut self, node: u32) -> (usize, usize) {
+        let (first, count) = match self.intervals.get(&node) {
+            Some(&span) => span,
+            None => {
+                let runs = self.compute_intervals(node);
+                let span = (self.interval_store.len() as u32, runs.len() as u32);
+                self.interval_store.extend_from_slice(&runs);
+                self.intervals.insert(node, span);
+                span
+            }
+        };
+        (first as usize, count as usize)
     }
 
     /// Whether the step `n → m` over ticks `t → t + 1` is certified against every moving arm
@@ -831,8 +852,9 @@ impl<'w, 'a> SpaceTime<'w, 'a> {
                     continue;
                 }
                 let edge = self.cs.edge_cost(node, m);
-                let runs = self.intervals(m).to_vec();
-                for (k, (from, to)) in runs.into_iter().enumerate() {
+                let (first, count) = self.interval_span(m);
+                for k in 0..count {
+                    let (from, to) = self.interval_store[first + k];
                     let next: Key = (m, k as u32);
                     // Departure ticks: at or after arrival here, while this node's interval
                     // lasts, arriving within `m`'s interval, by max_ticks.
