@@ -92,14 +92,15 @@ fn bench_all_arms(c: &mut Criterion) {
     group.finish();
 }
 
-/// How the build grows with the cell: the paper scene at 2°, 1° and 0.5°, and the shipped
+/// How the build grows with the cell: the paper scene at 2.5°, 1° and 0.5°, and the shipped
 /// cells with 2, 3 and 4 arms, every arm built together on all threads. Prints nodes per
 /// second beside criterion's times.
 fn bench_scaling(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let options = BuildOptions::default();
     let mut cells: Vec<(String, Scene)> = Vec::new();
-    for deg in [2.0f64, 1.0, 0.5] {
+    // 2.5° rather than 2°: the paper scene's start and goal lie on a 2.5° lattice, not on a 2° one.
+    for deg in [2.5f64, 1.0, 0.5] {
         let mut scene = Scene::load(&root.join("scenes/paper_workcell.toml")).expect("scene");
         for arm in &mut scene.arms {
             arm.planning.resolution_rad = deg.to_radians();
