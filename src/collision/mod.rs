@@ -11,6 +11,8 @@ mod nearest;
 mod posed;
 mod readiness;
 mod refs;
+#[cfg(test)]
+pub(crate) mod test_support;
 mod verdict;
 
 pub use batch::{BatchChecker, BatchStats};

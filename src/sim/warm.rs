@@ -217,36 +217,15 @@ pub(super) fn nearest_warm(
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+    use nalgebra::{Isometry3, Point3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use crate::collision::test_support::{balls, random_posed};
     use crate::collision::{all_pairs, nearest_pair};
-    use crate::geometry::{BoundingBall, PointSsv, Ssv};
+    use crate::geometry::{PointSsv, Ssv};
     use crate::robot::Robot;
-
-    /// The robot's shapes at a random configuration and a random base within `spread_m`.
-    fn random_posed(robot: &Robot, rng: &mut ChaCha8Rng, spread_m: f64) -> Vec<Ssv> {
-        let q: Vec<f64> = robot
-            .joints
-            .iter()
-            .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
-            .collect();
-        let mut t = || rng.random_range(-spread_m..=spread_m);
-        let base = Isometry3::from_parts(
-            Translation3::new(t(), t(), t()),
-            UnitQuaternion::from_euler_angles(t(), t(), t()),
-        );
-        let kin = robot.forward_kinematics(&base, &q).expect("fk");
-        let mut out = Vec::new();
-        robot.posed_shapes(&kin, &mut out);
-        out
-    }
-
-    fn balls(ssvs: &[Ssv]) -> Vec<BoundingBall> {
-        ssvs.iter().map(Ssv::bounding_ball).collect()
-    }
 
     /// The exhaustive answer: every pair's exact distance in order, the first strictly smallest
     /// kept (a NaN first pair stays), independent of any culling.

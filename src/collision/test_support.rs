@@ -1,0 +1,31 @@
+//! Fixtures the collision tests and the layers above share (test builds only).
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::geometry::{BoundingBall, Ssv};
+use crate::robot::Robot;
+
+/// The robot's shapes at a random configuration and a random base within `spread_m`.
+pub(crate) fn random_posed(robot: &Robot, rng: &mut ChaCha8Rng, spread_m: f64) -> Vec<Ssv> {
+    let q: Vec<f64> = robot
+        .joints
+        .iter()
+        .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+        .collect();
+    let mut t = || rng.random_range(-spread_m..=spread_m);
+    let base = Isometry3::from_parts(
+        Translation3::new(t(), t(), t()),
+        UnitQuaternion::from_euler_angles(t(), t(), t()),
+    );
+    let kin = robot.forward_kinematics(&base, &q).expect("fk");
+    let mut out = Vec::new();
+    robot.posed_shapes(&kin, &mut out);
+    out
+}
+
+/// Each volume's bounding ball.
+pub(crate) fn balls(ssvs: &[Ssv]) -> Vec<BoundingBall> {
+    ssvs.iter().map(Ssv::bounding_ball).collect()
+}
