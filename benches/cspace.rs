@@ -26,6 +26,21 @@
 //! Callgrind: 3620 instructions per node before, 1930 after (of which forward kinematics
 //! ~600 and `sin_cos` of the rule joints ~120).
 //!
+//! Issue 12 (2026-12-16, load about 1.5, criterion medians, one run of
+//! `cargo bench --bench cspace -- "cspace_all_arms|cspace_scaling"`):
+//!
+//! | bench | median |
+//! |---|---:|
+//! | `cspace_all_arms/one_after_the_other_threads_1` | 502 ms |
+//! | `cspace_all_arms/together_threads_1` | 518 ms |
+//! | `cspace_all_arms/one_after_the_other_threads_2` | 247 ms |
+//! | `cspace_all_arms/together_threads_2` | 234 ms |
+//! | `cspace_scaling/paper_2.5deg` (178 486 nodes) | 23.1 ms |
+//! | `cspace_scaling/paper_1deg` (2 599 012 nodes) | 248 ms |
+//! | `cspace_scaling/paper_0.5deg` (20 294 022 nodes) | 1.69 s |
+//! | `cspace_scaling/three_arms` (3 898 518 nodes) | 325 ms |
+//! | `cspace_scaling/four_arms` (5 198 024 nodes) | 465 ms |
+//!
 //! Run: `cargo bench --bench cspace`.
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
