@@ -19,8 +19,8 @@
 //! default x86-64 build has only SSE2, so every `f64x4` operation runs as two `f64x2` ones;
 //! with `RUSTFLAGS="-C target-cpu=native"` (or `[build] rustflags = ["-C",
 //! "target-cpu=native"]` in `.cargo/config.toml`) an AVX2 machine runs it as one 256-bit
-//! operation, and with FMA `mul_add` fuses (the pose bound assumes no fusing; fusing only
-//! removes roundings).
+//! operation. The kernel calls no `mul_add`, so nothing is fused on any target (the pose bound
+//! assumes unfused operations). Only the default build was measured.
 //!
 //! Run: `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3`.
 //!

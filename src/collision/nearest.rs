@@ -134,24 +134,8 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::collision::test_support::{balls, random_posed};
+    use crate::collision::test_support::{balls, brute_nearest, random_posed};
     use crate::robot::Robot;
-
-    /// The exhaustive answer: every pair's exact distance, the first strictly smallest kept.
-    fn brute_nearest(
-        a: &[Ssv],
-        b: &[Ssv],
-        pairs: &[(usize, usize)],
-    ) -> Option<(usize, usize, f64)> {
-        let mut best: Option<(usize, usize, f64)> = None;
-        for &(i, j) in pairs {
-            let d = distance_ssv_ssv(&a[i], &b[j]).distance;
-            if best.is_none_or(|(_, _, bd)| d < bd) {
-                best = Some((i, j, d));
-            }
-        }
-        best
-    }
 
     /// Guards the culling: a pair skipped by its balls must never be the exhaustive answer,
     /// ties included (the second arm repeats its shapes, so every distance occurs twice and the
@@ -180,11 +164,11 @@ mod tests {
             let pairs: Vec<(usize, usize)> = all_pairs(a.len(), b.len()).collect();
             let got =
                 nearest_pair(sa, sb, pairs.iter().copied()).map(|(i, j, d)| (i, j, d.distance));
-            let want = brute_nearest(&a, &b, &pairs);
+            let want = brute_nearest(&a, &b, &pairs).map(|(i, j, d)| (i, j, d.distance));
             assert_eq!(got, want, "seed {seed:#x} case {case}: arm against arm");
             let got = nearest_pair(sa, sa, self_pairs.iter().copied())
                 .map(|(i, j, d)| (i, j, d.distance));
-            let want = brute_nearest(&a, &a, &self_pairs);
+            let want = brute_nearest(&a, &a, &self_pairs).map(|(i, j, d)| (i, j, d.distance));
             assert_eq!(got, want, "seed {seed:#x} case {case}: self pairs");
             if let Some((_, _, best)) = want {
                 culled_any += pairs

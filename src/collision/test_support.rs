@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::{BoundingBall, Ssv};
+use crate::geometry::{BoundingBall, Ssv, SsvDistance, distance_ssv_ssv};
 use crate::robot::Robot;
 
 /// The robot's shapes at a random configuration and a random base within `spread_m`.
@@ -28,4 +28,24 @@ pub(crate) fn random_posed(robot: &Robot, rng: &mut ChaCha8Rng, spread_m: f64) -
 /// Each volume's bounding ball.
 pub(crate) fn balls(ssvs: &[Ssv]) -> Vec<BoundingBall> {
     ssvs.iter().map(Ssv::bounding_ball).collect()
+}
+
+/// The exhaustive nearest pair: every pair's exact distance in `pairs` order, the first
+/// strictly smallest kept (a NaN first pair stays), with no culling.
+pub(crate) fn brute_nearest(
+    a: &[Ssv],
+    b: &[Ssv],
+    pairs: &[(usize, usize)],
+) -> Option<(usize, usize, SsvDistance)> {
+    let mut best: Option<(usize, usize, SsvDistance)> = None;
+    for &(i, j) in pairs {
+        let d = distance_ssv_ssv(&a[i], &b[j]);
+        if best
+            .as_ref()
+            .is_none_or(|(_, _, bd)| d.distance < bd.distance)
+        {
+            best = Some((i, j, d));
+        }
+    }
+    best
 }

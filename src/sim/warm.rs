@@ -222,30 +222,10 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::collision::test_support::{balls, random_posed};
+    use crate::collision::test_support::{balls, brute_nearest as brute, random_posed};
     use crate::collision::{all_pairs, nearest_pair};
     use crate::geometry::{PointSsv, Ssv};
     use crate::robot::Robot;
-
-    /// The exhaustive answer: every pair's exact distance in order, the first strictly smallest
-    /// kept (a NaN first pair stays), independent of any culling.
-    fn brute(
-        a: &[Ssv],
-        b: &[Ssv],
-        pairs: &[(usize, usize)],
-    ) -> Option<(usize, usize, SsvDistance)> {
-        let mut best: Option<(usize, usize, SsvDistance)> = None;
-        for &(i, j) in pairs {
-            let d = distance_ssv_ssv(&a[i], &b[j]);
-            if best
-                .as_ref()
-                .is_none_or(|(_, _, bd)| d.distance < bd.distance)
-            {
-                best = Some((i, j, d));
-            }
-        }
-        best
-    }
 
     /// Guards the warm start: with any hint (none, the right answer, a random pair, out of
     /// range), the pair and the bytes of its distance and witnesses equal the exhaustive scan's
