@@ -220,6 +220,7 @@ impl<'a, R: Resolution> Coordinator<'a, R> {
                 &mut self.stats[a],
                 self.algorithm,
                 depth,
+                self.options.threads,
             );
             match self.resolution.resolve(&mut ctx, a, &found) {
                 Resolved::Declined => {}

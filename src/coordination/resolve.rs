@@ -8,7 +8,7 @@ use crate::scene::Scene;
 use crate::search::SearchStats;
 
 use super::arm::{ArmModel, ArmSearch, FLOOD_CAP, PosedPath, certified_search, flood};
-use super::{Algorithm, ArmPath};
+use super::{Algorithm, ArmPath, parallel};
 
 /// What a [`Resolution`] did about one arm's conflicts in a round.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,8 +61,8 @@ impl Resolution for RemoveAndReplan {
         conflicts: &[Conflict],
     ) -> Resolved {
         let mut victims: Vec<u32> = Vec::new();
-        for c in conflicts {
-            victims.extend(ctx.conflicting_region(c));
+        for (c, region) in conflicts.iter().zip(ctx.conflicting_regions(conflicts)) {
+            victims.extend(region);
             victims.push(ctx.node_at(c.tick));
         }
         if ctx.remove(&victims) == 0 {
@@ -87,6 +87,8 @@ pub struct ResolveContext<'c, 'a> {
     stats: &'c mut ArmStats,
     algorithm: Algorithm,
     depth: u32,
+    /// Threads for the conflict regions of one round (`Options::threads`).
+    threads: usize,
     // Scratch buffers for posing this arm while flooding, reused across conflicts.
     mine: PosedArm,
     q: Vec<f64>,
@@ -104,6 +106,7 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
         stats: &'c mut ArmStats,
         algorithm: Algorithm,
         depth: u32,
+        threads: usize,
     ) -> Self {
         let mine = model.collider.posed_buffer();
         let q = vec![0.0; mine.q.len()];
@@ -116,6 +119,7 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
             stats,
             algorithm,
             depth,
+            threads,
             mine,
             q,
         }
@@ -147,19 +151,37 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
     /// arm (`conflict.b.arm`) posed at `conflict.tick`; sorted, at most 50 000. Steps near the
     /// region's edge are certified (or subdivided) when the replanned path is checked.
     pub fn conflicting_region(&mut self, conflict: &Conflict) -> Vec<u32> {
-        let last = self.path().nodes.len() - 1;
-        let k = conflict.tick.min(last);
-        let nodes = &self.paths[self.arm].nodes;
-        let seeds = [nodes[k], nodes[k.saturating_sub(1)]];
-        let other = self.posed[conflict.b.arm].at(conflict.tick);
-        let threshold = self.model.scene.safety_margin_m;
-        let cs = self.search.cspace;
-        let (model, mine, q) = (self.model, &mut self.mine, &mut self.q);
-        flood(self.search, &seeds, FLOOD_CAP, |m| {
-            cs.configuration_into(m, q);
-            model.collider.pose(q, mine);
-            any_closer_than(mine.shapes(), other, threshold)
-        })
+        let region = Region {
+            search: self.search,
+            model: self.model,
+            path: &self.paths[self.arm],
+            posed: self.posed,
+        };
+        region.flood(conflict, &mut self.mine, &mut self.q)
+    }
+
+    /// [`Self::conflicting_region`] of every conflict, in `conflicts` order, on up to
+    /// `Options::threads` threads (the free space does not change between them, so each region
+    /// is the one a call of its own gives, for every thread count).
+    pub fn conflicting_regions(&mut self, conflicts: &[Conflict]) -> Vec<Vec<u32>> {
+        if self.threads <= 1 || conflicts.len() < 2 {
+            return conflicts
+                .iter()
+                .map(|c| self.conflicting_region(c))
+                .collect();
+        }
+        let region = Region::of(self);
+        let collider = &self.model.collider;
+        parallel::map_indices(
+            conflicts.len(),
+            self.threads,
+            || {
+                let mine = collider.posed_buffer();
+                let q = vec![0.0; mine.q.len()];
+                (mine, q)
+            },
+            |i, (mine, q)| region.flood(&conflicts[i], mine, q),
+        )
     }
 
     /// Removes `nodes` from this arm's free space (never its start or goal) and returns how many
@@ -189,5 +211,40 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
         self.stats.step2_nodes_generated += totals.nodes_generated;
         self.stats.final_nodes_expanded = totals.nodes_expanded;
         path
+    }
+}
+
+/// What one conflict region's flood reads: this arm's free space and path, and the others'
+/// posed paths. Shared by the threads of [`ResolveContext::conflicting_regions`].
+struct Region<'r, 'a> {
+    search: &'r ArmSearch<'a>,
+    model: &'r ArmModel<'a>,
+    path: &'r ArmPath,
+    posed: &'r [PosedPath],
+}
+
+impl<'r, 'a> Region<'r, 'a> {
+    fn of(ctx: &'r ResolveContext<'_, 'a>) -> Region<'r, 'a> {
+        Region {
+            search: ctx.search,
+            model: ctx.model,
+            path: &ctx.paths[ctx.arm],
+            posed: ctx.posed,
+        }
+    }
+
+    fn flood(&self, conflict: &Conflict, mine: &mut PosedArm, q: &mut [f64]) -> Vec<u32> {
+        let nodes = &self.path.nodes;
+        let k = conflict.tick.min(nodes.len() - 1);
+        let seeds = [nodes[k], nodes[k.saturating_sub(1)]];
+        let other = self.posed[conflict.b.arm].at(conflict.tick);
+        let threshold = self.model.scene.safety_margin_m;
+        let cs = self.search.cspace;
+        let collider = &self.model.collider;
+        flood(self.search, &seeds, FLOOD_CAP, |m| {
+            cs.configuration_into(m, q);
+            collider.pose(q, mine);
+            any_closer_than(mine.shapes(), other, threshold)
+        })
     }
 }

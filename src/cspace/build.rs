@@ -10,6 +10,10 @@
 //!   singularity measures and the flange origin are bit-identical to a full evaluation. The
 //!   frame of the first changed joint (its parent link did not move) is kept, and of the
 //!   flange only the origin is computed. Shapes are posed only when a distance needs them.
+//! - Kinematics is lazy: the frames are computed only when a distance, a singularity measure
+//!   or a free node's flange origin needs them, from the first joint changed since they were
+//!   last computed. Most blocked nodes are proved blocked by the sweeps below without any
+//!   frame, so a blocked node stores no flange origin (NaN); nothing reads one.
 //! - A verdict only needs its first failing category (obstacle → self → singular) and, within
 //!   one, any failing shape or pair; the checks stop there (and try the shape and pair that
 //!   blocked the previous node first).
@@ -709,8 +713,14 @@ struct Checker<'s, 'a> {
     last_blocking_pair: usize,
     /// The verdict of the previous node.
     verdict: Verdict,
-    /// Flange origin in the world frame at the current node.
+    /// Flange origin in the world frame at the current node (valid while `fk_from == n`).
     tcp: Vector3<f64>,
+    /// The frames of joints `fk_from..` (and the flange origin) are not yet computed for the
+    /// current node; `n` when they are. Forward kinematics is lazy: a node that the sweeps
+    /// prove blocked needs no frame, so none is computed for it.
+    fk_from: usize,
+    /// Whether `kin.world_from_dh[fk_from]` is still valid (false only after a jump).
+    fk_reuse: bool,
 }
 
 /// How the chain got to the current node.
@@ -755,6 +765,8 @@ impl<'s, 'a> Checker<'s, 'a> {
             last_blocking_pair: 0,
             verdict: Verdict::Free,
             tcp: Vector3::zeros(),
+            fk_from: 0,
+            fk_reuse: false,
             shapes,
         }
     }
@@ -776,7 +788,12 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.configuration(rule, axes);
                 let verdict = self.check(step);
                 step = Step::Axis2;
-                let p = self.tcp;
+                // Blocked nodes have no flange origin (`check` computes none for them).
+                let p = if verdict == Verdict::Free {
+                    self.tcp
+                } else {
+                    Vector3::repeat(f64::NAN)
+                };
                 counts[verdict as usize] += 1;
                 // Axis 1 fastest within the block (see `gather`).
                 let b = c2 * dims[1] + c1;
@@ -823,7 +840,9 @@ impl<'s, 'a> Checker<'s, 'a> {
             self.obstacle_until.fill(f64::NEG_INFINITY);
             self.blocked_until.fill(f64::NEG_INFINITY);
             self.q.copy_from_slice(&self.next);
-            self.move_from(0, false);
+            self.fk_from = 0;
+            self.fk_reuse = false;
+            self.moved_joints_from(0);
         } else {
             let first = (0..n)
                 .find(|&i| self.q[i].to_bits() != self.next[i].to_bits())
@@ -834,7 +853,8 @@ impl<'s, 'a> Checker<'s, 'a> {
             }
             self.advance(step, first);
             self.q.copy_from_slice(&self.next);
-            self.move_from(first, true);
+            self.fk_from = self.fk_from.min(first);
+            self.moved_joints_from(first);
         }
         // The order of checks within one category never changes the verdict, so the shape
         // and the pair that blocked the previous node are tried first: neighbours are usually
@@ -848,8 +868,34 @@ impl<'s, 'a> Checker<'s, 'a> {
         } else {
             Verdict::Free
         };
+        if verdict == Verdict::Free {
+            // The flange origin of every free node is stored.
+            self.ensure_kinematics();
+        }
         self.verdict = verdict;
         verdict
+    }
+
+    /// Marks the shapes on links that joints `first..` move as not posed.
+    fn moved_joints_from(&mut self, first: usize) {
+        // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.
+        for (posed, &link) in self.posed.iter_mut().zip(&self.setup.shape_link) {
+            if link > first {
+                *posed = false;
+            }
+        }
+    }
+
+    /// Computes the frames (and the flange origin) of the current node if they are not yet.
+    /// Frames before `fk_from` belong to joints that have not changed since they were computed,
+    /// so recomputing from `fk_from` gives the frames a full evaluation gives.
+    #[inline]
+    fn ensure_kinematics(&mut self) {
+        if self.fk_from < self.q.len() {
+            self.move_from(self.fk_from, self.fk_reuse);
+            self.fk_from = self.q.len();
+            self.fk_reuse = true;
+        }
     }
 
     /// Adds the motion bounds of the step from `self.q` to `self.next` (joints from `first` on)
@@ -886,6 +932,7 @@ impl<'s, 'a> Checker<'s, 'a> {
     #[inline]
     fn pose(&mut self, k: usize) {
         if !self.posed[k] {
+            self.ensure_kinematics();
             self.shapes[k] = self.setup.robot.shapes[k].posed(&self.kin.world_from_link);
             self.balls[k] = bounding_ball(&self.shapes[k]);
             self.posed[k] = true;
@@ -1027,6 +1074,7 @@ impl<'s, 'a> Checker<'s, 'a> {
     fn singular(&mut self) -> bool {
         let setup = self.setup;
         if !setup.wrist {
+            self.ensure_kinematics();
             // No spherical wrist: the Jacobian measure at every node (no sweep bound for it,
             // so it is evaluated at the nodes only).
             return setup
@@ -1041,6 +1089,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         {
             return false;
         }
+        self.ensure_kinematics();
         let robot = setup.robot;
         let threshold = setup.threshold;
         let Some(s) = robot.singularity(&self.kin, threshold) else {
@@ -1101,12 +1150,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             };
             world_from_link = joint_turned(&world_from_joint, joint, setup.axis_is_z[i], (s, c));
             self.kin.world_from_link[i + 1] = world_from_link;
-        }
-        // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.
-        for (posed, &link) in self.posed.iter_mut().zip(&setup.shape_link) {
-            if link > first {
-                *posed = false;
-            }
         }
         // The translation part of `world_from_link * link_n_from_flange`, as nalgebra
         // computes it.

@@ -431,7 +431,8 @@ impl CSpace {
     }
 
     /// Flange origin of `node` in the world frame (m), stored as f32 (about 0.1 µm at workcell
-    /// scale). Blocked nodes have one too. NaN out of range.
+    /// scale). NaN for a blocked node (the builder proves most of them blocked without posing
+    /// the arm, so it computes no flange origin for any) and out of range.
     pub fn tcp(&self, node: u32) -> Point3<f64> {
         match self.tcp_m.get(node as usize) {
             Some(p) => Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])),

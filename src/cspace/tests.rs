@@ -68,10 +68,18 @@ fn compare(
             "{what}: node {node} (q = {q:?}): fast free = {}, reference {verdict:?}",
             cspace.lattice.is_free(node)
         );
-        // The incremental frames are bit-identical to full forward kinematics.
+        // The incremental frames are bit-identical to full forward kinematics; a blocked node
+        // has no flange origin (NaN).
         let got = cspace.tcp_m[node as usize];
-        let want = tcp.map(|v| v as f32);
-        assert_eq!(got, want, "{what}: node {node}: tcp");
+        if verdict == Verdict::Free {
+            let want = tcp.map(|v| v as f32);
+            assert_eq!(got, want, "{what}: node {node}: tcp");
+        } else {
+            assert!(
+                got.iter().all(|v| v.is_nan()),
+                "{what}: node {node}: tcp {got:?}"
+            );
+        }
         match verdict {
             Verdict::Free => {}
             Verdict::Obstacle => counts[0] += 1,
@@ -250,7 +258,7 @@ fn one_and_two_threads_give_identical_masks_and_tcps() {
         assert_eq!(one.stats.threads, 1);
         assert_eq!(two.stats.threads, 2);
         assert!(one.lattice.free_mask() == two.lattice.free_mask());
-        assert_eq!(one.tcp_m, two.tcp_m);
+        assert!(same_tcps(&one, two), "tcps differ");
     }
 }
 
@@ -274,7 +282,7 @@ fn building_all_arms_together_equals_building_each_alone() {
                 "arm {} with {threads} threads",
                 t.arm
             );
-            assert_eq!(t.tcp_m, alone.tcp_m, "arm {} with {threads} threads", t.arm);
+            assert!(same_tcps(t, alone), "arm {} with {threads} threads", t.arm);
             assert_eq!((t.start, t.goal), (alone.start, alone.goal));
             assert_eq!(
                 (t.stats.free, t.stats.blocked_obstacle, t.stats.blocked_self),
@@ -411,4 +419,12 @@ fn largest_step_bounds_every_lattice_step() {
             }
         }
     }
+}
+
+/// Bit-for-bit equality of two C-spaces' flange origins (blocked nodes hold NaN, which `==`
+/// never equals).
+fn same_tcps(a: &CSpace, b: &CSpace) -> bool {
+    let bits =
+        |c: &CSpace| -> Vec<[u32; 3]> { c.tcp_m.iter().map(|p| p.map(f32::to_bits)).collect() };
+    bits(a) == bits(b)
 }
