@@ -135,6 +135,8 @@ struct SimArm {
     /// `dof + 1` link bodies; `[0]` is the fixed root.
     bodies: Vec<RigidBodyHandle>,
     offsets_rad: Vec<f64>,
+    /// Kinematic drive: the generalized displacement of the current step (reused buffer).
+    displacement: Vec<f64>,
 }
 
 /// A scene in Rapier. Field `physics` is public for benches and tests that reach into Rapier.
@@ -144,6 +146,8 @@ pub struct SimWorld {
     arms: Vec<SimArm>,
     /// Whether Rapier computes the self-contacts of our checked pairs (see the module doc).
     pub rapier_self_contacts: bool,
+    /// How the joints are driven; [`SimWorld::step`] integrates kinematic joints itself.
+    drive: Drive,
 }
 
 pub fn pose_from_isometry(iso: &Isometry3<f64>) -> Pose {
@@ -463,12 +467,14 @@ impl SimWorld {
             arms.push(SimArm {
                 bodies,
                 offsets_rad: arm.robot.joints.iter().map(|j| j.offset_rad).collect(),
+                displacement: vec![0.0; dof],
             });
         }
         let mut world = SimWorld {
             physics,
             arms,
             rapier_self_contacts: groups.rapier_self_contacts,
+            drive,
         };
         world.settle(configurations);
         Ok(world)
@@ -643,10 +649,69 @@ impl SimWorld {
         }
     }
 
-    /// One physics step of `dt_s`.
+    /// One physics step of `dt_s`: Rapier's collision detection on the current poses, then the
+    /// joints move on by their generalized velocities times `dt_s`.
+    ///
+    /// Servo drive: Rapier's full step. Kinematic drive: the same result without Rapier's
+    /// dynamics. Every joint is position-driven and every contact is monitor-only, so the
+    /// velocity solver (multibody mass matrix, accelerations, islands, CCD) cannot move
+    /// anything: it hands the joint velocities back unchanged and integrates them as
+    /// `coords += v · dt`. A zero-length Rapier step runs only the user changes and the
+    /// collision detection (broad and narrow phase, as the full step does first), and
+    /// [`Self::advance_kinematic`] then integrates the joints with Rapier's own operations
+    /// (`apply_displacements` adds `v · dt` to the coordinates, then forward kinematics). The
+    /// link poses, joint values and contacts are bit for bit those of the full step (tested
+    /// against it), at about a third of its cost.
     pub fn step(&mut self, dt_s: f64) {
-        self.physics.integration_parameters.dt = dt_s;
-        self.physics.step();
+        match self.drive {
+            Drive::Kinematic => {
+                self.physics.integration_parameters.dt = 0.0;
+                self.physics.step();
+                self.physics.integration_parameters.dt = dt_s;
+                for arm in 0..self.arms.len() {
+                    self.advance_kinematic(arm, dt_s);
+                }
+            }
+            Drive::Servo(_) => {
+                self.physics.integration_parameters.dt = dt_s;
+                self.physics.step();
+            }
+        }
+    }
+
+    /// Kinematic drive: moves `arm`'s joints by their generalized velocities times `dt_s` and
+    /// its link bodies (and, through Rapier's change tracking, their colliders) to the new
+    /// poses, as the end of a full Rapier step would.
+    fn advance_kinematic(&mut self, arm: usize, dt_s: f64) {
+        let Some(&body) = self.arms.get(arm).and_then(|a| a.bodies.get(1)) else {
+            return;
+        };
+        let PhysicsWorld {
+            multibody_joints,
+            bodies,
+            ..
+        } = &mut self.physics;
+        let Some(link) = multibody_joints.rigid_body_link(body).copied() else {
+            return;
+        };
+        let Some(mb) = multibody_joints.get_multibody_mut(link.multibody) else {
+            return;
+        };
+        let displacement = &mut self.arms[arm].displacement;
+        displacement.clear();
+        // Rapier's integration computes `v * dt` and adds it; `apply_displacements` adds
+        // `d * 1.0`, the same bits.
+        displacement.extend(mb.generalized_velocity().iter().map(|v| v * dt_s));
+        mb.apply_displacements(displacement);
+        mb.forward_kinematics(bodies, false);
+        // `set_position` flags the body as moved, so the next step moves its colliders
+        // (`parent · pos_wrt_parent`, as the end of a full step does) and the broad and narrow
+        // phases see them as changed; a link that did not move keeps its flags clear.
+        for link in mb.links() {
+            if let Some(rb) = bodies.get_mut(link.rigid_body_handle()) {
+                rb.set_position(*link.local_to_world(), false);
+            }
+        }
     }
 
     /// World poses of the `dof + 1` link bodies of `arm`, as Rapier holds them.
@@ -662,9 +727,24 @@ impl SimWorld {
         }
     }
 
+    /// Where `collider` sits after the last step: its parent body's pose after the step times
+    /// its offset, as Rapier's full step leaves it. (The kinematic step moves the colliders at
+    /// the start of the next step, so `Collider::position` would still be the pose before.)
+    fn pose_after_step(&self, collider: &rapier3d_f64::geometry::Collider) -> Pose {
+        match (
+            collider.parent().and_then(|h| self.physics.bodies.get(h)),
+            collider.position_wrt_parent(),
+        ) {
+            (Some(body), Some(offset)) => *body.position() * *offset,
+            _ => *collider.position(),
+        }
+    }
+
     /// Every collider pair the narrow phase reports as touching (a manifold point with
     /// `dist <= 0`), sorted. Rapier computes these at the start of a step, so after `step()` they
-    /// describe the poses before that step.
+    /// describe the poses before that step. Each point is the deepest manifold point on
+    /// Rapier's first collider of the pair, placed with that collider's pose *after* the step
+    /// (what every replay has always reported; kept so the outputs stay the same bytes).
     pub fn touching_contacts(&self) -> Vec<RapierContact> {
         let mut out = Vec::new();
         let colliders = &self.physics.colliders;
@@ -694,7 +774,7 @@ impl SimWorld {
             let Some((dist, local_p1)) = deepest else {
                 continue;
             };
-            let p1 = c1.position().transform_point(local_p1);
+            let p1 = self.pose_after_step(c1).transform_point(local_p1);
             let (a, b) = if o1 <= o2 { (o1, o2) } else { (o2, o1) };
             out.push(RapierContact {
                 a,
@@ -758,6 +838,134 @@ mod tests {
             }
         }
         assert!(worst < 1e-9, "largest pose difference {worst:e}");
+    }
+
+    /// The paper scene with every obstacle grown by 80 mm, so that both arms swept straight
+    /// from start to goal touch the obstacles as well as each other.
+    fn crowded_paper() -> Scene {
+        let mut scene = paper();
+        for o in &mut scene.obstacles {
+            match &mut o.ssv {
+                Ssv::Point(p) => p.radius += 0.08,
+                Ssv::Line(l) => l.radius += 0.08,
+                Ssv::Rect(r) => r.radius += 0.08,
+            }
+        }
+        scene
+    }
+
+    /// Every manifold point of every contact pair Rapier holds, as bits, in Rapier's collider
+    /// order within a pair (which collider is `1` decides the point `touching_contacts`
+    /// reports): (owner 1, owner 2, [dist, local p1, local p2, normal]), sorted by owners.
+    fn manifolds(world: &SimWorld) -> Vec<(u128, u128, Vec<[u64; 10]>)> {
+        let colliders = &world.physics.colliders;
+        let mut out = Vec::new();
+        for pair in world.physics.narrow_phase.contact_pairs() {
+            let PairContacts::Rigid(rigid) = &pair.contacts else {
+                continue;
+            };
+            let owner = |h| colliders.get(h).map_or(0, |c| c.user_data);
+            let mut points = Vec::new();
+            for m in &rigid.manifolds {
+                for p in &m.points {
+                    let n = m.local_n1;
+                    points.push([
+                        p.dist.to_bits(),
+                        p.local_p1.x.to_bits(),
+                        p.local_p1.y.to_bits(),
+                        p.local_p1.z.to_bits(),
+                        p.local_p2.x.to_bits(),
+                        p.local_p2.y.to_bits(),
+                        p.local_p2.z.to_bits(),
+                        n.x.to_bits(),
+                        n.y.to_bits(),
+                        n.z.to_bits(),
+                    ]);
+                }
+            }
+            out.push((owner(pair.collider1), owner(pair.collider2), points));
+        }
+        out.sort();
+        out
+    }
+
+    fn pose_bits(world: &SimWorld, arm: usize) -> Vec<[u64; 7]> {
+        let mut poses = Vec::new();
+        world.link_poses(arm, &mut poses);
+        poses
+            .iter()
+            .map(|p| {
+                let (t, q) = (p.translation.vector, p.rotation.coords);
+                [t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(f64::to_bits)
+            })
+            .collect()
+    }
+
+    /// Guards the kinematic `step` (a zero-length Rapier step for the contacts, then the joints
+    /// integrated by us): after every step its joint values, link poses and every contact
+    /// manifold point must be bit for bit those of Rapier's full step (solver and all), on a
+    /// sweep that touches obstacles and the other arm, with full and cut steps.
+    #[test]
+    fn kinematic_step_is_rapiers_full_step_bit_for_bit() {
+        let scene = crowded_paper();
+        let starts: Vec<Vec<f64>> = scene.arms.iter().map(|a| a.start_rad.clone()).collect();
+        let dt = 1.0 / 240.0;
+        let mut ours = SimWorld::new(&scene, &starts, Drive::Kinematic, dt).expect("world");
+        let mut full = SimWorld::new(&scene, &starts, Drive::Kinematic, dt).expect("world");
+        let steps: u32 = 720;
+        let (mut touching_samples, mut obstacle, mut arm_arm) = (0, false, false);
+        for k in 0..=steps {
+            // Full, half and third steps in turn, as the replay's subdivision cuts them.
+            let h = dt / f64::from(1 + k % 3);
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let s = f64::from((k + 1).min(steps)) / f64::from(steps);
+                let now = ours.joint_positions(a);
+                let v: Vec<f64> = arm
+                    .start_rad
+                    .iter()
+                    .zip(&arm.goal_rad)
+                    .zip(&now)
+                    .map(|((x, y), q)| (x + (y - x) * s - q) / h)
+                    .collect();
+                ours.set_joint_velocities(a, &v);
+                full.set_joint_velocities(a, &v);
+            }
+            ours.step(h);
+            full.physics.integration_parameters.dt = h;
+            full.physics.step();
+            for a in 0..scene.arms.len() {
+                let bits = |q: Vec<f64>| q.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(ours.joint_positions(a)),
+                    bits(full.joint_positions(a)),
+                    "step {k}, arm {a}: joint values"
+                );
+                assert_eq!(
+                    pose_bits(&ours, a),
+                    pose_bits(&full, a),
+                    "step {k}, arm {a}"
+                );
+            }
+            assert_eq!(
+                manifolds(&ours),
+                manifolds(&full),
+                "step {k}: contact manifolds"
+            );
+            let contacts = ours.touching_contacts();
+            assert_eq!(
+                format!("{contacts:?}"),
+                format!("{:?}", full.touching_contacts())
+            );
+            touching_samples += usize::from(!contacts.is_empty());
+            for c in &contacts {
+                match c.b {
+                    ColliderOwner::Obstacle { .. } => obstacle = true,
+                    ColliderOwner::Arm { .. } => arm_arm |= c.a != c.b,
+                }
+            }
+        }
+        assert!(touching_samples > 50, "{touching_samples} samples touch");
+        assert!(obstacle && arm_arm, "obstacle {obstacle}, arm {arm_arm}");
     }
 
     #[test]
