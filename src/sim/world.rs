@@ -137,6 +137,9 @@ struct SimArm {
     offsets_rad: Vec<f64>,
     /// Kinematic drive: the generalized displacement of the current step (reused buffer).
     displacement: Vec<f64>,
+    /// Kinematic drive: the multibody's link poses after the current step, in link order
+    /// (reused buffer).
+    world_from_link: Vec<Pose>,
 }
 
 /// A scene in Rapier. Field `physics` is public for benches and tests that reach into Rapier.
@@ -468,6 +471,7 @@ impl SimWorld {
                 bodies,
                 offsets_rad: arm.robot.joints.iter().map(|j| j.offset_rad).collect(),
                 displacement: vec![0.0; dof],
+                world_from_link: Vec::with_capacity(dof + 1),
             });
         }
         let mut world = SimWorld {
@@ -703,13 +707,25 @@ impl SimWorld {
         // `d * 1.0`, the same bits.
         displacement.extend(mb.generalized_velocity().iter().map(|v| v * dt_s));
         mb.apply_displacements(displacement);
-        mb.forward_kinematics(bodies, false);
+        // The link poses as `Multibody::forward_kinematics` composes them (root pose, then
+        // `parent · joint.body_to_parent()` down the chain: the same products, so the same
+        // bits) without its body Jacobians, which the next step's own forward kinematics
+        // recomputes before anything reads them.
+        let world_from_link = &mut self.arms[arm].world_from_link;
+        world_from_link.clear();
+        for l in mb.links() {
+            let pose = match l.parent_id().and_then(|p| world_from_link.get(p)) {
+                Some(parent) => *parent * l.joint().body_to_parent(),
+                None => *l.local_to_world(),
+            };
+            world_from_link.push(pose);
+        }
         // `set_position` flags the body as moved, so the next step moves its colliders
         // (`parent · pos_wrt_parent`, as the end of a full step does) and the broad and narrow
         // phases see them as changed; a link that did not move keeps its flags clear.
-        for link in mb.links() {
-            if let Some(rb) = bodies.get_mut(link.rigid_body_handle()) {
-                rb.set_position(*link.local_to_world(), false);
+        for (l, pose) in mb.links().zip(world_from_link.iter()) {
+            if let Some(rb) = bodies.get_mut(l.rigid_body_handle()) {
+                rb.set_position(*pose, false);
             }
         }
     }
