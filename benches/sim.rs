@@ -10,6 +10,7 @@
 //! | 2026-12-13 | 2 cores, rustc 1.95 | 22-24 µs/step, 160-180x | 58-72 µs/step, 54-67x | 14-17 µs | 5.7 µs |
 //! | 2026-12-16 old (`2c899f1`), load 7.6-8.0 | 69 µs/step (75.2 ms), 56x | 154 µs/step (166.9 ms), 25x | 30.7 µs | 9.8 µs |
 //! | 2026-12-16 new (`replay` branch), same run | 60 µs/step (65.4 ms), 65x | 153 µs/step (165.7 ms), 26x | 34.8 µs | 8.4 µs |
+//! | 2026-12-16 `replay2` (kinematic step without Rapier's dynamics), load 5.3-5.5 | 26.7 µs/step (29.0 ms), 156x | 110 µs/step (119.9 ms), 37x | 6.7 µs | 6.3 µs |
 //!
 //! (1087 physics steps for the 4.23 s LPA* plan. The 2026-12-16 rows are one run of the old and
 //! the new bench binary back to back, criterion medians, on 2 cores shared with three other
@@ -18,6 +19,15 @@
 //! new 63.7 ms (the refinement now costs ~2 ms instead of ~9 ms). Rapier's step is unchanged
 //! code (30.7 vs 34.8 µs is load); in kinematic mode it is now about two thirds of the replay
 //! (perf), so the 200x goal needs a cheaper Rapier step, not a cheaper monitor.)
+//!
+//! The `replay2` row is one run of the new bench alone (no old bench binary in the same run), at
+//! load 5.3-5.5: compare it with the rows above only through the Rapier step, which fell from
+//! 30.7-34.8 µs to 6.7 µs (`SimWorld::step` in kinematic mode is a zero-length Rapier step for the
+//! contacts plus our integration of the joints, bit for bit Rapier's full step). Alternating
+//! runs of the old and new `workcell verify` on the paper's schedule plan (4.54 s of motion),
+//! "replay took" medians of 11 each: 33.0 -> 21.0 ms at load 0.4-0.7 (first half of the change),
+//! 44 -> 18 ms (103x -> 252x) at load 3.8, 64 -> 35 ms at load 5.5; fastest runs 30 vs 18 ms
+//! (151x vs 252x real time). Servo is unchanged code (82 vs 85 ms at low load).
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]

@@ -662,10 +662,11 @@ impl SimWorld {
     /// anything: it hands the joint velocities back unchanged and integrates them as
     /// `coords += v · dt`. A zero-length Rapier step runs only the user changes and the
     /// collision detection (broad and narrow phase, as the full step does first), and
-    /// [`Self::advance_kinematic`] then integrates the joints with Rapier's own operations
-    /// (`apply_displacements` adds `v · dt` to the coordinates, then forward kinematics). The
-    /// link poses, joint values and contacts are bit for bit those of the full step (tested
-    /// against it), at about a third of its cost.
+    /// `advance_kinematic` then integrates the joints with Rapier's own operations
+    /// (`apply_displacements` adds `v · dt` to the coordinates; the link poses are composed as
+    /// Rapier's forward kinematics composes them). The link poses, joint values and contacts
+    /// are bit for bit those of the full step (tested against it), at about a third of its
+    /// cost (`cargo bench --bench sim`, `rapier_step_kinematic`).
     pub fn step(&mut self, dt_s: f64) {
         match self.drive {
             Drive::Kinematic => {
