@@ -33,6 +33,9 @@ use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, Vec4x3}
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
 
+use super::lane_distance::{
+    distance_line_line_lanes, distance_point_line_lanes, distance_point_point_lanes,
+};
 use super::posed::PosedArm;
 use super::verdict::{Verdict, VerdictLimits, scalar_verdict};
 
@@ -55,6 +58,43 @@ struct PosedLanes {
     points: [Vec4x3; 2],
     axes: [Vec4x3; 2],
     ball: Vec4x3,
+}
+
+impl PosedLanes {
+    /// A world-frame shape, the same in every lane.
+    fn splat(ssv: &Ssv) -> PosedLanes {
+        let v = |x: &nalgebra::Vector3<f64>| -> Vec4x3 { [x.x, x.y, x.z].map(f64x4::splat) };
+        let zero: Vec4x3 = [f64x4::ZERO; 3];
+        let (points, axes) = match ssv {
+            Ssv::Point(s) => ([v(&s.center.coords), zero], [zero; 2]),
+            Ssv::Line(s) => ([v(&s.a.coords), v(&s.b.coords)], [zero; 2]),
+            Ssv::Rect(s) => ([v(&s.center.coords), zero], [v(&s.axes[0]), v(&s.axes[1])]),
+        };
+        PosedLanes {
+            points,
+            axes,
+            ball: points[0],
+        }
+    }
+}
+
+/// Per lane, `distance_ssv_ssv(a, b).distance` of two shapes posed in lanes (`a_ssv`, `b_ssv`
+/// give their kinds and radii), bit for bit (`lane_distance`); `None` for a pair with a
+/// rectangle, which the caller computes lane by lane.
+#[inline]
+fn shape_distance_lanes(a_ssv: &Ssv, a: &PosedLanes, b_ssv: &Ssv, b: &PosedLanes) -> Option<f64x4> {
+    let [a0, a1] = &a.points;
+    let [b0, b1] = &b.points;
+    Some(match (a_ssv, b_ssv) {
+        (Ssv::Point(x), Ssv::Point(y)) => distance_point_point_lanes(a0, x.radius, b0, y.radius),
+        (Ssv::Point(x), Ssv::Line(y)) => distance_point_line_lanes(a0, x.radius, b0, b1, y.radius),
+        // `distance_ssv_ssv` swaps a line–point pair: the point's radius goes first.
+        (Ssv::Line(x), Ssv::Point(y)) => distance_point_line_lanes(b0, y.radius, a0, a1, x.radius),
+        (Ssv::Line(x), Ssv::Line(y)) => {
+            distance_line_line_lanes(a0, a1, x.radius, b0, b1, y.radius)
+        }
+        _ => return None,
+    })
 }
 
 /// Counters of what the kernel did, for tests and benchmarks.
@@ -80,6 +120,8 @@ pub struct BatchChecker<'a> {
     shapes: Vec<LaneShape>,
     posed: Vec<PosedLanes>,
     obstacles: Vec<Ssv>,
+    /// The obstacles' cores in every lane (as [`PosedLanes`]), for the lane distances.
+    obstacle_lanes: Vec<PosedLanes>,
     pairs: Vec<(usize, usize)>,
     obstacle_margins_m: Vec<f64>,
     pair_margins_m: Vec<f64>,
@@ -156,6 +198,7 @@ impl<'a> BatchChecker<'a> {
             obstacle_margins_m: pad(obstacle_margins_m, shapes.len()),
             pair_margins_m: pad(pair_margins_m, pairs.len()),
             shapes,
+            obstacle_lanes: obstacles.iter().map(PosedLanes::splat).collect(),
             obstacles: obstacles.to_vec(),
             pairs: pairs.to_vec(),
             threshold,
@@ -371,9 +414,24 @@ impl<'a> BatchChecker<'a> {
                 let limit = margin + self.slack_m + radius + o.radius();
                 let clear = core_distance_lanes(&ball, o).simd_ge(f64x4::splat(limit));
                 let need = !clear.to_bitmask() & *active & !undecided;
+                if need == 0 {
+                    continue;
+                }
+                self.stats.exact_distances += u64::from(need.count_ones());
+                let lane_d = shape_distance_lanes(
+                    &self.shapes[i].ssv,
+                    &self.posed[i],
+                    o,
+                    &self.obstacle_lanes[j],
+                )
+                .map(f64x4::to_array);
                 for lane in lanes(need) {
-                    self.stats.exact_distances += 1;
-                    let d = distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance;
+                    let d = match &lane_d {
+                        Some(d) => d[lane],
+                        None => {
+                            distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance
+                        }
+                    };
                     self.classify(
                         d,
                         margin,
@@ -403,10 +461,25 @@ impl<'a> BatchChecker<'a> {
             let clear = distance_lanes(&self.posed[i].ball, &self.posed[k].ball)
                 .simd_ge(f64x4::splat(limit));
             let need = !clear.to_bitmask() & *active & !undecided;
+            if need == 0 {
+                continue;
+            }
+            self.stats.exact_distances += u64::from(need.count_ones());
+            let lane_d = shape_distance_lanes(
+                &self.shapes[i].ssv,
+                &self.posed[i],
+                &self.shapes[k].ssv,
+                &self.posed[k],
+            )
+            .map(f64x4::to_array);
             for lane in lanes(need) {
-                self.stats.exact_distances += 1;
-                let d =
-                    distance_ssv_ssv(&self.posed_ssv(i, lane), &self.posed_ssv(k, lane)).distance;
+                let d = match &lane_d {
+                    Some(d) => d[lane],
+                    None => {
+                        distance_ssv_ssv(&self.posed_ssv(i, lane), &self.posed_ssv(k, lane))
+                            .distance
+                    }
+                };
                 self.classify(
                     d,
                     margin,

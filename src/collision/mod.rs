@@ -7,6 +7,7 @@
 pub mod batch;
 mod certify;
 mod clearance;
+mod lane_distance;
 mod nearest;
 mod posed;
 mod readiness;
