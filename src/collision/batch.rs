@@ -29,7 +29,7 @@ use nalgebra::{Isometry3, Point3};
 use wide::f64x4;
 
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
-use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, Vec4x3};
+use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, SparseVec, Vec4x3};
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
 
@@ -47,8 +47,10 @@ const DISTANCE_ROUNDING_M: f64 = 1e-9;
 struct LaneShape {
     link: usize,
     ssv: Ssv,
-    ball_center: [f64; 3],
     ball_radius: f64,
+    /// The body-frame points (and axes) posed per batch, without their zero coordinates:
+    /// point `[centre, –, –]`, line `[a, b, ball centre]`, rect `[centre, axis 0, axis 1]`.
+    body: [SparseVec; 3],
 }
 
 /// A shape posed in lanes: its core points (point: `[centre, –]`, line: `[a, b]`, rect:
@@ -158,10 +160,18 @@ impl<'a> BatchChecker<'a> {
             .iter()
             .map(|s| {
                 let ball = s.ssv.bounding_ball();
+                let c = [ball.center.x, ball.center.y, ball.center.z];
+                let sp = |x: &Point3<f64>| SparseVec::new(&[x.x, x.y, x.z]);
+                let sv = |x: &nalgebra::Vector3<f64>| SparseVec::new(&[x.x, x.y, x.z]);
+                let body = match &s.ssv {
+                    Ssv::Point(p) => [sp(&p.center); 3],
+                    Ssv::Line(l) => [sp(&l.a), sp(&l.b), SparseVec::new(&c)],
+                    Ssv::Rect(r) => [sp(&r.center), sv(&r.axes[0]), sv(&r.axes[1])],
+                };
                 LaneShape {
+                    body,
                     link: s.link,
                     ssv: s.ssv,
-                    ball_center: [ball.center.x, ball.center.y, ball.center.z],
                     ball_radius: ball.radius,
                 }
             })
@@ -380,19 +390,25 @@ impl<'a> BatchChecker<'a> {
                 .world_from_link
                 .get(shape.link)
                 .unwrap_or(&self.identity);
-            let p = |x: &Point3<f64>| frame.transform_point(&[x.x, x.y, x.z]);
+            let [b0, b1, b2] = &shape.body;
             match &shape.ssv {
-                Ssv::Point(s) => {
-                    posed.points[0] = p(&s.center);
+                Ssv::Point(_) => {
+                    posed.points[0] = frame.transform_sparse_point(b0);
                     posed.ball = posed.points[0];
                 }
-                Ssv::Line(s) => {
-                    posed.points = [p(&s.a), p(&s.b)];
-                    posed.ball = frame.transform_point(&shape.ball_center);
+                Ssv::Line(_) => {
+                    posed.points = [
+                        frame.transform_sparse_point(b0),
+                        frame.transform_sparse_point(b1),
+                    ];
+                    posed.ball = frame.transform_sparse_point(b2);
                 }
-                Ssv::Rect(s) => {
-                    posed.points[0] = p(&s.center);
-                    posed.axes = s.axes.map(|a| frame.transform_vector(&[a.x, a.y, a.z]));
+                Ssv::Rect(_) => {
+                    posed.points[0] = frame.transform_sparse_point(b0);
+                    posed.axes = [
+                        frame.transform_sparse_vector(b1),
+                        frame.transform_sparse_vector(b2),
+                    ];
                     posed.ball = posed.points[0];
                 }
             }

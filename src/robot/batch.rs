@@ -22,9 +22,12 @@
 //!   (relative to the exact product of the exact factors): here the angle's sin/cos (`wide`'s
 //!   `sin_cos`, Agner Fog's VCL polynomial with a three-part Cody–Waite reduction; measured
 //!   at most `2u` (one ulp of 1) from std's for `|θ| <= 1e3` rad, assumed `<= 4u`, so `2·4u` in Frobenius norm for the
-//!   two entries of each), the constant joint rotation read once from its quaternion (`<= 12u`),
-//!   and two 3×3 products (`γ₃ = 3u/(1−3u)` per entry, `<= 3·3u` in Frobenius norm each):
-//!   `c_R <= 8 + 12 + 18 = 38`. In the scalar path the half-angle `sin_cos` (`< 1u` each), the
+//!   two entries of each), the constant joint rotation read once from its quaternion (`<= 12u`)
+//!   and its entries within `4u` of `0` or `±1` snapped to them (`<= 3·4u` in Frobenius norm:
+//!   a DH joint's `Rx(α)` then has its exact zeros and ones, whose products are skipped), and
+//!   two 3×3 products (`γ₃ = 3u/(1−3u)` per entry, `<= 3·3u` in Frobenius norm each; a skipped
+//!   term is a product with an exact `0` or `±1`, so the sum is the dense one up to the sign of
+//!   a zero): `c_R <= 8 + 12 + 12 + 18 = 50`. In the scalar path the half-angle `sin_cos` (`< 1u` each), the
 //!   quaternion product (`γ₄` per component) and the quaternion's action on a vector
 //!   (`<= 12u`) give `c_R <= 30`. Errors compose additively to first order: after `k` steps a
 //!   rotation is within `k·c_R·u` of the exact one (the norms of the factors are `1 + O(u)`).
@@ -34,13 +37,13 @@
 //! - With `S = |t_base| + Σ|v_k| + |flange offset| + max |x|` (every body-frame core point,
 //!   rectangle corners included, the wrist centre and the flange) every `|t_k|`, `|v_k|`, `|x|`
 //!   is at most `S`, so each path is within `(n+2)·(c_R + c_t)·u·S` of the exact pose and the
-//!   two within the sum: `|p_batch − p_scalar| <= (n+2)·(38+6+30+20)·u·S <= 100·(n+2)·u·S`.
+//!   two within the sum: `|p_batch − p_scalar| <= (n+2)·(50+6+30+20)·u·S <= 110·(n+2)·u·S`.
 //!   For `n = 6` and `S ≈ 4.8` m (the shipped robots at a base 1.4 m from the origin) this
-//!   is `4.3e-13` m; the tests measured at most `7.2e-15` m on 10⁶ configurations.
+//!   is `4.7e-13` m; the tests measured at most `7.2e-15` m on 10⁶ configurations.
 //!
 //! [`BatchChain::pose_error_m`] uses `1000×` that (with a floor of `1e-9` m): `1e-9` m for the
 //! shipped robots, and a rotation (unit axis) bound [`BatchChain::rotation_error`] of
-//! `max(1e-9, 1000·100·(n+2)·u)`. The tests measure the actual gap on 10⁶ random
+//! `max(1e-9, 1000·110·(n+2)·u)`. The tests measure the actual gap on 10⁶ random
 //! configurations per robot (it is ~1e-15 m) and the sin/cos error itself. A lane whose angle
 //! `|q + offset|` exceeds [`MAX_LANE_ANGLE_RAD`] (where the measured sin/cos error was not
 //! checked) is marked out of range, and its caller must use the scalar path.
@@ -61,7 +64,11 @@ pub const MAX_LANE_ANGLE_RAD: f64 = 1e3;
 const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
 
 /// First-order constant of the pose bound (module doc: `c_R + c_t` of both paths, rounded up).
-const POSE_BOUND_CONSTANT: f64 = 100.0;
+const POSE_BOUND_CONSTANT: f64 = 110.0;
+
+/// Entries of a joint's fixed rotation within this of `0`, `1` or `−1` are snapped to it (`4u`;
+/// module doc).
+const SNAP: f64 = 4.0 * UNIT_ROUNDOFF;
 
 /// Safety factor on the derived bound.
 const SAFETY_FACTOR: f64 = 1000.0;
@@ -108,6 +115,44 @@ impl LaneFrame {
         std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
     }
 
+    /// As [`LaneFrame::transform_point`], skipping the terms of `x`'s exact zeros: the same
+    /// value up to the sign of a zero (`r·0 = ±0` and `y + ±0 = y` for `y ≠ 0`, exactly).
+    #[inline]
+    pub fn transform_sparse_point(&self, x: &SparseVec) -> Vec4x3 {
+        match self.sparse_product(x) {
+            Some(v) => [
+                v[0] + self.translation[0],
+                v[1] + self.translation[1],
+                v[2] + self.translation[2],
+            ],
+            None => self.translation,
+        }
+    }
+
+    /// As [`LaneFrame::transform_vector`], sparse as [`LaneFrame::transform_sparse_point`].
+    #[inline]
+    pub fn transform_sparse_vector(&self, x: &SparseVec) -> Vec4x3 {
+        self.sparse_product(x).unwrap_or([f64x4::ZERO; 3])
+    }
+
+    /// `R·x` over `x`'s nonzero coordinates, summed in ascending order as the dense sum;
+    /// `None` for a zero `x`.
+    #[inline(always)]
+    fn sparse_product(&self, x: &SparseVec) -> Option<Vec4x3> {
+        let r = &self.rotation;
+        let mut terms = x.terms[..x.len].iter();
+        let &(c, v) = terms.next()?;
+        let v = f64x4::splat(v);
+        let mut out = [r[0][c] * v, r[1][c] * v, r[2][c] * v];
+        for &(c, v) in terms {
+            let v = f64x4::splat(v);
+            for (o, row) in out.iter_mut().zip(r) {
+                *o += row[c] * v;
+            }
+        }
+        Some(out)
+    }
+
     /// The frame of one lane as an nalgebra rotation matrix and translation.
     pub fn lane(&self, lane: usize) -> (Matrix3<f64>, Vector3<f64>) {
         let m = Matrix3::from_fn(|r, c| self.rotation[r][c].as_array()[lane]);
@@ -116,14 +161,96 @@ impl LaneFrame {
     }
 }
 
+/// A body-frame vector or point without its exact-zero coordinates (most shape points and
+/// DH offsets have one or two), for [`LaneFrame::transform_sparse_point`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SparseVec {
+    /// `(coordinate, value)` of the nonzero coordinates, ascending; the first `len` are used.
+    terms: [(usize, f64); 3],
+    len: usize,
+}
+
+impl SparseVec {
+    /// `x` without its exact zeros (a NaN coordinate is kept).
+    pub fn new(x: &[f64; 3]) -> SparseVec {
+        let mut out = SparseVec {
+            terms: [(0, 0.0); 3],
+            len: 0,
+        };
+        for (c, &v) in x.iter().enumerate() {
+            if v != 0.0 {
+                out.terms[out.len] = (c, v);
+                out.len += 1;
+            }
+        }
+        out
+    }
+}
+
+/// A joint's fixed rotation as the lanes multiply it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FixedRotation {
+    /// Every column is `±` a unit vector (a DH joint's `Rx(α)` for α a multiple of 90°, after
+    /// snapping): column `c` of `R·P` is `±` column `source` of `R`, moved, not multiplied.
+    SignedPermutation([(usize, bool); 3]),
+    /// Any other rotation, row-major.
+    Dense([[f64; 3]; 3]),
+}
+
+impl FixedRotation {
+    /// The rotation `m` (row-major) with its entries [`snapped`].
+    fn new(m: &[[f64; 3]; 3]) -> FixedRotation {
+        let m: [[f64; 3]; 3] = m.map(|row| row.map(snapped));
+        let column = |c: usize| -> Option<(usize, bool)> {
+            let nonzero: Vec<usize> = (0..3).filter(|&r| m[r][c] != 0.0).collect();
+            match nonzero[..] {
+                [r] if m[r][c].abs() == 1.0 => Some((r, m[r][c] < 0.0)),
+                _ => None,
+            }
+        };
+        match (column(0), column(1), column(2)) {
+            (Some(a), Some(b), Some(c)) => FixedRotation::SignedPermutation([a, b, c]),
+            _ => FixedRotation::Dense(m),
+        }
+    }
+
+    /// `r · self`, per lane.
+    #[inline(always)]
+    fn right_multiply(&self, r: &[[f64x4; 3]; 3]) -> [[f64x4; 3]; 3] {
+        match self {
+            FixedRotation::SignedPermutation(columns) => std::array::from_fn(|row| {
+                columns.map(|(source, negate)| {
+                    let v = r[row][source];
+                    if negate { -v } else { v }
+                })
+            }),
+            FixedRotation::Dense(p) => std::array::from_fn(|row| {
+                std::array::from_fn(|c| {
+                    r[row][0] * p[0][c] + r[row][1] * p[1][c] + r[row][2] * p[2][c]
+                })
+            }),
+        }
+    }
+}
+
+/// `x` snapped to `0`, `1` or `−1` when within [`SNAP`] of it (a rotation entry read from a
+/// quaternion: `cos 90°` comes out as ~`1e-16`).
+fn snapped(x: f64) -> f64 {
+    [0.0, 1.0, -1.0]
+        .into_iter()
+        .find(|v| (x - v).abs() <= SNAP)
+        .unwrap_or(x)
+}
+
 /// One joint, prepared for the lanes: its fixed frame in the parent link as a matrix.
 #[derive(Debug, Clone)]
 struct LaneJoint {
-    /// `parent_from_joint` rotation, row-major.
-    rotation: [[f64; 3]; 3],
+    /// `parent_from_joint` rotation.
+    rotation: FixedRotation,
     /// `parent_from_joint` translation (m).
-    translation: [f64; 3],
+    translation: SparseVec,
     axis: [f64; 3],
+    sparse_axis: SparseVec,
     axis_is_z: bool,
     offset_rad: f64,
 }
@@ -225,9 +352,12 @@ impl BatchChain {
                 let t = j.parent_from_joint.translation.vector;
                 let a = j.axis.as_ref();
                 LaneJoint {
-                    rotation: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-                    translation: [t.x, t.y, t.z],
+                    rotation: FixedRotation::new(&std::array::from_fn(|r| {
+                        std::array::from_fn(|c| m[(r, c)])
+                    })),
+                    translation: SparseVec::new(&[t.x, t.y, t.z]),
                     axis: [a.x, a.y, a.z],
+                    sparse_axis: SparseVec::new(&[a.x, a.y, a.z]),
                     axis_is_z: j.axis_is_z(),
                     offset_rad: j.offset_rad,
                 }
@@ -241,7 +371,11 @@ impl BatchChain {
         });
         let wrist_extent = wrist.as_ref().map_or(0.0, |(c, _)| norm3(c));
         let scale = world_from_base.translation.vector.norm()
-            + joints.iter().map(|j| norm3(&j.translation)).sum::<f64>()
+            + robot
+                .joints
+                .iter()
+                .map(|j| j.parent_from_joint.translation.vector.norm())
+                .sum::<f64>()
             + norm3(&flange)
             + extent_m.max(wrist_extent).max(norm3(&flange));
         let steps = (robot.dof() + 2) as f64;
@@ -324,7 +458,7 @@ impl BatchChain {
                 *flag &= angle.abs() <= MAX_LANE_ANGLE_RAD;
             }
         }
-        kin.flange = kin.world_from_link[n].transform_point(&self.flange);
+        kin.flange = kin.world_from_link[n].transform_sparse_point(&SparseVec::new(&self.flange));
         kin.valid_below = n;
         Ok(())
     }
@@ -335,12 +469,10 @@ impl BatchChain {
     fn joint_step(&self, i: usize, world_from_link: &LaneFrame, q: &[f64; LANES]) -> LaneFrame {
         let joint = &self.joints[i];
         let r = &world_from_link.rotation;
-        let p = &joint.rotation;
-        // world_from_joint = world_from_link * parent_from_joint.
-        let rj: [[f64x4; 3]; 3] = std::array::from_fn(|row| {
-            std::array::from_fn(|c| r[row][0] * p[0][c] + r[row][1] * p[1][c] + r[row][2] * p[2][c])
-        });
-        let translation = world_from_link.transform_point(&joint.translation);
+        // world_from_joint = world_from_link * parent_from_joint (a DH joint's `Rx(α)` only
+        // moves and negates columns).
+        let rj = joint.rotation.right_multiply(r);
+        let translation = world_from_link.transform_sparse_point(&joint.translation);
         let angle = f64x4::from(*q) + f64x4::splat(joint.offset_rad);
         let (s, c) = angle.sin_cos();
         let rotation = if joint.axis_is_z {
@@ -391,7 +523,7 @@ impl BatchChain {
     pub fn joint_axis(&self, kin: &BatchKinematics, i: usize) -> (Vec4x3, Vec4x3) {
         let link = &kin.world_from_link[i + 1];
         (
-            link.transform_vector(&self.joints[i].axis),
+            link.transform_sparse_vector(&self.joints[i].sparse_axis),
             link.translation,
         )
     }
@@ -416,7 +548,7 @@ impl BatchChain {
         }
         let e = self.pose_error_m;
         let er = self.rotation_error;
-        let c = kin.world_from_link[5].transform_point(&center);
+        let c = kin.world_from_link[5].transform_sparse_point(&SparseVec::new(&center));
         let axis = |i: usize| self.joint_axis(kin, i);
         let (z1, p1) = axis(0);
         let (z2, p2) = axis(1);
@@ -634,6 +766,26 @@ mod tests {
                 "{what}: {rot:e}"
             );
         }
+    }
+
+    /// Guards the sparse products' payoff (a silent slowdown otherwise): after snapping, the
+    /// DH robot's fixed joint rotations are `Rx(α)` for α ∈ {0°, 90°}: signed permutations,
+    /// every entry an exact `0` or `±1`, so the products only move and negate lanes.
+    #[test]
+    fn dh_joint_rotations_are_snapped_to_exact_zeros_and_ones() {
+        let robot = Robot::from_file(&kuka_toml()).expect("kuka dh file");
+        let chain = BatchChain::new(&robot, &Isometry3::identity(), 1.0);
+        for j in &chain.joints {
+            assert!(
+                matches!(j.rotation, FixedRotation::SignedPermutation(_)),
+                "{j:?}"
+            );
+        }
+        // And a rotation that is not one stays dense, unsnapped.
+        let m = nalgebra::Rotation3::from_euler_angles(0.3, 0.0, 0.0).into_inner();
+        let dense =
+            FixedRotation::new(&std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])));
+        assert!(matches!(dense, FixedRotation::Dense(p) if p[1][1] == m[(1, 1)]));
     }
 
     /// Only the joints from the first changed one are recomputed, and the result equals a
