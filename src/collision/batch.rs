@@ -125,6 +125,14 @@ pub struct BatchChecker<'a> {
     /// The obstacles' cores in every lane (as [`PosedLanes`]), for the lane distances.
     obstacle_lanes: Vec<PosedLanes>,
     pairs: Vec<(usize, usize)>,
+    /// The order the self pairs are tried in: a pair that blocks a lane moves one place
+    /// forward, so the pairs that usually block (upper arm–forearm) are tried first and a
+    /// batch is decided after fewer exact distances. The category verdict does not depend on
+    /// the order (any blocked pair blocks), only the work does.
+    pair_order: Vec<usize>,
+    /// Per obstacle: its bounding ball (centre in every lane, radius m) when it is not a
+    /// point, a cheaper first cull than the distance to its core.
+    obstacle_balls: Vec<Option<(Vec4x3, f64)>>,
     obstacle_margins_m: Vec<f64>,
     pair_margins_m: Vec<f64>,
     threshold: f64,
@@ -209,6 +217,18 @@ impl<'a> BatchChecker<'a> {
             pair_margins_m: pad(pair_margins_m, pairs.len()),
             shapes,
             obstacle_lanes: obstacles.iter().map(PosedLanes::splat).collect(),
+            obstacle_balls: obstacles
+                .iter()
+                .map(|o| match o {
+                    Ssv::Point(_) => None,
+                    _ => {
+                        let b = o.bounding_ball();
+                        let c = [b.center.x, b.center.y, b.center.z].map(f64x4::splat);
+                        Some((c, b.radius))
+                    }
+                })
+                .collect(),
+            pair_order: (0..pairs.len()).collect(),
             obstacles: obstacles.to_vec(),
             pairs: pairs.to_vec(),
             threshold,
@@ -427,9 +447,20 @@ impl<'a> BatchChecker<'a> {
                     return undecided & *active;
                 }
                 let o = &self.obstacles[j];
+                let mut need = *active & !undecided;
+                // The obstacle's ball holds its core grown by its radius, so a lane clear of
+                // the ball is clear of the core test below (up to its rounding, within ρ).
+                if let Some((centre, obstacle_radius)) = &self.obstacle_balls[j] {
+                    let limit = margin + self.slack_m + radius + obstacle_radius;
+                    let clear = distance_lanes(&ball, centre).simd_ge(f64x4::splat(limit));
+                    need &= !clear.to_bitmask();
+                    if need == 0 {
+                        continue;
+                    }
+                }
                 let limit = margin + self.slack_m + radius + o.radius();
                 let clear = core_distance_lanes(&ball, o).simd_ge(f64x4::splat(limit));
-                let need = !clear.to_bitmask() & *active & !undecided;
+                let need = !clear.to_bitmask() & need;
                 if need == 0 {
                     continue;
                 }
@@ -466,10 +497,11 @@ impl<'a> BatchChecker<'a> {
     /// The self category, as [`BatchChecker::obstacle_phase`].
     fn self_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
         let mut undecided = 0u32;
-        for p in 0..self.pairs.len() {
+        for at in 0..self.pair_order.len() {
             if *active & !undecided == 0 {
                 break;
             }
+            let p = self.pair_order[at];
             let (i, k) = self.pairs[p];
             let margin = self.pair_margins_m[p];
             let limit =
@@ -505,6 +537,9 @@ impl<'a> BatchChecker<'a> {
                     active,
                     &mut undecided,
                 );
+            }
+            if *active & need != need && at > 0 {
+                self.pair_order.swap(at, at - 1);
             }
         }
         undecided & *active
