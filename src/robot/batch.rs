@@ -21,7 +21,8 @@
 //! - Per joint step the rotation picks up a new error of at most `c_R·u` in operator norm
 //!   (relative to the exact product of the exact factors): here the angle's sin/cos (`wide`'s
 //!   `sin_cos`, Agner Fog's VCL polynomial with a three-part Cody–Waite reduction; measured
-//!   at most `2u` (one ulp of 1) from std's for `|θ| <= 1e3` rad, assumed `<= 4u`, so `2·4u` in Frobenius norm for the
+//!   at most `2u` (one ulp of 1) from std's for `|θ| <= 1e3` rad; [`lane_sin_cos`] is that
+//!   polynomial with the quadrant found in f64, assumed `<= 4u`, so `2·4u` in Frobenius norm for the
 //!   two entries of each), the constant joint rotation read once from its quaternion (`<= 12u`)
 //!   and its entries within `4u` of `0` or `±1` snapped to them (`<= 3·4u` in Frobenius norm:
 //!   a DH joint's `Rx(α)` then has its exact zeros and ones, whose products are skipped), and
@@ -159,6 +160,70 @@ impl LaneFrame {
         let t = Vector3::from_fn(|r, _| self.translation[r].as_array()[lane]);
         (m, t)
     }
+}
+
+/// `(sin x, cos x)` per lane: `wide`'s `sin_cos` (Agner Fog's VCL polynomials and three-part
+/// Cody–Waite reduction, the same constants and operation order, never fused) with the
+/// quadrant found in f64 instead of through 64-bit integer lanes, which SSE2 lacks (`wide`
+/// emulates its `round_int` and 64-bit compares lane by lane there: three quarters of the
+/// chain's time). `y = round(|x|·2/π)` by the `1.5·2⁵²` shift (exact for `|x| < 2⁵⁰`), its two
+/// low bits by exact halvings. Valid, like the pose bound, for `|x| <=` [`MAX_LANE_ANGLE_RAD`]
+/// (tested against std there); NaN for a non-finite `x`; any finite value beyond.
+// The constants are wide's (VCL's) digits verbatim, so the polynomial is the measured one.
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn lane_sin_cos(x: f64x4) -> (f64x4, f64x4) {
+    let c = f64x4::splat;
+    let shift = c(6_755_399_441_055_744.0);
+    let round = |v: f64x4| (v + shift) - shift;
+    let sign = c(-0.0);
+    let xa = x.abs();
+    let y = round(xa * c(2.0 / std::f64::consts::PI));
+    // floor(y/2) = round(y/2 − 1/4) for an integer y (no tie), so both bits are exact.
+    let half = round(y * c(0.5) - c(0.25));
+    let bit0 = y - half * c(2.0);
+    let quarter = round(half * c(0.5) - c(0.25));
+    let bit1 = half - quarter * c(2.0);
+    let (swap, b1) = (bit0.simd_eq(c(1.0)), bit1.simd_eq(c(1.0)));
+
+    let dp1 = c(7.853981554508209228515625E-1 * 2.);
+    let dp2 = c(7.94662735614792836714E-9 * 2.);
+    let dp3 = c(3.06161699786838294307E-17 * 2.);
+    let r = ((xa - y * dp1) - y * dp2) - y * dp3;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    // wide's `polynomial_5!`: (c3·x + c2)·x² + ((c5·x + c4)·x⁴ + (c1·x + c0)), x = r².
+    let poly = |k: [f64; 6]| {
+        (c(k[3]) * r2 + c(k[2])) * r4
+            + ((c(k[5]) * r2 + c(k[4])) * (r4 * r4) + (c(k[1]) * r2 + c(k[0])))
+    };
+    let ps = poly([
+        -1.66666666666666307295E-1,
+        8.33333333332211858878E-3,
+        -1.98412698295895385996E-4,
+        2.75573136213857245213E-6,
+        -2.50507477628578072866E-8,
+        1.58962301576546568060E-10,
+    ]);
+    let pc = poly([
+        4.16666666666665929218E-2,
+        -1.38888888888730564116E-3,
+        2.48015872888517045348E-5,
+        -2.75573141792967388112E-7,
+        2.08757008419747316778E-9,
+        -1.13585365213876817300E-11,
+    ]);
+    let s = (r * r2) * ps + r;
+    let co = r4 * pc + (c(1.0) - r2 * c(0.5));
+    // sin: negative when bit 1 of the quadrant differs from the sign of x; cos: when
+    // bit 0 differs from bit 1.
+    let sin = swap.bitselect(co, s) ^ ((x ^ b1) & sign);
+    let cos = swap.bitselect(s, co) ^ ((swap ^ b1) & sign);
+    // `x − x` is 0 exactly for a finite x and NaN for ±∞ and NaN.
+    #[allow(clippy::eq_op)]
+    let finite = (x - x).simd_eq(f64x4::ZERO);
+    let nan = c(f64::NAN);
+    (finite.bitselect(sin, nan), finite.bitselect(cos, nan))
 }
 
 /// A body-frame vector or point without its exact-zero coordinates (most shape points and
@@ -474,7 +539,7 @@ impl BatchChain {
         let rj = joint.rotation.right_multiply(r);
         let translation = world_from_link.transform_sparse_point(&joint.translation);
         let angle = f64x4::from(*q) + f64x4::splat(joint.offset_rad);
-        let (s, c) = angle.sin_cos();
+        let (s, c) = lane_sin_cos(angle);
         let rotation = if joint.axis_is_z {
             // rj · Rot_z(θ): columns 0 and 1 turn, column 2 stays.
             std::array::from_fn(|row| {
@@ -671,16 +736,26 @@ mod tests {
     }
 
     /// Guards the sin/cos error the pose bound assumes (`<= 4u` against the true value): std's
-    /// `sin_cos` is within 1 ulp of it, so `wide` must be within 3u of std over the lane range.
+    /// `sin_cos` is within 1 ulp of it, so [`lane_sin_cos`] must be within 3u of std over the
+    /// lane range, on random angles and on the quadrant edges `k·π/4` (± a few ulps), where
+    /// its f64 quadrant bits and signs switch. Non-finite angles give NaN.
     #[test]
-    fn wide_sin_cos_is_within_three_unit_roundoffs_of_std() {
+    fn lane_sin_cos_is_within_three_unit_roundoffs_of_std() {
         let seed = 0x51c0_0001;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut worst = 0.0f64;
-        for case in 0..500_000 {
+        for case in 0..600_000 {
             let scale = [1.0, 10.0, 100.0, MAX_LANE_ANGLE_RAD][case % 4];
-            let x: [f64; LANES] = std::array::from_fn(|_| rng.random_range(-scale..=scale));
-            let (s, c) = f64x4::from(x).sin_cos();
+            let x: [f64; LANES] = std::array::from_fn(|_| {
+                if case % 3 == 0 {
+                    let k = rng.random_range(-1273i64..=1273);
+                    let edge = k as f64 * std::f64::consts::FRAC_PI_4;
+                    edge + f64::from(rng.random_range(-4i32..=4)) * edge.abs().max(1.0) * 1e-16
+                } else {
+                    rng.random_range(-scale..=scale)
+                }
+            });
+            let (s, c) = lane_sin_cos(f64x4::from(x));
             for (lane, &xi) in x.iter().enumerate() {
                 let (ws, wc) = xi.sin_cos();
                 worst = worst
@@ -689,10 +764,23 @@ mod tests {
             }
         }
         println!(
-            "wide f64x4 sin_cos vs std: max |error| = {worst:.3e} ({:.2} u)",
+            "lane sin_cos vs std: max |error| = {worst:.3e} ({:.2} u)",
             worst / UNIT_ROUNDOFF
         );
         assert!(worst <= 3.0 * UNIT_ROUNDOFF, "seed {seed:#x}: {worst:e}");
+        let (s, c) = lane_sin_cos(f64x4::from([
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+        ]));
+        assert!(
+            s.as_array()[..3]
+                .iter()
+                .chain(&c.as_array()[..3])
+                .all(|v| v.is_nan())
+        );
+        assert_eq!((s.as_array()[3], c.as_array()[3]), (0.0, 1.0));
     }
 
     /// The largest gap between batched and scalar poses over `batches` random batches: link
