@@ -42,6 +42,11 @@ use super::verdict::{Verdict, VerdictLimits, scalar_verdict};
 /// Rounding of `distance_ssv_ssv` (m), as documented in `geometry/distance.rs`.
 const DISTANCE_ROUNDING_M: f64 = 1e-9;
 
+/// Safety factor on the derived pose bound for the f32 flange origins
+/// ([`BatchChecker::tcp_f32_if_certain`]): the bound is first order and the tests measure
+/// gaps ~90× below it; 16 covers the second-order terms (`O(n²u²S)`, ~1e-28 m) many times.
+pub const TCP_SAFETY_FACTOR: f64 = 16.0;
+
 /// A robot shape in its link frame with its link-frame bounding ball.
 #[derive(Debug, Clone)]
 struct LaneShape {
@@ -329,13 +334,17 @@ impl<'a> BatchChecker<'a> {
     }
 
     /// The flange origin of `lane` in the last batch rounded to f32, when it is certainly the
-    /// f32 rounding of the scalar f64 origin: both ends of `x ± 2·E_pos` round to the same f32
-    /// (rounding is monotone, and the scalar origin lies between them), else `None`.
+    /// f32 rounding of the scalar f64 origin: both ends of `x ± e` round to the same f32
+    /// (rounding is monotone, and the scalar origin lies between them), else `None`. `e` is
+    /// [`TCP_SAFETY_FACTOR`] times the derived bound ([`BatchChain::derived_pose_error_m`],
+    /// ~5e-13 m for the shipped robots) rather than `E_pos` with its `1e-9` m floor: a
+    /// coordinate is uncertain only within `e` of an f32 rounding boundary, so far fewer
+    /// origins are recomputed.
     pub fn tcp_f32_if_certain(&self, lane: usize) -> Option<[f32; 3]> {
         if !self.kin.in_range.get(lane).copied().unwrap_or(false) {
             return None;
         }
-        let e = 2.0 * self.chain.pose_error_m();
+        let e = TCP_SAFETY_FACTOR * self.chain.derived_pose_error_m();
         let mut out = [0.0f32; 3];
         for (o, axis) in out.iter_mut().zip(&self.kin.flange) {
             let x = axis.as_array()[lane];
@@ -753,7 +762,7 @@ mod tests {
     /// threshold and at 0.8 (many singular nodes): every verdict and every f32 flange origin
     /// equals the scalar reference. Returns (lanes, fallbacks) over all.
     fn compare_every_scene(samples: usize) -> (u64, u64) {
-        let (mut lanes, mut fallbacks) = (0, 0);
+        let (mut lanes, mut fallbacks, mut tcp) = (0, 0, 0);
         let mut counts = [0usize; 4];
         for (name, scene) in scenes() {
             for (a, arm) in scene.arms.iter().enumerate() {
@@ -790,13 +799,14 @@ mod tests {
                         }
                     }
                     let s = checker.stats();
+                    tcp += s.tcp_recomputed;
                     lanes += s.lanes;
                     fallbacks += s.fallback_lanes;
                 }
             }
         }
         println!(
-            "verdicts (free, obstacle, self, singular) = {counts:?}; {fallbacks} of {lanes} lanes fell back"
+            "verdicts (free, obstacle, self, singular) = {counts:?}; {fallbacks} of {lanes} lanes fell back; {tcp} flange origins recomputed"
         );
         // Every category occurs, so each decision path ran.
         assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
