@@ -213,6 +213,62 @@ fn check(c: &mut Criterion) {
         });
     });
 
+    // (d) VAMP's second case: the 4 lanes along one motion, consecutive 1° lattice steps of
+    // joint a3 (the paper C-space's last axis) from each random configuration, kept inside
+    // the joint's limits; (e) the scalar verdict of the same configurations.
+    let step = 1f64.to_radians();
+    let a3 = &robot.joints[2];
+    let motion: Vec<Vec<[f64; LANES]>> = configs
+        .chunks(LANES)
+        .map(|c| {
+            let start = c[0][2].min(a3.upper_rad - 3.0 * step);
+            (0..robot.dof())
+                .map(|j| {
+                    std::array::from_fn(|l| {
+                        if j == 2 {
+                            start + step * l as f64
+                        } else {
+                            c[0][j]
+                        }
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let motion_configs: Vec<Vec<f64>> = motion
+        .iter()
+        .flat_map(|b| (0..LANES).map(move |l| b.iter().map(|j| j[l]).collect()))
+        .collect();
+    let motion_scalar: Vec<u8> = motion_configs.iter().map(|q| scalar_verdict(q)).collect();
+    let before = checker.stats();
+    for (k, batch) in motion.iter().enumerate() {
+        let got = checker.verdicts(batch).expect("verdicts");
+        for (lane, v) in got.iter().enumerate() {
+            assert_eq!(*v as u8, motion_scalar[k * LANES + lane], "along a motion");
+        }
+    }
+    let after = checker.stats();
+    eprintln!(
+        "batched verdicts along a motion: {} exact distances and {} fallbacks over {} lanes",
+        after.exact_distances - before.exact_distances,
+        after.fallback_lanes - before.fallback_lanes,
+        after.lanes - before.lanes
+    );
+    c.bench_function("check/batched_verdict_x4_along_motion", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % motion.len();
+            checker.verdicts(black_box(&motion[i])).expect("verdicts")
+        });
+    });
+    c.bench_function("check/scalar_verdict_along_motion", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % N;
+            scalar_verdict(black_box(&motion_configs[i]))
+        });
+    });
+
     c.bench_function("check/forward_kinematics_and_posed_shapes", |b| {
         let mut i = 0;
         b.iter(|| {
