@@ -19,8 +19,10 @@
 //! default x86-64 build has only SSE2, so every `f64x4` operation runs as two `f64x2` ones;
 //! with `RUSTFLAGS="-C target-cpu=native"` (or `[build] rustflags = ["-C",
 //! "target-cpu=native"]` in `.cargo/config.toml`) an AVX2 machine runs it as one 256-bit
-//! operation. The kernel calls no `mul_add`, so nothing is fused on any target (the pose bound
-//! assumes unfused operations). Only the default build was measured.
+//! operation. The kernel calls no `mul_add` (its sin/cos writes wide's polynomial out unfused),
+//! so nothing is fused on any target (the pose bound assumes unfused operations). Only the
+//! default build was measured (the native build was not: no time left to compile the
+//! dependencies a second time in a separate target dir).
 //!
 //! Run: `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3`.
 //!
@@ -35,19 +37,27 @@
 //! | `capsule_pair/parry3d_gjk` (GJK, f32)            |       884 |             882 – 888 |
 //!
 //! Verdicts, one run of `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3
-//! check/` (default build, SSE2; load average 5–6 from three other engineers' builds on the
-//! 2 cores, so every number is about 2× the unloaded one; branch `kernel`):
+//! check/` (default build, SSE2; load average 4.0 → 2.8 during the run from the other
+//! engineers' builds on the 2 cores; branch `kernel2`; (d) and (e) are the 4 lanes along one
+//! motion, consecutive 1° steps of a3):
 //!
-//! | benchmark                                   | median per call | per configuration | vs (a) |
-//! |---------------------------------------------|----------------:|------------------:|-------:|
-//! | (a) `check/full_configuration`              |         1.75 µs |           1.75 µs |   1.0× |
-//! | (b) `check/scalar_verdict`                  |         1.97 µs |           1.97 µs |   0.9× |
-//! | (c) `check/batched_verdict_x4`              |         2.63 µs |            658 ns |   2.7× |
+//! | benchmark                                      | median per call | per configuration | (b) / this |
+//! |------------------------------------------------|----------------:|------------------:|-----------:|
+//! | (a) `check/full_configuration`                 |          828 ns |            828 ns |       1.0× |
+//! | (b) `check/scalar_verdict`                     |          842 ns |            842 ns |       1.0× |
+//! | (c) `check/batched_verdict_x4`                 |          596 ns |            149 ns |      5.65× |
+//! | (d) `check/batched_verdict_x4_along_motion`    |          547 ns |            137 ns |      6.15× |
+//! | (e) `check/scalar_verdict_along_motion`        |          870 ns |            870 ns |      0.97× |
 //!
-//! (c) computed 530 exact distances over the 256 lanes (2.1 per configuration: most random
-//! configurations are blocked by a self pair, which takes one exact distance to prove) and
-//! fell back on none. A profile of (c): forward kinematics ≈ 30 %, the exact distances ≈ 30 %,
-//! posing and culling ≈ 35 %, singularity measures ≈ 5 %. The 8× goal is not reached yet.
+//! (c)/(a) = 5.56×, (d)/(e) = 6.36×. The 8× goal is not reached. A run under load 5.8 gave
+//! (b) 1.90 µs, (c) 330 ns per configuration (5.8×), (d) 235 ns, (e) 1.49 µs (6.3×). (c)
+//! computed 349 exact distances over its 256 lanes, (d) 331, and neither fell back. What
+//! made (c) 3.0× → 5.65× (each step measured against (b) in one run): lane-wise exact
+//! distances for point/line pairs (`collision::lane_distance`), DH rotations as signed
+//! permutations and sparse shape points (3.0× → 4.0×), an adaptive self-pair order and an
+//! obstacle ball pre-cull (→ 5.3×), and a sin/cos whose quadrant is found in f64 (wide's
+//! emulates 64-bit integer lanes on SSE2). Profile of (c) before the last step: chain 40 %
+//! (sin/cos most of it), posing and culling 35 %, lane distances 9 %, singularity 6 %.
 //!
 //! On the 1024 capsule pairs parry's distance was above ours by 9e-9 m to 8.1 mm over the
 //! separated pairs (GJK over-estimates clearance; see FACTS.md), never below.
