@@ -9,7 +9,10 @@
 //! `distance_ssv_ssv` (documented in `geometry/distance.rs`). Each path's posed cores are
 //! within `E` of the exactly posed ones (the bound is the sum of the two paths' errors, so it
 //! bounds each), and a core distance is 1-Lipschitz in each core's points, so:
-//! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one;
+//! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one
+//!   (point and line pairs are computed in lanes by `lane_distance`, bit for bit
+//!   `distance_ssv_ssv` on the lane's poses, so the same `ρ`; pairs with a rectangle lane by
+//!   lane with `distance_ssv_ssv` itself);
 //! - a ball gap computed here is at most the exact-pose ball gap plus `2E` plus its own
 //!   rounding (`< ρ`), and the exact-pose ball gap is at most the exact-pose distance, which
 //!   is at most the scalar distance plus `2E + ρ`. Against an obstacle the "gap" is the
