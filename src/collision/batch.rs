@@ -9,7 +9,10 @@
 //! `distance_ssv_ssv` (documented in `geometry/distance.rs`). Each path's posed cores are
 //! within `E` of the exactly posed ones (the bound is the sum of the two paths' errors, so it
 //! bounds each), and a core distance is 1-Lipschitz in each core's points, so:
-//! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one;
+//! - an exact distance computed on a lane's poses is within `2E + 2ρ` of the scalar one
+//!   (point and line pairs are computed in lanes by `lane_distance`, bit for bit
+//!   `distance_ssv_ssv` on the lane's poses, so the same `ρ`; pairs with a rectangle lane by
+//!   lane with `distance_ssv_ssv` itself);
 //! - a ball gap computed here is at most the exact-pose ball gap plus `2E` plus its own
 //!   rounding (`< ρ`), and the exact-pose ball gap is at most the exact-pose distance, which
 //!   is at most the scalar distance plus `2E + ρ`. Against an obstacle the "gap" is the
@@ -29,23 +32,33 @@ use nalgebra::{Isometry3, Point3};
 use wide::f64x4;
 
 use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
-use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, Vec4x3};
+use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, SparseVec, Vec4x3};
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
 
+use super::lane_distance::{
+    distance_line_line_lanes, distance_point_line_lanes, distance_point_point_lanes,
+};
 use super::posed::PosedArm;
 use super::verdict::{Verdict, VerdictLimits, scalar_verdict};
 
 /// Rounding of `distance_ssv_ssv` (m), as documented in `geometry/distance.rs`.
 const DISTANCE_ROUNDING_M: f64 = 1e-9;
 
+/// Safety factor on the derived pose bound for the f32 flange origins
+/// ([`BatchChecker::tcp_f32_if_certain`]): the bound is first order and the tests measure
+/// gaps ~90× below it; 16 covers the second-order terms (`O(n²u²S)`, ~1e-28 m) many times.
+pub const TCP_SAFETY_FACTOR: f64 = 16.0;
+
 /// A robot shape in its link frame with its link-frame bounding ball.
 #[derive(Debug, Clone)]
 struct LaneShape {
     link: usize,
     ssv: Ssv,
-    ball_center: [f64; 3],
     ball_radius: f64,
+    /// The body-frame points (and axes) posed per batch, without their zero coordinates:
+    /// point `[centre, –, –]`, line `[a, b, ball centre]`, rect `[centre, axis 0, axis 1]`.
+    body: [SparseVec; 3],
 }
 
 /// A shape posed in lanes: its core points (point: `[centre, –]`, line: `[a, b]`, rect:
@@ -55,6 +68,43 @@ struct PosedLanes {
     points: [Vec4x3; 2],
     axes: [Vec4x3; 2],
     ball: Vec4x3,
+}
+
+impl PosedLanes {
+    /// A world-frame shape, the same in every lane.
+    fn splat(ssv: &Ssv) -> PosedLanes {
+        let v = |x: &nalgebra::Vector3<f64>| -> Vec4x3 { [x.x, x.y, x.z].map(f64x4::splat) };
+        let zero: Vec4x3 = [f64x4::ZERO; 3];
+        let (points, axes) = match ssv {
+            Ssv::Point(s) => ([v(&s.center.coords), zero], [zero; 2]),
+            Ssv::Line(s) => ([v(&s.a.coords), v(&s.b.coords)], [zero; 2]),
+            Ssv::Rect(s) => ([v(&s.center.coords), zero], [v(&s.axes[0]), v(&s.axes[1])]),
+        };
+        PosedLanes {
+            points,
+            axes,
+            ball: points[0],
+        }
+    }
+}
+
+/// Per lane, `distance_ssv_ssv(a, b).distance` of two shapes posed in lanes (`a_ssv`, `b_ssv`
+/// give their kinds and radii), bit for bit (`lane_distance`); `None` for a pair with a
+/// rectangle, which the caller computes lane by lane.
+#[inline]
+fn shape_distance_lanes(a_ssv: &Ssv, a: &PosedLanes, b_ssv: &Ssv, b: &PosedLanes) -> Option<f64x4> {
+    let [a0, a1] = &a.points;
+    let [b0, b1] = &b.points;
+    Some(match (a_ssv, b_ssv) {
+        (Ssv::Point(x), Ssv::Point(y)) => distance_point_point_lanes(a0, x.radius, b0, y.radius),
+        (Ssv::Point(x), Ssv::Line(y)) => distance_point_line_lanes(a0, x.radius, b0, b1, y.radius),
+        // `distance_ssv_ssv` swaps a line–point pair: the point's radius goes first.
+        (Ssv::Line(x), Ssv::Point(y)) => distance_point_line_lanes(b0, y.radius, a0, a1, x.radius),
+        (Ssv::Line(x), Ssv::Line(y)) => {
+            distance_line_line_lanes(a0, a1, x.radius, b0, b1, y.radius)
+        }
+        _ => return None,
+    })
 }
 
 /// Counters of what the kernel did, for tests and benchmarks.
@@ -80,7 +130,17 @@ pub struct BatchChecker<'a> {
     shapes: Vec<LaneShape>,
     posed: Vec<PosedLanes>,
     obstacles: Vec<Ssv>,
+    /// The obstacles' cores in every lane (as [`PosedLanes`]), for the lane distances.
+    obstacle_lanes: Vec<PosedLanes>,
     pairs: Vec<(usize, usize)>,
+    /// The order the self pairs are tried in: a pair that blocks a lane moves one place
+    /// forward, so the pairs that usually block (upper arm–forearm) are tried first and a
+    /// batch is decided after fewer exact distances. The category verdict does not depend on
+    /// the order (any blocked pair blocks), only the work does.
+    pair_order: Vec<usize>,
+    /// Per obstacle: its bounding ball (centre in every lane, radius m) when it is not a
+    /// point, a cheaper first cull than the distance to its core.
+    obstacle_balls: Vec<Option<(Vec4x3, f64)>>,
     obstacle_margins_m: Vec<f64>,
     pair_margins_m: Vec<f64>,
     threshold: f64,
@@ -116,10 +176,18 @@ impl<'a> BatchChecker<'a> {
             .iter()
             .map(|s| {
                 let ball = s.ssv.bounding_ball();
+                let c = [ball.center.x, ball.center.y, ball.center.z];
+                let sp = |x: &Point3<f64>| SparseVec::new(&[x.x, x.y, x.z]);
+                let sv = |x: &nalgebra::Vector3<f64>| SparseVec::new(&[x.x, x.y, x.z]);
+                let body = match &s.ssv {
+                    Ssv::Point(p) => [sp(&p.center); 3],
+                    Ssv::Line(l) => [sp(&l.a), sp(&l.b), SparseVec::new(&c)],
+                    Ssv::Rect(r) => [sp(&r.center), sv(&r.axes[0]), sv(&r.axes[1])],
+                };
                 LaneShape {
+                    body,
                     link: s.link,
                     ssv: s.ssv,
-                    ball_center: [ball.center.x, ball.center.y, ball.center.z],
                     ball_radius: ball.radius,
                 }
             })
@@ -156,6 +224,19 @@ impl<'a> BatchChecker<'a> {
             obstacle_margins_m: pad(obstacle_margins_m, shapes.len()),
             pair_margins_m: pad(pair_margins_m, pairs.len()),
             shapes,
+            obstacle_lanes: obstacles.iter().map(PosedLanes::splat).collect(),
+            obstacle_balls: obstacles
+                .iter()
+                .map(|o| match o {
+                    Ssv::Point(_) => None,
+                    _ => {
+                        let b = o.bounding_ball();
+                        let c = [b.center.x, b.center.y, b.center.z].map(f64x4::splat);
+                        Some((c, b.radius))
+                    }
+                })
+                .collect(),
+            pair_order: (0..pairs.len()).collect(),
             obstacles: obstacles.to_vec(),
             pairs: pairs.to_vec(),
             threshold,
@@ -256,13 +337,17 @@ impl<'a> BatchChecker<'a> {
     }
 
     /// The flange origin of `lane` in the last batch rounded to f32, when it is certainly the
-    /// f32 rounding of the scalar f64 origin: both ends of `x ± 2·E_pos` round to the same f32
-    /// (rounding is monotone, and the scalar origin lies between them), else `None`.
+    /// f32 rounding of the scalar f64 origin: both ends of `x ± e` round to the same f32
+    /// (rounding is monotone, and the scalar origin lies between them), else `None`. `e` is
+    /// [`TCP_SAFETY_FACTOR`] times the derived bound ([`BatchChain::derived_pose_error_m`],
+    /// ~5e-13 m for the shipped robots) rather than `E_pos` with its `1e-9` m floor: a
+    /// coordinate is uncertain only within `e` of an f32 rounding boundary, so far fewer
+    /// origins are recomputed.
     pub fn tcp_f32_if_certain(&self, lane: usize) -> Option<[f32; 3]> {
         if !self.kin.in_range.get(lane).copied().unwrap_or(false) {
             return None;
         }
-        let e = 2.0 * self.chain.pose_error_m();
+        let e = TCP_SAFETY_FACTOR * self.chain.derived_pose_error_m();
         let mut out = [0.0f32; 3];
         for (o, axis) in out.iter_mut().zip(&self.kin.flange) {
             let x = axis.as_array()[lane];
@@ -337,19 +422,25 @@ impl<'a> BatchChecker<'a> {
                 .world_from_link
                 .get(shape.link)
                 .unwrap_or(&self.identity);
-            let p = |x: &Point3<f64>| frame.transform_point(&[x.x, x.y, x.z]);
+            let [b0, b1, b2] = &shape.body;
             match &shape.ssv {
-                Ssv::Point(s) => {
-                    posed.points[0] = p(&s.center);
+                Ssv::Point(_) => {
+                    posed.points[0] = frame.transform_sparse_point(b0);
                     posed.ball = posed.points[0];
                 }
-                Ssv::Line(s) => {
-                    posed.points = [p(&s.a), p(&s.b)];
-                    posed.ball = frame.transform_point(&shape.ball_center);
+                Ssv::Line(_) => {
+                    posed.points = [
+                        frame.transform_sparse_point(b0),
+                        frame.transform_sparse_point(b1),
+                    ];
+                    posed.ball = frame.transform_sparse_point(b2);
                 }
-                Ssv::Rect(s) => {
-                    posed.points[0] = p(&s.center);
-                    posed.axes = s.axes.map(|a| frame.transform_vector(&[a.x, a.y, a.z]));
+                Ssv::Rect(_) => {
+                    posed.points[0] = frame.transform_sparse_point(b0);
+                    posed.axes = [
+                        frame.transform_sparse_vector(b1),
+                        frame.transform_sparse_vector(b2),
+                    ];
                     posed.ball = posed.points[0];
                 }
             }
@@ -368,12 +459,38 @@ impl<'a> BatchChecker<'a> {
                     return undecided & *active;
                 }
                 let o = &self.obstacles[j];
+                let mut need = *active & !undecided;
+                // The obstacle's ball holds its core grown by its radius, so a lane clear of
+                // the ball is clear of the core test below (up to its rounding, within ρ).
+                if let Some((centre, obstacle_radius)) = &self.obstacle_balls[j] {
+                    let limit = margin + self.slack_m + radius + obstacle_radius;
+                    let clear = distance_lanes(&ball, centre).simd_ge(f64x4::splat(limit));
+                    need &= !clear.to_bitmask();
+                    if need == 0 {
+                        continue;
+                    }
+                }
                 let limit = margin + self.slack_m + radius + o.radius();
                 let clear = core_distance_lanes(&ball, o).simd_ge(f64x4::splat(limit));
-                let need = !clear.to_bitmask() & *active & !undecided;
+                let need = !clear.to_bitmask() & need;
+                if need == 0 {
+                    continue;
+                }
+                self.stats.exact_distances += u64::from(need.count_ones());
+                let lane_d = shape_distance_lanes(
+                    &self.shapes[i].ssv,
+                    &self.posed[i],
+                    o,
+                    &self.obstacle_lanes[j],
+                )
+                .map(f64x4::to_array);
                 for lane in lanes(need) {
-                    self.stats.exact_distances += 1;
-                    let d = distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance;
+                    let d = match &lane_d {
+                        Some(d) => d[lane],
+                        None => {
+                            distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance
+                        }
+                    };
                     self.classify(
                         d,
                         margin,
@@ -392,10 +509,11 @@ impl<'a> BatchChecker<'a> {
     /// The self category, as [`BatchChecker::obstacle_phase`].
     fn self_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
         let mut undecided = 0u32;
-        for p in 0..self.pairs.len() {
+        for at in 0..self.pair_order.len() {
             if *active & !undecided == 0 {
                 break;
             }
+            let p = self.pair_order[at];
             let (i, k) = self.pairs[p];
             let margin = self.pair_margins_m[p];
             let limit =
@@ -403,10 +521,25 @@ impl<'a> BatchChecker<'a> {
             let clear = distance_lanes(&self.posed[i].ball, &self.posed[k].ball)
                 .simd_ge(f64x4::splat(limit));
             let need = !clear.to_bitmask() & *active & !undecided;
+            if need == 0 {
+                continue;
+            }
+            self.stats.exact_distances += u64::from(need.count_ones());
+            let lane_d = shape_distance_lanes(
+                &self.shapes[i].ssv,
+                &self.posed[i],
+                &self.shapes[k].ssv,
+                &self.posed[k],
+            )
+            .map(f64x4::to_array);
             for lane in lanes(need) {
-                self.stats.exact_distances += 1;
-                let d =
-                    distance_ssv_ssv(&self.posed_ssv(i, lane), &self.posed_ssv(k, lane)).distance;
+                let d = match &lane_d {
+                    Some(d) => d[lane],
+                    None => {
+                        distance_ssv_ssv(&self.posed_ssv(i, lane), &self.posed_ssv(k, lane))
+                            .distance
+                    }
+                };
                 self.classify(
                     d,
                     margin,
@@ -416,6 +549,9 @@ impl<'a> BatchChecker<'a> {
                     active,
                     &mut undecided,
                 );
+            }
+            if *active & need != need && at > 0 {
+                self.pair_order.swap(at, at - 1);
             }
         }
         undecided & *active
@@ -629,7 +765,7 @@ mod tests {
     /// threshold and at 0.8 (many singular nodes): every verdict and every f32 flange origin
     /// equals the scalar reference. Returns (lanes, fallbacks) over all.
     fn compare_every_scene(samples: usize) -> (u64, u64) {
-        let (mut lanes, mut fallbacks) = (0, 0);
+        let (mut lanes, mut fallbacks, mut tcp) = (0, 0, 0);
         let mut counts = [0usize; 4];
         for (name, scene) in scenes() {
             for (a, arm) in scene.arms.iter().enumerate() {
@@ -666,13 +802,14 @@ mod tests {
                         }
                     }
                     let s = checker.stats();
+                    tcp += s.tcp_recomputed;
                     lanes += s.lanes;
                     fallbacks += s.fallback_lanes;
                 }
             }
         }
         println!(
-            "verdicts (free, obstacle, self, singular) = {counts:?}; {fallbacks} of {lanes} lanes fell back"
+            "verdicts (free, obstacle, self, singular) = {counts:?}; {fallbacks} of {lanes} lanes fell back; {tcp} flange origins recomputed"
         );
         // Every category occurs, so each decision path ran.
         assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
