@@ -19,13 +19,8 @@
 
 use wide::f64x4;
 
+use crate::geometry::{PARALLEL_SIN_SQUARED, ZERO_LENGTH_SQUARED};
 use crate::robot::batch::Vec4x3;
-
-/// As `geometry/distance.rs`: squared length below which a segment is its first endpoint.
-const ZERO_LENGTH_SQUARED: f64 = 1e-30;
-
-/// As `geometry/distance.rs`: `|d1 × d2|² <= this · |d1|²·|d2|²` counts as parallel.
-const PARALLEL_SIN_SQUARED: f64 = 1e-30;
 
 /// `a·b` as nalgebra's `Vector3::dot` computes it: `(x + y) + z`.
 #[inline(always)]

@@ -89,9 +89,6 @@ pub struct ResolveContext<'c, 'a> {
     depth: u32,
     /// Threads for the conflict regions of one round (`Options::threads`).
     threads: usize,
-    // Scratch buffers for posing this arm while flooding, reused across conflicts.
-    mine: PosedArm,
-    q: Vec<f64>,
 }
 
 impl<'c, 'a> ResolveContext<'c, 'a> {
@@ -108,8 +105,6 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
         depth: u32,
         threads: usize,
     ) -> Self {
-        let mine = model.collider.posed_buffer();
-        let q = vec![0.0; mine.q.len()];
         ResolveContext {
             arm,
             search,
@@ -120,8 +115,6 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
             algorithm,
             depth,
             threads,
-            mine,
-            q,
         }
     }
 
@@ -151,25 +144,16 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
     /// arm (`conflict.b.arm`) posed at `conflict.tick`; sorted, at most 50 000. Steps near the
     /// region's edge are certified (or subdivided) when the replanned path is checked.
     pub fn conflicting_region(&mut self, conflict: &Conflict) -> Vec<u32> {
-        let region = Region {
-            search: self.search,
-            model: self.model,
-            path: &self.paths[self.arm],
-            posed: self.posed,
-        };
-        region.flood(conflict, &mut self.mine, &mut self.q)
+        self.conflicting_regions(std::slice::from_ref(conflict))
+            .pop()
+            .unwrap_or_default()
     }
 
     /// [`Self::conflicting_region`] of every conflict, in `conflicts` order, on up to
     /// `Options::threads` threads (the free space does not change between them, so each region
     /// is the one a call of its own gives, for every thread count).
     pub fn conflicting_regions(&mut self, conflicts: &[Conflict]) -> Vec<Vec<u32>> {
-        if self.threads <= 1 || conflicts.len() < 2 {
-            return conflicts
-                .iter()
-                .map(|c| self.conflicting_region(c))
-                .collect();
-        }
+        // One thread (or one conflict) runs inline with one set of posing buffers.
         let region = Region::of(self);
         let collider = &self.model.collider;
         parallel::map_indices(

@@ -27,11 +27,11 @@ use super::ssv::{LineSsv, PointSsv, RectSsv, Ssv};
 
 /// Squared segment length (m²) below which a segment is treated as its first endpoint
 /// (length < 1e-15 m).
-const ZERO_LENGTH_SQUARED: f64 = 1e-30;
+pub(crate) const ZERO_LENGTH_SQUARED: f64 = 1e-30;
 
 /// `|d1 × d2|² <= PARALLEL_SIN_SQUARED · |d1|²·|d2|²` (angle below ~1e-15 rad) is treated as
 /// parallel. Any segment parameter is then optimal to within `|d1|·1e-15` m.
-const PARALLEL_SIN_SQUARED: f64 = 1e-30;
+pub(crate) const PARALLEL_SIN_SQUARED: f64 = 1e-30;
 
 /// Signed distance between two sphere-swept volumes given in one common frame, with a witness
 /// point on each.

@@ -2,6 +2,8 @@
 //! Knows nothing about robots or scenes; every function works on primitives in one common frame.
 
 mod distance;
+// The closed forms' degeneracy cut-offs, shared with the batched lane distances.
+pub(crate) use distance::{PARALLEL_SIN_SQUARED, ZERO_LENGTH_SQUARED};
 pub mod fit;
 mod mesh;
 mod ssv;

@@ -665,8 +665,8 @@ impl SimWorld {
     /// `advance_kinematic` then integrates the joints with Rapier's own operations
     /// (`apply_displacements` adds `v · dt` to the coordinates; the link poses are composed as
     /// Rapier's forward kinematics composes them). The link poses, joint values and contacts
-    /// are bit for bit those of the full step (tested against it), at about a third of its
-    /// cost (`cargo bench --bench sim`, `rapier_step_kinematic`).
+    /// are bit for bit those of the full step (tested against it), without the solver's cost
+    /// (`cargo bench --bench sim`, `rapier_step_kinematic`, measures the step).
     pub fn step(&mut self, dt_s: f64) {
         match self.drive {
             Drive::Kinematic => {
