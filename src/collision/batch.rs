@@ -2,7 +2,10 @@
 //! to the scalar f64 verdict ([`scalar_verdict`]) bit for bit by proof. Lanes are posed by
 //! `robot::batch` (whose `E_pos` bounds their distance from the scalar poses), culled by their
 //! bounding balls in SIMD, and decided with a slack; a lane that the slack cannot decide is
-//! recomputed by the scalar path. It does not build lattices or know about other arms.
+//! recomputed by the scalar path. The same posing, culling and slack answer "is any shape
+//! closer than a threshold to these shapes" per lane ([`BatchChecker::any_closer_than`], the
+//! coordination's conflict-region floods against another arm's pose). It does not build
+//! lattices or know which arm the other shapes belong to.
 //!
 //! # Why the verdicts are exact
 //! Let `E = E_pos` ([`BatchChain::pose_error_m`]) and `ρ = 1e-9` m the rounding of
@@ -31,7 +34,7 @@
 use nalgebra::{Isometry3, Point3};
 use wide::f64x4;
 
-use crate::geometry::{LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
+use crate::geometry::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
 use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, SparseVec, Vec4x3};
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
@@ -39,6 +42,7 @@ use crate::scene::Arm;
 use super::lane_distance::{
     distance_line_line_lanes, distance_point_line_lanes, distance_point_point_lanes,
 };
+use super::nearest::Shapes;
 use super::posed::PosedArm;
 use super::verdict::{Verdict, VerdictLimits, scalar_verdict};
 
@@ -598,6 +602,123 @@ impl<'a> BatchChecker<'a> {
     }
 }
 
+impl BatchChecker<'_> {
+    /// Per lane, whether any of the arm's shapes posed at `q[joint][lane]` is closer than
+    /// `threshold` (m) to any of `others`: equal, lane by lane, to
+    /// [`crate::collision::any_closer_than`] of the scalar-posed shapes ([`PosedArm::set`])
+    /// and `others.shapes()`. The pairs are decided with the checker's slack, as the verdicts
+    /// are (a ball gap or distance `>= threshold + slack` is clear, a distance
+    /// `< threshold − slack` is closer, and `any_closer_than` equals the exhaustive "some pair
+    /// is closer"); a lane that some pair leaves undecided, or out of the bound's angle range,
+    /// is recomputed by the scalar path. Consecutive calls that share the first joints recompute
+    /// only the frames from the first changed joint on. Fails only when `q` does not have one
+    /// entry per joint.
+    pub fn any_closer_than(
+        &mut self,
+        q: &[[f64; LANES]],
+        others: &SplatShapes,
+        threshold: f64,
+    ) -> Result<[bool; LANES], RobotError> {
+        self.chain.forward_kinematics(q, &mut self.kin)?;
+        self.pose();
+        self.stats.lanes += LANES as u64;
+        let mut closer = [false; LANES];
+        // `open`: lanes not yet known to be closer; `undecided`: lanes the scalar path decides.
+        let mut open: u32 = 0;
+        let mut undecided: u32 = 0;
+        for (lane, &ok) in self.kin.in_range.iter().enumerate() {
+            if ok {
+                open |= 1 << lane;
+            } else {
+                undecided |= 1 << lane;
+            }
+        }
+        'shapes: for i in 0..self.shapes.len() {
+            let (ball, radius) = (self.posed[i].ball, self.shapes[i].ball_radius);
+            for j in 0..others.ssvs.len() {
+                let need = open & !undecided;
+                if need == 0 {
+                    break 'shapes;
+                }
+                let limit = threshold + self.slack_m + radius + others.balls[j].radius;
+                let clear = distance_lanes(&ball, &others.centres[j]).simd_ge(f64x4::splat(limit));
+                let need = need & !clear.to_bitmask();
+                if need == 0 {
+                    continue;
+                }
+                self.stats.exact_distances += u64::from(need.count_ones());
+                let lane_d = shape_distance_lanes(
+                    &self.shapes[i].ssv,
+                    &self.posed[i],
+                    &others.ssvs[j],
+                    &others.lanes[j],
+                )
+                .map(f64x4::to_array);
+                for lane in lanes(need) {
+                    let d = match &lane_d {
+                        Some(d) => d[lane],
+                        None => {
+                            distance_ssv_ssv(&self.posed_ssv(i, lane), &others.ssvs[j]).distance
+                        }
+                    };
+                    if d < threshold - self.slack_m {
+                        closer[lane] = true;
+                        open &= !(1 << lane);
+                    } else if d
+                        .partial_cmp(&(threshold + self.slack_m))
+                        .is_none_or(std::cmp::Ordering::is_lt)
+                    {
+                        // Not surely clear (NaN included).
+                        undecided |= 1 << lane;
+                    }
+                }
+            }
+        }
+        for lane in lanes(undecided & open) {
+            self.stats.fallback_lanes += 1;
+            let q: Vec<f64> = self.kin.q.iter().map(|j| j[lane]).collect();
+            self.scalar.set(self.arm, &q)?;
+            closer[lane] =
+                super::nearest::any_closer_than(self.scalar.shapes(), others.shapes(), threshold);
+        }
+        Ok(closer)
+    }
+}
+
+/// World-frame shapes that are the same in every lane (another arm posed at one tick), with
+/// their bounding balls, prepared once for [`BatchChecker::any_closer_than`].
+#[derive(Debug, Clone)]
+pub struct SplatShapes {
+    ssvs: Vec<Ssv>,
+    balls: Vec<BoundingBall>,
+    lanes: Vec<PosedLanes>,
+    centres: Vec<Vec4x3>,
+}
+
+impl SplatShapes {
+    /// `shapes` in every lane.
+    pub fn new(shapes: Shapes<'_>) -> SplatShapes {
+        SplatShapes {
+            ssvs: shapes.ssvs.to_vec(),
+            balls: shapes.balls.to_vec(),
+            lanes: shapes.ssvs.iter().map(PosedLanes::splat).collect(),
+            centres: shapes
+                .balls
+                .iter()
+                .map(|b| [b.center.x, b.center.y, b.center.z].map(f64x4::splat))
+                .collect(),
+        }
+    }
+
+    /// The shapes, as given.
+    pub fn shapes(&self) -> Shapes<'_> {
+        Shapes {
+            ssvs: &self.ssvs,
+            balls: &self.balls,
+        }
+    }
+}
+
 /// `|a − b|` per lane.
 #[inline]
 fn distance_lanes(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
@@ -925,5 +1046,103 @@ mod tests {
                 got: 5
             }
         ));
+    }
+
+    /// `any_closer_than` in lanes against an exhaustive reference (every pair's exact
+    /// distance, no culling): every arm of every shipped scene at random configurations
+    /// against every other arm posed at random configurations, with thresholds drawn around
+    /// each lane's true minimum distance (half of them within 1e-9 m of it, where only the
+    /// scalar fallback can decide), plus the scene's own margin. Prints the seed on failure.
+    #[test]
+    fn any_closer_than_lanes_equal_the_exhaustive_answer() {
+        let exhaustive = |mine: &[Ssv], other: &[Ssv], threshold: f64| {
+            mine.iter().any(|a| {
+                other
+                    .iter()
+                    .any(|b| distance_ssv_ssv(a, b).distance < threshold)
+            })
+        };
+        let posed = |arm: &Arm, q: &[f64]| -> PosedArm {
+            let mut p = PosedArm::empty(arm);
+            p.set(arm, q).expect("pose");
+            p
+        };
+        let (mut lanes_checked, mut closer) = (0u64, 0u64);
+        let mut fallback_by_case = [0u64; 4];
+        for (name, scene) in scenes() {
+            for (a, arm) in scene.arms.iter().enumerate() {
+                for (b, other_arm) in scene.arms.iter().enumerate() {
+                    if a == b {
+                        continue;
+                    }
+                    let seed = 0xc105_e700 + (a as u64) * 64 + b as u64;
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    let mut checker = BatchChecker::new(arm, &[], &[], &[], &[], 0.0);
+                    for round in 0..400 {
+                        let other = posed(other_arm, &random_q(other_arm, &mut rng));
+                        let splat = SplatShapes::new(other.shapes());
+                        let qs: Vec<Vec<f64>> =
+                            (0..LANES).map(|_| random_q(arm, &mut rng)).collect();
+                        // A threshold near one lane's true minimum distance.
+                        let mins: Vec<f64> = qs
+                            .iter()
+                            .map(|q| {
+                                let mine = posed(arm, q);
+                                mine.shapes()
+                                    .ssvs
+                                    .iter()
+                                    .flat_map(|x| {
+                                        other
+                                            .shapes()
+                                            .ssvs
+                                            .iter()
+                                            .map(move |y| distance_ssv_ssv(x, y).distance)
+                                    })
+                                    .fold(f64::INFINITY, f64::min)
+                            })
+                            .collect();
+                        let pick = mins[round % LANES];
+                        let threshold = match round % 4 {
+                            0 => scene.safety_margin_m,
+                            1 => pick + rng.random_range(-1e-9..1e-9),
+                            2 => pick,
+                            _ => pick + rng.random_range(-0.05..0.05),
+                        };
+                        let q: Vec<[f64; LANES]> = (0..arm.robot.dof())
+                            .map(|j| std::array::from_fn(|lane| qs[lane][j]))
+                            .collect();
+                        let before = checker.stats().fallback_lanes;
+                        let got = checker
+                            .any_closer_than(&q, &splat, threshold)
+                            .expect("lanes");
+                        fallback_by_case[round % 4] += checker.stats().fallback_lanes - before;
+                        for lane in 0..LANES {
+                            let mine = posed(arm, &qs[lane]);
+                            let want =
+                                exhaustive(mine.shapes().ssvs, other.shapes().ssvs, threshold);
+                            assert_eq!(
+                                got[lane], want,
+                                "{name}: arm {a} vs {b}, seed {seed:#x}, round {round}, lane {lane}, threshold {threshold}"
+                            );
+                            lanes_checked += 1;
+                            closer += u64::from(want);
+                        }
+                    }
+                }
+            }
+        }
+        // Both answers occur often. Thresholds at a lane's minimum reach the fallback (often
+        // for every lane: the minimum is often a base shape's, the same in every lane); the
+        // others (the scene's margin, ±5 cm) almost never do.
+        assert!(
+            closer > lanes_checked / 10 && closer < lanes_checked * 9 / 10,
+            "{closer} of {lanes_checked}"
+        );
+        let [margin, near, at, spread] = fallback_by_case;
+        assert!(near > 0 && at > 0, "{fallback_by_case:?}");
+        assert!(
+            (margin + spread) * 100 < lanes_checked / 2,
+            "{fallback_by_case:?} of {lanes_checked}"
+        );
     }
 }

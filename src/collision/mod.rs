@@ -16,7 +16,7 @@ mod refs;
 pub(crate) mod test_support;
 mod verdict;
 
-pub use batch::{BatchChecker, BatchStats};
+pub use batch::{BatchChecker, BatchStats, SplatShapes};
 pub use certify::{ArmCollider, StaticEnds, certify_pair};
 pub use clearance::{
     ArmClearance, PairClearance, arm_arm_clearance, arm_arm_nearest, arm_obstacle_nearest,

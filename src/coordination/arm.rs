@@ -16,7 +16,8 @@ use super::{Algorithm, ArmPath};
 /// One arm's search state over its C-space.
 pub(super) struct ArmSearch<'a> {
     pub(super) cspace: &'a CSpace,
-    free: Lattice<3>,
+    /// The C-space's free nodes minus every removal so far.
+    pub(super) free: Lattice<3>,
     lpa: Option<LpaSearch<'a>>,
 }
 
@@ -103,47 +104,58 @@ impl<'a> ArmSearch<'a> {
     }
 }
 
-/// The configurations connected to `seeds` (26-neighbourhood, over nodes free in `search`) for
-/// which `conflicting` holds, at most `cap` of them, sorted. This is how "the conflicting
-/// configurations" of a dynamic obstacle are found: not only the node the path used, but the
-/// whole region of the lattice around it that the obstacle's pose blocks, so that the replanned
-/// path cannot slip into a neighbour 1° away that conflicts just the same.
+/// The configurations connected to `seeds` (26-neighbourhood, over nodes free in `free`) for
+/// which `conflicting` holds, at most `cap` of them (breadth-first order decides which), sorted.
+/// This is how "the conflicting configurations" of a dynamic obstacle are found: not only the
+/// node the path used, but the whole region of the lattice around it that the obstacle's pose
+/// blocks, so that the replanned path cannot slip into a neighbour 1° away that conflicts just
+/// the same.
+///
+/// `conflicting(nodes, out)` sets `out[i]` for `nodes[i]` (both the same length) and must
+/// depend on the node only: the flood runs level by level and hands it all the new nodes of
+/// a level at once (so a batched check can take them [`crate::robot::batch::LANES`] at a
+/// time), which visits, tests and keeps the very nodes a node-by-node breadth-first flood
+/// does, in its order (its queue holds exactly one level after the level before it).
 pub(super) fn flood(
-    search: &ArmSearch<'_>,
+    free: &Lattice,
     seeds: &[u32],
     cap: usize,
-    mut conflicting: impl FnMut(u32) -> bool,
+    mut conflicting: impl FnMut(&[u32], &mut [bool]),
 ) -> Vec<u32> {
     // A bitmap over the lattice: for ~10^4-node regions it is several times faster than a
     // hash set, and one allocation per region is cheap next to the checks.
-    let mut seen = vec![false; search.free.len()];
-    let mut queue = std::collections::VecDeque::new();
+    let mut seen = vec![false; free.len()];
+    let mut visit = |n: u32| -> bool { !std::mem::replace(&mut seen[n as usize], true) };
     let mut out = Vec::new();
-    let mut next = Vec::with_capacity(26);
-    let visit = |n: u32, seen: &mut Vec<bool>| -> bool {
-        let i = n as usize;
-        if seen[i] {
-            return false;
-        }
-        seen[i] = true;
-        true
-    };
-    for &s in seeds {
-        if search.free.is_free(s) && visit(s, &mut seen) && conflicting(s) {
-            queue.push_back(s);
-        }
-    }
-    while let Some(n) = queue.pop_front() {
-        out.push(n);
-        if out.len() >= cap {
-            break;
-        }
-        next.clear();
-        search.free.for_each_free_neighbour(n, |m| next.push(m));
-        for &m in &next {
-            if visit(m, &mut seen) && conflicting(m) {
-                queue.push_back(m);
+    let mut candidates: Vec<u32> = seeds
+        .iter()
+        .copied()
+        .filter(|&s| free.is_free(s) && visit(s))
+        .collect();
+    let mut verdicts: Vec<bool> = Vec::new();
+    let mut level: Vec<u32> = Vec::new();
+    'levels: while !candidates.is_empty() {
+        verdicts.clear();
+        verdicts.resize(candidates.len(), false);
+        conflicting(&candidates, &mut verdicts);
+        level.clear();
+        level.extend(
+            candidates
+                .iter()
+                .zip(&verdicts)
+                .filter_map(|(&n, &c)| c.then_some(n)),
+        );
+        candidates.clear();
+        for &n in &level {
+            out.push(n);
+            if out.len() >= cap {
+                break 'levels;
             }
+            free.for_each_free_neighbour(n, |m| {
+                if visit(m) {
+                    candidates.push(m);
+                }
+            });
         }
     }
     out.sort_unstable();
@@ -298,10 +310,12 @@ pub(super) fn certified_search(
         let mut victims = Vec::new();
         for &i in &bad {
             let seeds = [path.nodes[i], path.nodes[i + 1]];
-            let region = flood(search, &seeds, FLOOD_CAP, |m| {
-                cs.configuration_into(m, &mut q);
-                model.collider.pose(&q, &mut posed);
-                model.statically_closer_than(&posed, threshold, self_threshold)
+            let region = flood(&search.free, &seeds, FLOOD_CAP, |nodes, out| {
+                for (&m, o) in nodes.iter().zip(out) {
+                    cs.configuration_into(m, &mut q);
+                    model.collider.pose(&q, &mut posed);
+                    *o = model.statically_closer_than(&posed, threshold, self_threshold);
+                }
             });
             victims.extend(region);
             let next = path.nodes[i + 1];
@@ -319,4 +333,95 @@ pub(super) fn certified_search(
 /// The length of a lattice path: the sum of its edge costs.
 pub(super) fn path_length(cs: &CSpace, nodes: &[u32]) -> f64 {
     nodes.windows(2).map(|w| cs.edge_cost(w[0], w[1])).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::VecDeque;
+
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    /// The node-by-node breadth-first flood `flood` replaced (a node is tested when first
+    /// seen, kept nodes are queued), written out as the reference.
+    fn reference(
+        free: &Lattice,
+        seeds: &[u32],
+        cap: usize,
+        conflicting: impl Fn(u32) -> bool,
+    ) -> Vec<u32> {
+        let mut seen = vec![false; free.len()];
+        let mut queue = VecDeque::new();
+        let mut out = Vec::new();
+        for &s in seeds {
+            if free.is_free(s) && !std::mem::replace(&mut seen[s as usize], true) && conflicting(s)
+            {
+                queue.push_back(s);
+            }
+        }
+        while let Some(n) = queue.pop_front() {
+            out.push(n);
+            if out.len() >= cap {
+                break;
+            }
+            let mut next = Vec::new();
+            free.for_each_free_neighbour(n, |m| next.push(m));
+            for m in next {
+                if !std::mem::replace(&mut seen[m as usize], true) && conflicting(m) {
+                    queue.push_back(m);
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// The level-by-level flood keeps exactly the reference's nodes on random lattices and
+    /// predicates, with caps that cut regions in the middle of a level, and hands every node to
+    /// the predicate at most once.
+    #[test]
+    fn level_flood_equals_node_by_node_flood() {
+        let seed = 0xf100_d5ed_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut cut = 0;
+        for case in 0..300 {
+            let dims = [
+                rng.random_range(1..12),
+                rng.random_range(1..12),
+                rng.random_range(1..12),
+            ];
+            let len = dims[0] * dims[1] * dims[2];
+            let p_free = rng.random_range(0.3..1.0);
+            let free: Vec<bool> = (0..len).map(|_| rng.random_bool(p_free)).collect();
+            let lattice = Lattice::with_free(dims, free).expect("lattice");
+            let p_hit = rng.random_range(0.2..1.0);
+            let hits: Vec<bool> = (0..len).map(|_| rng.random_bool(p_hit)).collect();
+            let seeds: Vec<u32> = (0..rng.random_range(0..3))
+                .map(|_| rng.random_range(0..len as u32))
+                .collect();
+            let cap = if case % 3 == 0 {
+                usize::MAX
+            } else {
+                rng.random_range(1..=len)
+            };
+            let want = reference(&lattice, &seeds, cap, |n| hits[n as usize]);
+            let mut asked = vec![0u32; len];
+            let got = flood(&lattice, &seeds, cap, |nodes, out| {
+                assert_eq!(nodes.len(), out.len());
+                for (&n, o) in nodes.iter().zip(out) {
+                    asked[n as usize] += 1;
+                    *o = hits[n as usize];
+                }
+            });
+            assert_eq!(
+                got, want,
+                "seed {seed:#x}, case {case}, dims {dims:?}, cap {cap}"
+            );
+            assert!(asked.iter().all(|&a| a <= 1), "seed {seed:#x}, case {case}");
+            cut += usize::from(want.len() == cap);
+        }
+        assert!(cut > 20, "caps cut {cut} regions");
+    }
 }

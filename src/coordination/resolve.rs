@@ -2,8 +2,9 @@
 //! today's strategy, [`RemoveAndReplan`]. Owns the policy only; finding conflicts and running the
 //! rounds are the coordinator's, the searches and the geometry `arm`'s and `collision`'s.
 
-use crate::collision::{PosedArm, any_closer_than};
+use crate::collision::{ArmCollider, BatchChecker, PosedArm, SplatShapes, any_closer_than};
 use crate::plan::{ArmStats, Conflict};
+use crate::robot::batch::LANES;
 use crate::scene::Scene;
 use crate::search::SearchStats;
 
@@ -153,18 +154,14 @@ impl<'c, 'a> ResolveContext<'c, 'a> {
     /// `Options::threads` threads (the free space does not change between them, so each region
     /// is the one a call of its own gives, for every thread count).
     pub fn conflicting_regions(&mut self, conflicts: &[Conflict]) -> Vec<Vec<u32>> {
-        // One thread (or one conflict) runs inline with one set of posing buffers.
+        // One thread (or one conflict) runs inline with one scratch.
         let region = Region::of(self);
         let collider = &self.model.collider;
         parallel::map_indices(
             conflicts.len(),
             self.threads,
-            || {
-                let mine = collider.posed_buffer();
-                let q = vec![0.0; mine.q.len()];
-                (mine, q)
-            },
-            |i, (mine, q)| region.flood(&conflicts[i], mine, q),
+            || FloodScratch::new(collider),
+            |i, scratch| region.flood(&conflicts[i], scratch),
         )
     }
 
@@ -217,18 +214,70 @@ impl<'r, 'a> Region<'r, 'a> {
         }
     }
 
-    fn flood(&self, conflict: &Conflict, mine: &mut PosedArm, q: &mut [f64]) -> Vec<u32> {
+    /// The region of one conflict: [`flood`] with the batched check, the new nodes of each
+    /// level [`LANES`] at a time ([`BatchChecker::any_closer_than`], equal to
+    /// [`any_closer_than`] of the scalar-posed arm lane by lane).
+    fn flood(&self, conflict: &Conflict, scratch: &mut FloodScratch<'_>) -> Vec<u32> {
         let nodes = &self.path.nodes;
         let k = conflict.tick.min(nodes.len() - 1);
         let seeds = [nodes[k], nodes[k.saturating_sub(1)]];
         let other = self.posed[conflict.b.arm].at(conflict.tick);
+        let splat = SplatShapes::new(other);
         let threshold = self.model.scene.safety_margin_m;
         let cs = self.search.cspace;
         let collider = &self.model.collider;
-        flood(self.search, &seeds, FLOOD_CAP, |m| {
-            cs.configuration_into(m, q);
-            collider.pose(q, mine);
-            any_closer_than(mine.shapes(), other, threshold)
+        let FloodScratch {
+            checker,
+            lanes,
+            q,
+            mine,
+        } = scratch;
+        flood(&self.search.free, &seeds, FLOOD_CAP, |nodes, out| {
+            for (chunk, out) in nodes.chunks(LANES).zip(out.chunks_mut(LANES)) {
+                // Unused lanes repeat the chunk's first node.
+                for lane in 0..LANES {
+                    cs.configuration_into(chunk[lane.min(chunk.len() - 1)], q);
+                    for (joint, &v) in lanes.iter_mut().zip(q.iter()) {
+                        joint[lane] = v;
+                    }
+                }
+                match checker.any_closer_than(lanes, &splat, threshold) {
+                    Ok(closer) => out.copy_from_slice(&closer[..chunk.len()]),
+                    // Only a joint-count mismatch fails, impossible for a validated scene;
+                    // the scalar check answers then.
+                    Err(_) => {
+                        for (&m, o) in chunk.iter().zip(out.iter_mut()) {
+                            cs.configuration_into(m, q);
+                            collider.pose(q, mine);
+                            *o = any_closer_than(mine.shapes(), other, threshold);
+                        }
+                    }
+                }
+            }
         })
+    }
+}
+
+/// One thread's buffers for conflict floods: the batched checker of the arm, its lanes'
+/// joint values, one configuration, and scalar posing buffers.
+struct FloodScratch<'a> {
+    checker: BatchChecker<'a>,
+    lanes: Vec<[f64; LANES]>,
+    q: Vec<f64>,
+    mine: PosedArm,
+}
+
+impl<'a> FloodScratch<'a> {
+    fn new(collider: &ArmCollider<'a>) -> FloodScratch<'a> {
+        let arm = &collider.scene.arms[collider.index];
+        let mine = collider.posed_buffer();
+        let n = mine.q.len();
+        FloodScratch {
+            // Only the posing and the slack of the checker are used: no obstacles or pairs.
+            checker: BatchChecker::new(arm, &[], &[], &[], &[], 0.0),
+            lanes: vec![[0.0; LANES]; n],
+            q: vec![0.0; n],
+            mine,
+        }
     }
 }
