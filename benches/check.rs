@@ -74,7 +74,9 @@ use parry3d::math::{Pose, Vector};
 use parry3d::shape::Capsule;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use workcell::collision::{BatchChecker, PosedArm, Shapes, all_pairs, nearest_pair};
+use workcell::collision::{
+    BatchChecker, PosedArm, Shapes, SplatShapes, all_pairs, any_closer_than, nearest_pair,
+};
 use workcell::cspace::{BuildOptions, CSpace};
 use workcell::geometry::{BoundingBall, LineSsv, Ssv, distance_line_line, distance_ssv_ssv};
 use workcell::robot::Kinematics;
@@ -276,6 +278,92 @@ fn check(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % N;
             scalar_verdict(black_box(&motion_configs[i]))
+        });
+    });
+
+    // (f) and (g): the conflict-region flood's check (issue 12): is any shape of R1 closer
+    // than the safety margin to R2 posed at one configuration, (f) scalar posing +
+    // `any_closer_than`, (g) `BatchChecker::any_closer_than` on 4 lanes (per call; divide by
+    // 4). As in a flood, which runs where the arms meet: batch `k` has R1 at 4 configurations
+    // scattered (±0.15 rad per joint) around the point a fraction `u_k` along its straight
+    // start-to-goal motion, and R2 at the same fraction of its own (the paper's arms cross
+    // mid-way). The answers are asserted equal first.
+    let other_arm = &scene.arms[1];
+    let lerp = |a: &[f64], b: &[f64], u: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, y)| x + u * (y - x)).collect()
+    };
+    let fractions: Vec<f64> = (0..N / LANES)
+        .map(|k| k as f64 / (N / LANES) as f64)
+        .collect();
+    let meet_configs: Vec<Vec<f64>> = (0..N)
+        .map(|i| {
+            let centre = lerp(&arm.start_rad, &arm.goal_rad, fractions[i / LANES]);
+            centre
+                .iter()
+                .zip(&robot.joints)
+                .map(|(c, j)| (c + rng.random_range(-0.15..0.15)).clamp(j.lower_rad, j.upper_rad))
+                .collect()
+        })
+        .collect();
+    let meet_batches: Vec<Vec<[f64; LANES]>> = meet_configs
+        .chunks(LANES)
+        .map(|c| {
+            (0..robot.dof())
+                .map(|j| std::array::from_fn(|l| c[l][j]))
+                .collect()
+        })
+        .collect();
+    let others: Vec<PosedArm> = fractions
+        .iter()
+        .map(|&u| {
+            let mut p = PosedArm::empty(other_arm);
+            p.set(
+                other_arm,
+                &lerp(&other_arm.start_rad, &other_arm.goal_rad, u),
+            )
+            .expect("pose R2");
+            p
+        })
+        .collect();
+    let splats: Vec<SplatShapes> = others
+        .iter()
+        .map(|o| SplatShapes::new(o.shapes()))
+        .collect();
+    let margin = scene.safety_margin_m;
+    let mut mine = PosedArm::empty(arm);
+    let mut scalar_closer = |i: usize| -> bool {
+        mine.set(arm, &meet_configs[i]).expect("pose");
+        any_closer_than(mine.shapes(), others[i / LANES].shapes(), margin)
+    };
+    let mut flood_checker = BatchChecker::new(arm, &[], &[], &[], &[], 0.0);
+    let mut closer = 0;
+    for (k, batch) in meet_batches.iter().enumerate() {
+        let got = flood_checker
+            .any_closer_than(batch, &splats[k], margin)
+            .expect("lanes");
+        for (lane, g) in got.iter().enumerate() {
+            assert_eq!(*g, scalar_closer(k * LANES + lane), "closer");
+            closer += usize::from(*g);
+        }
+    }
+    eprintln!(
+        "conflict check: {closer} of {N} configurations closer than the margin; {} fallbacks",
+        flood_checker.stats().fallback_lanes
+    );
+    c.bench_function("check/scalar_any_closer_than", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % N;
+            scalar_closer(black_box(i))
+        });
+    });
+    c.bench_function("check/batched_any_closer_than_x4", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % meet_batches.len();
+            flood_checker
+                .any_closer_than(black_box(&meet_batches[i]), &splats[i], margin)
+                .expect("lanes")
         });
     });
 
