@@ -481,3 +481,87 @@ fn astar_open_grid_uses_diagonals() {
     assert_eq!(path.cost, 9.0);
     assert_eq!(bfs(&lattice, start, goal).path().map(|p| p.steps), Some(9));
 }
+
+/// Panics (naming `at` and the node) unless the rank-indexed `lpa` and the full-size
+/// `reference` have the same lattice and bit-identical g and rhs on every node (blocked,
+/// never-free and out-of-range nodes included).
+fn assert_same_values<C: EdgeCost, H: Heuristic>(
+    at: &str,
+    lpa: &LpaStar<C, H>,
+    reference: &lpa_reference::FullSizeLpaStar<C, H>,
+) {
+    assert_eq!(lpa.lattice(), reference.lattice(), "{at}: lattice");
+    for n in 0..lpa.lattice().len() as u32 + 3 {
+        assert_eq!(lpa.g(n).to_bits(), reference.g(n).to_bits(), "{at}: g({n})");
+        assert_eq!(
+            lpa.rhs(n).to_bits(),
+            reference.rhs(n).to_bits(),
+            "{at}: rhs({n})"
+        );
+    }
+}
+
+/// Panics (naming `at`) unless two outcomes have the same path, cost bits and counts.
+fn assert_same_outcome(at: &str, got: &SearchOutcome, want: &SearchOutcome) {
+    assert_eq!(got.path(), want.path(), "{at}: path");
+    if let (Some(a), Some(b)) = (got.path(), want.path()) {
+        assert_eq!(a.cost.to_bits(), b.cost.to_bits(), "{at}: path cost bits");
+    }
+    let (gs, ws) = (got.stats(), want.stats());
+    assert_eq!(gs.nodes_expanded, ws.nodes_expanded, "{at}: expanded");
+    assert_eq!(gs.nodes_generated, ws.nodes_generated, "{at}: generated");
+}
+
+/// LPA*'s state lives in slots of the nodes free at `new` (a rank index), not in arrays over the
+/// whole lattice. On mostly blocked lattices (up to 90 % blocked, as the paper's C-spaces are
+/// 70 %), through rounds of removals on and off the path, it must behave exactly as the
+/// full-size implementation it replaced, and its g(goal) must be Dijkstra's distance. A slot
+/// off by one, a removed node losing its state, or a never-free node read through a
+/// neighbour's slot shows up as a g, rhs, count or tie-break difference here.
+#[test]
+fn lpastar_by_rank_matches_the_full_size_reference() {
+    let mut found_rounds = 0;
+    for seed in 0..150u64 {
+        let case = Case::random(7_000 + seed, 2, 14, 0.9);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (cost, heuristic) = (case.cost(), case.heuristic());
+        let mut lpa = LpaStar::new(
+            case.lattice.clone(),
+            case.start,
+            case.goal,
+            &cost,
+            &heuristic,
+        );
+        let mut reference = lpa_reference::FullSizeLpaStar::new(
+            case.lattice.clone(),
+            case.start,
+            case.goal,
+            &cost,
+            &heuristic,
+        );
+        assert_same_values(&format!("seed {seed} before"), &lpa, &reference);
+        for round in 0..6 {
+            let at = format!("seed {seed} round {round}");
+            let got = lpa.compute_shortest_path();
+            let want = reference.compute_shortest_path();
+            assert_same_outcome(&at, &got, &want);
+            assert_same_values(&at, &lpa, &reference);
+            let dijkstra = dijkstra(lpa.lattice(), case.start, case.goal, &cost);
+            assert_eq!(got.is_found(), dijkstra.is_found(), "{at}: found");
+            if let Some(best) = dijkstra.path() {
+                found_rounds += 1;
+                assert!(
+                    close(lpa.g(case.goal), best.cost),
+                    "{at}: g(goal) {} vs Dijkstra {}",
+                    lpa.g(case.goal),
+                    best.cost
+                );
+            }
+            let remove = nodes_to_remove(&mut rng, lpa.path(), case.lattice.len());
+            lpa.remove_nodes(&remove);
+            reference.remove_nodes(&remove);
+            assert_same_values(&format!("{at} after removal"), &lpa, &reference);
+        }
+    }
+    assert!(found_rounds > 150, "only {found_rounds} rounds had a path");
+}

@@ -7,7 +7,7 @@ use std::time::Instant;
 use super::lattice::Lattice;
 use super::outcome::{Path, SearchOutcome, SearchStats, path_cost};
 use super::queue::{Entry, IndexedHeap};
-use super::store::InfPairVec;
+use super::store::{InfPairVec, RankIndex};
 
 /// An edge cost for [`LpaStar`]: any `Fn(u32, u32) -> f64`, or a type of its own so that the
 /// search's hot loop calls it directly (a boxed closure costs an indirect call per edge).
@@ -40,7 +40,8 @@ impl<F: Fn(u32) -> f64> Heuristic for F {
 /// become blocked between searches.
 ///
 /// Keeps g (cost-so-far estimate) and rhs (one-step lookahead, `rhs(s) = min over free
-/// neighbours s' of g(s') + cost(s', s)`, `rhs(start) = 0`) for every node, and a priority
+/// neighbours s' of g(s') + cost(s', s)`, `rhs(start) = 0`) for every node free at
+/// [`new`](Self::new) (the others stay at +infinity and take no memory), and a priority
 /// queue U of locally inconsistent nodes (g ≠ rhs) keyed by
 /// `[min(g, rhs) + h(s); min(g, rhs)]`. [`remove_nodes`](Self::remove_nodes) updates only
 /// the vertices next to the blocked ones; the next
@@ -59,17 +60,21 @@ pub struct LpaStar<C, H, const D: usize = 3> {
     goal: u32,
     cost: C,
     heuristic: H,
-    /// g (first) and rhs (second) of every node, side by side: the search reads them together.
+    /// The slots of the nodes free at `new` (and of the start): every node the search can
+    /// ever touch. Blocking keeps slots, it only clears lattice bits.
+    slots: RankIndex,
+    /// g (first) and rhs (second) of every slot, side by side: the search reads them together.
     values: InfPairVec,
     /// U: every locally inconsistent node once, with its current key (an indexed heap, so a
-    /// key change moves the node's entry and no stale entries pile up).
+    /// key change moves the node's entry and no stale entries pile up), positions by slot.
     queue: IndexedHeap,
     /// Queue insertions made by `remove_nodes`, reported by the next search.
     pending_generated: u64,
     /// False between `remove_nodes` and the next `compute_shortest_path`.
     up_to_date: bool,
-    /// Reused buffer for the neighbours touched by one expansion (no allocation per expansion).
-    scratch: Vec<(u32, f64)>,
+    /// Reused buffer for the neighbours touched by one expansion, with their slots (no
+    /// allocation per expansion).
+    scratch: Vec<(u32, u32, f64)>,
 }
 
 impl<C, H, const D: usize> LpaStar<C, H, D>
@@ -80,23 +85,30 @@ where
     /// Prepares a search on `lattice` (taken over: blocking goes through
     /// [`remove_nodes`](Self::remove_nodes)). Does no search yet. Out-of-range or blocked
     /// endpoints are accepted and make every search return `NoPath`.
+    ///
+    /// State is sized by the lattice's free nodes, not all of them: a search on a mostly
+    /// blocked C-space touches a fraction of the memory (and of the page faults).
     pub fn new(lattice: Lattice<D>, start: u32, goal: u32, cost: C, heuristic: H) -> Self {
-        let n = lattice.len();
+        // The start is stored even when blocked: `new` gives it rhs 0 either way, as `rhs`
+        // reports.
+        let slots = RankIndex::new(lattice.free_mask(), Some(start));
+        let n = slots.stored();
         let mut search = Self {
             lattice,
             start,
             goal,
             cost,
             heuristic,
+            slots,
             values: InfPairVec::new(n),
             queue: IndexedHeap::new(n),
             pending_generated: 0,
             up_to_date: false,
             scratch: Vec::new(),
         };
-        if search.lattice.contains(start) {
-            search.values.set_second(start, 0.0);
-            search.update_queue(start);
+        if let Some(slot) = search.slots.slot(start) {
+            search.values.set_second(slot, 0.0);
+            search.update_queue(start, slot);
         }
         search
     }
@@ -116,40 +128,49 @@ where
         self.goal
     }
 
-    /// Current g of `node` (+infinity when unknown or out of range).
+    /// Current g of `node` (+infinity when unknown, out of range or blocked since `new`).
     pub fn g(&self, node: u32) -> f64 {
-        if self.lattice.contains(node) {
-            self.values.first(node)
-        } else {
-            f64::INFINITY
-        }
+        self.slots
+            .slot(node)
+            .map_or(f64::INFINITY, |slot| self.values.first(slot))
     }
 
-    /// Current rhs of `node` (+infinity when unknown or out of range).
+    /// Current rhs of `node` (+infinity when unknown, out of range or blocked since `new`).
     pub fn rhs(&self, node: u32) -> f64 {
-        if self.lattice.contains(node) {
-            self.values.second(node)
-        } else {
-            f64::INFINITY
-        }
+        self.slots
+            .slot(node)
+            .map_or(f64::INFINITY, |slot| self.values.second(slot))
     }
 
-    fn key(&self, node: u32) -> Entry {
-        let (g, rhs) = self.values.both(node);
+    /// The slot of `node`, which is free or was free at `new` (every node the search reaches
+    /// through the lattice's free neighbours, or its queue).
+    #[inline]
+    fn slot(&self, node: u32) -> u32 {
+        self.slots.slot_of_stored(node)
+    }
+
+    /// g of a node that is free or was free at `new`.
+    #[inline]
+    fn g_of(&self, node: u32) -> f64 {
+        self.values.first(self.slot(node))
+    }
+
+    fn key(&self, node: u32, slot: u32) -> Entry {
+        let (g, rhs) = self.values.both(slot);
         let m = g.min(rhs);
-        Entry::new(m + self.heuristic.estimate(node), m, node)
+        Entry::new(m + self.heuristic.estimate(node), m, node, slot)
     }
 
     /// The queue half of `UpdateVertex`: remove `node` from U, reinsert it if inconsistent.
     /// Returns 1 when it is (re)inserted, the count `nodes_generated` adds up.
-    fn update_queue(&mut self, node: u32) -> u64 {
-        let (g, rhs) = self.values.both(node);
+    fn update_queue(&mut self, node: u32, slot: u32) -> u64 {
+        let (g, rhs) = self.values.both(slot);
         if g != rhs {
-            let key = self.key(node);
+            let key = self.key(node, slot);
             self.queue.insert_or_update(key);
             1
         } else {
-            self.queue.remove(node);
+            self.queue.remove(slot);
             0
         }
     }
@@ -158,7 +179,7 @@ where
     fn recompute_rhs(&self, node: u32) -> f64 {
         let mut best = f64::INFINITY;
         self.lattice.for_each_free_neighbour(node, |pred| {
-            let candidate = self.values.first(pred) + self.cost.cost(pred, node);
+            let candidate = self.g_of(pred) + self.cost.cost(pred, node);
             if candidate < best {
                 best = candidate;
             }
@@ -184,54 +205,58 @@ where
             return SearchOutcome::NoPath { stats };
         }
         let goal = self.goal;
+        let goal_slot = self.slot(goal);
         while let Some(&top) = self.queue.peek() {
-            let top_is_smaller = top.key_cmp(&self.key(goal)) == Ordering::Less;
-            let (g_goal, rhs_goal) = self.values.both(goal);
+            let top_is_smaller = top.key_cmp(&self.key(goal, goal_slot)) == Ordering::Less;
+            let (g_goal, rhs_goal) = self.values.both(goal_slot);
             if !top_is_smaller && rhs_goal == g_goal {
                 break;
             }
             // u leaves U.
             self.queue.pop();
             let u = top.node;
+            let u_slot = top.slot;
             stats.nodes_expanded += 1;
-            let (g_u, rhs_u) = self.values.both(u);
+            let (g_u, rhs_u) = self.values.both(u_slot);
             if g_u > rhs_u {
                 // Overconsistent: settle g and relax successors.
-                self.values.set_first(u, rhs_u);
+                self.values.set_first(u_slot, rhs_u);
                 let mut improved = std::mem::take(&mut self.scratch);
                 self.lattice.for_each_free_neighbour(u, |s| {
                     if s != self.start {
                         let candidate = rhs_u + self.cost.cost(u, s);
-                        if candidate < self.values.second(s) {
-                            improved.push((s, candidate));
+                        let s_slot = self.slot(s);
+                        if candidate < self.values.second(s_slot) {
+                            improved.push((s, s_slot, candidate));
                         }
                     }
                 });
-                for &(s, candidate) in &improved {
-                    self.values.set_second(s, candidate);
-                    stats.nodes_generated += self.update_queue(s);
+                for &(s, s_slot, candidate) in &improved {
+                    self.values.set_second(s_slot, candidate);
+                    stats.nodes_generated += self.update_queue(s, s_slot);
                 }
                 improved.clear();
                 self.scratch = improved;
             } else {
                 // Underconsistent: raise g to infinity and repair everything that used it.
-                self.values.set_first(u, f64::INFINITY);
+                self.values.set_first(u_slot, f64::INFINITY);
                 let mut dependent = std::mem::take(&mut self.scratch);
                 self.lattice.for_each_free_neighbour(u, |s| {
                     // rhs(s) was built as g(u) + cost(u, s) with the same operands when u was its
                     // best predecessor, so the float comparison is exact.
-                    if s != self.start && self.values.second(s) == g_u + self.cost.cost(u, s) {
-                        dependent.push((s, 0.0));
+                    let s_slot = self.slot(s);
+                    if s != self.start && self.values.second(s_slot) == g_u + self.cost.cost(u, s) {
+                        dependent.push((s, s_slot, 0.0));
                     }
                 });
-                for &(s, _) in &dependent {
+                for &(s, s_slot, _) in &dependent {
                     let rhs_s = self.recompute_rhs(s);
-                    self.values.set_second(s, rhs_s);
-                    stats.nodes_generated += self.update_queue(s);
+                    self.values.set_second(s_slot, rhs_s);
+                    stats.nodes_generated += self.update_queue(s, s_slot);
                 }
                 dependent.clear();
                 self.scratch = dependent;
-                stats.nodes_generated += self.update_queue(u);
+                stats.nodes_generated += self.update_queue(u, u_slot);
             }
         }
         self.up_to_date = true;
@@ -267,6 +292,8 @@ where
         }
         affected.sort_unstable();
         affected.dedup();
+        // Every affected node was free before this call (a removed node or a free neighbour
+        // of one), so it has a slot.
         for s in affected {
             if s == self.start {
                 continue;
@@ -276,8 +303,9 @@ where
             } else {
                 f64::INFINITY
             };
-            self.values.set_second(s, rhs_s);
-            self.pending_generated += self.update_queue(s);
+            let s_slot = self.slot(s);
+            self.values.set_second(s_slot, rhs_s);
+            self.pending_generated += self.update_queue(s, s_slot);
         }
     }
 
@@ -289,7 +317,7 @@ where
         if !self.up_to_date
             || !self.lattice.is_free(self.start)
             || !self.lattice.is_free(self.goal)
-            || self.values.first(self.goal) == f64::INFINITY
+            || self.g_of(self.goal) == f64::INFINITY
         {
             return None;
         }
@@ -301,7 +329,7 @@ where
             }
             let mut best = (f64::INFINITY, u);
             self.lattice.for_each_free_neighbour(u, |pred| {
-                let candidate = self.values.first(pred) + self.cost.cost(pred, u);
+                let candidate = self.g_of(pred) + self.cost.cost(pred, u);
                 if candidate < best.0 {
                     best = (candidate, pred);
                 }

@@ -7,6 +7,8 @@ mod astar;
 mod bfs;
 mod dijkstra;
 mod lattice;
+#[cfg(test)]
+mod lpa_reference;
 mod lpastar;
 mod outcome;
 mod queue;

@@ -1,6 +1,7 @@
 //! An indexed 4-ary min-heap over lattice nodes keyed by `[k1; k2]` (LPA*'s queue U): at most one
-//! entry per node, so a key change moves the entry instead of pushing a second one. Owns only the
-//! queue order, not what the keys mean.
+//! entry per node, so a key change moves the entry instead of pushing a second one. Positions are
+//! kept per slot (the caller's dense numbering of the nodes it may queue), the order is by node.
+//! Owns only the queue order, not what the keys mean.
 
 use std::cmp::Ordering;
 
@@ -24,16 +25,20 @@ pub(crate) struct Entry {
     k2: u64,
     /// The node.
     pub(crate) node: u32,
+    /// The node's slot: its index in the heap's position table (fills the padding after
+    /// `node`, so an entry stays 24 bytes).
+    pub(crate) slot: u32,
 }
 
 impl Entry {
-    /// The entry of `node` with key `[k1; k2]`.
+    /// The entry of `node`, whose slot is `slot`, with key `[k1; k2]`.
     #[inline]
-    pub(crate) fn new(k1: f64, k2: f64, node: u32) -> Self {
+    pub(crate) fn new(k1: f64, k2: f64, node: u32, slot: u32) -> Self {
         Entry {
             k1: ordered_bits(k1),
             k2: ordered_bits(k2),
             node,
+            slot,
         }
     }
 
@@ -44,7 +49,7 @@ impl Entry {
     }
 
     /// Smallest key first, then smallest node: a strict total order, since a node is queued at
-    /// most once.
+    /// most once. The slot is not compared (it follows the node).
     #[inline]
     fn less(&self, other: &Entry) -> bool {
         (self.k1, self.k2, self.node) < (other.k1, other.k2, other.node)
@@ -55,17 +60,17 @@ impl Entry {
 /// about two cache lines.
 const ARITY: usize = 4;
 
-/// A min-heap of [`Entry`]s with at most one entry per node `0..len`, and the position of each.
+/// A min-heap of [`Entry`]s with at most one entry per slot `0..len`, and the position of each.
 #[derive(Clone, Debug)]
 pub(crate) struct IndexedHeap {
     heap: Vec<Entry>,
-    /// `pos[node]` is the node's heap index + 1, or 0 when the node is not queued (so the
+    /// `pos[slot]` is the heap index + 1 of the slot's node, or 0 when it is not queued (so the
     /// all-zero allocation is the empty queue and costs nothing until touched).
     pos: Vec<u32>,
 }
 
 impl IndexedHeap {
-    /// An empty queue for nodes `0..len`.
+    /// An empty queue for slots `0..len`.
     pub(crate) fn new(len: usize) -> Self {
         IndexedHeap {
             heap: Vec::new(),
@@ -88,8 +93,7 @@ impl IndexedHeap {
 
     /// Queues `entry.node` with `entry`'s key, replacing its previous key if it was queued.
     pub(crate) fn insert_or_update(&mut self, entry: Entry) {
-        let node = entry.node as usize;
-        match self.pos[node] {
+        match self.pos[entry.slot as usize] {
             0 => {
                 self.heap.push(entry);
                 self.sift_up(self.heap.len() - 1);
@@ -107,15 +111,15 @@ impl IndexedHeap {
         }
     }
 
-    /// Takes `node` out of the queue if it is queued.
-    pub(crate) fn remove(&mut self, node: u32) {
-        if let p @ 1.. = self.pos[node as usize] {
+    /// Takes the node of `slot` out of the queue if it is queued.
+    pub(crate) fn remove(&mut self, slot: u32) {
+        if let p @ 1.. = self.pos[slot as usize] {
             self.remove_at((p - 1) as usize);
         }
     }
 
     fn remove_at(&mut self, i: usize) {
-        let gone = self.heap[i].node;
+        let gone = self.heap[i].slot;
         self.pos[gone as usize] = 0;
         let Some(last) = self.heap.pop() else {
             return;
@@ -140,11 +144,11 @@ impl IndexedHeap {
                 break;
             }
             self.heap[i] = p;
-            self.pos[p.node as usize] = i as u32 + 1;
+            self.pos[p.slot as usize] = i as u32 + 1;
             i = parent;
         }
         self.heap[i] = entry;
-        self.pos[entry.node as usize] = i as u32 + 1;
+        self.pos[entry.slot as usize] = i as u32 + 1;
     }
 
     /// Moves the entry at `i` down to its place and records every position it passes.
@@ -167,11 +171,11 @@ impl IndexedHeap {
                 break;
             }
             self.heap[i] = b;
-            self.pos[b.node as usize] = i as u32 + 1;
+            self.pos[b.slot as usize] = i as u32 + 1;
             i = best;
         }
         self.heap[i] = entry;
-        self.pos[entry.node as usize] = i as u32 + 1;
+        self.pos[entry.slot as usize] = i as u32 + 1;
     }
 }
 
@@ -219,26 +223,30 @@ mod tests {
     }
 
     /// Random inserts, key changes and removals against a plain ordered map of the live keys:
-    /// every pop is the map's smallest (key, node).
+    /// every pop is the map's smallest (key, node). Slots run against node order (slot 0 is the
+    /// largest node) and nodes are sparse, so a heap that ordered ties by slot, or indexed its
+    /// positions by node, fails here.
     #[test]
     fn pops_in_the_order_of_a_sorted_map_of_the_live_entries() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let nodes = 300u32;
-        let mut heap = IndexedHeap::new(nodes as usize);
+        let slots = 300u32;
+        let node_of = |slot: u32| (slots - 1 - slot) * 5 + 3;
+        let mut heap = IndexedHeap::new(slots as usize);
         // Live entries by node, and the same ordered by (k1, k2, node) bits.
         let mut live: BTreeMap<u32, (u64, u64)> = BTreeMap::new();
         for step in 0..20_000 {
-            let node = rng.random_range(0..nodes);
+            let slot = rng.random_range(0..slots);
+            let node = node_of(slot);
             match rng.random_range(0..10) {
                 0..=5 => {
                     // Few distinct keys, so ties on k1 and on both keys are common.
                     let k1 = f64::from(rng.random_range(0..20u32)) * 0.5;
                     let k2 = f64::from(rng.random_range(0..4u32));
-                    heap.insert_or_update(Entry::new(k1, k2, node));
+                    heap.insert_or_update(Entry::new(k1, k2, node, slot));
                     live.insert(node, (ordered_bits(k1), ordered_bits(k2)));
                 }
                 6 => {
-                    heap.remove(node);
+                    heap.remove(slot);
                     live.remove(&node);
                 }
                 _ => {

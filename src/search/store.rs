@@ -1,4 +1,5 @@
-//! Dense per-node storage that starts at +infinity without touching memory.
+//! Dense per-node storage that starts at +infinity without touching memory, and the rank index
+//! that lets a search store state only for the nodes it can ever visit.
 
 /// A `Vec<f64>` whose entries all start at `f64::INFINITY`.
 ///
@@ -72,6 +73,76 @@ impl InfPairVec {
     }
 }
 
+/// One word of a [`RankIndex`]: 64 nodes' stored flags and how many nodes before them are
+/// stored. Together, so that a rank costs one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+struct RankWord {
+    bits: u64,
+    before: u32,
+}
+
+/// The rank of each stored node among the stored nodes of `0..len`, in node order: slot
+/// `rank(n)` of a store sized [`stored`](Self::stored) holds node `n`'s state.
+///
+/// A search builds it once from the lattice's free mask *as given*; nodes blocked later keep
+/// their slots (blocking never frees a node, so the set only shrinks), and nodes never stored
+/// have no slot (their state is the initial one forever). On the paper's C-spaces 30 % of the
+/// nodes are free, so a store by rank is a third of the size of one by node, and the few pages
+/// a search touches are not spread over the whole lattice.
+#[derive(Clone, Debug)]
+pub(crate) struct RankIndex {
+    words: Vec<RankWord>,
+    stored: u32,
+}
+
+impl RankIndex {
+    /// The index of the nodes `i` with `mask[i]`, plus `extra` when it is below `mask.len()`.
+    /// At most `u32::MAX` nodes (a lattice's limit).
+    pub(crate) fn new(mask: &[bool], extra: Option<u32>) -> Self {
+        let mut words: Vec<RankWord> = mask
+            .chunks(64)
+            .map(|chunk| RankWord {
+                bits: chunk
+                    .iter()
+                    .enumerate()
+                    .fold(0, |acc, (i, &b)| acc | (u64::from(b) << i)),
+                before: 0,
+            })
+            .collect();
+        if let Some(n) = extra.filter(|&n| (n as usize) < mask.len()) {
+            words[n as usize / 64].bits |= 1 << (n % 64);
+        }
+        let mut stored = 0u32;
+        for word in &mut words {
+            word.before = stored;
+            stored += word.bits.count_ones();
+        }
+        Self { words, stored }
+    }
+
+    /// How many nodes are stored: the size of a store by rank.
+    pub(crate) fn stored(&self) -> usize {
+        self.stored as usize
+    }
+
+    /// The slot of `node`, or `None` when it is not stored (or out of range).
+    #[inline]
+    pub(crate) fn slot(&self, node: u32) -> Option<u32> {
+        let word = self.words.get(node as usize / 64)?;
+        let bit = 1u64 << (node % 64);
+        (word.bits & bit != 0).then(|| word.before + (word.bits & (bit - 1)).count_ones())
+    }
+
+    /// The slot of `node`, which the caller knows is stored (it is, or was, free): no check
+    /// in release builds, so a node that is not stored gets its successor's slot.
+    #[inline]
+    pub(crate) fn slot_of_stored(&self, node: u32) -> u32 {
+        debug_assert!(self.slot(node).is_some(), "node {node} is not stored");
+        let word = self.words[node as usize / 64];
+        word.before + (word.bits & ((1u64 << (node % 64)) - 1)).count_ones()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,6 +168,48 @@ mod tests {
             assert_eq!(v.second(1).to_bits(), (-x).to_bits());
             assert_eq!(v.first(0), f64::INFINITY);
             assert_eq!(v.second(2), f64::INFINITY);
+        }
+    }
+
+    /// Slots against a plain count of the stored nodes before each node, on masks whose
+    /// lengths sit on and around the 64-node words, with and without an extra node (in range,
+    /// already stored, out of range).
+    #[test]
+    fn slots_are_ranks_among_the_stored_nodes() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for len in [0usize, 1, 2, 63, 64, 65, 127, 128, 129, 1000] {
+            for density in [0.0, 0.1, 0.5, 0.9, 1.0] {
+                let mask: Vec<bool> = (0..len).map(|_| rng.random_bool(density)).collect();
+                let extras = [
+                    None,
+                    Some(0),
+                    Some(len as u32 / 2),
+                    Some(len as u32),
+                    Some(u32::MAX),
+                ];
+                for extra in extras {
+                    let index = RankIndex::new(&mask, extra);
+                    let stored = |n: usize| mask[n] || extra == Some(n as u32);
+                    let mut count = 0u32;
+                    for n in 0..len {
+                        let want = stored(n).then_some(count);
+                        assert_eq!(
+                            index.slot(n as u32),
+                            want,
+                            "len {len} extra {extra:?} node {n}"
+                        );
+                        if let Some(slot) = want {
+                            assert_eq!(index.slot_of_stored(n as u32), slot);
+                            count += 1;
+                        }
+                    }
+                    assert_eq!(index.stored(), count as usize, "len {len} extra {extra:?}");
+                    for n in [len as u32, len as u32 + 64, u32::MAX] {
+                        assert_eq!(index.slot(n), None, "len {len}: node {n} out of range");
+                    }
+                }
+            }
         }
     }
 }
