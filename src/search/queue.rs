@@ -78,6 +78,14 @@ impl IndexedHeap {
         }
     }
 
+    /// Like [`new`](Self::new), with the position table's pages written now (see
+    /// [`InfPairVec::new_written`](super::store::InfPairVec::new_written)).
+    pub(crate) fn new_written(len: usize) -> Self {
+        let mut heap = Self::new(len);
+        super::store::write_pages(&mut heap.pos);
+        heap
+    }
+
     /// The smallest entry, if any.
     #[inline]
     pub(crate) fn peek(&self) -> Option<&Entry> {
@@ -220,6 +228,17 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A queue with its pages written in advance is empty, with every position "not queued".
+    #[test]
+    fn written_queue_starts_empty() {
+        let mut heap = IndexedHeap::new_written(5_000);
+        assert!(heap.pos.iter().all(|&p| p == 0));
+        assert!(heap.pop().is_none());
+        heap.insert_or_update(Entry::new(1.0, 1.0, 7, 4_999));
+        heap.remove(4_999);
+        assert!(heap.peek().is_none());
     }
 
     /// Random inserts, key changes and removals against a plain ordered map of the live keys:

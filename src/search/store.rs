@@ -43,6 +43,16 @@ impl InfPairVec {
         }
     }
 
+    /// Like [`new`](Self::new), with every page written once now (with zeros, so every value
+    /// is still +infinity). For a store the search will touch nearly everywhere: the pages
+    /// are faulted in one tight loop, once each, instead of twice each during the search
+    /// (a read maps the shared zero page, the first write then copies it).
+    pub(crate) fn new_written(len: usize) -> Self {
+        let mut store = Self::new(len);
+        write_pages(&mut store.bits);
+        store
+    }
+
     /// The first value of `i`.
     #[inline]
     pub(crate) fn first(&self, i: u32) -> f64 {
@@ -70,6 +80,16 @@ impl InfPairVec {
     #[inline]
     pub(crate) fn set_second(&mut self, i: u32, value: f64) {
         self.bits[i as usize][1] = value.to_bits() ^ INF_BITS;
+    }
+}
+
+/// Writes a zero to one element of every 4 KiB page of `values`, without reading: faults each
+/// page in once. The zero goes through `black_box` so the compiler cannot drop the stores as
+/// redundant on zeroed memory.
+pub(crate) fn write_pages<T: Copy + Default>(values: &mut [T]) {
+    let per_page = (4096 / std::mem::size_of::<T>().max(1)).max(1);
+    for v in values.iter_mut().step_by(per_page) {
+        *v = std::hint::black_box(T::default());
     }
 }
 
@@ -168,6 +188,23 @@ mod tests {
             assert_eq!(v.second(1).to_bits(), (-x).to_bits());
             assert_eq!(v.first(0), f64::INFINITY);
             assert_eq!(v.second(2), f64::INFINITY);
+        }
+    }
+
+    /// Writing the pages in advance must not change a value: every one is still +infinity
+    /// (on a store several pages long, and on one shorter than a page).
+    #[test]
+    fn written_pages_stay_infinite() {
+        for len in [0usize, 3, 255, 256, 257, 10_000] {
+            let v = InfPairVec::new_written(len);
+            assert_eq!(v.bits.len(), len);
+            for i in 0..len as u32 {
+                assert_eq!(
+                    v.both(i),
+                    (f64::INFINITY, f64::INFINITY),
+                    "len {len} node {i}"
+                );
+            }
         }
     }
 
