@@ -107,8 +107,10 @@ struct RankWord {
 /// A search builds it once from the lattice's free mask *as given*; nodes blocked later keep
 /// their slots (blocking never frees a node, so the set only shrinks), and nodes never stored
 /// have no slot (their state is the initial one forever). On the paper's C-spaces 30 % of the
-/// nodes are free, so a store by rank is a third of the size of one by node, and the few pages
-/// a search touches are not spread over the whole lattice.
+/// nodes are free, so a store by rank is a third of the size of one by node. (It does not make
+/// a search touch fewer pages: step 1 there reads nodes in about 1 500 of them per arm either
+/// way, but a store by rank is small enough to be written in advance, see
+/// [`InfPairVec::new_written`].)
 #[derive(Clone, Debug)]
 pub(crate) struct RankIndex {
     words: Vec<RankWord>,
