@@ -323,15 +323,23 @@ fn gather(
                 let planes = free.chunks_mut(plane).zip(tcp.chunks_mut(plane));
                 for (i, (free, tcp)) in planes.enumerate() {
                     let c2 = k * per + i;
+                    // Each block's cursor into its compact TCPs, at the run of `c2`.
+                    let mut cursors: Vec<usize> =
+                        blocks.iter().map(|b| b.free_before[c2] as usize).collect();
                     for c1 in 0..dims[1] {
                         let b = c2 * dims[1] + c1;
                         let row = c1 * dims[0];
                         let out = free[row..row + dims[0]]
                             .iter_mut()
                             .zip(&mut tcp[row..row + dims[0]]);
-                        for ((f, t), block) in out.zip(blocks) {
-                            *f = block.verdicts[b] == Verdict::Free;
-                            *t = block.tcp_m[b];
+                        for (((f, t), block), cursor) in out.zip(blocks).zip(&mut cursors) {
+                            *f = block.free[b];
+                            *t = if *f {
+                                *cursor += 1;
+                                block.tcp_m[*cursor - 1]
+                            } else {
+                                [f32::NAN; 3]
+                            };
                         }
                     }
                 }
@@ -429,11 +437,17 @@ pub(super) fn lattice_of(arm: &Arm) -> Result<LatticeOf, CSpaceError> {
     Ok((axes, rule, start_coords, goal_coords))
 }
 
-/// Results of one work unit (one value of axis 0), axis 1 fastest (see `gather`).
+/// Results of one work unit (one value of axis 0) in block order: axis 1 fastest, then axis
+/// 2 (see `gather`).
 struct Block {
     unit: usize,
-    verdicts: Vec<Verdict>,
+    /// Per node, in block order: whether it is free.
+    free: Vec<bool>,
+    /// The flange origins of the free nodes only, in block order (blocked nodes have none).
     tcp_m: Vec<[f32; 3]>,
+    /// `free_before[c2]`: free nodes of the block before value `c2` of axis 2, i.e. where the
+    /// TCPs of that value's run start in `tcp_m` (the gather's cursors start there).
+    free_before: Vec<u32>,
     /// Nodes per verdict (`Verdict as usize`).
     counts: [usize; 4],
 }
@@ -721,6 +735,8 @@ struct Checker<'s, 'a> {
     fk_from: usize,
     /// Whether `kin.world_from_dh[fk_from]` is still valid (false only after a jump).
     fk_reuse: bool,
+    /// One unit's flange origins in block order, free nodes only valid (reused per unit).
+    scratch_tcp_m: Vec<[f32; 3]>,
 }
 
 /// How the chain got to the current node.
@@ -767,6 +783,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             tcp: Vector3::zeros(),
             fk_from: 0,
             fk_reuse: false,
+            scratch_tcp_m: Vec::new(),
             shapes,
         }
     }
@@ -776,8 +793,10 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// step from the one before.
     fn unit(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
         let len = dims[1] * dims[2];
-        let mut verdicts = vec![Verdict::Free; len];
-        let mut tcp_m = vec![[0.0f32; 3]; len];
+        let mut free = vec![false; len];
+        // The nodes are visited in serpentine order but stored in block order: the TCPs go to
+        // the reused dense scratch first and are compacted below.
+        self.scratch_tcp_m.resize(len, [0.0; 3]);
         let mut counts = [0usize; 4];
         let axes = rule.joints.len();
         let mut step = Step::Jump;
@@ -788,24 +807,34 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.configuration(rule, axes);
                 let verdict = self.check(step);
                 step = Step::Axis2;
-                // Blocked nodes have no flange origin (`check` computes none for them).
-                let p = if verdict == Verdict::Free {
-                    self.tcp
-                } else {
-                    Vector3::repeat(f64::NAN)
-                };
                 counts[verdict as usize] += 1;
-                // Axis 1 fastest within the block (see `gather`).
+                // Axis 1 fastest within the block (see `gather`). Blocked nodes have no
+                // flange origin (`check` computes none for them).
                 let b = c2 * dims[1] + c1;
-                verdicts[b] = verdict;
-                tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
+                if verdict == Verdict::Free {
+                    let p = self.tcp;
+                    free[b] = true;
+                    self.scratch_tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
+                }
             }
             step = Step::Axis1;
         }
+        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
+        let mut free_before = Vec::with_capacity(dims[2]);
+        let runs = free
+            .chunks(dims[1].max(1))
+            .zip(self.scratch_tcp_m.chunks(dims[1].max(1)));
+        for (run, tcps) in runs {
+            // At most `len <= u32::MAX` nodes per arm (`Lattice::new` checked it).
+            free_before.push(tcp_m.len() as u32);
+            let kept = run.iter().zip(tcps).filter(|(f, _)| **f);
+            tcp_m.extend(kept.map(|(_, p)| *p));
+        }
         Block {
             unit,
-            verdicts,
+            free,
             tcp_m,
+            free_before,
             counts,
         }
     }
