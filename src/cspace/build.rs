@@ -298,11 +298,17 @@ fn check_units(
     (blocks, finished_at)
 }
 
+/// Blocks the gather transposes at a time: their input runs (a value of axis 2's free flags
+/// and TCPs, `dims[1]` nodes each) stay in L1 while the tile is written.
+const GATHER_TILE_BLOCKS: usize = 32;
+
 /// The blocks (sorted by unit) gathered into node order (axis 0 fastest): the free mask and
-/// the TCPs. A block holds axis 1 fastest, so for one value of axis 2 every block is read in
-/// one short contiguous run; the values of axis 2 are split among `threads` workers, each
-/// writing its own part of the output. (Reading the blocks axis 2 fastest, as before, took
-/// 30 ms of a 190 ms one-thread build of the paper arm: about two cache misses per node.)
+/// the TCPs (NaN for blocked nodes). For one value of axis 2 this is a transpose (a block
+/// holds one value of axis 0, axis 1 fastest). It goes in tiles of [`GATHER_TILE_BLOCKS`]
+/// blocks: for each value of axis 1 the tile writes one contiguous run of its row, reading
+/// its blocks' next node each (reading all ~330 blocks per row of the paper arm missed L1 on
+/// every block). The values of axis 2 are split among `threads` workers, each writing its own
+/// part of the output.
 fn gather(
     blocks: &[Block],
     dims: [usize; 3],
@@ -322,31 +328,46 @@ fn gather(
             scope.spawn(move || {
                 let planes = free.chunks_mut(plane).zip(tcp.chunks_mut(plane));
                 for (i, (free, tcp)) in planes.enumerate() {
-                    let c2 = k * per + i;
-                    // Each block's cursor into its compact TCPs, at the run of `c2`.
-                    let mut cursors: Vec<usize> =
-                        blocks.iter().map(|b| b.free_before[c2] as usize).collect();
-                    for c1 in 0..dims[1] {
-                        let b = c2 * dims[1] + c1;
-                        let row = c1 * dims[0];
-                        let out = free[row..row + dims[0]]
-                            .iter_mut()
-                            .zip(&mut tcp[row..row + dims[0]]);
-                        for (((f, t), block), cursor) in out.zip(blocks).zip(&mut cursors) {
-                            *f = block.free[b];
-                            *t = if *f {
-                                *cursor += 1;
-                                block.tcp_m[*cursor - 1]
-                            } else {
-                                [f32::NAN; 3]
-                            };
-                        }
-                    }
+                    gather_plane(blocks, dims, k * per + i, free, tcp);
                 }
             });
         }
     });
     (free, tcp_m)
+}
+
+/// One value `c2` of axis 2 of [`gather`]: `free` and `tcp` are its `dims[0]·dims[1]` nodes.
+fn gather_plane(
+    blocks: &[Block],
+    dims: [usize; 3],
+    c2: usize,
+    free: &mut [bool],
+    tcp: &mut [[f32; 3]],
+) {
+    let run = c2 * dims[1];
+    for (t, tile) in blocks.chunks(GATHER_TILE_BLOCKS).enumerate() {
+        let first = t * GATHER_TILE_BLOCKS;
+        // Each block's cursor into its compact TCPs, at the run of `c2`.
+        let mut cursors = [0usize; GATHER_TILE_BLOCKS];
+        for (cursor, block) in cursors.iter_mut().zip(tile) {
+            *cursor = block.free_before[c2] as usize;
+        }
+        for c1 in 0..dims[1] {
+            let row = c1 * dims[0] + first;
+            let out = free[row..row + tile.len()]
+                .iter_mut()
+                .zip(&mut tcp[row..row + tile.len()]);
+            for (((f, t), block), cursor) in out.zip(tile).zip(&mut cursors) {
+                *f = block.free[run + c1];
+                *t = if *f {
+                    *cursor += 1;
+                    block.tcp_m[*cursor - 1]
+                } else {
+                    [f32::NAN; 3]
+                };
+            }
+        }
+    }
 }
 
 /// Axes, rule and the start's and goal's lattice coordinates of one arm.
