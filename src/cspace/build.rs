@@ -55,7 +55,6 @@
 //! - The per-unit blocks are gathered into node order with sequential writes.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Vector3};
@@ -235,8 +234,13 @@ fn assemble(
 }
 
 /// Checks every work unit (one value of the first planning joint) of every job on `threads`
-/// workers that claim units dynamically, in job order, reporting progress every 100 ms. The
-/// blocks come back per job, in any order, with the time each job's last unit finished.
+/// workers that claim units dynamically, in job order, reporting progress about every
+/// 100 ms. The blocks come back per job, in any order, with the time each job's last unit
+/// finished.
+///
+/// Each worker keeps its blocks and finish times and hands them back when it is joined (no
+/// channel: a send per unit woke the main thread for every block). The main thread sleeps in
+/// `park_timeout` between progress reports; the last worker to finish unparks it.
 fn check_units(
     jobs: &[Job<'_>],
     threads: usize,
@@ -255,47 +259,108 @@ fn check_units(
     let mut finished_at: Vec<Option<Instant>> = vec![None; jobs.len()];
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
+    let workers_done = AtomicUsize::new(0);
+    let main = std::thread::current();
     std::thread::scope(|scope| {
-        let (sender, receiver) = mpsc::channel::<(usize, Block, Instant)>();
-        for _ in 0..threads {
-            let sender = sender.clone();
-            let (first_unit, next_unit, done_nodes) = (&first_unit, &next_unit, &done_nodes);
-            scope.spawn(move || {
-                // One checker per job, made when the worker first claims one of its units.
-                let mut checkers: Vec<Option<Checker<'_, '_>>> =
-                    jobs.iter().map(|_| None).collect();
-                loop {
-                    let global = next_unit.fetch_add(1, Ordering::Relaxed);
-                    if global >= total {
-                        break;
-                    }
-                    // The job whose units contain `global` (first_unit is increasing).
-                    let j = first_unit.partition_point(|&f| f <= global) - 1;
-                    let job = &jobs[j];
-                    let checker = checkers[j].get_or_insert_with(|| Checker::new(&job.setup));
-                    let block = checker.unit(&job.prepared.rule, job.dims, global - first_unit[j]);
-                    done_nodes.fetch_add(job.dims[1] * job.dims[2], Ordering::Relaxed);
-                    // The receiver outlives every worker (it is dropped after the scope joins).
-                    let _ = sender.send((j, block, Instant::now()));
-                }
-            });
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                let shared = (&first_unit, &next_unit, &done_nodes, &workers_done, &main);
+                scope.spawn(move || worker(jobs, total, threads, shared))
+            })
+            .collect();
+        let period = Duration::from_millis(100);
+        let mut next_report = Instant::now() + period;
+        while workers_done.load(Ordering::Acquire) < threads {
+            let now = Instant::now();
+            if now >= next_report {
+                let done = done_nodes.load(Ordering::Relaxed);
+                progress.advance(done as u64, nodes as u64);
+                next_report = now + period;
+            } else {
+                // Spurious wake-ups only re-check the loop condition.
+                std::thread::park_timeout(next_report - now);
+            }
         }
-        drop(sender);
-        loop {
-            match receiver.recv_timeout(Duration::from_millis(100)) {
-                Ok((j, block, at)) => {
-                    blocks[j].push(block);
-                    finished_at[j] = Some(finished_at[j].map_or(at, |t| t.max(at)));
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    let done = done_nodes.load(Ordering::Relaxed);
-                    progress.advance(done as u64, nodes as u64);
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        for handle in handles {
+            // A worker that panicked lost its units: its panic is carried on.
+            let mine = match handle.join() {
+                Ok(mine) => mine,
+                Err(panic) => std::panic::resume_unwind(panic),
+            };
+            for (j, (job_blocks, at)) in mine.into_iter().enumerate() {
+                blocks[j].extend(job_blocks);
+                finished_at[j] = match (finished_at[j], at) {
+                    (Some(a), Some(b)) => Some(a.max(b)),
+                    (a, b) => a.or(b),
+                };
             }
         }
     });
     (blocks, finished_at)
+}
+
+/// What one worker shares with the others and the main thread: `first_unit`, the next unit
+/// to claim, the nodes checked, the workers finished and the main thread (unparked by the
+/// last worker).
+type Shared<'r> = (
+    &'r Vec<usize>,
+    &'r AtomicUsize,
+    &'r AtomicUsize,
+    &'r AtomicUsize,
+    &'r std::thread::Thread,
+);
+
+/// One worker of [`check_units`]: claims units until none is left; returns per job its
+/// blocks and when its last unit of that job finished.
+fn worker(
+    jobs: &[Job<'_>],
+    total: usize,
+    threads: usize,
+    (first_unit, next_unit, done_nodes, workers_done, main): Shared<'_>,
+) -> Vec<(Vec<Block>, Option<Instant>)> {
+    // Counts this worker as finished when it returns or unwinds (a panicking worker must
+    // not leave the main thread waiting).
+    let _finished = Finished {
+        workers_done,
+        threads,
+        main,
+    };
+    let mut mine: Vec<(Vec<Block>, Option<Instant>)> =
+        jobs.iter().map(|_| (Vec::new(), None)).collect();
+    // One checker per job, made when the worker first claims one of its units.
+    let mut checkers: Vec<Option<Checker<'_, '_>>> = jobs.iter().map(|_| None).collect();
+    loop {
+        let global = next_unit.fetch_add(1, Ordering::Relaxed);
+        if global >= total {
+            break;
+        }
+        // The job whose units contain `global` (first_unit is increasing).
+        let j = first_unit.partition_point(|&f| f <= global) - 1;
+        let job = &jobs[j];
+        let checker = checkers[j].get_or_insert_with(|| Checker::new(&job.setup));
+        let block = checker.unit(&job.prepared.rule, job.dims, global - first_unit[j]);
+        done_nodes.fetch_add(job.dims[1] * job.dims[2], Ordering::Relaxed);
+        mine[j].0.push(block);
+        // Units are claimed in increasing order, so this worker's latest is its last.
+        mine[j].1 = Some(Instant::now());
+    }
+    mine
+}
+
+/// Dropped when a worker of [`check_units`] ends: counts it, and the last one unparks the
+/// main thread.
+struct Finished<'r> {
+    workers_done: &'r AtomicUsize,
+    threads: usize,
+    main: &'r std::thread::Thread,
+}
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        if self.workers_done.fetch_add(1, Ordering::AcqRel) + 1 == self.threads {
+            self.main.unpark();
+        }
+    }
 }
 
 /// Blocks the gather transposes at a time: their input runs (a value of axis 2's free flags
