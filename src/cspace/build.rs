@@ -52,7 +52,12 @@
 //!   keeps `|u|·|v|` far above the measure's `1e-24` cut-off). While all three measures
 //!   provably stay at or above the threshold plus `SWEEP_SLACK`, `Robot::singularity` is not
 //!   called.
-//! - The per-unit blocks are gathered into node order with sequential writes.
+//! - Memory: a unit's block keeps a free flag per node but flange origins of its free nodes
+//!   only (about 30 % on the paper arms), with per value of axis 2 the count of free nodes
+//!   before it, where the gather's cursors start. Workers keep their blocks and hand them back
+//!   when joined (no channel; the main thread parks between progress reports).
+//! - The blocks are gathered into node order (a transpose per value of axis 2) in tiles of 32
+//!   blocks, so the tile's input runs stay in L1 and each row's writes are contiguous.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};

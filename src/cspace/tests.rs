@@ -428,3 +428,41 @@ fn same_tcps(a: &CSpace, b: &CSpace) -> bool {
         |c: &CSpace| -> Vec<[u32; 3]> { c.tcp_m.iter().map(|p| p.map(f32::to_bits)).collect() };
     bits(a) == bits(b)
 }
+/// Records every progress report.
+struct Reports(Vec<(u64, u64)>);
+
+impl crate::progress::Progress for Reports {
+    fn advance(&mut self, done: u64, total: u64) {
+        self.0.push((done, total));
+    }
+}
+
+/// Progress without a channel: the main thread parks between reports and must still report
+/// about every 100 ms while the workers run (and not hang once they are done), with counts
+/// that only grow and never pass the lattices' nodes.
+#[test]
+fn build_reports_progress_while_the_workers_run() {
+    let scene = paper_scene();
+    let options = BuildOptions {
+        threads: 1,
+        ..BuildOptions::default()
+    };
+    let mut reports = Reports(Vec::new());
+    let built = CSpace::build_all(&scene, &options, &mut reports).expect("paper scene builds");
+    let nodes: u64 = built.iter().map(|c| c.stats.nodes as u64).sum();
+    let elapsed = built
+        .iter()
+        .map(|c| c.stats.elapsed)
+        .max()
+        .unwrap_or_default();
+    let mut last = 0;
+    for &(done, total) in &reports.0 {
+        assert_eq!(total, nodes, "reports {:?}", reports.0);
+        assert!(done >= last && done <= total, "reports {:?}", reports.0);
+        last = done;
+    }
+    // The first report is due 100 ms after the start; 400 ms leaves room for a loaded machine.
+    if elapsed >= std::time::Duration::from_millis(400) {
+        assert!(!reports.0.is_empty(), "no report in {elapsed:?}");
+    }
+}
