@@ -41,6 +41,14 @@
 //! | `cspace_scaling/three_arms` (3 898 518 nodes) | 325 ms |
 //! | `cspace_scaling/four_arms` (5 198 024 nodes) | 465 ms |
 //!
+//! Memory traffic (compact blocks, tiled gather, no channel; 2026-12-16, load about 1.8,
+//! `cargo bench --bench cspace -- cspace/`, old (725ea6c) then new, criterion estimates):
+//!
+//! | bench | old | new | ratio |
+//! |---|---:|---:|---:|
+//! | `cspace/threads_1` | 201 ms | 152 ms | 0.76 |
+//! | `cspace/threads_2` | 102 ms | 86 ms | 0.84 |
+//!
 //! Run: `cargo bench --bench cspace`.
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
