@@ -52,10 +52,14 @@
 //!   keeps `|u|·|v|` far above the measure's `1e-24` cut-off). While all three measures
 //!   provably stay at or above the threshold plus `SWEEP_SLACK`, `Robot::singularity` is not
 //!   called.
-//! - The per-unit blocks are gathered into node order with sequential writes.
+//! - Memory: a unit's block keeps a free flag per node but flange origins of its free nodes
+//!   only (about 30 % on the paper arms), with per value of axis 2 the count of free nodes
+//!   before it, where the gather's cursors start. Workers keep their blocks and hand them back
+//!   when joined (no channel; the main thread parks between progress reports).
+//! - The blocks are gathered into node order (a transpose per value of axis 2) in tiles of 32
+//!   blocks, so the tile's input runs stay in L1 and each row's writes are contiguous.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Vector3};
@@ -235,8 +239,13 @@ fn assemble(
 }
 
 /// Checks every work unit (one value of the first planning joint) of every job on `threads`
-/// workers that claim units dynamically, in job order, reporting progress every 100 ms. The
-/// blocks come back per job, in any order, with the time each job's last unit finished.
+/// workers that claim units dynamically, in job order, reporting progress about every
+/// 100 ms. The blocks come back per job, in any order, with the time each job's last unit
+/// finished.
+///
+/// Each worker keeps its blocks and finish times and hands them back when it is joined (no
+/// channel: a send per unit woke the main thread for every block). The main thread sleeps in
+/// `park_timeout` between progress reports; the last worker to finish unparks it.
 fn check_units(
     jobs: &[Job<'_>],
     threads: usize,
@@ -255,54 +264,121 @@ fn check_units(
     let mut finished_at: Vec<Option<Instant>> = vec![None; jobs.len()];
     let next_unit = AtomicUsize::new(0);
     let done_nodes = AtomicUsize::new(0);
+    let workers_done = AtomicUsize::new(0);
+    let main = std::thread::current();
     std::thread::scope(|scope| {
-        let (sender, receiver) = mpsc::channel::<(usize, Block, Instant)>();
-        for _ in 0..threads {
-            let sender = sender.clone();
-            let (first_unit, next_unit, done_nodes) = (&first_unit, &next_unit, &done_nodes);
-            scope.spawn(move || {
-                // One checker per job, made when the worker first claims one of its units.
-                let mut checkers: Vec<Option<Checker<'_, '_>>> =
-                    jobs.iter().map(|_| None).collect();
-                loop {
-                    let global = next_unit.fetch_add(1, Ordering::Relaxed);
-                    if global >= total {
-                        break;
-                    }
-                    // The job whose units contain `global` (first_unit is increasing).
-                    let j = first_unit.partition_point(|&f| f <= global) - 1;
-                    let job = &jobs[j];
-                    let checker = checkers[j].get_or_insert_with(|| Checker::new(&job.setup));
-                    let block = checker.unit(&job.prepared.rule, job.dims, global - first_unit[j]);
-                    done_nodes.fetch_add(job.dims[1] * job.dims[2], Ordering::Relaxed);
-                    // The receiver outlives every worker (it is dropped after the scope joins).
-                    let _ = sender.send((j, block, Instant::now()));
-                }
-            });
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                let shared = (&first_unit, &next_unit, &done_nodes, &workers_done, &main);
+                scope.spawn(move || worker(jobs, total, threads, shared))
+            })
+            .collect();
+        let period = Duration::from_millis(100);
+        let mut next_report = Instant::now() + period;
+        while workers_done.load(Ordering::Acquire) < threads {
+            let now = Instant::now();
+            if now >= next_report {
+                let done = done_nodes.load(Ordering::Relaxed);
+                progress.advance(done as u64, nodes as u64);
+                next_report = now + period;
+            } else {
+                // Spurious wake-ups only re-check the loop condition.
+                std::thread::park_timeout(next_report - now);
+            }
         }
-        drop(sender);
-        loop {
-            match receiver.recv_timeout(Duration::from_millis(100)) {
-                Ok((j, block, at)) => {
-                    blocks[j].push(block);
-                    finished_at[j] = Some(finished_at[j].map_or(at, |t| t.max(at)));
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    let done = done_nodes.load(Ordering::Relaxed);
-                    progress.advance(done as u64, nodes as u64);
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        for handle in handles {
+            // A worker that panicked lost its units: its panic is carried on.
+            let mine = match handle.join() {
+                Ok(mine) => mine,
+                Err(panic) => std::panic::resume_unwind(panic),
+            };
+            for (j, (job_blocks, at)) in mine.into_iter().enumerate() {
+                blocks[j].extend(job_blocks);
+                finished_at[j] = match (finished_at[j], at) {
+                    (Some(a), Some(b)) => Some(a.max(b)),
+                    (a, b) => a.or(b),
+                };
             }
         }
     });
     (blocks, finished_at)
 }
 
+/// What one worker shares with the others and the main thread: `first_unit`, the next unit
+/// to claim, the nodes checked, the workers finished and the main thread (unparked by the
+/// last worker).
+type Shared<'r> = (
+    &'r Vec<usize>,
+    &'r AtomicUsize,
+    &'r AtomicUsize,
+    &'r AtomicUsize,
+    &'r std::thread::Thread,
+);
+
+/// One worker of [`check_units`]: claims units until none is left; returns per job its
+/// blocks and when its last unit of that job finished.
+fn worker(
+    jobs: &[Job<'_>],
+    total: usize,
+    threads: usize,
+    (first_unit, next_unit, done_nodes, workers_done, main): Shared<'_>,
+) -> Vec<(Vec<Block>, Option<Instant>)> {
+    // Counts this worker as finished when it returns or unwinds (a panicking worker must
+    // not leave the main thread waiting).
+    let _finished = Finished {
+        workers_done,
+        threads,
+        main,
+    };
+    let mut mine: Vec<(Vec<Block>, Option<Instant>)> =
+        jobs.iter().map(|_| (Vec::new(), None)).collect();
+    // One checker per job, made when the worker first claims one of its units.
+    let mut checkers: Vec<Option<Checker<'_, '_>>> = jobs.iter().map(|_| None).collect();
+    loop {
+        let global = next_unit.fetch_add(1, Ordering::Relaxed);
+        if global >= total {
+            break;
+        }
+        // The job whose units contain `global` (first_unit is increasing).
+        let j = first_unit.partition_point(|&f| f <= global) - 1;
+        let job = &jobs[j];
+        let checker = checkers[j].get_or_insert_with(|| Checker::new(&job.setup));
+        let block = checker.unit(&job.prepared.rule, job.dims, global - first_unit[j]);
+        done_nodes.fetch_add(job.dims[1] * job.dims[2], Ordering::Relaxed);
+        mine[j].0.push(block);
+        // Units are claimed in increasing order, so this worker's latest is its last.
+        mine[j].1 = Some(Instant::now());
+    }
+    mine
+}
+
+/// Dropped when a worker of [`check_units`] ends: counts it, and the last one unparks the
+/// main thread.
+struct Finished<'r> {
+    workers_done: &'r AtomicUsize,
+    threads: usize,
+    main: &'r std::thread::Thread,
+}
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        if self.workers_done.fetch_add(1, Ordering::AcqRel) + 1 == self.threads {
+            self.main.unpark();
+        }
+    }
+}
+
+/// Blocks the gather transposes at a time: their input runs (a value of axis 2's free flags
+/// and TCPs, `dims[1]` nodes each) stay in L1 while the tile is written.
+const GATHER_TILE_BLOCKS: usize = 32;
+
 /// The blocks (sorted by unit) gathered into node order (axis 0 fastest): the free mask and
-/// the TCPs. A block holds axis 1 fastest, so for one value of axis 2 every block is read in
-/// one short contiguous run; the values of axis 2 are split among `threads` workers, each
-/// writing its own part of the output. (Reading the blocks axis 2 fastest, as before, took
-/// 30 ms of a 190 ms one-thread build of the paper arm: about two cache misses per node.)
+/// the TCPs (NaN for blocked nodes). For one value of axis 2 this is a transpose (a block
+/// holds one value of axis 0, axis 1 fastest). It goes in tiles of [`GATHER_TILE_BLOCKS`]
+/// blocks: for each value of axis 1 the tile writes one contiguous run of its row, reading
+/// its blocks' next node each (reading all ~330 blocks per row of the paper arm missed L1 on
+/// every block). The values of axis 2 are split among `threads` workers, each writing its own
+/// part of the output.
 fn gather(
     blocks: &[Block],
     dims: [usize; 3],
@@ -322,23 +398,46 @@ fn gather(
             scope.spawn(move || {
                 let planes = free.chunks_mut(plane).zip(tcp.chunks_mut(plane));
                 for (i, (free, tcp)) in planes.enumerate() {
-                    let c2 = k * per + i;
-                    for c1 in 0..dims[1] {
-                        let b = c2 * dims[1] + c1;
-                        let row = c1 * dims[0];
-                        let out = free[row..row + dims[0]]
-                            .iter_mut()
-                            .zip(&mut tcp[row..row + dims[0]]);
-                        for ((f, t), block) in out.zip(blocks) {
-                            *f = block.verdicts[b] == Verdict::Free;
-                            *t = block.tcp_m[b];
-                        }
-                    }
+                    gather_plane(blocks, dims, k * per + i, free, tcp);
                 }
             });
         }
     });
     (free, tcp_m)
+}
+
+/// One value `c2` of axis 2 of [`gather`]: `free` and `tcp` are its `dims[0]·dims[1]` nodes.
+fn gather_plane(
+    blocks: &[Block],
+    dims: [usize; 3],
+    c2: usize,
+    free: &mut [bool],
+    tcp: &mut [[f32; 3]],
+) {
+    let run = c2 * dims[1];
+    for (t, tile) in blocks.chunks(GATHER_TILE_BLOCKS).enumerate() {
+        let first = t * GATHER_TILE_BLOCKS;
+        // Each block's cursor into its compact TCPs, at the run of `c2`.
+        let mut cursors = [0usize; GATHER_TILE_BLOCKS];
+        for (cursor, block) in cursors.iter_mut().zip(tile) {
+            *cursor = block.free_before[c2] as usize;
+        }
+        for c1 in 0..dims[1] {
+            let row = c1 * dims[0] + first;
+            let out = free[row..row + tile.len()]
+                .iter_mut()
+                .zip(&mut tcp[row..row + tile.len()]);
+            for (((f, t), block), cursor) in out.zip(tile).zip(&mut cursors) {
+                *f = block.free[run + c1];
+                *t = if *f {
+                    *cursor += 1;
+                    block.tcp_m[*cursor - 1]
+                } else {
+                    [f32::NAN; 3]
+                };
+            }
+        }
+    }
 }
 
 /// Axes, rule and the start's and goal's lattice coordinates of one arm.
@@ -429,11 +528,17 @@ pub(super) fn lattice_of(arm: &Arm) -> Result<LatticeOf, CSpaceError> {
     Ok((axes, rule, start_coords, goal_coords))
 }
 
-/// Results of one work unit (one value of axis 0), axis 1 fastest (see `gather`).
+/// Results of one work unit (one value of axis 0) in block order: axis 1 fastest, then axis
+/// 2 (see `gather`).
 struct Block {
     unit: usize,
-    verdicts: Vec<Verdict>,
+    /// Per node, in block order: whether it is free.
+    free: Vec<bool>,
+    /// The flange origins of the free nodes only, in block order (blocked nodes have none).
     tcp_m: Vec<[f32; 3]>,
+    /// `free_before[c2]`: free nodes of the block before value `c2` of axis 2, i.e. where the
+    /// TCPs of that value's run start in `tcp_m` (the gather's cursors start there).
+    free_before: Vec<u32>,
     /// Nodes per verdict (`Verdict as usize`).
     counts: [usize; 4],
 }
@@ -721,6 +826,8 @@ struct Checker<'s, 'a> {
     fk_from: usize,
     /// Whether `kin.world_from_dh[fk_from]` is still valid (false only after a jump).
     fk_reuse: bool,
+    /// One unit's flange origins in block order, free nodes only valid (reused per unit).
+    scratch_tcp_m: Vec<[f32; 3]>,
 }
 
 /// How the chain got to the current node.
@@ -767,6 +874,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             tcp: Vector3::zeros(),
             fk_from: 0,
             fk_reuse: false,
+            scratch_tcp_m: Vec::new(),
             shapes,
         }
     }
@@ -776,8 +884,10 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// step from the one before.
     fn unit(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
         let len = dims[1] * dims[2];
-        let mut verdicts = vec![Verdict::Free; len];
-        let mut tcp_m = vec![[0.0f32; 3]; len];
+        let mut free = vec![false; len];
+        // The nodes are visited in serpentine order but stored in block order: the TCPs go to
+        // the reused dense scratch first and are compacted below.
+        self.scratch_tcp_m.resize(len, [0.0; 3]);
         let mut counts = [0usize; 4];
         let axes = rule.joints.len();
         let mut step = Step::Jump;
@@ -788,24 +898,34 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.configuration(rule, axes);
                 let verdict = self.check(step);
                 step = Step::Axis2;
-                // Blocked nodes have no flange origin (`check` computes none for them).
-                let p = if verdict == Verdict::Free {
-                    self.tcp
-                } else {
-                    Vector3::repeat(f64::NAN)
-                };
                 counts[verdict as usize] += 1;
-                // Axis 1 fastest within the block (see `gather`).
+                // Axis 1 fastest within the block (see `gather`). Blocked nodes have no
+                // flange origin (`check` computes none for them).
                 let b = c2 * dims[1] + c1;
-                verdicts[b] = verdict;
-                tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
+                if verdict == Verdict::Free {
+                    let p = self.tcp;
+                    free[b] = true;
+                    self.scratch_tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
+                }
             }
             step = Step::Axis1;
         }
+        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
+        let mut free_before = Vec::with_capacity(dims[2]);
+        let runs = free
+            .chunks(dims[1].max(1))
+            .zip(self.scratch_tcp_m.chunks(dims[1].max(1)));
+        for (run, tcps) in runs {
+            // At most `len <= u32::MAX` nodes per arm (`Lattice::new` checked it).
+            free_before.push(tcp_m.len() as u32);
+            let kept = run.iter().zip(tcps).filter(|(f, _)| **f);
+            tcp_m.extend(kept.map(|(_, p)| *p));
+        }
         Block {
             unit,
-            verdicts,
+            free,
             tcp_m,
+            free_before,
             counts,
         }
     }
