@@ -83,10 +83,14 @@ impl<'a, R: Resolution> Coordinator<'a, R> {
         let started = Instant::now();
         let n = scene.arms.len();
         let models = ArmModel::all(scene);
-        let searches = cspaces
-            .iter()
-            .map(|c| ArmSearch::new(c, algorithm))
-            .collect();
+        // Each search copies its C-space's lattice and writes its stores' pages once: the
+        // arms' set-ups are independent, so they run side by side (same result for any count).
+        let searches = parallel::map_indices(
+            cspaces.len(),
+            options.threads,
+            || (),
+            |i, _| ArmSearch::new(&cspaces[i], algorithm),
+        );
         Coordinator {
             scene,
             cspaces,
