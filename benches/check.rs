@@ -225,6 +225,47 @@ fn check(c: &mut Criterion) {
         });
     });
 
+    // (c') and (b'): the same on free configurations only (VAMP's "random valid" case: every
+    // pair of every lane is proved clear, no early exit), 256 of them drawn the same way.
+    let free_configs: Vec<Vec<f64>> = std::iter::repeat_with(|| {
+        robot
+            .joints
+            .iter()
+            .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+            .collect::<Vec<f64>>()
+    })
+    .filter(|q| scalar_verdict(q) == 0)
+    .take(N)
+    .collect();
+    let free_batches: Vec<Vec<[f64; LANES]>> = free_configs
+        .chunks(LANES)
+        .map(|c| {
+            (0..robot.dof())
+                .map(|j| std::array::from_fn(|l| c[l][j]))
+                .collect()
+        })
+        .collect();
+    for batch in &free_batches {
+        let got = checker.verdicts(batch).expect("verdicts");
+        assert!(got.iter().all(|v| *v as u8 == 0), "free configurations");
+    }
+    c.bench_function("check/scalar_verdict_free", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % N;
+            scalar_verdict(black_box(&free_configs[i]))
+        });
+    });
+    c.bench_function("check/batched_verdict_x4_free", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % free_batches.len();
+            checker
+                .verdicts(black_box(&free_batches[i]))
+                .expect("verdicts")
+        });
+    });
+
     // (d) VAMP's second case: the 4 lanes along one motion, consecutive 1° lattice steps of
     // joint a3 (the paper C-space's last axis) from each random configuration, kept inside
     // the joint's limits; (e) the scalar verdict of the same configurations.
