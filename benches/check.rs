@@ -20,9 +20,14 @@
 //! with `RUSTFLAGS="-C target-cpu=native"` (or `[build] rustflags = ["-C",
 //! "target-cpu=native"]` in `.cargo/config.toml`) an AVX2 machine runs it as one 256-bit
 //! operation. The kernel calls no `mul_add` (its sin/cos writes wide's polynomial out unfused),
-//! so nothing is fused on any target (the pose bound assumes unfused operations). Only the
-//! default build was measured (the native build was not: no time left to compile the
-//! dependencies a second time in a separate target dir).
+//! so nothing is fused on any target (the pose bound assumes unfused operations). Session 8
+//! measured both builds (README, "Session 8 check benchmarks and VAMP": (b)/(c) 6.0–7.0× in the
+//! default build, 8.5–9.8× with `target-cpu=native`).
+//!
+//! Session 8 cases: (b')/(c') the verdicts on free configurations only (every pair proved
+//! clear, VAMP's "random valid" case), and (f)/(g) the conflict floods' check
+//! (`any_closer_than` of R1 against R2 where the arms meet), scalar against
+//! `BatchChecker::any_closer_than`.
 //!
 //! Run: `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3`.
 //!
