@@ -98,6 +98,19 @@ fn parry_capsule(l: &LineSsv) -> Capsule {
     Capsule::new(v32(&l.a.coords), v32(&l.b.coords), l.radius as f32)
 }
 
+/// Configurations in batches of [`LANES`], joint-major (`batch[joint][lane]`); a last
+/// partial chunk is dropped.
+fn joint_major(configs: &[Vec<f64>]) -> Vec<Vec<[f64; LANES]>> {
+    configs
+        .chunks_exact(LANES)
+        .map(|c| {
+            (0..c[0].len())
+                .map(|j| std::array::from_fn(|l| c[l][j]))
+                .collect()
+        })
+        .collect()
+}
+
 fn check(c: &mut Criterion) {
     let scene =
         Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml"))
@@ -201,14 +214,7 @@ fn check(c: &mut Criterion) {
         threshold,
     );
     // The same 256 configurations as 64 batches, joint-major.
-    let batches: Vec<Vec<[f64; LANES]>> = configs
-        .chunks(LANES)
-        .map(|c| {
-            (0..robot.dof())
-                .map(|j| std::array::from_fn(|l| c[l][j]))
-                .collect()
-        })
-        .collect();
+    let batches = joint_major(&configs);
     let mut agree = 0;
     for (k, batch) in batches.iter().enumerate() {
         let got = checker.verdicts(batch).expect("verdicts");
@@ -242,14 +248,7 @@ fn check(c: &mut Criterion) {
     .filter(|q| scalar_verdict(q) == 0)
     .take(N)
     .collect();
-    let free_batches: Vec<Vec<[f64; LANES]>> = free_configs
-        .chunks(LANES)
-        .map(|c| {
-            (0..robot.dof())
-                .map(|j| std::array::from_fn(|l| c[l][j]))
-                .collect()
-        })
-        .collect();
+    let free_batches = joint_major(&free_configs);
     for batch in &free_batches {
         let got = checker.verdicts(batch).expect("verdicts");
         assert!(got.iter().all(|v| *v as u8 == 0), "free configurations");
@@ -351,14 +350,7 @@ fn check(c: &mut Criterion) {
                 .collect()
         })
         .collect();
-    let meet_batches: Vec<Vec<[f64; LANES]>> = meet_configs
-        .chunks(LANES)
-        .map(|c| {
-            (0..robot.dof())
-                .map(|j| std::array::from_fn(|l| c[l][j]))
-                .collect()
-        })
-        .collect();
+    let meet_batches = joint_major(&meet_configs);
     let others: Vec<PosedArm> = fractions
         .iter()
         .map(|&u| {

@@ -462,7 +462,8 @@ impl<'a> BatchChecker<'a> {
                 if *active & !undecided == 0 {
                     return undecided & *active;
                 }
-                let o = &self.obstacles[j];
+                // A copy: `distances_to` borrows the checker mutably.
+                let o = self.obstacles[j];
                 let mut need = *active & !undecided;
                 // The obstacle's ball holds its core grown by its radius, so a lane clear of
                 // the ball is clear of the core test below (up to its rounding, within ρ).
@@ -475,26 +476,15 @@ impl<'a> BatchChecker<'a> {
                     }
                 }
                 let limit = margin + self.slack_m + radius + o.radius();
-                let clear = core_distance_lanes(&ball, o).simd_ge(f64x4::splat(limit));
+                let clear = core_distance_lanes(&ball, &o).simd_ge(f64x4::splat(limit));
                 let need = !clear.to_bitmask() & need;
                 if need == 0 {
                     continue;
                 }
-                self.stats.exact_distances += u64::from(need.count_ones());
-                let lane_d = shape_distance_lanes(
-                    &self.shapes[i].ssv,
-                    &self.posed[i],
-                    o,
-                    &self.obstacle_lanes[j],
-                )
-                .map(f64x4::to_array);
+                let o_lanes = self.obstacle_lanes[j];
+                let lane_d = self.distances_to(i, &o, &o_lanes, need);
                 for lane in lanes(need) {
-                    let d = match &lane_d {
-                        Some(d) => d[lane],
-                        None => {
-                            distance_ssv_ssv(&self.posed_ssv(i, lane), &self.obstacles[j]).distance
-                        }
-                    };
+                    let d = lane_d[lane];
                     self.classify(
                         d,
                         margin,
@@ -559,6 +549,21 @@ impl<'a> BatchChecker<'a> {
             }
         }
         undecided & *active
+    }
+
+    /// `distance_ssv_ssv(shape i posed in the lane, o).distance` for the lanes in `need` (in
+    /// lanes for point and line pairs, lane by lane with a rectangle; NaN in the other lanes),
+    /// counted as exact distances. `o_lanes` is `o` in every lane.
+    fn distances_to(&mut self, i: usize, o: &Ssv, o_lanes: &PosedLanes, need: u32) -> [f64; LANES] {
+        self.stats.exact_distances += u64::from(need.count_ones());
+        if let Some(d) = shape_distance_lanes(&self.shapes[i].ssv, &self.posed[i], o, o_lanes) {
+            return d.to_array();
+        }
+        let mut d = [f64::NAN; LANES];
+        for lane in lanes(need) {
+            d[lane] = distance_ssv_ssv(&self.posed_ssv(i, lane), o).distance;
+        }
+        d
     }
 
     /// One (lane, pair) distance `d` against `margin`: blocked (the lane gets `blocked` and
@@ -646,21 +651,9 @@ impl BatchChecker<'_> {
                 if need == 0 {
                     continue;
                 }
-                self.stats.exact_distances += u64::from(need.count_ones());
-                let lane_d = shape_distance_lanes(
-                    &self.shapes[i].ssv,
-                    &self.posed[i],
-                    &others.ssvs[j],
-                    &others.lanes[j],
-                )
-                .map(f64x4::to_array);
+                let lane_d = self.distances_to(i, &others.ssvs[j], &others.lanes[j], need);
                 for lane in lanes(need) {
-                    let d = match &lane_d {
-                        Some(d) => d[lane],
-                        None => {
-                            distance_ssv_ssv(&self.posed_ssv(i, lane), &others.ssvs[j]).distance
-                        }
-                    };
+                    let d = lane_d[lane];
                     if d < threshold - self.slack_m {
                         closer[lane] = true;
                         open &= !(1 << lane);
