@@ -234,12 +234,17 @@ impl<'r, 'a> Region<'r, 'a> {
         } = scratch;
         flood(&self.search.free, &seeds, FLOOD_CAP, |nodes, out| {
             for (chunk, out) in nodes.chunks(LANES).zip(out.chunks_mut(LANES)) {
-                // Unused lanes repeat the chunk's first node.
-                for lane in 0..LANES {
-                    cs.configuration_into(chunk[lane.min(chunk.len() - 1)], q);
+                for (lane, &m) in chunk.iter().enumerate() {
+                    cs.configuration_into(m, q);
                     for (joint, &v) in lanes.iter_mut().zip(q.iter()) {
                         joint[lane] = v;
                     }
+                }
+                // Unused lanes of a short chunk repeat its last node (their answers are
+                // dropped).
+                for joint in lanes.iter_mut() {
+                    let last = joint[chunk.len() - 1];
+                    joint[chunk.len()..].fill(last);
                 }
                 match checker.any_closer_than(lanes, &splat, threshold) {
                     Ok(closer) => out.copy_from_slice(&closer[..chunk.len()]),
