@@ -38,6 +38,25 @@
 //!   joint, plus a little) adds precomputed bounds (`Σ_{j >= first} ρ_j·cap_j`) to the sums;
 //!   any other step adds the exact `Σ ρ_j·|Δq_j|`. The caps only choose between the two; the
 //!   check `|Δq_j| <= cap_j` is what makes the precomputed bounds valid.
+//! - Pair tables. A self pair's links move relative to each other only through the joints
+//!   between them. When those exclude axis 0's joint, its clearance depends on a node only
+//!   through the axis-1/2 coordinates among them (the key) and the rule joints among them, so
+//!   it is tabulated once per arm over the key (`PairTable`; an arm's tables together have
+//!   at most one entry per 16 nodes and 2¹⁸ entries): the exact distance at a reference
+//!   configuration (rule joints at the midpoint of start and goal). At a node the true clearance is within `b = Σ rate_r·|q_r − reference_r|` of the
+//!   entry: `rate_r` is the generic motion bound of the far shape, or, for the far shape's own
+//!   joint, its cores' largest distance from that joint's axis (a turn about an axis moves a
+//!   point by at most its distance from the axis times the angle; the forearm tube rolling
+//!   about axis 4 moves not at all, `b = 0`). A table with `b` possibly above 5 mm is not
+//!   built. When a pair's sweep limit runs out, its entry decides the node if `entry + b`
+//!   is below `margin − SWEEP_SLACK` (blocked) or `entry − b` at least `margin +
+//!   SWEEP_SLACK` (clear), and sets the sweep limit from that bound; otherwise the exact
+//!   distance is computed as before. The entry's distance was computed at another world
+//!   pose of the same relative geometry; the two roundings differ by far less than the
+//!   slack. Only sweepable pairs are tabulated, so an entry that is the inexact crossing
+//!   value (an upper bound) only ever decides "blocked". On the paper arms the upper-arm and
+//!   the shoulder against the forearm are tabulated (151 and 3 926 entries), which removes
+//!   three quarters of the exact self distances.
 //! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
 //!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
 //!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
@@ -596,6 +615,9 @@ struct Setup<'a> {
     axis_is_z: Vec<bool>,
     /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
     wrist: bool,
+    /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
+    /// does not depend on axis 0 (module docs, "Pair tables").
+    pair_tables: Vec<Option<PairTable>>,
 }
 
 impl Setup<'_> {
@@ -655,6 +677,26 @@ impl<'a> Setup<'a> {
             .collect();
         let sweepable = sweepable(robot, &obstacles, &pairs, margins);
         let wrist = robot.spherical_wrist();
+        let pair_sweepable = &sweepable[robot.shapes.len() * obstacles.len()..];
+        // The tables of one arm share one budget of entries (each costs one full evaluation).
+        let nodes: usize = axes.iter().map(|a| a.count).product();
+        let mut budget = PAIR_TABLE_MAX_ENTRIES.min(nodes / PAIR_TABLE_NODES_PER_ENTRY);
+        let pair_tables = pairs
+            .iter()
+            .zip(pair_sweepable)
+            .enumerate()
+            .map(|(p, (&pair, &sweep))| {
+                let rates = &rho[(robot.shapes.len() + p) * n..][..n];
+                // A table decides blocked nodes from an upper bound: sweepable pairs only.
+                let table = if sweep {
+                    PairTable::new(robot, arm.world_from_base, rule, axes, pair, rates, budget)
+                } else {
+                    None
+                };
+                budget -= table.as_ref().map_or(0, |t| t.distance_m.len());
+                table
+            })
+            .collect();
         Setup {
             robot,
             world_from_base: arm.world_from_base,
@@ -675,7 +717,138 @@ impl<'a> Setup<'a> {
             delta,
             axis_is_z,
             wrist: wrist.is_some(),
+            pair_tables,
         }
+    }
+}
+
+/// Most entries the pair tables of one arm may have together, and at least how many lattice
+/// nodes each entry must serve (an entry costs a full evaluation, a node a few lookups).
+const PAIR_TABLE_MAX_ENTRIES: usize = 1 << 18;
+const PAIR_TABLE_NODES_PER_ENTRY: usize = 16;
+
+/// Largest bound (m) on how much the rule joints can change a tabulated clearance: a table
+/// whose bound is larger would rarely decide a node, and is not built.
+const PAIR_TABLE_MAX_BOUND_M: f64 = 5e-3;
+
+/// A self pair's clearance over the lattice axes 1 and 2 its relative pose depends on. The
+/// pair's links move relative to each other only through the joints between them; when those
+/// exclude axis 0's joint, the clearance depends on the node only through the axes 1 and 2
+/// among them (the key) and the rule joints among them. Each entry is the exact distance at a
+/// reference configuration with the key's values, the rule joints at their reference values
+/// and the others anywhere; at a node the true clearance is within
+/// `Σ rate_r·|q_r − reference_r|` of it (`rate_r` the far shape's motion bound for joint `r`,
+/// relative to the near link).
+struct PairTable {
+    /// Table stride of the coordinate of lattice axis 1 and 2 (0: not a key axis).
+    stride: [usize; 2],
+    /// The pair's distance (m) per key.
+    distance_m: Vec<f64>,
+    /// Rule joints between the pair's links: (joint, reference value, rate).
+    rule_joints: Vec<(usize, f64, f64)>,
+}
+
+impl PairTable {
+    /// The table of self pair `(i, k)` (shape indices), or `None` when the pair depends on
+    /// axis 0, the table would have more than `budget` entries, or the rule joints' bound is
+    /// too loose. `rates[j]`: the pair's sweep rate per joint (the far shape's `MotionBound`
+    /// relative to the near link).
+    fn new(
+        robot: &Robot,
+        world_from_base: Isometry3<f64>,
+        rule: &Rule,
+        axes: &[Axis],
+        (i, k): (usize, usize),
+        rates: &[f64],
+        budget: usize,
+    ) -> Option<PairTable> {
+        let (near, far) = if robot.shapes[i].link <= robot.shapes[k].link {
+            (i, k)
+        } else {
+            (k, i)
+        };
+        let (from, to) = (robot.shapes[near].link, robot.shapes[far].link);
+        let between = from..to;
+        if between.contains(rule.joints.first()?)
+            || rule.joints.iter().skip(3).any(|j| between.contains(j))
+        {
+            return None;
+        }
+        let mut stride = [0usize; 2];
+        let mut entries = 1usize;
+        let mut key_axes = Vec::new();
+        for a in (1..rule.joints.len().min(3)).rev() {
+            if between.contains(&rule.joints[a]) {
+                stride[a - 1] = entries;
+                entries = entries.checked_mul(axes[a].count)?;
+                key_axes.push(a);
+            }
+        }
+        if entries > budget {
+            return None;
+        }
+        // The far shape turns about its own joint's axis by at most its cores' distance from
+        // that axis; through any other joint, by the generic motion bound.
+        let mut rule_joints = Vec::new();
+        let mut largest = 0.0;
+        for &j in rule.others.iter().filter(|j| between.contains(j)) {
+            let rate = if j + 1 == to {
+                let reach = crate::robot::motion::core_reach_from_axis(
+                    &robot.shapes[far].ssv,
+                    &robot.joints[j].axis,
+                );
+                reach.min(rates[j])
+            } else {
+                rates[j]
+            };
+            let reference = 0.5 * rule.start_rad[j] + 0.5 * rule.goal_rad[j];
+            largest += rate * 0.5 * (rule.goal_rad[j] - rule.start_rad[j]).abs();
+            rule_joints.push((j, reference, rate));
+        }
+        if largest.is_nan() || largest > PAIR_TABLE_MAX_BOUND_M {
+            return None;
+        }
+        let mut q = vec![0.0; robot.dof()];
+        for (a, &j) in rule.joints.iter().enumerate() {
+            q[j] = rule.values[a][0];
+        }
+        for &(j, reference, _) in &rule_joints {
+            q[j] = reference;
+        }
+        let mut kin = Kinematics::new(robot.dof());
+        let mut distance_m = vec![0.0; entries];
+        for (e, d) in distance_m.iter_mut().enumerate() {
+            for &a in &key_axes {
+                let coord = (e / stride[a - 1]) % axes[a].count;
+                q[rule.joints[a]] = rule.values[a][coord];
+            }
+            robot
+                .forward_kinematics_into(&world_from_base, &q, &mut kin)
+                .ok()?;
+            let (a, b) = (
+                robot.shapes[i].posed(&kin.world_from_link),
+                robot.shapes[k].posed(&kin.world_from_link),
+            );
+            *d = crate::geometry::distance_ssv_ssv(&a, &b).distance;
+        }
+        Some(PairTable {
+            stride,
+            distance_m,
+            rule_joints,
+        })
+    }
+
+    /// Lower and upper bound on the pair's clearance at lattice coordinates `coords`, joint
+    /// vector `q` (before the slack).
+    #[inline]
+    fn bounds(&self, coords: [usize; 3], q: &[f64]) -> (f64, f64) {
+        let d = self.distance_m[coords[1] * self.stride[0] + coords[2] * self.stride[1]];
+        let b: f64 = self
+            .rule_joints
+            .iter()
+            .map(|&(j, reference, rate)| rate * (q[j] - reference).abs())
+            .sum();
+        (d - b, d + b)
     }
 }
 
@@ -1159,10 +1332,23 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.last_blocking_pair = p;
                 return true;
             }
+            let margin = setup.pair_margins[p];
+            if let Some(table) = &setup.pair_tables[p] {
+                // Tabulated pairs are sweepable (`Setup::new` builds no other table).
+                let (low, high) = table.bounds(self.coords, &self.q);
+                if high < margin - SWEEP_SLACK {
+                    self.blocked_until[s] = m + (margin - SWEEP_SLACK - high);
+                    self.last_blocking_pair = p;
+                    return true;
+                }
+                if low - margin - SWEEP_SLACK >= 0.0 {
+                    self.clear_until[s] = m + (low - margin - SWEEP_SLACK);
+                    continue;
+                }
+            }
             let (i, j) = setup.pairs[p];
             self.pose(i);
             self.pose(j);
-            let margin = setup.pair_margins[p];
             let d = distance_or_gap(
                 &self.shapes[i],
                 &self.balls[i],
@@ -1277,5 +1463,82 @@ impl<'s, 'a> Checker<'s, 'a> {
             .rotation
             .transform_vector(&robot.link_n_from_flange.translation.vector);
         self.tcp = world_from_link.translation.vector + shift;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    /// Every pair table of every shipped scene's arms against the exact distance at random
+    /// nodes (full forward kinematics at the node's own configuration): the true clearance
+    /// lies within the table's bounds, up to rounding far below `SWEEP_SLACK`. The paper
+    /// arms' elbow pairs must be tabulated, so the check is not vacuous.
+    #[test]
+    fn pair_tables_bound_the_exact_distance_at_random_nodes() {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .expect("scenes/")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        let seed = 0x7ab1e_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut checked = 0usize;
+        for file in &files {
+            let scene = Scene::load(file).expect("shipped scene");
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let prepared = super::super::preflight::prepare(&scene, a, u64::MAX)
+                    .expect("shipped arm prepares");
+                let (rule, axes) = (&prepared.rule, &prepared.axes);
+                let setup = Setup::new(&scene, arm, rule, axes, &prepared.margins);
+                let tables = setup.pair_tables.iter().flatten().count();
+                if file.ends_with("paper_workcell.toml") {
+                    assert!(
+                        tables >= 1,
+                        "{}: {} has no pair table",
+                        file.display(),
+                        arm.name
+                    );
+                }
+                let robot = &arm.robot;
+                let mut q = vec![0.0; robot.dof()];
+                for (p, table) in setup.pair_tables.iter().enumerate() {
+                    let Some(table) = table else { continue };
+                    let (i, k) = setup.pairs[p];
+                    for _ in 0..4000 {
+                        let mut coords = [0usize; 3];
+                        for (c, axis) in coords.iter_mut().zip(axes) {
+                            *c = rng.random_range(0..axis.count);
+                        }
+                        rule.configuration_into(coords, &mut q);
+                        let kin = robot
+                            .forward_kinematics(&arm.world_from_base, &q)
+                            .expect("fk");
+                        let (sa, sb) = (
+                            robot.shapes[i].posed(&kin.world_from_link),
+                            robot.shapes[k].posed(&kin.world_from_link),
+                        );
+                        let d = crate::geometry::distance_ssv_ssv(&sa, &sb).distance;
+                        let (low, high) = table.bounds(coords, &q);
+                        assert!(
+                            low - 1e-9 <= d && d <= high + 1e-9,
+                            "seed {seed:#x}: {} {} pair {p} at {coords:?}: distance {d} \
+                             outside [{low}, {high}]",
+                            file.display(),
+                            arm.name
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 0);
     }
 }

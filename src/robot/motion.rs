@@ -13,6 +13,8 @@
 //! the clearance anywhere on the step is at least `(d0 + d1 − δ) / 2`. Moving the whole SSV
 //! rigidly moves its surface no more than its core, so the bound holds for the volumes.
 
+use nalgebra::{Point3, Unit, Vector3};
+
 use crate::geometry::Ssv;
 
 use super::Robot;
@@ -25,18 +27,36 @@ pub struct MotionBound {
     links: Vec<usize>,
 }
 
-fn core_reach(ssv: &Ssv) -> f64 {
+/// The extreme points of a core (its vertices): the farthest core point from any point, and
+/// from any line, is one of them (both distances are convex in the point). Unused entries
+/// repeat the first.
+fn core_vertices(ssv: &Ssv) -> [Point3<f64>; 4] {
     match ssv {
-        Ssv::Point(p) => p.center.coords.norm(),
-        Ssv::Line(l) => l.a.coords.norm().max(l.b.coords.norm()),
+        Ssv::Point(p) => [p.center; 4],
+        Ssv::Line(l) => [l.a, l.b, l.a, l.a],
         Ssv::Rect(r) => {
             let (u, v) = (r.axes[0] * r.half_extents[0], r.axes[1] * r.half_extents[1]);
             [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
-                .iter()
-                .map(|(a, b)| (r.center.coords + u * *a + v * *b).norm())
-                .fold(0.0, f64::max)
+                .map(|(a, b)| r.center + u * a + v * b)
         }
     }
+}
+
+fn core_reach(ssv: &Ssv) -> f64 {
+    core_vertices(ssv)
+        .iter()
+        .map(|p| p.coords.norm())
+        .fold(0.0, f64::max)
+}
+
+/// The largest distance of a core point of `ssv` (in its link's frame) from the line through
+/// the frame's origin along the unit vector `axis`: a turn `Δq` of that link about this axis
+/// moves every core point by at most this times `|Δq|`, relative to the parent link.
+pub fn core_reach_from_axis(ssv: &Ssv, axis: &Unit<Vector3<f64>>) -> f64 {
+    core_vertices(ssv)
+        .iter()
+        .map(|p| (p.coords - axis.as_ref() * p.coords.dot(axis)).norm())
+        .fold(0.0, f64::max)
 }
 
 impl MotionBound {
@@ -168,6 +188,88 @@ mod tests {
             assert!(
                 worst <= delta * (1.0 + 1e-9) + 1e-12,
                 "seed {seed} case {case}: moved {worst} > bound {delta}"
+            );
+        }
+    }
+
+    /// `core_reach_from_axis` against brute force: dense points of random cores turned about
+    /// random axes never move farther than the reach times the angle, and a vertex moves by
+    /// about that much (the bound is tight).
+    #[test]
+    fn core_reach_from_axis_bounds_turns_about_the_axis() {
+        use crate::geometry::{LineSsv, PointSsv, RectSsv};
+        use nalgebra::{Rotation3, Unit};
+        let seed = 0x0a15_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let point = |rng: &mut ChaCha8Rng| {
+            Point3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+        };
+        for case in 0..600 {
+            let ssv = match case % 3 {
+                0 => Ssv::Point(PointSsv {
+                    center: point(&mut rng),
+                    radius: 0.1,
+                }),
+                1 => Ssv::Line(LineSsv {
+                    a: point(&mut rng),
+                    b: point(&mut rng),
+                    radius: 0.1,
+                }),
+                _ => {
+                    let u = Unit::new_normalize(point(&mut rng).coords);
+                    let v = Unit::new_normalize(u.cross(&point(&mut rng).coords));
+                    Ssv::Rect(RectSsv {
+                        center: point(&mut rng),
+                        axes: [u.into_inner(), v.into_inner()],
+                        half_extents: [rng.random_range(0.0..0.5), rng.random_range(0.0..0.5)],
+                        radius: 0.1,
+                    })
+                }
+            };
+            // Every fourth axis is z, the common joint axis (a core along it has reach 0).
+            let axis = if case % 4 == 0 {
+                Vector3::z_axis()
+            } else {
+                Unit::new_normalize(point(&mut rng).coords)
+            };
+            let reach = core_reach_from_axis(&ssv, &axis);
+            let angle = rng.random_range(1e-4..0.3);
+            let turn = Rotation3::from_axis_angle(&axis, angle);
+            let vertices = core_vertices(&ssv);
+            let mut worst: f64 = 0.0;
+            for k in 0..=32 {
+                for l in 0..=32 {
+                    let (s, t) = (f64::from(k) / 32.0, f64::from(l) / 32.0);
+                    let p = match &ssv {
+                        Ssv::Point(p) => p.center,
+                        Ssv::Line(l) => l.a + (l.b - l.a) * s,
+                        Ssv::Rect(r) => {
+                            r.center
+                                + r.axes[0] * r.half_extents[0] * (2.0 * s - 1.0)
+                                + r.axes[1] * r.half_extents[1] * (2.0 * t - 1.0)
+                        }
+                    };
+                    worst = worst.max((turn * p - p).norm());
+                }
+            }
+            // A turn by `angle` moves a point at distance `r` from the axis along a chord of
+            // `2·r·sin(angle/2)`, at most the arc `r·angle`.
+            assert!(
+                worst <= reach * angle * (1.0 + 1e-9) + 1e-15,
+                "seed {seed:#x} case {case}: moved {worst} > reach {reach} × {angle}"
+            );
+            let chord = 2.0 * reach * (0.5 * angle).sin();
+            let at_vertex = vertices
+                .iter()
+                .map(|p| (turn * p - p).norm())
+                .fold(0.0, f64::max);
+            assert!(
+                (at_vertex - chord).abs() <= 1e-12,
+                "seed {seed:#x} case {case}: a vertex moved {at_vertex}, chord {chord}"
             );
         }
     }
