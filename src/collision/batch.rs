@@ -24,7 +24,7 @@
 //!
 //! With `slack = 4E + 2ρ` a (lane, pair) is *clear* when its gap or distance is
 //! `>= margin + slack`, *blocked* when its distance is `< margin − slack`, else *undecided*
-//! (NaN included). A lane's category (obstacle, then self) is blocked when any pair is
+//! (NaN included). A lane's category (self, then obstacle) is blocked when any pair is
 //! blocked, clear when all are clear; otherwise the lane goes to the scalar path, and so does
 //! a lane whose singularity measures are within their slacks of the threshold
 //! ([`crate::robot::batch::LaneSingularity::decide`]), a lane out of the bound's angle
@@ -291,10 +291,10 @@ impl<'a> BatchChecker<'a> {
                 fallback |= 1 << lane;
             }
         }
-        let undecided = self.obstacle_phase(&mut verdicts, &mut active);
+        let undecided = self.self_phase(&mut verdicts, &mut active);
         fallback |= undecided;
         active &= !undecided;
-        let undecided = self.self_phase(&mut verdicts, &mut active);
+        let undecided = self.obstacle_phase(&mut verdicts, &mut active);
         fallback |= undecided;
         active &= !undecided;
         if active != 0 && self.arm.robot.dof() > 0 {
@@ -848,16 +848,16 @@ mod tests {
                 .expect("fk");
             let mut ssvs = Vec::new();
             arm.robot.posed_shapes(&kin, &mut ssvs);
+            for (p, &(i, k)) in self.pairs.iter().enumerate() {
+                if distance_ssv_ssv(&ssvs[i], &ssvs[k]).distance < self.pairs_m[p] {
+                    return Verdict::SelfCollision;
+                }
+            }
             for (i, s) in ssvs.iter().enumerate() {
                 for o in &self.obstacles {
                     if distance_ssv_ssv(s, o).distance < self.obstacle_m[i] {
                         return Verdict::Obstacle;
                     }
-                }
-            }
-            for (p, &(i, k)) in self.pairs.iter().enumerate() {
-                if distance_ssv_ssv(&ssvs[i], &ssvs[k]).distance < self.pairs_m[p] {
-                    return Verdict::SelfCollision;
                 }
             }
             match arm.robot.singularity(&kin, self.threshold) {

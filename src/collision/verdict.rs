@@ -1,5 +1,5 @@
-//! The verdict of one configuration of one arm (free, or the first failing category: obstacle →
-//! self → singular) and its scalar f64 reference check, which the batched kernel falls back to.
+//! The verdict of one configuration of one arm (free, or the first failing category: self →
+//! obstacle → singular) and its scalar f64 reference check, which the batched kernel falls back to.
 //! It owns no margins policy (the caller passes them) and no lattice.
 
 use crate::geometry::{Ssv, distance_ssv_ssv};
@@ -8,14 +8,16 @@ use crate::scene::Arm;
 
 use super::posed::PosedArm;
 
-/// Why a configuration is blocked; `Free` when it is not. The first failing check, in this
-/// order.
+/// Why a configuration is blocked; `Free` when it is not. The first failing check, in the order
+/// self → obstacle → singular: a pose the arm cannot take by itself is blocked by itself
+/// whatever the cell, so "blocked by an obstacle" counts what the cell's obstacles take away
+/// from the poses the arm could take (and the cheap self checks go first).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum Verdict {
     /// Every clearance and the singularity measures are at or above their limits.
     Free = 0,
-    /// A shape is closer than its margin to an obstacle.
+    /// Clear of itself, but a shape is closer than its margin to an obstacle.
     Obstacle = 1,
     /// A self-collision pair is closer than its margin.
     SelfCollision = 2,
@@ -49,6 +51,11 @@ pub fn scalar_verdict(
     posed: &mut PosedArm,
 ) -> Result<Verdict, RobotError> {
     posed.set(arm, q)?;
+    for (&(i, k), &margin) in limits.pairs.iter().zip(limits.pair_margins_m) {
+        if distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance < margin {
+            return Ok(Verdict::SelfCollision);
+        }
+    }
     for (shape, &margin) in posed.ssvs.iter().zip(limits.obstacle_margins_m) {
         if limits
             .obstacles
@@ -56,11 +63,6 @@ pub fn scalar_verdict(
             .any(|o| distance_ssv_ssv(shape, o).distance < margin)
         {
             return Ok(Verdict::Obstacle);
-        }
-    }
-    for (&(i, k), &margin) in limits.pairs.iter().zip(limits.pair_margins_m) {
-        if distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance < margin {
-            return Ok(Verdict::SelfCollision);
         }
     }
     let singular = arm

@@ -315,12 +315,12 @@ fn render_cspace_line(out: &mut String, arm: &crate::scene::Arm, cs: &CSpace) {
     let s = &cs.stats;
     let _ = writeln!(
         out,
-        "  C-space {}: {} of {} configurations free ({} blocked by obstacles, {} by itself, {} singular), built in {:.0} ms (all arms together, from their common start); free means {:.1}..{:.1} mm from obstacles and {:.1}..{:.1} mm between own links, per shape (margin plus half the motion bound of one lattice step)",
+        "  C-space {}: {} of {} configurations free ({} blocked by itself, {} more by obstacles, {} singular), built in {:.0} ms (all arms together, from their common start); free means {:.1}..{:.1} mm from obstacles and {:.1}..{:.1} mm between own links, per shape (margin plus half the motion bound of one lattice step)",
         arm.name,
         s.free,
         s.nodes,
-        s.blocked_obstacle,
         s.blocked_self,
+        s.blocked_obstacle,
         s.blocked_singular,
         s.elapsed.as_secs_f64() * 1e3,
         cs.margins

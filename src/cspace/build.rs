@@ -14,7 +14,7 @@
 //!   or a free node's flange origin needs them, from the first joint changed since they were
 //!   last computed. Most blocked nodes are proved blocked by the sweeps below without any
 //!   frame, so a blocked node stores no flange origin (NaN); nothing reads one.
-//! - A verdict only needs its first failing category (obstacle → self → singular) and, within
+//! - A verdict only needs its first failing category (self → obstacle → singular) and, within
 //!   one, any failing shape or pair; the checks stop there (and try the shape and pair that
 //!   blocked the previous node first).
 //! - A shape pair whose bounding balls are more than `margin + CULL_SLACK_M` apart is clear
@@ -1152,10 +1152,10 @@ impl<'s, 'a> Checker<'s, 'a> {
         // The order of checks within one category never changes the verdict, so the shape
         // and the pair that blocked the previous node are tried first: neighbours are usually
         // blocked by the same one.
-        let verdict = if self.obstacle_blocked() {
-            Verdict::Obstacle
-        } else if self.self_blocked() {
+        let verdict = if self.self_blocked() {
             Verdict::SelfCollision
+        } else if self.obstacle_blocked() {
+            Verdict::Obstacle
         } else if self.singular() {
             Verdict::Singular
         } else {

@@ -103,9 +103,9 @@ pub struct BuildStats {
     pub nodes: usize,
     /// Nodes that are free (not blocked by any reason below).
     pub free: usize,
-    /// Closer than the margin to a static obstacle.
+    /// Clear of itself, but closer than the margin to a static obstacle.
     pub blocked_obstacle: usize,
-    /// Clear of obstacles, but two of the arm's own shapes are closer than the margin.
+    /// Two of the arm's own shapes are closer than the margin.
     pub blocked_self: usize,
     /// Clear of everything, but singular.
     pub blocked_singular: usize,

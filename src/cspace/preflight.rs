@@ -218,7 +218,7 @@ pub(super) struct NodeCheck {
     pub reason: String,
 }
 
-/// Each shape must clear every obstacle by its margin, each self pair by its own, and the
+/// Each self pair must clear by its margin, each shape every obstacle by its own, and the
 /// configuration must not be singular at the arm's threshold.
 pub(super) fn check_node(
     scene: &Scene,
@@ -243,6 +243,20 @@ pub(super) fn check_node(
         ssvs: &obstacles,
         balls: &balls,
     };
+    let pairs = arm.robot.self_collision_pairs();
+    for (p, &(i, k)) in pairs.iter().enumerate() {
+        let d = distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance;
+        if d < margins.pairs_m[p] {
+            let reason = format!(
+                "its own shapes `{}` and `{}` are {:.1} mm apart; a C-space node needs {:.1} mm (the safety margin plus half the motion bound of one lattice step)",
+                arm.robot.shapes[i].name,
+                arm.robot.shapes[k].name,
+                d * 1e3,
+                margins.pairs_m[p] * 1e3
+            );
+            return blocked(Verdict::SelfCollision, reason);
+        }
+    }
     for (i, (shape, ball)) in posed.ssvs.iter().zip(&posed.balls).enumerate() {
         let one = Shapes::one(shape, ball);
         if let Some((_, j, d)) = nearest_pair(one, obstacles, all_pairs(1, obstacles.len()))
@@ -257,20 +271,6 @@ pub(super) fn check_node(
                 margins.obstacle_m[i] * 1e3
             );
             return blocked(Verdict::Obstacle, reason);
-        }
-    }
-    let pairs = arm.robot.self_collision_pairs();
-    for (p, &(i, k)) in pairs.iter().enumerate() {
-        let d = distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance;
-        if d < margins.pairs_m[p] {
-            let reason = format!(
-                "its own shapes `{}` and `{}` are {:.1} mm apart; a C-space node needs {:.1} mm (the safety margin plus half the motion bound of one lattice step)",
-                arm.robot.shapes[i].name,
-                arm.robot.shapes[k].name,
-                d * 1e3,
-                margins.pairs_m[p] * 1e3
-            );
-            return blocked(Verdict::SelfCollision, reason);
         }
     }
     let threshold = arm.planning.singularity_threshold;
