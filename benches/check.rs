@@ -162,7 +162,7 @@ fn check(c: &mut Criterion) {
         });
     });
 
-    // (b) and (c): the C-space's verdict of a node (obstacle → self → singular, the first
+    // (b) and (c): the C-space's verdict of a node (self → obstacle → singular, the first
     // failing category), with the margins of the paper's 1° C-space of this arm.
     let margins = CSpace::build(&scene, 0, &BuildOptions::default())
         .expect("paper cspace")
@@ -178,17 +178,17 @@ fn check(c: &mut Criterion) {
             ssvs: &obstacles,
             balls: &balls,
         };
+        for (p, &(i, k)) in self_pairs.iter().enumerate() {
+            if distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance < margins.pairs_m[p] {
+                return 2;
+            }
+        }
         for (i, (s, ball)) in posed.ssvs.iter().zip(&posed.balls).enumerate() {
             if let Some((_, _, d)) =
                 nearest_pair(Shapes::one(s, ball), all, all_pairs(1, obstacles.len()))
                 && d.distance < margins.obstacle_m[i]
             {
                 return 1;
-            }
-        }
-        for (p, &(i, k)) in self_pairs.iter().enumerate() {
-            if distance_ssv_ssv(&posed.ssvs[i], &posed.ssvs[k]).distance < margins.pairs_m[p] {
-                return 2;
             }
         }
         u8::from(
