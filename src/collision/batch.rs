@@ -775,7 +775,6 @@ fn lanes(mask: u32) -> impl Iterator<Item = usize> {
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
 
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -785,14 +784,7 @@ mod tests {
 
     /// Every shipped scene.
     fn scenes() -> Vec<(String, Scene)> {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-        let mut paths: Vec<_> = std::fs::read_dir(&dir)
-            .expect("scenes/")
-            .map(|e| e.expect("entry").path())
-            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-            .collect();
-        paths.sort();
-        paths
+        crate::scene::test_support::shipped_scene_files()
             .into_iter()
             .map(|p| {
                 let name = p.file_name().expect("name").to_string_lossy().into_owned();

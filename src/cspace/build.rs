@@ -1468,8 +1468,6 @@ impl<'s, 'a> Checker<'s, 'a> {
 
 #[cfg(test)]
 mod tests {
-    use std::path::PathBuf;
-
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -1481,13 +1479,7 @@ mod tests {
     /// arms' elbow pairs must be tabulated, so the check is not vacuous.
     #[test]
     fn pair_tables_bound_the_exact_distance_at_random_nodes() {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .expect("scenes/")
-            .map(|e| e.expect("entry").path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        files.sort();
+        let files = crate::scene::test_support::shipped_scene_files();
         let seed = 0x7ab1e_u64;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut checked = 0usize;

@@ -165,13 +165,7 @@ fn fast_builder_equals_reference_on_paper_lattice_sample() {
 #[test]
 fn fast_builder_equals_reference_on_a_million_nodes_per_arm_of_every_scene() {
     const SAMPLES: usize = 1_000_000;
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("scenes/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+    let files = crate::scene::test_support::shipped_scene_files();
     assert!(files.len() >= 6, "the shipped scenes: {files:?}");
     let seed = 0x0c5a_ce10_u64;
     for file in &files {

@@ -894,6 +894,18 @@ pub(crate) mod test_support {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_workcell.toml");
         Scene::load(&path).expect("the shipped paper scene loads")
     }
+
+    /// Every shipped scene file (`scenes/*.toml`), sorted.
+    pub fn shipped_scene_files() -> Vec<std::path::PathBuf> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .expect("scenes/")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        files
+    }
 }
 
 #[cfg(test)]
