@@ -57,6 +57,14 @@
 //!   value (an upper bound) only ever decides "blocked". On the paper arms the upper-arm and
 //!   the shoulder against the forearm are tabulated (151 and 3 926 entries), which removes
 //!   three quarters of the exact self distances.
+//! - Blocked by a table. Self pairs are checked first (verdict order self → obstacle →
+//!   singular), so where some table's entry plus its largest bound over all nodes is below
+//!   `margin − SWEEP_SLACK`, every node with those axis-1/2 coordinates is blocked by itself,
+//!   whatever axis 0 and the rule joints are (`Setup::blocked_by_table`). Such nodes are
+//!   counted without a look at the chain; the next node that is checked steps from the last
+//!   checked one across them, a step beyond the one-step caps that `advance` bounds by its
+//!   exact sum `Σ ρ_j·|Δq_j|` (sound for any straight joint-space step). On the paper arms
+//!   this decides all 877 812 self-blocked nodes (2 652 of the 3 926 axis-1/2 coordinates).
 //! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
 //!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
 //!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
@@ -615,6 +623,9 @@ struct Setup<'a> {
     axis_is_z: Vec<bool>,
     /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
     wrist: bool,
+    /// Per coordinates `(c1, c2)` (`c1 · dims[2] + c2`): a pair table proves every node with
+    /// them blocked by that self pair, whatever axis 0 and the rule joints are (module docs).
+    blocked_by_table: Vec<bool>,
     /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
     /// does not depend on axis 0 (module docs, "Pair tables").
     pair_tables: Vec<Option<PairTable>>,
@@ -681,7 +692,7 @@ impl<'a> Setup<'a> {
         // The tables of one arm share one budget of entries (each costs one full evaluation).
         let nodes: usize = axes.iter().map(|a| a.count).product();
         let mut budget = PAIR_TABLE_MAX_ENTRIES.min(nodes / PAIR_TABLE_NODES_PER_ENTRY);
-        let pair_tables = pairs
+        let pair_tables: Vec<Option<PairTable>> = pairs
             .iter()
             .zip(pair_sweepable)
             .enumerate()
@@ -697,6 +708,7 @@ impl<'a> Setup<'a> {
                 table
             })
             .collect();
+        let blocked_by_table = blocked_by_table(axes, &pair_tables, &margins.pairs_m);
         Setup {
             robot,
             world_from_base: arm.world_from_base,
@@ -718,6 +730,7 @@ impl<'a> Setup<'a> {
             axis_is_z,
             wrist: wrist.is_some(),
             pair_tables,
+            blocked_by_table,
         }
     }
 }
@@ -746,6 +759,9 @@ struct PairTable {
     distance_m: Vec<f64>,
     /// Rule joints between the pair's links: (joint, reference value, rate).
     rule_joints: Vec<(usize, f64, f64)>,
+    /// The largest `Σ rate_r·|q_r − reference_r|` at any node (the rule joints stay between
+    /// their start and goal values).
+    max_bound_m: f64,
 }
 
 impl PairTable {
@@ -835,6 +851,7 @@ impl PairTable {
             stride,
             distance_m,
             rule_joints,
+            max_bound_m: largest,
         })
     }
 
@@ -850,6 +867,26 @@ impl PairTable {
             .sum();
         (d - b, d + b)
     }
+}
+
+/// Per `(c1, c2)`: whether some pair table's entry plus its largest bound is below the pair's
+/// margin less `SWEEP_SLACK` (then every node with these coordinates is blocked by itself).
+fn blocked_by_table(axes: &[Axis], tables: &[Option<PairTable>], margins: &[f64]) -> Vec<bool> {
+    let count = |a: usize| axes.get(a).map_or(1, |axis| axis.count);
+    let (d1, d2) = (count(1), count(2));
+    let mut blocked = vec![false; d1 * d2];
+    for (table, &margin) in tables.iter().zip(margins) {
+        let Some(table) = table else { continue };
+        for c1 in 0..d1 {
+            for c2 in 0..d2 {
+                let d = table.distance_m[c1 * table.stride[0] + c2 * table.stride[1]];
+                if d + table.max_bound_m < margin - SWEEP_SLACK {
+                    blocked[c1 * d2 + c2] = true;
+                }
+            }
+        }
+    }
+    blocked
 }
 
 /// Motion bounds per sweep and joint (`rho[s·n + j]`: how far one radian of joint `j` can
@@ -1064,9 +1101,17 @@ impl<'s, 'a> Checker<'s, 'a> {
         let mut counts = [0usize; 4];
         let axes = rule.joints.len();
         let mut step = Step::Jump;
+        let by_table = &self.setup.blocked_by_table[..dims[1] * dims[2]];
         for c1 in 0..dims[1] {
             for i in 0..dims[2] {
                 let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
+                if by_table[c1 * dims[2] + c2] {
+                    // Blocked by itself without a look at the chain: the next checked node's
+                    // step from the last checked one spans the skipped nodes, which `advance`
+                    // bounds by its exact sum (it is beyond the one-step caps).
+                    counts[Verdict::SelfCollision as usize] += 1;
+                    continue;
+                }
                 self.coords = [unit, c1, c2];
                 self.configuration(rule, axes);
                 let verdict = self.check(step);
@@ -1081,7 +1126,9 @@ impl<'s, 'a> Checker<'s, 'a> {
                     self.scratch_tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
                 }
             }
-            step = Step::Axis1;
+            if step != Step::Jump {
+                step = Step::Axis1;
+            }
         }
         let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
         let mut free_before = Vec::with_capacity(dims[2]);
@@ -1532,5 +1579,47 @@ mod tests {
             }
         }
         assert!(checked > 0);
+    }
+
+    /// Every node that `blocked_by_table` skips is blocked by itself in the per-node reference
+    /// (`preflight::check_node`, full kinematics, every distance exact), at random values of
+    /// axis 0; on the paper arms it skips something.
+    #[test]
+    fn nodes_blocked_by_a_table_are_self_blocked_in_the_reference() {
+        let files = crate::scene::test_support::shipped_scene_files();
+        let seed = 0x5e1f_b10c_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for file in &files {
+            let scene = Scene::load(file).expect("shipped scene");
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let prepared = super::super::preflight::prepare(&scene, a, u64::MAX)
+                    .expect("shipped arm prepares");
+                let (rule, axes) = (&prepared.rule, &prepared.axes);
+                let setup = Setup::new(&scene, arm, rule, axes, &prepared.margins);
+                let d2 = axes.get(2).map_or(1, |x| x.count);
+                let marked: Vec<usize> = (0..setup.blocked_by_table.len())
+                    .filter(|&k| setup.blocked_by_table[k])
+                    .collect();
+                if file.ends_with("paper_workcell.toml") {
+                    assert!(!marked.is_empty(), "{}: nothing skipped", arm.name);
+                }
+                let mut q = vec![0.0; arm.robot.dof()];
+                for _ in 0..(if marked.is_empty() { 0 } else { 1500 }) {
+                    let k = marked[rng.random_range(0..marked.len())];
+                    let coords = [rng.random_range(0..axes[0].count), k / d2, k % d2];
+                    rule.configuration_into(coords, &mut q);
+                    let node =
+                        super::super::preflight::check_node(&scene, a, &prepared.margins, &q)
+                            .expect("one value per joint");
+                    assert_eq!(
+                        node.verdict,
+                        Verdict::SelfCollision,
+                        "seed {seed:#x}: {} {} at {coords:?}",
+                        file.display(),
+                        arm.name
+                    );
+                }
+            }
+        }
     }
 }
