@@ -49,18 +49,18 @@
 //! | `cspace/threads_1` | 201 ms | 152 ms | 0.76 |
 //! | `cspace/threads_2` | 102 ms | 86 ms | 0.84 |
 //!
-//! Session 9 (pair tables, self pairs before obstacles; 2026-12-17, load about 1.2, one run of
-//! `cargo bench --bench cspace -- "cspace_scaling|cspace/"`):
+//! Session 9 (pair tables, self pairs before obstacles, nodes blocked by a table skipped;
+//! 2026-12-17, load 1.0–1.7, one run of `cargo bench --bench cspace -- "cspace_scaling|cspace/"`):
 //!
 //! | bench | median |
 //! |---|---:|
-//! | `cspace/threads_1` | 115 ms |
-//! | `cspace/threads_2` | 70.8 ms |
-//! | `cspace_scaling/paper_2.5deg` | 12.2 ms |
-//! | `cspace_scaling/paper_1deg` | 135 ms |
-//! | `cspace_scaling/paper_0.5deg` | 940 ms |
-//! | `cspace_scaling/three_arms` | 199 ms |
-//! | `cspace_scaling/four_arms` | 267 ms |
+//! | `cspace/threads_1` | 86.1 ms |
+//! | `cspace/threads_2` | 57.5 ms |
+//! | `cspace_scaling/paper_2.5deg` | 7.97 ms |
+//! | `cspace_scaling/paper_1deg` | 108 ms |
+//! | `cspace_scaling/paper_0.5deg` | 752 ms |
+//! | `cspace_scaling/three_arms` | 153 ms |
+//! | `cspace_scaling/four_arms` | 218 ms |
 //!
 //! Run: `cargo bench --bench cspace`.
 
