@@ -1518,7 +1518,28 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    use super::super::preflight::{Prepared, prepare};
     use super::*;
+
+    /// Calls `visit` with every arm of every shipped scene, prepared as a build prepares it.
+    fn for_each_shipped_arm(
+        mut visit: impl FnMut(&std::path::Path, &Scene, usize, &Prepared, &Setup<'_>),
+    ) {
+        for file in crate::scene::test_support::shipped_scene_files() {
+            let scene = Scene::load(&file).expect("shipped scene");
+            for (a, arm) in scene.arms.iter().enumerate() {
+                let prepared = prepare(&scene, a, u64::MAX).expect("shipped arm prepares");
+                let setup = Setup::new(
+                    &scene,
+                    arm,
+                    &prepared.rule,
+                    &prepared.axes,
+                    &prepared.margins,
+                );
+                visit(&file, &scene, a, &prepared, &setup);
+            }
+        }
+    }
 
     /// Every pair table of every shipped scene's arms against the exact distance at random
     /// nodes (full forward kinematics at the node's own configuration): the true clearance
@@ -1526,58 +1547,52 @@ mod tests {
     /// arms' elbow pairs must be tabulated, so the check is not vacuous.
     #[test]
     fn pair_tables_bound_the_exact_distance_at_random_nodes() {
-        let files = crate::scene::test_support::shipped_scene_files();
         let seed = 0x7ab1e_u64;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut checked = 0usize;
-        for file in &files {
-            let scene = Scene::load(file).expect("shipped scene");
-            for (a, arm) in scene.arms.iter().enumerate() {
-                let prepared = super::super::preflight::prepare(&scene, a, u64::MAX)
-                    .expect("shipped arm prepares");
-                let (rule, axes) = (&prepared.rule, &prepared.axes);
-                let setup = Setup::new(&scene, arm, rule, axes, &prepared.margins);
-                let tables = setup.pair_tables.iter().flatten().count();
-                if file.ends_with("paper_workcell.toml") {
+        for_each_shipped_arm(|file, scene, a, prepared, setup| {
+            let arm = &scene.arms[a];
+            let (rule, axes) = (&prepared.rule, &prepared.axes);
+            let tables = setup.pair_tables.iter().flatten().count();
+            if file.ends_with("paper_workcell.toml") {
+                assert!(
+                    tables >= 1,
+                    "{}: {} has no pair table",
+                    file.display(),
+                    arm.name
+                );
+            }
+            let robot = &arm.robot;
+            let mut q = vec![0.0; robot.dof()];
+            for (p, table) in setup.pair_tables.iter().enumerate() {
+                let Some(table) = table else { continue };
+                let (i, k) = setup.pairs[p];
+                for _ in 0..4000 {
+                    let mut coords = [0usize; 3];
+                    for (c, axis) in coords.iter_mut().zip(axes) {
+                        *c = rng.random_range(0..axis.count);
+                    }
+                    rule.configuration_into(coords, &mut q);
+                    let kin = robot
+                        .forward_kinematics(&arm.world_from_base, &q)
+                        .expect("fk");
+                    let (sa, sb) = (
+                        robot.shapes[i].posed(&kin.world_from_link),
+                        robot.shapes[k].posed(&kin.world_from_link),
+                    );
+                    let d = crate::geometry::distance_ssv_ssv(&sa, &sb).distance;
+                    let (low, high) = table.bounds(coords, &q);
                     assert!(
-                        tables >= 1,
-                        "{}: {} has no pair table",
+                        low - 1e-9 <= d && d <= high + 1e-9,
+                        "seed {seed:#x}: {} {} pair {p} at {coords:?}: distance {d} \
+                         outside [{low}, {high}]",
                         file.display(),
                         arm.name
                     );
-                }
-                let robot = &arm.robot;
-                let mut q = vec![0.0; robot.dof()];
-                for (p, table) in setup.pair_tables.iter().enumerate() {
-                    let Some(table) = table else { continue };
-                    let (i, k) = setup.pairs[p];
-                    for _ in 0..4000 {
-                        let mut coords = [0usize; 3];
-                        for (c, axis) in coords.iter_mut().zip(axes) {
-                            *c = rng.random_range(0..axis.count);
-                        }
-                        rule.configuration_into(coords, &mut q);
-                        let kin = robot
-                            .forward_kinematics(&arm.world_from_base, &q)
-                            .expect("fk");
-                        let (sa, sb) = (
-                            robot.shapes[i].posed(&kin.world_from_link),
-                            robot.shapes[k].posed(&kin.world_from_link),
-                        );
-                        let d = crate::geometry::distance_ssv_ssv(&sa, &sb).distance;
-                        let (low, high) = table.bounds(coords, &q);
-                        assert!(
-                            low - 1e-9 <= d && d <= high + 1e-9,
-                            "seed {seed:#x}: {} {} pair {p} at {coords:?}: distance {d} \
-                             outside [{low}, {high}]",
-                            file.display(),
-                            arm.name
-                        );
-                        checked += 1;
-                    }
+                    checked += 1;
                 }
             }
-        }
+        });
         assert!(checked > 0);
     }
 
@@ -1586,40 +1601,33 @@ mod tests {
     /// axis 0; on the paper arms it skips something.
     #[test]
     fn nodes_blocked_by_a_table_are_self_blocked_in_the_reference() {
-        let files = crate::scene::test_support::shipped_scene_files();
         let seed = 0x5e1f_b10c_u64;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        for file in &files {
-            let scene = Scene::load(file).expect("shipped scene");
-            for (a, arm) in scene.arms.iter().enumerate() {
-                let prepared = super::super::preflight::prepare(&scene, a, u64::MAX)
-                    .expect("shipped arm prepares");
-                let (rule, axes) = (&prepared.rule, &prepared.axes);
-                let setup = Setup::new(&scene, arm, rule, axes, &prepared.margins);
-                let d2 = axes.get(2).map_or(1, |x| x.count);
-                let marked: Vec<usize> = (0..setup.blocked_by_table.len())
-                    .filter(|&k| setup.blocked_by_table[k])
-                    .collect();
-                if file.ends_with("paper_workcell.toml") {
-                    assert!(!marked.is_empty(), "{}: nothing skipped", arm.name);
-                }
-                let mut q = vec![0.0; arm.robot.dof()];
-                for _ in 0..(if marked.is_empty() { 0 } else { 1500 }) {
-                    let k = marked[rng.random_range(0..marked.len())];
-                    let coords = [rng.random_range(0..axes[0].count), k / d2, k % d2];
-                    rule.configuration_into(coords, &mut q);
-                    let node =
-                        super::super::preflight::check_node(&scene, a, &prepared.margins, &q)
-                            .expect("one value per joint");
-                    assert_eq!(
-                        node.verdict,
-                        Verdict::SelfCollision,
-                        "seed {seed:#x}: {} {} at {coords:?}",
-                        file.display(),
-                        arm.name
-                    );
-                }
+        for_each_shipped_arm(|file, scene, a, prepared, setup| {
+            let arm = &scene.arms[a];
+            let (rule, axes) = (&prepared.rule, &prepared.axes);
+            let d2 = axes.get(2).map_or(1, |x| x.count);
+            let marked: Vec<usize> = (0..setup.blocked_by_table.len())
+                .filter(|&k| setup.blocked_by_table[k])
+                .collect();
+            if file.ends_with("paper_workcell.toml") {
+                assert!(!marked.is_empty(), "{}: nothing skipped", arm.name);
             }
-        }
+            let mut q = vec![0.0; arm.robot.dof()];
+            for _ in 0..(if marked.is_empty() { 0 } else { 1500 }) {
+                let k = marked[rng.random_range(0..marked.len())];
+                let coords = [rng.random_range(0..axes[0].count), k / d2, k % d2];
+                rule.configuration_into(coords, &mut q);
+                let node = super::super::preflight::check_node(scene, a, &prepared.margins, &q)
+                    .expect("one value per joint");
+                assert_eq!(
+                    node.verdict,
+                    Verdict::SelfCollision,
+                    "seed {seed:#x}: {} {} at {coords:?}",
+                    file.display(),
+                    arm.name
+                );
+            }
+        });
     }
 }
