@@ -43,11 +43,12 @@
 //!   through the axis-1/2 coordinates among them (the key) and the rule joints among them, so
 //!   it is tabulated once per arm over the key (`PairTable`; an arm's tables together have
 //!   at most one entry per 16 nodes and 2¹⁸ entries): the exact distance at a reference
-//!   configuration (rule joints at the midpoint of start and goal). At a node the true clearance is within `b = Σ rate_r·|q_r − reference_r|` of the
-//!   entry: `rate_r` is the generic motion bound of the far shape, or, for the far shape's own
-//!   joint, its cores' largest distance from that joint's axis (a turn about an axis moves a
-//!   point by at most its distance from the axis times the angle; the forearm tube rolling
-//!   about axis 4 moves not at all, `b = 0`). A table with `b` possibly above 5 mm is not
+//!   configuration (rule joints at the midpoint of start and goal). At a node the true
+//!   clearance is within `b = Σ rate_r·|q_r − reference_r|` of the entry: `rate_r` is the
+//!   generic motion bound of the far shape, or, for the far shape's own joint, its cores'
+//!   largest distance from that joint's axis (a turn about an axis moves a point by at most
+//!   its distance from the axis times the angle; the forearm tube rolling about axis 4 moves
+//!   not at all, `b = 0`). A table with `b` possibly above 5 mm is not
 //!   built. When a pair's sweep limit runs out, its entry decides the node if `entry + b`
 //!   is below `margin − SWEEP_SLACK` (blocked) or `entry − b` at least `margin +
 //!   SWEEP_SLACK` (clear), and sets the sweep limit from that bound; otherwise the exact
