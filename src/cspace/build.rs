@@ -625,7 +625,8 @@ struct Setup<'a> {
     /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
     wrist: bool,
     /// Per coordinates `(c1, c2)` (`c1 · dims[2] + c2`): a pair table proves every node with
-    /// them blocked by that self pair, whatever axis 0 and the rule joints are (module docs).
+    /// them blocked by that self pair, whatever axis 0 and the rule joints are (module docs);
+    /// empty when no coordinates are.
     blocked_by_table: Vec<bool>,
     /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
     /// does not depend on axis 0 (module docs, "Pair tables").
@@ -871,10 +872,15 @@ impl PairTable {
 }
 
 /// Per `(c1, c2)`: whether some pair table's entry plus its largest bound is below the pair's
-/// margin less `SWEEP_SLACK` (then every node with these coordinates is blocked by itself).
+/// margin less `SWEEP_SLACK` (then every node with these coordinates is blocked by itself);
+/// empty when there is no such pair (no table, or none that blocks), so nothing per
+/// coordinate is stored or read for most robots.
 fn blocked_by_table(axes: &[Axis], tables: &[Option<PairTable>], margins: &[f64]) -> Vec<bool> {
     let count = |a: usize| axes.get(a).map_or(1, |axis| axis.count);
     let (d1, d2) = (count(1), count(2));
+    if tables.iter().all(Option::is_none) {
+        return Vec::new();
+    }
     let mut blocked = vec![false; d1 * d2];
     for (table, &margin) in tables.iter().zip(margins) {
         let Some(table) = table else { continue };
@@ -886,6 +892,10 @@ fn blocked_by_table(axes: &[Axis], tables: &[Option<PairTable>], margins: &[f64]
                 }
             }
         }
+    }
+    if !blocked.contains(&true) {
+        blocked.clear();
+        blocked.shrink_to_fit();
     }
     blocked
 }
@@ -1102,11 +1112,11 @@ impl<'s, 'a> Checker<'s, 'a> {
         let mut counts = [0usize; 4];
         let axes = rule.joints.len();
         let mut step = Step::Jump;
-        let by_table = &self.setup.blocked_by_table[..dims[1] * dims[2]];
+        let by_table = self.setup.blocked_by_table.as_slice();
         for c1 in 0..dims[1] {
             for i in 0..dims[2] {
                 let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
-                if by_table[c1 * dims[2] + c2] {
+                if !by_table.is_empty() && by_table[c1 * dims[2] + c2] {
                     // Blocked by itself without a look at the chain: the next checked node's
                     // step from the last checked one spans the skipped nodes, which `advance`
                     // bounds by its exact sum (it is beyond the one-step caps).
