@@ -15,14 +15,15 @@
 //! `collision::BatchChecker` on the same 256 configurations as 64 batches of 4 lanes (divide
 //! by 4 for a configuration), whose verdicts are asserted equal to (b)'s before timing.
 //!
-//! SIMD dispatch: `wide` picks its instructions at compile time from the target features. The
-//! default x86-64 build has only SSE2, so every `f64x4` operation runs as two `f64x2` ones;
-//! with `RUSTFLAGS="-C target-cpu=native"` (or `[build] rustflags = ["-C",
-//! "target-cpu=native"]` in `.cargo/config.toml`) an AVX2 machine runs it as one 256-bit
-//! operation. The kernel calls no `mul_add` (its sin/cos writes wide's polynomial out unfused),
-//! so nothing is fused on any target (the pose bound assumes unfused operations). Session 8
-//! measured both builds (README, "Session 8 check benchmarks and VAMP": (b)/(c) 6.0–7.0× in the
-//! default build, 8.5–9.8× with `target-cpu=native`).
+//! SIMD dispatch (session 10): the kernel's lanes (`robot::lanes::f64x4`) are compiled twice,
+//! for the build's target (SSE2 on a default x86-64 build) and with AVX2 enabled, and
+//! `BatchChecker` runs the AVX2 copy where the CPU has it (`Simd::detect`), so the default
+//! build gets 256-bit operations without `-C target-cpu`. `*_portable` benchmarks time the
+//! other copy in the same run (what a CPU without AVX2 runs). Before session 10 the lanes were
+//! `wide::f64x4`, whose instructions are fixed at compile time: session 8 measured (b)/(c)
+//! 6.0–7.0× in the default build and 8.5–9.8× with `-C target-cpu=native` (README, "Session 8
+//! check benchmarks and VAMP"). Nothing is fused on any target (no `mul_add`; the compiler
+//! never contracts without fast-math), as the pose bound assumes.
 //!
 //! Session 8 cases: (b')/(c') the verdicts on free configurations only (every pair proved
 //! clear, VAMP's "random valid" case), and (f)/(g) the conflict floods' check
@@ -86,6 +87,7 @@ use workcell::cspace::{BuildOptions, CSpace};
 use workcell::geometry::{BoundingBall, LineSsv, Ssv, distance_line_line, distance_ssv_ssv};
 use workcell::robot::Kinematics;
 use workcell::robot::batch::LANES;
+use workcell::robot::lanes::Simd;
 use workcell::scene::Scene;
 
 const N: usize = 256;
@@ -233,6 +235,30 @@ fn check(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % batches.len();
             checker.verdicts(black_box(&batches[i])).expect("verdicts")
+        });
+    });
+    // (c) in the build target's instructions (SSE2 here), what a CPU without AVX2 runs.
+    let mut portable = checker
+        .clone()
+        .with_simd(Simd::Portable)
+        .expect("portable lanes run everywhere");
+    eprintln!(
+        "batched verdicts run {} lanes ({} in *_portable)",
+        checker.simd().name(),
+        portable.simd().name()
+    );
+    for batch in &batches {
+        assert_eq!(
+            portable.verdicts(batch).expect("verdicts"),
+            checker.verdicts(batch).expect("verdicts"),
+            "portable and dispatched lanes differ"
+        );
+    }
+    c.bench_function("check/batched_verdict_x4_portable", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % batches.len();
+            portable.verdicts(black_box(&batches[i])).expect("verdicts")
         });
     });
 
@@ -400,6 +426,19 @@ fn check(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % meet_batches.len();
             flood_checker
+                .any_closer_than(black_box(&meet_batches[i]), &splats[i], margin)
+                .expect("lanes")
+        });
+    });
+    let mut portable_flood = flood_checker
+        .clone()
+        .with_simd(Simd::Portable)
+        .expect("portable lanes run everywhere");
+    c.bench_function("check/batched_any_closer_than_x4_portable", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % meet_batches.len();
+            portable_flood
                 .any_closer_than(black_box(&meet_batches[i]), &splats[i], margin)
                 .expect("lanes")
         });

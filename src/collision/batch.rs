@@ -32,10 +32,10 @@
 //! check.
 
 use nalgebra::{Isometry3, Point3};
-use wide::f64x4;
 
 use crate::geometry::{BoundingBall, LineSsv, PointSsv, RectSsv, Ssv, distance_ssv_ssv};
 use crate::robot::batch::{BatchChain, BatchKinematics, LANES, LaneFrame, SparseVec, Vec4x3};
+use crate::robot::lanes::{Simd, each3, f64x4};
 use crate::robot::{Kinematics, RobotError};
 use crate::scene::Arm;
 
@@ -95,7 +95,7 @@ impl PosedLanes {
 /// Per lane, `distance_ssv_ssv(a, b).distance` of two shapes posed in lanes (`a_ssv`, `b_ssv`
 /// give their kinds and radii), bit for bit (`lane_distance`); `None` for a pair with a
 /// rectangle, which the caller computes lane by lane.
-#[inline]
+#[inline(always)]
 fn shape_distance_lanes(a_ssv: &Ssv, a: &PosedLanes, b_ssv: &Ssv, b: &PosedLanes) -> Option<f64x4> {
     let [a0, a1] = &a.points;
     let [b0, b1] = &b.points;
@@ -154,6 +154,8 @@ pub struct BatchChecker<'a> {
     stats: BatchStats,
     /// The frame of a shape whose link has none (it stays where it is).
     identity: LaneFrame,
+    /// The instructions the lanes run ([`BatchChecker::with_simd`]).
+    simd: Simd,
 }
 
 /// `|x|` of a point.
@@ -250,7 +252,24 @@ impl<'a> BatchChecker<'a> {
             scalar_kin: Kinematics::new(robot.dof()),
             stats: BatchStats::default(),
             identity: LaneFrame::splat(&Isometry3::identity()),
+            simd: Simd::detect(),
         }
+    }
+
+    /// The same checker running `simd`'s instructions; `None` when this CPU cannot run them.
+    /// The answers are the same for every choice (the lane operations round alike); only the
+    /// speed differs. [`BatchChecker::new`] takes [`Simd::detect`]'s.
+    pub fn with_simd(mut self, simd: Simd) -> Option<BatchChecker<'a>> {
+        if !Simd::available().contains(&simd) {
+            return None;
+        }
+        self.simd = simd;
+        Some(self)
+    }
+
+    /// The instructions the lanes run.
+    pub fn simd(&self) -> Simd {
+        self.simd
     }
 
     /// The slack (m) of the clear/blocked decisions: `4·E_pos + 2e-9`.
@@ -278,6 +297,28 @@ impl<'a> BatchChecker<'a> {
     /// its last axis) recompute only the frames from the first changed joint on. Fails only
     /// when `q` does not have one entry per joint.
     pub fn verdicts(&mut self, q: &[[f64; LANES]]) -> Result<[Verdict; LANES], RobotError> {
+        match self.simd {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `simd` is `Avx2` only where the CPU has AVX2 (`Simd::detect`,
+            // `with_simd`).
+            Simd::Avx2 => unsafe { self.verdicts_avx2(q) },
+            _ => self.verdicts_lanes::<false>(q),
+        }
+    }
+
+    /// [`BatchChecker::verdicts`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn verdicts_avx2(&mut self, q: &[[f64; LANES]]) -> Result<[Verdict; LANES], RobotError> {
+        self.verdicts_lanes::<true>(q)
+    }
+
+    /// [`BatchChecker::verdicts`] in the instructions of the caller (inlined into each).
+    #[inline(always)]
+    fn verdicts_lanes<const AVX2: bool>(
+        &mut self,
+        q: &[[f64; LANES]],
+    ) -> Result<[Verdict; LANES], RobotError> {
         self.chain.forward_kinematics(q, &mut self.kin)?;
         self.pose();
         self.stats.lanes += LANES as u64;
@@ -291,10 +332,10 @@ impl<'a> BatchChecker<'a> {
                 fallback |= 1 << lane;
             }
         }
-        let undecided = self.self_phase(&mut verdicts, &mut active);
+        let undecided = self.self_phase::<AVX2>(&mut verdicts, &mut active);
         fallback |= undecided;
         active &= !undecided;
-        let undecided = self.obstacle_phase(&mut verdicts, &mut active);
+        let undecided = self.obstacle_phase::<AVX2>(&mut verdicts, &mut active);
         fallback |= undecided;
         active &= !undecided;
         if active != 0 && self.arm.robot.dof() > 0 {
@@ -419,6 +460,7 @@ impl<'a> BatchChecker<'a> {
 
     /// Poses every shape on the lanes' link frames (a shape of a link without a frame stays
     /// where it is, as `LinkShape::posed` leaves it).
+    #[inline(always)]
     fn pose(&mut self) {
         for (shape, posed) in self.shapes.iter().zip(self.posed.iter_mut()) {
             let frame = self
@@ -453,7 +495,12 @@ impl<'a> BatchChecker<'a> {
 
     /// The obstacle category of the `active` lanes: blocked lanes get [`Verdict::Obstacle`]
     /// and leave `active`; returns the lanes still active that some pair left undecided.
-    fn obstacle_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
+    #[inline(always)]
+    fn obstacle_phase<const AVX2: bool>(
+        &mut self,
+        verdicts: &mut [Verdict; LANES],
+        active: &mut u32,
+    ) -> u32 {
         let mut undecided = 0u32;
         for i in 0..self.shapes.len() {
             let margin = self.obstacle_margins_m[i];
@@ -470,14 +517,14 @@ impl<'a> BatchChecker<'a> {
                 if let Some((centre, obstacle_radius)) = &self.obstacle_balls[j] {
                     let limit = margin + self.slack_m + radius + obstacle_radius;
                     let clear = distance_lanes(&ball, centre).simd_ge(f64x4::splat(limit));
-                    need &= !clear.to_bitmask();
+                    need &= !bitmask::<AVX2>(clear);
                     if need == 0 {
                         continue;
                     }
                 }
                 let limit = margin + self.slack_m + radius + o.radius();
                 let clear = core_distance_lanes(&ball, &o).simd_ge(f64x4::splat(limit));
-                let need = !clear.to_bitmask() & need;
+                let need = !bitmask::<AVX2>(clear) & need;
                 if need == 0 {
                     continue;
                 }
@@ -501,7 +548,12 @@ impl<'a> BatchChecker<'a> {
     }
 
     /// The self category, as [`BatchChecker::obstacle_phase`].
-    fn self_phase(&mut self, verdicts: &mut [Verdict; LANES], active: &mut u32) -> u32 {
+    #[inline(always)]
+    fn self_phase<const AVX2: bool>(
+        &mut self,
+        verdicts: &mut [Verdict; LANES],
+        active: &mut u32,
+    ) -> u32 {
         let mut undecided = 0u32;
         for at in 0..self.pair_order.len() {
             if *active & !undecided == 0 {
@@ -514,7 +566,7 @@ impl<'a> BatchChecker<'a> {
                 margin + self.slack_m + self.shapes[i].ball_radius + self.shapes[k].ball_radius;
             let clear = distance_lanes(&self.posed[i].ball, &self.posed[k].ball)
                 .simd_ge(f64x4::splat(limit));
-            let need = !clear.to_bitmask() & *active & !undecided;
+            let need = !bitmask::<AVX2>(clear) & *active & !undecided;
             if need == 0 {
                 continue;
             }
@@ -554,6 +606,7 @@ impl<'a> BatchChecker<'a> {
     /// `distance_ssv_ssv(shape i posed in the lane, o).distance` for the lanes in `need` (in
     /// lanes for point and line pairs, lane by lane with a rectangle; NaN in the other lanes),
     /// counted as exact distances. `o_lanes` is `o` in every lane.
+    #[inline(always)]
     fn distances_to(&mut self, i: usize, o: &Ssv, o_lanes: &PosedLanes, need: u32) -> [f64; LANES] {
         self.stats.exact_distances += u64::from(need.count_ones());
         if let Some(d) = shape_distance_lanes(&self.shapes[i].ssv, &self.posed[i], o, o_lanes) {
@@ -569,7 +622,7 @@ impl<'a> BatchChecker<'a> {
     /// One (lane, pair) distance `d` against `margin`: blocked (the lane gets `blocked` and
     /// leaves `active`), clear, or undecided.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     fn classify(
         &self,
         d: f64,
@@ -624,6 +677,34 @@ impl BatchChecker<'_> {
         others: &SplatShapes,
         threshold: f64,
     ) -> Result<[bool; LANES], RobotError> {
+        match self.simd {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `verdicts`.
+            Simd::Avx2 => unsafe { self.any_closer_than_avx2(q, others, threshold) },
+            _ => self.any_closer_than_lanes::<false>(q, others, threshold),
+        }
+    }
+
+    /// [`BatchChecker::any_closer_than`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn any_closer_than_avx2(
+        &mut self,
+        q: &[[f64; LANES]],
+        others: &SplatShapes,
+        threshold: f64,
+    ) -> Result<[bool; LANES], RobotError> {
+        self.any_closer_than_lanes::<true>(q, others, threshold)
+    }
+
+    /// [`BatchChecker::any_closer_than`] in the instructions of the caller.
+    #[inline(always)]
+    fn any_closer_than_lanes<const AVX2: bool>(
+        &mut self,
+        q: &[[f64; LANES]],
+        others: &SplatShapes,
+        threshold: f64,
+    ) -> Result<[bool; LANES], RobotError> {
         self.chain.forward_kinematics(q, &mut self.kin)?;
         self.pose();
         self.stats.lanes += LANES as u64;
@@ -647,7 +728,7 @@ impl BatchChecker<'_> {
                 }
                 let limit = threshold + self.slack_m + radius + others.balls[j].radius;
                 let clear = distance_lanes(&ball, &others.centres[j]).simd_ge(f64x4::splat(limit));
-                let need = need & !clear.to_bitmask();
+                let need = need & !bitmask::<AVX2>(clear);
                 if need == 0 {
                     continue;
                 }
@@ -713,7 +794,7 @@ impl SplatShapes {
 }
 
 /// `|a − b|` per lane.
-#[inline]
+#[inline(always)]
 fn distance_lanes(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
     let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
     (x * x + y * y + z * z).sqrt()
@@ -724,9 +805,9 @@ fn distance_lanes(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
 /// clamped parameter off by `~u·|p − o|`, so a core point that far from the closest one) is
 /// `< 1e-12` m at workcell scale: a shape inside the ball of radius `r` around `p` is then at
 /// least this minus `r` minus the obstacle's radius from it, up to that rounding.
-#[inline]
+#[inline(always)]
 fn core_distance_lanes(p: &Vec4x3, o: &Ssv) -> f64x4 {
-    let v3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z].map(f64x4::splat);
+    let v3 = |v: &nalgebra::Vector3<f64>| [f64x4::splat(v.x), f64x4::splat(v.y), f64x4::splat(v.z)];
     let delta = |c: &Point3<f64>| -> Vec4x3 {
         let c = v3(&c.coords);
         [p[0] - c[0], p[1] - c[1], p[2] - c[2]]
@@ -749,7 +830,7 @@ fn core_distance_lanes(p: &Vec4x3, o: &Ssv) -> f64x4 {
             } else {
                 f64x4::ZERO
             };
-            let r: Vec4x3 = std::array::from_fn(|k| d[k] - ab[k] * t);
+            let r: Vec4x3 = each3(|k| d[k] - ab[k] * t);
             dot(&r, &r).sqrt()
         }
         Ssv::Rect(s) => {
@@ -761,14 +842,28 @@ fn core_distance_lanes(p: &Vec4x3, o: &Ssv) -> f64x4 {
             );
             let u = dot(&d, &a0).max(-h0).min(h0);
             let w = dot(&d, &a1).max(-h1).min(h1);
-            let r: Vec4x3 = std::array::from_fn(|k| d[k] - a0[k] * u - a1[k] * w);
+            let r: Vec4x3 = each3(|k| d[k] - a0[k] * u - a1[k] * w);
             dot(&r, &r).sqrt()
         }
     }
 }
 
 /// The lanes whose bit is set in `mask`, ascending.
-#[inline]
+/// `mask.to_bitmask()`, by AVX2's single instruction when `AVX2` (the compiler does not
+/// combine the portable form's two SSE2 ones, and splits the comparison before it in halves).
+/// `AVX2` is true only in code reached through a `#[target_feature(enable = "avx2")]` entry
+/// point (`verdicts_avx2`, `any_closer_than_avx2`), which runs only where the CPU has AVX2.
+#[inline(always)]
+fn bitmask<const AVX2: bool>(mask: f64x4) -> u32 {
+    if AVX2 {
+        // SAFETY: see above: with `AVX2` the CPU has AVX2.
+        unsafe { mask.to_bitmask_avx2() }
+    } else {
+        mask.to_bitmask()
+    }
+}
+
+#[inline(always)]
 fn lanes(mask: u32) -> impl Iterator<Item = usize> {
     (0..LANES).filter(move |lane| mask & (1 << lane) != 0)
 }
@@ -820,7 +915,8 @@ mod tests {
             }
         }
 
-        fn checker<'a>(&self, arm: &'a Arm) -> BatchChecker<'a> {
+        /// The checker running `simd`'s instructions.
+        fn checker<'a>(&self, arm: &'a Arm, simd: Simd) -> BatchChecker<'a> {
             BatchChecker::new(
                 arm,
                 &self.obstacles,
@@ -829,6 +925,8 @@ mod tests {
                 &self.pairs_m,
                 self.threshold,
             )
+            .with_simd(simd)
+            .expect("an available instruction set")
         }
 
         /// The independent reference: full scalar kinematics, every distance exact, no
@@ -880,37 +978,46 @@ mod tests {
                     .enumerate()
                 {
                     let limits = Limits::of(&scene, arm, threshold);
-                    let mut checker = limits.checker(arm);
-                    let seed = 0xba7c_1000 + (a as u64) * 16 + t as u64;
-                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    let per = if t == 0 { samples } else { samples / 4 };
-                    for _ in 0..per / LANES {
-                        let qs: [Vec<f64>; LANES] =
-                            std::array::from_fn(|_| random_q(arm, &mut rng));
-                        let got = checker
-                            .verdicts_of(std::array::from_fn(|l| qs[l].as_slice()))
-                            .expect("verdicts");
-                        for (lane, q) in qs.iter().enumerate() {
-                            let want = limits.reference(arm, q);
-                            assert_eq!(
-                                got[lane], want,
-                                "{name} arm {} (seed {seed:#x}) q = {q:?}",
-                                arm.name
-                            );
-                            counts[want as usize] += 1;
-                            let kin = arm
-                                .robot
-                                .forward_kinematics(&arm.world_from_base, q)
-                                .expect("fk");
-                            let t = kin.world_from_flange.translation.vector;
-                            let tcp = checker.tcp_f32(lane).expect("tcp");
-                            assert_eq!(tcp, [t.x as f32, t.y as f32, t.z as f32], "{name}: tcp");
+                    // Every instruction set this CPU runs sees the same configurations.
+                    for simd in Simd::available() {
+                        let mut checker = limits.checker(arm, simd);
+                        let seed = 0xba7c_1000 + (a as u64) * 16 + t as u64;
+                        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                        let per = if t == 0 { samples } else { samples / 4 };
+                        for _ in 0..per / LANES {
+                            let qs: [Vec<f64>; LANES] =
+                                std::array::from_fn(|_| random_q(arm, &mut rng));
+                            let got = checker
+                                .verdicts_of(std::array::from_fn(|l| qs[l].as_slice()))
+                                .expect("verdicts");
+                            for (lane, q) in qs.iter().enumerate() {
+                                let want = limits.reference(arm, q);
+                                assert_eq!(
+                                    got[lane],
+                                    want,
+                                    "{name} arm {} ({}, seed {seed:#x}) q = {q:?}",
+                                    arm.name,
+                                    simd.name()
+                                );
+                                counts[want as usize] += 1;
+                                let kin = arm
+                                    .robot
+                                    .forward_kinematics(&arm.world_from_base, q)
+                                    .expect("fk");
+                                let t = kin.world_from_flange.translation.vector;
+                                let tcp = checker.tcp_f32(lane).expect("tcp");
+                                assert_eq!(
+                                    tcp,
+                                    [t.x as f32, t.y as f32, t.z as f32],
+                                    "{name}: tcp"
+                                );
+                            }
                         }
+                        let s = checker.stats();
+                        tcp += s.tcp_recomputed;
+                        lanes += s.lanes;
+                        fallbacks += s.fallback_lanes;
                     }
-                    let s = checker.stats();
-                    tcp += s.tcp_recomputed;
-                    lanes += s.lanes;
-                    fallbacks += s.fallback_lanes;
                 }
             }
         }
@@ -950,7 +1057,10 @@ mod tests {
         for (a, arm) in scene.arms.iter().enumerate() {
             for threshold in [arm.planning.singularity_threshold, 0.8] {
                 let limits = Limits::of(&scene, arm, threshold);
-                let mut checker = limits.checker(arm);
+                let mut checkers: Vec<_> = Simd::available()
+                    .into_iter()
+                    .map(|simd| limits.checker(arm, simd))
+                    .collect();
                 for _ in 0..150 {
                     let (qa, qb) = (random_q(arm, &mut rng), random_q(arm, &mut rng));
                     let (va, vb) = (limits.reference(arm, &qa), limits.reference(arm, &qb));
@@ -973,18 +1083,24 @@ mod tests {
                         }
                     }
                     let (q_lo, q_hi) = (at(lo), at(hi));
-                    let before = checker.stats().fallback_lanes;
-                    let got = checker
-                        .verdicts_of([&q_lo, &q_hi, &q_hi, &q_lo])
-                        .expect("verdicts");
                     let want = [&q_lo, &q_hi, &q_hi, &q_lo].map(|q| limits.reference(arm, q));
-                    assert_eq!(got, want, "seed {seed:#x} arm {a}: q = {q_lo:?} / {q_hi:?}");
                     assert_ne!(want[0], want[1]);
-                    let fell = checker.stats().fallback_lanes - before;
-                    assert!(
-                        fell >= 2,
-                        "seed {seed:#x} arm {a}: no fallback at a verdict boundary {q_lo:?}"
-                    );
+                    for checker in &mut checkers {
+                        let simd = checker.simd().name();
+                        let before = checker.stats().fallback_lanes;
+                        let got = checker
+                            .verdicts_of([&q_lo, &q_hi, &q_hi, &q_lo])
+                            .expect("verdicts");
+                        assert_eq!(
+                            got, want,
+                            "{simd}, seed {seed:#x} arm {a}: q = {q_lo:?} / {q_hi:?}"
+                        );
+                        let fell = checker.stats().fallback_lanes - before;
+                        assert!(
+                            fell >= 2,
+                            "{simd}, seed {seed:#x} arm {a}: no fallback at a verdict boundary {q_lo:?}"
+                        );
+                    }
                     let dq = q_lo
                         .iter()
                         .zip(&q_hi)
@@ -1006,31 +1122,33 @@ mod tests {
         let scene = crate::scene::test_support::paper_scene();
         let arm = &scene.arms[0];
         let limits = Limits::of(&scene, arm, arm.planning.singularity_threshold);
-        let mut checker = limits.checker(arm);
-        let good = arm.start_rad.clone();
-        let mut nan = good.clone();
-        nan[2] = f64::NAN;
-        let mut far = good.clone();
-        far[5] += 2.0 * crate::robot::batch::MAX_LANE_ANGLE_RAD;
-        let got = checker
-            .verdicts_of([&good, &nan, &far, &good])
-            .expect("verdicts");
-        for (lane, q) in [&good, &nan, &far, &good].into_iter().enumerate() {
-            assert_eq!(got[lane], limits.reference(arm, q), "lane {lane}");
-        }
-        assert_eq!(checker.stats().fallback_lanes, 2);
-        assert!(checker.tcp_f32_if_certain(1).is_none());
-        assert!(checker.tcp_f32_if_certain(2).is_none());
-        let err = checker
-            .verdicts_of([&good[..5], &good, &good, &good])
-            .expect_err("5 joints");
-        assert!(matches!(
-            err,
-            RobotError::JointCount {
-                expected: 6,
-                got: 5
+        for simd in Simd::available() {
+            let mut checker = limits.checker(arm, simd);
+            let good = arm.start_rad.clone();
+            let mut nan = good.clone();
+            nan[2] = f64::NAN;
+            let mut far = good.clone();
+            far[5] += 2.0 * crate::robot::batch::MAX_LANE_ANGLE_RAD;
+            let got = checker
+                .verdicts_of([&good, &nan, &far, &good])
+                .expect("verdicts");
+            for (lane, q) in [&good, &nan, &far, &good].into_iter().enumerate() {
+                assert_eq!(got[lane], limits.reference(arm, q), "lane {lane}");
             }
-        ));
+            assert_eq!(checker.stats().fallback_lanes, 2);
+            assert!(checker.tcp_f32_if_certain(1).is_none());
+            assert!(checker.tcp_f32_if_certain(2).is_none());
+            let err = checker
+                .verdicts_of([&good[..5], &good, &good, &good])
+                .expect_err("5 joints");
+            assert!(matches!(
+                err,
+                RobotError::JointCount {
+                    expected: 6,
+                    got: 5
+                }
+            ));
+        }
     }
 
     /// `any_closer_than` in lanes against an exhaustive reference (every pair's exact
@@ -1062,7 +1180,12 @@ mod tests {
                     }
                     let seed = 0xc105_e700 + (a as u64) * 64 + b as u64;
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    let mut checker = BatchChecker::new(arm, &[], &[], &[], &[], 0.0);
+                    let mut checkers: Vec<_> = Simd::available()
+                        .into_iter()
+                        .filter_map(|simd| {
+                            BatchChecker::new(arm, &[], &[], &[], &[], 0.0).with_simd(simd)
+                        })
+                        .collect();
                     for round in 0..400 {
                         let other = posed(other_arm, &random_q(other_arm, &mut rng));
                         let splat = SplatShapes::new(other.shapes());
@@ -1096,21 +1219,30 @@ mod tests {
                         let q: Vec<[f64; LANES]> = (0..arm.robot.dof())
                             .map(|j| std::array::from_fn(|lane| qs[lane][j]))
                             .collect();
-                        let before = checker.stats().fallback_lanes;
-                        let got = checker
-                            .any_closer_than(&q, &splat, threshold)
-                            .expect("lanes");
-                        fallback_by_case[round % 4] += checker.stats().fallback_lanes - before;
-                        for lane in 0..LANES {
-                            let mine = posed(arm, &qs[lane]);
-                            let want =
-                                exhaustive(mine.shapes().ssvs, other.shapes().ssvs, threshold);
+                        let want: Vec<bool> = qs
+                            .iter()
+                            .map(|q| {
+                                let mine = posed(arm, q);
+                                exhaustive(mine.shapes().ssvs, other.shapes().ssvs, threshold)
+                            })
+                            .collect();
+                        for checker in &mut checkers {
+                            let simd = checker.simd().name();
+                            let before = checker.stats().fallback_lanes;
+                            let got = checker
+                                .any_closer_than(&q, &splat, threshold)
+                                .expect("lanes");
+                            if simd == Simd::Portable.name() {
+                                fallback_by_case[round % 4] +=
+                                    checker.stats().fallback_lanes - before;
+                                lanes_checked += LANES as u64;
+                                closer += want.iter().map(|&w| u64::from(w)).sum::<u64>();
+                            }
                             assert_eq!(
-                                got[lane], want,
-                                "{name}: arm {a} vs {b}, seed {seed:#x}, round {round}, lane {lane}, threshold {threshold}"
+                                &got[..],
+                                &want[..],
+                                "{name}: arm {a} vs {b}, {simd}, seed {seed:#x}, round {round}, threshold {threshold}"
                             );
-                            lanes_checked += 1;
-                            closer += u64::from(want);
                         }
                     }
                 }

@@ -17,7 +17,7 @@
 //! slack is needed: the caller's clear/blocked decisions stay those of the scalar distances on
 //! the lane poses.
 
-use wide::f64x4;
+use crate::robot::lanes::f64x4;
 
 use crate::geometry::{PARALLEL_SIN_SQUARED, ZERO_LENGTH_SQUARED};
 use crate::robot::batch::Vec4x3;
@@ -66,14 +66,14 @@ fn from_core_points(core_a: &Vec4x3, core_b: &Vec4x3, ra: f64, rb: f64) -> f64x4
 }
 
 /// Per lane, `geometry::distance_point_point` of balls at `a` (radius `ra`) and `b` (`rb`), m.
-#[inline]
+#[inline(always)]
 pub(crate) fn distance_point_point_lanes(a: &Vec4x3, ra: f64, b: &Vec4x3, rb: f64) -> f64x4 {
     from_core_points(a, b, ra, rb)
 }
 
 /// Per lane, `geometry::distance_point_line` of the ball at `c` (radius `rc`) and the capsule
 /// `[a, b]` (radius `rl`), m (the ball's radius is subtracted first, as there).
-#[inline]
+#[inline(always)]
 pub(crate) fn distance_point_line_lanes(
     c: &Vec4x3,
     rc: f64,
@@ -94,7 +94,7 @@ pub(crate) fn distance_point_line_lanes(
 /// Per lane, `geometry::distance_line_line` of the capsules `[a0, a1]` (radius `ra`) and
 /// `[b0, b1]` (radius `rb`), m: Ericson's segment parameters with the cross-product `s`, every
 /// branch of `closest_params_segment_segment` as a select.
-#[inline]
+#[inline(always)]
 pub(crate) fn distance_line_line_lanes(
     a0: &Vec4x3,
     a1: &Vec4x3,

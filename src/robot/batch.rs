@@ -1,5 +1,6 @@
 //! Forward kinematics of [`LANES`] configurations at once, in structure-of-arrays `f64x4`
-//! lanes (`wide`), with rotation matrices; the spherical-wrist singularity measures per lane;
+//! lanes ([`super::lanes`]: compiled for the build's target and for AVX2, chosen at run time
+//! by the caller), with rotation matrices; the spherical-wrist singularity measures per lane;
 //! and the proven bound [`BatchChain::pose_error_m`] on how far a batched pose is from the
 //! scalar [`Robot::forward_kinematics_into`] one. It does not pose shapes or decide verdicts
 //! (that is `collision::BatchChecker`).
@@ -9,8 +10,13 @@
 //! 0.5 µm), so every pair within a few µm of its margin, and every flange origin whose f32
 //! rounding is not certain, would fall back; and the C-space stores the f32 rounding of the
 //! *f64* flange origin, which an f32 chain cannot reproduce. In f64 the bound below is ~1e-12 m
-//! and fallbacks are rare (see the tests), and the default x86-64 build (SSE2) still runs
-//! `f64x4` as two `f64x2` per operation.
+//! and fallbacks are rare (see the tests), and an AVX2 CPU runs each `f64x4` operation as
+//! one 256-bit instruction (SSE2, the portable copy: two 128-bit ones).
+//!
+//! Every function between `collision::BatchChecker`'s entry points and the lane operations
+//! is `#[inline(always)]`, and the small matrix products are written out without closures,
+//! so the AVX2 entry points compile all of it with AVX2 (a call left out of line would run
+//! in the default build's instructions).
 //!
 //! # The pose bound
 //! Standard model: every `+ − × /` and `sqrt` is `fl(x∘y) = (x∘y)(1+δ)`, `|δ| <= u = 2⁻⁵³`
@@ -49,8 +55,8 @@
 //! `|q + offset|` exceeds [`MAX_LANE_ANGLE_RAD`] (where the measured sin/cos error was not
 //! checked) is marked out of range, and its caller must use the scalar path.
 
+use super::lanes::{each3, each4, f64x4};
 use nalgebra::{Isometry3, Matrix3, Vector3};
-use wide::f64x4;
 
 use super::{Robot, RobotError};
 
@@ -101,24 +107,22 @@ impl LaneFrame {
     }
 
     /// `R·x + t` for a body-frame point `x` (m), the same in every lane.
-    #[inline]
+    #[inline(always)]
     pub fn transform_point(&self, x: &[f64; 3]) -> Vec4x3 {
-        let r = &self.rotation;
-        std::array::from_fn(|i| {
-            r[i][0] * x[0] + r[i][1] * x[1] + r[i][2] * x[2] + self.translation[i]
-        })
+        let [r0, r1, r2] = row_times_vector(&self.rotation, x);
+        let t = &self.translation;
+        [r0 + t[0], r1 + t[1], r2 + t[2]]
     }
 
     /// `R·v` for a body-frame vector `v`.
-    #[inline]
+    #[inline(always)]
     pub fn transform_vector(&self, v: &[f64; 3]) -> Vec4x3 {
-        let r = &self.rotation;
-        std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+        row_times_vector(&self.rotation, v)
     }
 
     /// As [`LaneFrame::transform_point`], skipping the terms of `x`'s exact zeros: the same
     /// value up to the sign of a zero (`r·0 = ±0` and `y + ±0 = y` for `y ≠ 0`, exactly).
-    #[inline]
+    #[inline(always)]
     pub fn transform_sparse_point(&self, x: &SparseVec) -> Vec4x3 {
         match self.sparse_product(x) {
             Some(v) => [
@@ -131,7 +135,7 @@ impl LaneFrame {
     }
 
     /// As [`LaneFrame::transform_vector`], sparse as [`LaneFrame::transform_sparse_point`].
-    #[inline]
+    #[inline(always)]
     pub fn transform_sparse_vector(&self, x: &SparseVec) -> Vec4x3 {
         self.sparse_product(x).unwrap_or([f64x4::ZERO; 3])
     }
@@ -283,19 +287,66 @@ impl FixedRotation {
     #[inline(always)]
     fn right_multiply(&self, r: &[[f64x4; 3]; 3]) -> [[f64x4; 3]; 3] {
         match self {
-            FixedRotation::SignedPermutation(columns) => std::array::from_fn(|row| {
-                columns.map(|(source, negate)| {
-                    let v = r[row][source];
-                    if negate { -v } else { v }
-                })
-            }),
-            FixedRotation::Dense(p) => std::array::from_fn(|row| {
-                std::array::from_fn(|c| {
-                    r[row][0] * p[0][c] + r[row][1] * p[1][c] + r[row][2] * p[2][c]
-                })
-            }),
+            FixedRotation::SignedPermutation(columns) => [
+                permuted_row(&r[0], columns),
+                permuted_row(&r[1], columns),
+                permuted_row(&r[2], columns),
+            ],
+            FixedRotation::Dense(p) => [
+                row_times(&r[0], p),
+                row_times(&r[1], p),
+                row_times(&r[2], p),
+            ],
         }
     }
+}
+
+// The kernel's small matrix products are written out entry by entry (no closures): a
+// closure called three times may not be inlined, and a call that is not inlined runs in the
+// default build's instructions inside the AVX2 copy (`lanes::each3`).
+
+/// `m · x` for a lane matrix `m` and a vector `x` the same in every lane, each entry summed
+/// as `m[i][0]·x[0] + m[i][1]·x[1] + m[i][2]·x[2]`.
+#[inline(always)]
+fn row_times_vector(m: &[[f64x4; 3]; 3], x: &[f64; 3]) -> Vec4x3 {
+    let row = |r: &[f64x4; 3]| r[0] * x[0] + r[1] * x[1] + r[2] * x[2];
+    [row(&m[0]), row(&m[1]), row(&m[2])]
+}
+
+/// The row `row · m`, entry `c` summed as `row[0]·m[0][c] + row[1]·m[1][c] + row[2]·m[2][c]`.
+#[inline(always)]
+fn row_times<T: Copy>(row: &[f64x4; 3], m: &[[T; 3]; 3]) -> [f64x4; 3]
+where
+    f64x4: std::ops::Mul<T, Output = f64x4>,
+{
+    [
+        row[0] * m[0][0] + row[1] * m[1][0] + row[2] * m[2][0],
+        row[0] * m[0][1] + row[1] * m[1][1] + row[2] * m[2][1],
+        row[0] * m[0][2] + row[1] * m[1][2] + row[2] * m[2][2],
+    ]
+}
+
+/// The row times a signed permutation: entry `c` is `±row[source]` for `columns[c]`.
+#[inline(always)]
+fn permuted_row(row: &[f64x4; 3], columns: &[(usize, bool); 3]) -> [f64x4; 3] {
+    [
+        signed_entry(row, columns[0]),
+        signed_entry(row, columns[1]),
+        signed_entry(row, columns[2]),
+    ]
+}
+
+/// `±row[source]` (see [`permuted_row`]).
+#[inline(always)]
+fn signed_entry(row: &[f64x4; 3], (source, negate): (usize, bool)) -> f64x4 {
+    let v = row[source];
+    if negate { -v } else { v }
+}
+
+/// The row times `Rot_z(θ)` (`c = cos θ`, `s = sin θ`): columns 0 and 1 turn, 2 stays.
+#[inline(always)]
+fn turned_about_z(row: &[f64x4; 3], c: f64x4, s: f64x4) -> [f64x4; 3] {
+    [row[0] * c + row[1] * s, row[1] * c - row[0] * s, row[2]]
 }
 
 /// `x` snapped to `0`, `1` or `−1` when within [`SNAP`] of it (a rotation entry read from a
@@ -366,8 +417,9 @@ pub struct LaneSingularity {
 impl LaneSingularity {
     /// Per lane: `Some(true)` when the scalar `Robot::singularity(kin, threshold).kind` is
     /// surely `Some`, `Some(false)` when surely `None`, `None` when the slack does not tell.
+    #[inline(always)]
     pub fn decide(&self, threshold: f64) -> [Option<bool>; LANES] {
-        std::array::from_fn(|lane| {
+        each4(|lane| {
             let mut all_above = true;
             for k in 0..3 {
                 let (m, s) = (self.measures[k][lane], self.slack[k][lane]);
@@ -488,6 +540,7 @@ impl BatchChain {
     /// Frames of the configurations `q[joint][lane]` into `kin`, recomputing only from the
     /// first joint whose values differ (bit for bit) from those `kin` holds. Fails only when
     /// `q` does not have one entry per joint.
+    #[inline(always)]
     pub fn forward_kinematics(
         &self,
         q: &[[f64; LANES]],
@@ -530,7 +583,7 @@ impl BatchChain {
 
     /// Link `i + 1`'s frame from link `i`'s: the fixed joint frame, then the turn about the
     /// axis by `q + offset`.
-    #[inline]
+    #[inline(always)]
     fn joint_step(&self, i: usize, world_from_link: &LaneFrame, q: &[f64; LANES]) -> LaneFrame {
         let joint = &self.joints[i];
         let r = &world_from_link.rotation;
@@ -542,13 +595,11 @@ impl BatchChain {
         let (s, c) = lane_sin_cos(angle);
         let rotation = if joint.axis_is_z {
             // rj · Rot_z(θ): columns 0 and 1 turn, column 2 stays.
-            std::array::from_fn(|row| {
-                [
-                    rj[row][0] * c + rj[row][1] * s,
-                    rj[row][1] * c - rj[row][0] * s,
-                    rj[row][2],
-                ]
-            })
+            [
+                turned_about_z(&rj[0], c, s),
+                turned_about_z(&rj[1], c, s),
+                turned_about_z(&rj[2], c, s),
+            ]
         } else {
             // Rodrigues: Rot = c·I + s·[a]× + (1 − c)·a·aᵀ.
             let a = joint.axis;
@@ -570,11 +621,11 @@ impl BatchChain {
                     c + one_c * (a[2] * a[2]),
                 ],
             ];
-            std::array::from_fn(|row| {
-                std::array::from_fn(|col| {
-                    rj[row][0] * k[0][col] + rj[row][1] * k[1][col] + rj[row][2] * k[2][col]
-                })
-            })
+            [
+                row_times(&rj[0], &k),
+                row_times(&rj[1], &k),
+                row_times(&rj[2], &k),
+            ]
         };
         LaneFrame {
             rotation,
@@ -584,7 +635,7 @@ impl BatchChain {
 
     /// World axis `z_i` and origin `p_i` of joint `i` (0-based) per lane, as
     /// [`Robot::joint_axis`] defines them (from link `i + 1`'s frame).
-    #[inline]
+    #[inline(always)]
     pub fn joint_axis(&self, kin: &BatchKinematics, i: usize) -> (Vec4x3, Vec4x3) {
         let link = &kin.world_from_link[i + 1];
         (
@@ -606,6 +657,7 @@ impl BatchChain {
     ///   angle between `u` and `v` moves by at most the sum of both turns. Only when
     ///   `|u| > 4δu + 1e-9` (and so for `v`); otherwise the lane is undecided.
     /// - wrist `|z4·(z5 × z6)|`: each axis moves by `E_r`, so the triple product by `<= 4·E_r`.
+    #[inline(always)]
     pub fn singularity(&self, kin: &BatchKinematics) -> Option<LaneSingularity> {
         let (center, length) = self.wrist?;
         if self.dof() != 6 {
@@ -623,7 +675,7 @@ impl BatchChain {
         let (z6, _) = axis(5);
         let v = sub(&c, &p1);
         let along = dot(&z1, &v);
-        let w: Vec4x3 = std::array::from_fn(|k| v[k] - z1[k] * along);
+        let w: Vec4x3 = each3(|k| v[k] - z1[k] * along);
         let l = f64x4::splat(length);
         let shoulder = (norm(&w) / l).max(f64x4::ZERO).min(f64x4::ONE);
         let shoulder_slack =
@@ -672,17 +724,17 @@ impl BatchChain {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn sub(a: &Vec4x3, b: &Vec4x3) -> Vec4x3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-#[inline]
+#[inline(always)]
 fn dot(a: &Vec4x3, b: &Vec4x3) -> f64x4 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-#[inline]
+#[inline(always)]
 fn cross(a: &Vec4x3, b: &Vec4x3) -> Vec4x3 {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -691,7 +743,7 @@ fn cross(a: &Vec4x3, b: &Vec4x3) -> Vec4x3 {
     ]
 }
 
-#[inline]
+#[inline(always)]
 fn norm(a: &Vec4x3) -> f64x4 {
     dot(a, a).sqrt()
 }

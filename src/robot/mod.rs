@@ -8,6 +8,7 @@ pub mod batch;
 mod chain;
 mod dh;
 pub mod fitted;
+pub mod lanes;
 pub mod mesh;
 pub mod motion;
 mod sidecar;
