@@ -319,8 +319,8 @@ impl<'a> BatchChecker<'a> {
         &mut self,
         q: &[[f64; LANES]],
     ) -> Result<[Verdict; LANES], RobotError> {
-        self.chain.forward_kinematics(q, &mut self.kin)?;
-        self.pose();
+        self.forward_kinematics::<AVX2>(q)?;
+        self.pose_in::<AVX2>();
         self.stats.lanes += LANES as u64;
         let mut verdicts = [Verdict::Free; LANES];
         let mut active: u32 = 0;
@@ -339,7 +339,7 @@ impl<'a> BatchChecker<'a> {
         fallback |= undecided;
         active &= !undecided;
         if active != 0 && self.arm.robot.dof() > 0 {
-            match self.chain.singularity(&self.kin) {
+            match self.singularity::<AVX2>() {
                 Some(s) => {
                     for (lane, decided) in s.decide(self.threshold).into_iter().enumerate() {
                         if active & (1 << lane) == 0 {
@@ -456,6 +456,52 @@ impl<'a> BatchChecker<'a> {
     /// Shape `shape`'s bounding ball per lane: centre lanes and radius (m).
     pub fn ball(&self, shape: usize) -> (Vec4x3, f64) {
         (self.posed[shape].ball, self.shapes[shape].ball_radius)
+    }
+
+    /// The chain's kinematics of `q` into `self.kin`, in the AVX2 copy when `AVX2` (see
+    /// [`bitmask`]).
+    #[inline(always)]
+    fn forward_kinematics<const AVX2: bool>(
+        &mut self,
+        q: &[[f64; LANES]],
+    ) -> Result<(), RobotError> {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: with `AVX2` the CPU has AVX2 (see `bitmask`).
+            return unsafe { self.chain.forward_kinematics_avx2(q, &mut self.kin) };
+        }
+        self.chain.forward_kinematics(q, &mut self.kin)
+    }
+
+    /// The lanes' singularity measures, in the AVX2 copy when `AVX2`.
+    #[inline(always)]
+    fn singularity<const AVX2: bool>(&self) -> Option<crate::robot::batch::LaneSingularity> {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: as in `forward_kinematics`.
+            return unsafe { self.chain.singularity_avx2(&self.kin) };
+        }
+        self.chain.singularity(&self.kin)
+    }
+
+    /// [`BatchChecker::pose`], in the AVX2 copy when `AVX2` (a function of its own there).
+    #[inline(always)]
+    fn pose_in<const AVX2: bool>(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: as in `forward_kinematics`.
+            unsafe { self.pose_avx2() };
+            return;
+        }
+        self.pose();
+    }
+
+    /// [`BatchChecker::pose`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    fn pose_avx2(&mut self) {
+        self.pose();
     }
 
     /// Poses every shape on the lanes' link frames (a shape of a link without a frame stays
@@ -705,8 +751,8 @@ impl BatchChecker<'_> {
         others: &SplatShapes,
         threshold: f64,
     ) -> Result<[bool; LANES], RobotError> {
-        self.chain.forward_kinematics(q, &mut self.kin)?;
-        self.pose();
+        self.forward_kinematics::<AVX2>(q)?;
+        self.pose_in::<AVX2>();
         self.stats.lanes += LANES as u64;
         let mut closer = [false; LANES];
         // `open`: lanes not yet known to be closer; `undecided`: lanes the scalar path decides.

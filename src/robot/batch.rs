@@ -633,6 +633,33 @@ impl BatchChain {
         }
     }
 
+    /// [`BatchChain::forward_kinematics`] compiled for AVX2, as a function of its own (one
+    /// function for the whole batched check ran out of vector registers).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    pub unsafe fn forward_kinematics_avx2(
+        &self,
+        q: &[[f64; LANES]],
+        kin: &mut BatchKinematics,
+    ) -> Result<(), RobotError> {
+        self.forward_kinematics(q, kin)
+    }
+
+    /// [`BatchChain::singularity`] compiled for AVX2 (as `forward_kinematics_avx2`).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    pub unsafe fn singularity_avx2(&self, kin: &BatchKinematics) -> Option<LaneSingularity> {
+        self.singularity(kin)
+    }
+
     /// World axis `z_i` and origin `p_i` of joint `i` (0-based) per lane, as
     /// [`Robot::joint_axis`] defines them (from link `i + 1`'s frame).
     #[inline(always)]

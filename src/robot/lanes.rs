@@ -23,9 +23,11 @@
 //! Every operation is the IEEE-754 operation per lane, rounded once (the compiler never
 //! fuses a multiply and an add without fast-math flags, which Rust never sets), so results
 //! are bit for bit the same in every instruction set, and equal to scalar f64 arithmetic.
-//! `max`/`min` are `f64::max`/`f64::min` (a NaN operand yields the other one, as `wide`'s).
+//! `max`/`min` are `f64::max`/`f64::min` (a NaN operand yields the other one, as `wide`'s;
+//! of `+0` and `−0` either may come back, which the kernel's clamps do not see).
 //! Comparisons yield masks in the lanes (all bits one for true, zero for false), for
-//! `bitselect` and `to_bitmask`, as in `wide`.
+//! `bitselect` and `to_bitmask` (by SSE2's `movmskpd`, or AVX's in the AVX2 copy), as in
+//! `wide`.
 
 #![allow(non_camel_case_types)]
 
