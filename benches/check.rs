@@ -32,15 +32,15 @@
 //!
 //! Run: `cargo bench --bench check -- --warm-up-time 1 --measurement-time 3`.
 //!
-//! Session 10 (2026-12-17, default build, load about 1.0, 4 alternating rounds with the
+//! Session 10 (2026-12-17, default build, load 1.1–1.5, 5 alternating rounds with the
 //! issue's code `7bf9cfe` built here; medians of the rounds, per configuration):
 //!
 //! | benchmark | per configuration | issue's `full_configuration` / this |
 //! |---|---:|---:|
-//! | issue's `check/full_configuration` (its code) | 933 ns | 1.0× |
-//! | `check/full_configuration` | 875 ns | 1.07× |
-//! | `check/batched_verdict_x4` (AVX2 copy, dispatched) | 106 ns | 9.1× (7.6–10.7× per round) |
-//! | `check/batched_verdict_x4_portable` (SSE2 copy) | 181 ns | 4.9× |
+//! | issue's `check/full_configuration` (its code) | 852 ns | 1.0× |
+//! | `check/full_configuration` | 871 ns | 0.98× |
+//! | `check/batched_verdict_x4` (AVX2 copy, dispatched) | 98.6 ns | 8.6× (8.3–8.8× per round) |
+//! | `check/batched_verdict_x4_portable` (SSE2 copy) | 175 ns | 4.8× |
 //!
 //! Results (criterion median per call, from `estimates.json`; 2-core VM shared with other
 //! builds, load about 4, so expect ±30 %; rustc 1.95; commit "benches/check.rs"):
