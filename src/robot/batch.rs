@@ -16,7 +16,9 @@
 //! Every function between `collision::BatchChecker`'s entry points and the lane operations
 //! is `#[inline(always)]`, and the small matrix products are written out without closures,
 //! so the AVX2 entry points compile all of it with AVX2 (a call left out of line would run
-//! in the default build's instructions).
+//! in the default build's instructions); the kinematics and the singularity measures have
+//! AVX2 copies of their own ([`BatchChain::forward_kinematics_avx2`],
+//! [`BatchChain::singularity_avx2`]) that the checker's AVX2 copy calls.
 //!
 //! # The pose bound
 //! Standard model: every `+ − × /` and `sqrt` is `fl(x∘y) = (x∘y)(1+δ)`, `|δ| <= u = 2⁻⁵³`

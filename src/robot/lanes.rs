@@ -16,7 +16,10 @@
 //! 256-bit ones inside a function with AVX2 enabled, so one binary gets both and picks at run
 //! time (`Simd::detect`): the kernel's entry points have a copy compiled with
 //! `#[target_feature(enable = "avx2")]`, and every function between them and the lane
-//! operations is `#[inline(always)]`, so the whole chain is compiled twice.
+//! operations is `#[inline(always)]`, so the whole chain is compiled twice. (The AVX2 copy
+//! keeps the kinematics, the singularity measures and the posing as AVX2 functions of their
+//! own, `BatchChain::forward_kinematics_avx2` and the like: one function for all of it ran
+//! short of vector registers, about 5 % slower.)
 //!
 //! # Semantics
 //!
