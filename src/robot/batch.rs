@@ -57,9 +57,9 @@
 //! `|q + offset|` exceeds [`MAX_LANE_ANGLE_RAD`] (where the measured sin/cos error was not
 //! checked) is marked out of range, and its caller must use the scalar path.
 
-use super::lanes::{each3, each4, f64x4};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
+use super::lanes::{each3, each4, f64x4};
 use super::{Robot, RobotError};
 
 /// Configurations per batch: the lanes of `f64x4`.
@@ -311,8 +311,11 @@ impl FixedRotation {
 /// as `m[i][0]·x[0] + m[i][1]·x[1] + m[i][2]·x[2]`.
 #[inline(always)]
 fn row_times_vector(m: &[[f64x4; 3]; 3], x: &[f64; 3]) -> Vec4x3 {
-    let row = |r: &[f64x4; 3]| r[0] * x[0] + r[1] * x[1] + r[2] * x[2];
-    [row(&m[0]), row(&m[1]), row(&m[2])]
+    [
+        m[0][0] * x[0] + m[0][1] * x[1] + m[0][2] * x[2],
+        m[1][0] * x[0] + m[1][1] * x[1] + m[1][2] * x[2],
+        m[2][0] * x[0] + m[2][1] * x[1] + m[2][2] * x[2],
+    ]
 }
 
 /// The row `row · m`, entry `c` summed as `row[0]·m[0][c] + row[1]·m[1][c] + row[2]·m[2][c]`.
