@@ -260,12 +260,15 @@ pub fn replay_with_trace(
     let plan = &Plan::from_file(plan_input.file.clone(), scene)
         .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     let (duration_s, options) = replay_budget(scene, plan, plan_path, options, ids)?;
-    let started = std::time::Instant::now();
     // A progress bar on stderr for replays that run longer than a second (not with --quiet or
     // when stderr is not a terminal).
     let show_progress = !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = ReplayBar::new(show_progress, duration_s);
     let mut recorders = Recorders::new(scene, ids, bar, trace)?;
+    // The replay's time: the simulation, monitor, certificate and the trace's per-sample
+    // records. The trace's t = 0 records (scene entities and the C-space clouds, written by
+    // `Recorders::new`) and the outputs after it are not part of it.
+    let started = std::time::Instant::now();
     let report = sim::replay_with(scene, plan, &options, &mut recorders)
         .with_context(|| format!("cannot verify the plan {}", plan_path.display()))?;
     recorders.bar.finish();
