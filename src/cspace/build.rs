@@ -85,7 +85,9 @@
 //!   before it, where the gather's cursors start. Workers keep their blocks and hand them back
 //!   when joined (no channel; the main thread parks between progress reports).
 //! - The blocks are gathered into node order (a transpose per value of axis 2) in tiles of 32
-//!   blocks, so the tile's input runs stay in L1 and each row's writes are contiguous.
+//!   blocks, block by block, so each block's run is read in order and the tile's part of the
+//!   output stays in L1 while it is written; a blocked node's NaN flange origin comes from
+//!   the block's trailing NaN entry, without a branch.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -396,17 +398,18 @@ impl Drop for Finished<'_> {
     }
 }
 
-/// Blocks the gather transposes at a time: their input runs (a value of axis 2's free flags
-/// and TCPs, `dims[1]` nodes each) stay in L1 while the tile is written.
+/// Blocks the gather transposes at a time: the tile's part of a plane (`dims[1]` rows of this
+/// many nodes, about 10 KB of TCPs on the paper arm) stays in L1 while its blocks write it.
 const GATHER_TILE_BLOCKS: usize = 32;
 
 /// The blocks (sorted by unit) gathered into node order (axis 0 fastest): the free mask and
 /// the TCPs (NaN for blocked nodes). For one value of axis 2 this is a transpose (a block
 /// holds one value of axis 0, axis 1 fastest). It goes in tiles of [`GATHER_TILE_BLOCKS`]
-/// blocks: for each value of axis 1 the tile writes one contiguous run of its row, reading
-/// its blocks' next node each (reading all ~330 blocks per row of the paper arm missed L1 on
-/// every block). The values of axis 2 are split among `threads` workers, each writing its own
-/// part of the output.
+/// blocks, and within a tile block by block: a block's run for the plane is read in order
+/// and written down the tile's column (reading all ~330 blocks per row of the paper arm
+/// missed L1 on every block; the column order ran about 2 % faster than row by row in the
+/// tile, alternating runs of the paper arm's build). The values of axis 2 are split among
+/// `threads` workers, each writing its own part of the output.
 fn gather(
     blocks: &[Block],
     dims: [usize; 3],
@@ -442,27 +445,24 @@ fn gather_plane(
     free: &mut [bool],
     tcp: &mut [[f32; 3]],
 ) {
-    let run = c2 * dims[1];
+    let (d0, d1) = (dims[0], dims[1]);
+    let run = c2 * d1;
     for (t, tile) in blocks.chunks(GATHER_TILE_BLOCKS).enumerate() {
         let first = t * GATHER_TILE_BLOCKS;
-        // Each block's cursor into its compact TCPs, at the run of `c2`.
-        let mut cursors = [0usize; GATHER_TILE_BLOCKS];
-        for (cursor, block) in cursors.iter_mut().zip(tile) {
-            *cursor = block.free_before[c2] as usize;
-        }
-        for c1 in 0..dims[1] {
-            let row = c1 * dims[0] + first;
-            let out = free[row..row + tile.len()]
-                .iter_mut()
-                .zip(&mut tcp[row..row + tile.len()]);
-            for (((f, t), block), cursor) in out.zip(tile).zip(&mut cursors) {
-                *f = block.free[run + c1];
-                *t = if *f {
-                    *cursor += 1;
-                    block.tcp_m[*cursor - 1]
-                } else {
-                    [f32::NAN; 3]
-                };
+        // Block by block: its run of `c2` is read in order, and the tile's column of the
+        // plane (`d1` rows of `tile.len()` nodes) stays in L1 while it is written.
+        for (i, block) in tile.iter().enumerate() {
+            let frees = &block.free[run..run + d1];
+            let tcps = block.tcp_m.as_slice();
+            // Branch-free (free and blocked nodes alternate unpredictably): a blocked node
+            // reads the block's trailing NaN entry.
+            let nan = tcps.len() - 1;
+            let mut cursor = block.free_before[c2] as usize;
+            for (c1, &is_free) in frees.iter().enumerate() {
+                let node = c1 * d0 + first + i;
+                free[node] = is_free;
+                tcp[node] = tcps[if is_free { cursor } else { nan }];
+                cursor += usize::from(is_free);
             }
         }
     }
@@ -562,7 +562,8 @@ struct Block {
     unit: usize,
     /// Per node, in block order: whether it is free.
     free: Vec<bool>,
-    /// The flange origins of the free nodes only, in block order (blocked nodes have none).
+    /// The flange origins of the free nodes only, in block order (blocked nodes have none),
+    /// then one NaN entry (what the gather stores for a blocked node).
     tcp_m: Vec<[f32; 3]>,
     /// `free_before[c2]`: free nodes of the block before value `c2` of axis 2, i.e. where the
     /// TCPs of that value's run start in `tcp_m` (the gather's cursors start there).
@@ -1141,7 +1142,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                 step = Step::Axis1;
             }
         }
-        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
+        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize] + 1);
         let mut free_before = Vec::with_capacity(dims[2]);
         let runs = free
             .chunks(dims[1].max(1))
@@ -1152,6 +1153,8 @@ impl<'s, 'a> Checker<'s, 'a> {
             let kept = run.iter().zip(tcps).filter(|(f, _)| **f);
             tcp_m.extend(kept.map(|(_, p)| *p));
         }
+        // What the gather writes for blocked nodes.
+        tcp_m.push([f32::NAN; 3]);
         Block {
             unit,
             free,
