@@ -188,9 +188,8 @@ pub fn ssv_entity(
 /// The `nearest` entity: a red line between the witness points of `c` and a label
 /// "a ↔ b 23.4 mm" at its midpoint, in `world`.
 pub fn nearest_entity(ns: u64, c: &Clearance) -> SceneEntity {
-    let mid = Point3::from((c.witness_a.coords + c.witness_b.coords) * 0.5);
-    SceneEntity {
-        timestamp: Some(stamp(ns)),
+    let mut entity = SceneEntity {
+        timestamp: None,
         frame_id: "world".to_string(),
         id: "nearest".to_string(),
         lifetime: Some(Duration::new(0, 0)),
@@ -200,19 +199,41 @@ pub fn nearest_entity(ns: u64, c: &Clearance) -> SceneEntity {
             pose: pose(&Isometry3::identity()),
             thickness: 3.0,
             scale_invariant: true,
-            points: vec![point(&c.witness_a), point(&c.witness_b)],
+            points: Vec::with_capacity(2),
             color: Some(red()),
             ..LinePrimitive::default()
         }],
         texts: vec![TextPrimitive {
-            pose: pose(&at(&mid)),
+            pose: None,
             billboard: true,
             font_size: 14.0,
             scale_invariant: true,
             color: Some(red()),
-            text: format!("{} ↔ {} {:.1} mm", c.a, c.b, c.distance_m * 1e3),
+            text: String::new(),
         }],
         ..SceneEntity::default()
+    };
+    set_nearest(&mut entity, ns, c);
+    entity
+}
+
+/// Moves a [`nearest_entity`] to clearance `c` at `ns` in place: the same message as a new
+/// `nearest_entity(ns, c)`, without allocating once its buffers have grown (the trace moves
+/// it at every sample).
+pub fn set_nearest(entity: &mut SceneEntity, ns: u64, c: &Clearance) {
+    use std::fmt::Write as _;
+    entity.timestamp = Some(stamp(ns));
+    if let Some(line) = entity.lines.first_mut() {
+        line.points.clear();
+        line.points
+            .extend([point(&c.witness_a), point(&c.witness_b)]);
+    }
+    if let Some(text) = entity.texts.first_mut() {
+        let mid = Point3::from((c.witness_a.coords + c.witness_b.coords) * 0.5);
+        text.pose = pose(&at(&mid));
+        text.text.clear();
+        // Writing into a String cannot fail.
+        let _ = write!(text.text, "{} ↔ {} {:.1} mm", c.a, c.b, c.distance_m * 1e3);
     }
 }
 

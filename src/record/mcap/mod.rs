@@ -177,9 +177,19 @@ pub struct McapTrace<'a> {
     sequence: u32,
     pending: Vec<Pending>,
     error: Option<McapError>,
-    /// When `/tf` was last written (ns), and the last sample's poses if it was not written.
+    /// When `/tf` was last written (ns), and when the last sample was if its poses were not
+    /// (they are in `unwritten_links`).
     last_tf_ns: Option<u64>,
-    unwritten_tf: Option<(u64, Vec<Vec<Isometry3<f64>>>)>,
+    unwritten_tf: Option<u64>,
+    unwritten_links: Vec<Vec<Isometry3<f64>>>,
+    /// Messages kept between samples and updated in place (their strings and vectors are
+    /// allocated once): the `/tf` message, the `/scene` update with the `nearest` entity
+    /// first, and per arm its `/joints` message.
+    tf_message: FrameTransforms,
+    /// Links per arm that `tf_message`'s frames were made for.
+    tf_links: Vec<usize>,
+    scene_update: SceneUpdate,
+    joints_messages: Vec<messages::ArmJoints>,
     /// Per class, the certified bounds of the pieces ahead of the previous sample.
     ahead: Vec<f64>,
     /// Indices in `pending` of the last sample's rows.
@@ -286,6 +296,18 @@ impl<'a> McapTrace<'a> {
             error: None,
             last_tf_ns: None,
             unwritten_tf: None,
+            unwritten_links: Vec::new(),
+            tf_message: FrameTransforms::default(),
+            tf_links: Vec::new(),
+            scene_update: SceneUpdate::default(),
+            joints_messages: scene
+                .arms
+                .iter()
+                .map(|arm| messages::ArmJoints {
+                    names: arm.robot.joints.iter().map(|j| j.name.clone()).collect(),
+                    ..messages::ArmJoints::default()
+                })
+                .collect(),
             last_rows: Vec::new(),
             touching: Vec::new(),
             contacts: 0,
@@ -349,25 +371,37 @@ impl<'a> McapTrace<'a> {
         }
     }
 
-    /// `/tf` of `links` at `ns`: parent `world`, child `<arm>/<link>` for every link.
+    /// `/tf` of `links` at `ns`: parent `world`, child `<arm>/<link>` for every link. The
+    /// message is kept and its poses overwritten (its frame names are made once).
     fn frame_transforms(
-        &self,
+        &mut self,
         ns: u64,
         links: &[Vec<Isometry3<f64>>],
     ) -> Result<Vec<u8>, McapError> {
-        let mut transforms = Vec::new();
-        for (a, links) in links.iter().enumerate() {
-            for (l, iso) in links.iter().enumerate() {
-                transforms.push(FrameTransform {
-                    timestamp: Some(entities::stamp(ns)),
+        let named = links
+            .iter()
+            .enumerate()
+            .flat_map(|(a, links)| (0..links.len()).map(move |l| (a, l)));
+        let transforms = &mut self.tf_message.transforms;
+        // The frames follow from the link count per arm (a replay's never changes).
+        let same_frames = self.tf_links.len() == links.len()
+            && self.tf_links.iter().zip(links).all(|(n, l)| *n == l.len());
+        if !same_frames {
+            self.tf_links = links.iter().map(Vec::len).collect();
+            *transforms = named
+                .map(|(a, l)| FrameTransform {
                     parent_frame_id: "world".to_string(),
                     child_frame_id: link_frame(self.scene, a, l),
-                    translation: Some(entities::vector(&iso.translation.vector)),
-                    rotation: Some(entities::quaternion(&iso.rotation)),
-                });
-            }
+                    ..FrameTransform::default()
+                })
+                .collect();
         }
-        encode("foxglove.FrameTransforms", &FrameTransforms { transforms })
+        for (t, iso) in transforms.iter_mut().zip(links.iter().flatten()) {
+            t.timestamp = Some(entities::stamp(ns));
+            t.translation = Some(entities::vector(&iso.translation.vector));
+            t.rotation = Some(entities::quaternion(&iso.rotation));
+        }
+        encode("foxglove.FrameTransforms", &self.tf_message)
     }
 
     /// Records one judged sample.
@@ -387,7 +421,13 @@ impl<'a> McapTrace<'a> {
             self.last_tf_ns = Some(ns);
             self.unwritten_tf = None;
         } else {
-            self.unwritten_tf = Some((ns, view.rapier_links.to_vec()));
+            // Copied into the kept buffers (no allocation once they have grown).
+            let kept = &mut self.unwritten_links;
+            kept.resize_with(view.rapier_links.len(), Vec::new);
+            for (kept, links) in kept.iter_mut().zip(view.rapier_links) {
+                kept.clone_from(links);
+            }
+            self.unwritten_tf = Some(ns);
         }
         self.record_markers(ns, view);
         self.record_joints(ns, view);
@@ -399,14 +439,26 @@ impl<'a> McapTrace<'a> {
     /// previous sample).
     fn record_markers(&mut self, ns: u64, view: &SampleView<'_>) {
         let scene = self.scene;
-        let mut entities = Vec::new();
+        // The kept update: the `nearest` entity first (moved in place), the previous
+        // sample's contact markers dropped.
+        let mut update = std::mem::take(&mut self.scene_update);
         let nearest = view
             .clearances
             .channels
             .iter()
             .min_by(|x, y| x.distance_m.total_cmp(&y.distance_m));
-        if let Some(c) = nearest {
-            entities.push(entities::nearest_entity(ns, c));
+        let entities = &mut update.entities;
+        let kept = entities.first().is_some_and(|e| e.id == "nearest");
+        match (nearest, entities.first_mut()) {
+            (Some(c), Some(e)) if kept => {
+                entities::set_nearest(e, ns, c);
+                entities.truncate(1);
+            }
+            (Some(c), _) => {
+                entities.clear();
+                entities.push(entities::nearest_entity(ns, c));
+            }
+            (None, _) => entities.clear(),
         }
         let mut new: Vec<(String, String, &crate::sim::RapierContact)> = view
             .contacts
@@ -442,28 +494,27 @@ impl<'a> McapTrace<'a> {
             self.push(self.channels.contacts, ns, data);
         }
         self.touching = view.contacts.iter().map(|c| (c.a, c.b)).collect();
-        if !entities.is_empty() {
-            let update = SceneUpdate {
-                deletions: Vec::new(),
-                entities,
-            };
+        if !update.entities.is_empty() {
             let data = encode("foxglove.SceneUpdate", &update);
             self.push(self.channels.scene, ns, data);
         }
+        self.scene_update = update;
     }
 
     /// `/joints/<arm>`: planned and Rapier's joint positions and their difference.
     fn record_joints(&mut self, ns: u64, view: &SampleView<'_>) {
-        for (a, arm) in self.scene.arms.iter().enumerate() {
-            let planned = view.planned_q.get(a).cloned().unwrap_or_default();
-            let simulated = view.simulated_q.get(a).cloned().unwrap_or_default();
-            let message = messages::ArmJoints {
-                timestamp: Some(messages::timestamp(ns)),
-                names: arm.robot.joints.iter().map(|j| j.name.clone()).collect(),
-                tracking_error_rad: simulated.iter().zip(&planned).map(|(s, p)| s - p).collect(),
-                planned_rad: planned,
-                simulated_rad: simulated,
-            };
+        let none: &[f64] = &[];
+        for (a, message) in self.joints_messages.iter_mut().enumerate() {
+            let planned = view.planned_q.get(a).map_or(none, Vec::as_slice);
+            let simulated = view.simulated_q.get(a).map_or(none, Vec::as_slice);
+            message.timestamp = Some(messages::timestamp(ns));
+            message.tracking_error_rad.clear();
+            let error = simulated.iter().zip(planned).map(|(s, p)| s - p);
+            message.tracking_error_rad.extend(error);
+            message.planned_rad.clear();
+            message.planned_rad.extend_from_slice(planned);
+            message.simulated_rad.clear();
+            message.simulated_rad.extend_from_slice(simulated);
             self.pending.push(Pending::Encoded {
                 channel: self.channels.joints[a],
                 ns,
@@ -529,7 +580,8 @@ impl<'a> McapTrace<'a> {
                 row.certified_m = row.certified_m.min(self.ahead[row.class]);
             }
         }
-        if let Some((ns, links)) = self.unwritten_tf.take() {
+        if let Some(ns) = self.unwritten_tf.take() {
+            let links = std::mem::take(&mut self.unwritten_links);
             let data = self.frame_transforms(ns, &links)?;
             self.pending.push(Pending::Encoded {
                 channel: self.channels.tf,
