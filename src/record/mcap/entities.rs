@@ -304,6 +304,27 @@ mod tests {
     use super::*;
     use crate::geometry::{LineSsv, RectSsv};
 
+    /// The trace moves one kept `nearest` entity from sample to sample: after moves from other
+    /// clearances (longer names, farther witnesses) it must encode to the bytes of an entity
+    /// made fresh for the last one (no stale points or text left behind).
+    #[test]
+    fn a_moved_nearest_entity_equals_a_fresh_one() {
+        use prost::Message;
+        let first = crate::record::fixtures::timed(0.5, 0.031).clearance;
+        let mut second = first.clone();
+        second.a = "R2/link6_tool_with_a_longer_name".into();
+        second.witness_b = Point3::new(-3.0, 2.0, 1.0);
+        let last = crate::record::fixtures::timed(1.25, 0.0224).clearance;
+        let mut kept = nearest_entity(1_000, &first);
+        set_nearest(&mut kept, 2_000, &second);
+        set_nearest(&mut kept, 3_000, &last);
+        let fresh = nearest_entity(3_000, &last);
+        assert_eq!(kept.encode_to_vec(), fresh.encode_to_vec());
+        let text = &fresh.texts[0].text;
+        assert_eq!(text, "R1/tool ↔ R2/upper 22.4 mm");
+        assert_eq!(fresh.lines[0].points.len(), 2);
+    }
+
     /// A capsule from (0,0,0) to (0,0,-2): the cylinder's centre is the midpoint, its height
     /// the length and its axis turned onto −z (a half turn, since z onto −z has no unique
     /// shortest rotation); the spheres sit at both ends.
