@@ -150,10 +150,12 @@ struct Row {
 
 /// A message waiting for [`McapTrace::finish`], in time order.
 enum Pending {
+    /// Encoded into `McapTrace::encoded[start..end]`.
     Encoded {
         channel: u16,
         ns: u64,
-        data: Vec<u8>,
+        start: usize,
+        end: usize,
     },
     Clearance(Row),
 }
@@ -176,6 +178,10 @@ pub struct McapTrace<'a> {
     classes: Vec<Class>,
     sequence: u32,
     pending: Vec<Pending>,
+    /// The encoded messages of `pending`, one after the other: one growing buffer instead of
+    /// an allocation per message, so a trace does not fill the heap the replay allocates from
+    /// with thousands of small blocks.
+    encoded: Vec<u8>,
     error: Option<McapError>,
     /// When `/tf` was last written (ns), and when the last sample was if its poses were not
     /// (they are in `unwritten_links`).
@@ -192,6 +198,13 @@ pub struct McapTrace<'a> {
     joints_messages: Vec<messages::ArmJoints>,
     /// Per class, the certified bounds of the pieces ahead of the previous sample.
     ahead: Vec<f64>,
+    /// Per class at the current sample (reused): the channel of its smallest sampled
+    /// clearance, its smallest planned clearance and certified bound ahead.
+    nearest_channel: Vec<Option<usize>>,
+    planned_m: Vec<f64>,
+    ahead_next: Vec<f64>,
+    /// Per monitor channel: its class (index in `classes`), found at its first sample.
+    channel_class: Vec<Option<Option<usize>>>,
     /// Indices in `pending` of the last sample's rows.
     last_rows: Vec<usize>,
     /// Collider pairs touching at the previous sample, and contact events so far.
@@ -290,9 +303,14 @@ impl<'a> McapTrace<'a> {
             writer,
             channels,
             ahead: vec![f64::INFINITY; classes.len()],
+            nearest_channel: Vec::new(),
+            planned_m: Vec::new(),
+            ahead_next: Vec::new(),
+            channel_class: Vec::new(),
             classes,
             sequence: 0,
             pending: Vec::new(),
+            encoded: Vec::new(),
             error: None,
             last_tf_ns: None,
             unwritten_tf: None,
@@ -362,22 +380,34 @@ impl<'a> McapTrace<'a> {
             .map_err(McapError::Write)
     }
 
-    fn push(&mut self, channel: u16, ns: u64, data: Result<Vec<u8>, McapError>) {
-        match data {
-            Ok(data) => self.pending.push(Pending::Encoded { channel, ns, data }),
-            Err(e) => {
-                self.error.get_or_insert(e);
+    /// Encodes `message` into `encoded` and queues it for `channel` at `ns`; the first
+    /// encoding error is kept for `finish`.
+    fn push<T: prost::Message>(
+        &mut self,
+        channel: u16,
+        ns: u64,
+        schema: &'static str,
+        message: &T,
+    ) {
+        let start = self.encoded.len();
+        match prost::Message::encode(message, &mut self.encoded) {
+            Ok(()) => self.pending.push(Pending::Encoded {
+                channel,
+                ns,
+                start,
+                end: self.encoded.len(),
+            }),
+            Err(source) => {
+                self.encoded.truncate(start);
+                self.error
+                    .get_or_insert(McapError::Encode { schema, source });
             }
         }
     }
 
-    /// `/tf` of `links` at `ns`: parent `world`, child `<arm>/<link>` for every link. The
-    /// message is kept and its poses overwritten (its frame names are made once).
-    fn frame_transforms(
-        &mut self,
-        ns: u64,
-        links: &[Vec<Isometry3<f64>>],
-    ) -> Result<Vec<u8>, McapError> {
+    /// Queues `/tf` of `links` at `ns`: parent `world`, child `<arm>/<link>` for every link.
+    /// The message is kept and its poses overwritten (its frame names are made once).
+    fn push_frame_transforms(&mut self, ns: u64, links: &[Vec<Isometry3<f64>>]) {
         let named = links
             .iter()
             .enumerate()
@@ -401,7 +431,9 @@ impl<'a> McapTrace<'a> {
             t.translation = Some(entities::vector(&iso.translation.vector));
             t.rotation = Some(entities::quaternion(&iso.rotation));
         }
-        encode("foxglove.FrameTransforms", &self.tf_message)
+        let message = std::mem::take(&mut self.tf_message);
+        self.push(self.channels.tf, ns, "foxglove.FrameTransforms", &message);
+        self.tf_message = message;
     }
 
     /// Records one judged sample.
@@ -416,8 +448,7 @@ impl<'a> McapTrace<'a> {
             .last_tf_ns
             .is_none_or(|last| ns.saturating_sub(last) >= period_ns)
         {
-            let data = self.frame_transforms(ns, view.rapier_links);
-            self.push(self.channels.tf, ns, data);
+            self.push_frame_transforms(ns, view.rapier_links);
             self.last_tf_ns = Some(ns);
             self.unwritten_tf = None;
         } else {
@@ -490,13 +521,11 @@ impl<'a> McapTrace<'a> {
                 file: String::new(),
                 line: 0,
             };
-            let data = encode("foxglove.Log", &message);
-            self.push(self.channels.contacts, ns, data);
+            self.push(self.channels.contacts, ns, "foxglove.Log", &message);
         }
         self.touching = view.contacts.iter().map(|c| (c.a, c.b)).collect();
         if !update.entities.is_empty() {
-            let data = encode("foxglove.SceneUpdate", &update);
-            self.push(self.channels.scene, ns, data);
+            self.push(self.channels.scene, ns, "foxglove.SceneUpdate", &update);
         }
         self.scene_update = update;
     }
@@ -504,7 +533,8 @@ impl<'a> McapTrace<'a> {
     /// `/joints/<arm>`: planned and Rapier's joint positions and their difference.
     fn record_joints(&mut self, ns: u64, view: &SampleView<'_>) {
         let none: &[f64] = &[];
-        for (a, message) in self.joints_messages.iter_mut().enumerate() {
+        let mut messages = std::mem::take(&mut self.joints_messages);
+        for (a, message) in messages.iter_mut().enumerate() {
             let planned = view.planned_q.get(a).map_or(none, Vec::as_slice);
             let simulated = view.simulated_q.get(a).map_or(none, Vec::as_slice);
             message.timestamp = Some(messages::timestamp(ns));
@@ -515,27 +545,37 @@ impl<'a> McapTrace<'a> {
             message.planned_rad.extend_from_slice(planned);
             message.simulated_rad.clear();
             message.simulated_rad.extend_from_slice(simulated);
-            self.pending.push(Pending::Encoded {
-                channel: self.channels.joints[a],
-                ns,
-                data: message.encode_to_vec(),
-            });
+            self.push(self.channels.joints[a], ns, messages::ARM_JOINTS, message);
         }
+        self.joints_messages = messages;
     }
 
     /// One row per class: its smallest sampled clearance (and pair), the residual against the
     /// planned poses, and the bounds certified on the way to this sample.
     fn record_clearances(&mut self, ns: u64, view: &SampleView<'_>) {
         let n = self.classes.len();
-        let mut nearest: Vec<Option<&crate::sim::Clearance>> = vec![None; n];
-        let mut planned = vec![f64::INFINITY; n];
-        let mut ahead = vec![f64::INFINITY; n];
-        for (i, c) in view.clearances.channels.iter().enumerate() {
-            let Some(k) = self.classes.iter().position(|x| *x == Class::of(c)) else {
+        let channels = &view.clearances.channels;
+        let (nearest, planned, ahead) = (
+            &mut self.nearest_channel,
+            &mut self.planned_m,
+            &mut self.ahead_next,
+        );
+        nearest.clear();
+        nearest.resize(n, None);
+        planned.clear();
+        planned.resize(n, f64::INFINITY);
+        ahead.clear();
+        ahead.resize(n, f64::INFINITY);
+        self.channel_class.resize(channels.len(), None);
+        for (i, c) in channels.iter().enumerate() {
+            // A channel's class never changes during a replay.
+            let class = *self.channel_class[i]
+                .get_or_insert_with(|| self.classes.iter().position(|x| *x == Class::of(c)));
+            let Some(k) = class else {
                 continue;
             };
-            if nearest[k].is_none_or(|m| c.distance_m < m.distance_m) {
-                nearest[k] = Some(c);
+            if nearest[k].is_none_or(|m| c.distance_m < channels[m].distance_m) {
+                nearest[k] = Some(i);
             }
             if let Some(p) = view.planned_clearances.channels.get(i) {
                 planned[k] = planned[k].min(p.distance_m);
@@ -545,8 +585,10 @@ impl<'a> McapTrace<'a> {
             }
         }
         self.last_rows.clear();
-        for (k, c) in nearest.into_iter().enumerate() {
-            let Some(c) = c else { continue };
+        for k in 0..n {
+            let Some(c) = self.nearest_channel[k].map(|i| &channels[i]) else {
+                continue;
+            };
             self.last_rows.push(self.pending.len());
             self.pending.push(Pending::Clearance(Row {
                 class: k,
@@ -554,12 +596,12 @@ impl<'a> McapTrace<'a> {
                 tick: view.tick,
                 sampled_m: c.distance_m,
                 certified_m: self.ahead[k],
-                residual_m: c.distance_m - planned[k],
+                residual_m: c.distance_m - self.planned_m[k],
                 a: c.a.clone(),
                 b: c.b.clone(),
             }));
         }
-        self.ahead = ahead;
+        std::mem::swap(&mut self.ahead, &mut self.ahead_next);
     }
 
     /// Writes every pending message in time order, the metadata record and the summary;
@@ -582,21 +624,25 @@ impl<'a> McapTrace<'a> {
         }
         if let Some(ns) = self.unwritten_tf.take() {
             let links = std::mem::take(&mut self.unwritten_links);
-            let data = self.frame_transforms(ns, &links)?;
-            self.pending.push(Pending::Encoded {
-                channel: self.channels.tf,
-                ns,
-                data,
-            });
+            self.push_frame_transforms(ns, &links);
+            if let Some(e) = self.error.take() {
+                return Err(e);
+            }
         }
         let floors: Vec<Option<f64>> = self
             .classes
             .iter()
             .map(|c| c.certified_floor(report))
             .collect();
+        let encoded = std::mem::take(&mut self.encoded);
         for p in std::mem::take(&mut self.pending) {
             match p {
-                Pending::Encoded { channel, ns, data } => self.write(channel, ns, &data)?,
+                Pending::Encoded {
+                    channel,
+                    ns,
+                    start,
+                    end,
+                } => self.write(channel, ns, &encoded[start..end])?,
                 Pending::Clearance(row) => {
                     let data = clearance_message(&row, floors[row.class], report).encode_to_vec();
                     self.write(self.channels.clearance[row.class], row.ns, &data)?;
