@@ -4,16 +4,19 @@
 //! per-node check bit for bit (the tests compare them):
 //! - Work unit = one value of lattice axis 0; inside it axis 1 varies, then axis 2 (the
 //!   highest planning joint) fastest, back and forth (serpentine), so every node after the
-//!   unit's first is one lattice step from the one before. Between consecutive nodes only the
-//!   joints from the first changed one on are recomputed, with the very same floating-point
-//!   operations as `Robot::forward_kinematics_into`, so the frames, posed shapes, distances,
-//!   singularity measures and the flange origin are bit-identical to a full evaluation. The
-//!   frame of the first changed joint (its parent link did not move) is kept, and of the
-//!   flange only the origin is computed. Shapes are posed only when a distance needs them.
-//! - Kinematics is lazy: the frames are computed only when a distance, a singularity measure
-//!   or a free node's flange origin needs them, from the first joint changed since they were
-//!   last computed. Most blocked nodes are proved blocked by the sweeps below without any
-//!   frame, so a blocked node stores no flange origin (NaN); nothing reads one.
+//!   unit's first is one lattice step from the one before (the sweeps below rest on that).
+//! - Kinematics by rows. Along a row (axes 0 and 1 fixed) only the joint of axis 2 and the
+//!   rule joints move, so the frames before the first of them (`Setup::row_first`) are the
+//!   row's: computed once per row. The frames from it on and the flange origin of every
+//!   checked node of the row are computed together, four nodes at a time in SIMD lanes
+//!   (`robot::suffix::SuffixFrames`, AVX2 where the CPU has it), with the very same
+//!   floating-point operations as `Robot::forward_kinematics_into`, so the frames, posed
+//!   shapes, distances, singularity measures and the flange origin are bit-identical to a
+//!   full evaluation. A shape is posed (its link's frame read from the lanes) only when a
+//!   distance needs it; the singularity measures read all frames. Blocked nodes store no
+//!   flange origin (NaN); nothing reads one. (The lazy scalar chain this replaced updated
+//!   the frames of 401 603 of the paper arm's 421 694 checked nodes one node at a time: about
+//!   650 instructions each, against about 170 per node in AVX2 lanes; callgrind.)
 //! - A verdict only needs its first failing category (self → obstacle → singular) and, within
 //!   one, any failing shape or pair; the checks stop there (and try the shape and pair that
 //!   blocked the previous node first).
@@ -92,12 +95,14 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Isometry3;
 
 use crate::collision::distance_or_gap;
 use crate::geometry::{BoundingBall, Ssv};
 use crate::progress::Progress;
+use crate::robot::lanes::Simd;
 use crate::robot::motion::MotionBound;
+use crate::robot::suffix::SuffixFrames;
 use crate::robot::{Kinematics, Robot, joint_turned};
 use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
@@ -623,6 +628,13 @@ struct Setup<'a> {
     delta: [Vec<f64>; 2],
     /// Per joint: its axis is `z` (the common case, with a cheaper rotation).
     axis_is_z: Vec<bool>,
+    /// The first joint that can change along a row (axis 2 with axes 0 and 1 fixed): the
+    /// joint of axis 2 or a rule joint, whichever comes first (`dof` when none). The frames
+    /// before it are the row's, computed once per row; the others come from the row's
+    /// `SuffixFrames`.
+    row_first: usize,
+    /// The instructions the row frames run (`Simd::detect`).
+    simd: Simd,
     /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
     wrist: bool,
     /// Per coordinates `(c1, c2)` (`c1 · dims[2] + c2`): a pair table proves every node with
@@ -712,6 +724,15 @@ impl<'a> Setup<'a> {
             })
             .collect();
         let blocked_by_table = blocked_by_table(axes, &pair_tables, &margins.pairs_m);
+        let row_first = rule
+            .joints
+            .get(2)
+            .into_iter()
+            .chain(&rule.others)
+            .copied()
+            .min()
+            .unwrap_or(n)
+            .min(n);
         Setup {
             robot,
             world_from_base: arm.world_from_base,
@@ -731,6 +752,8 @@ impl<'a> Setup<'a> {
             caps,
             delta,
             axis_is_z,
+            row_first,
+            simd: Simd::detect(),
             wrist: wrist.is_some(),
             pair_tables,
             blocked_by_table,
@@ -1021,8 +1044,6 @@ struct Checker<'s, 'a> {
     /// `|next − q|` per joint for the current step.
     dq: Vec<f64>,
     coords: [usize; 3],
-    /// Last `(q bits, sin, cos)` of the half angle of each joint.
-    half_cache: Vec<(u64, f64, f64)>,
     shapes: Vec<Ssv>,
     balls: Vec<Ball>,
     /// Whether `shapes[k]` and `balls[k]` are posed at the current node.
@@ -1040,14 +1061,21 @@ struct Checker<'s, 'a> {
     last_blocking_pair: usize,
     /// The verdict of the previous node.
     verdict: Verdict,
-    /// Flange origin in the world frame at the current node (valid while `fk_from == n`).
-    tcp: Vector3<f64>,
-    /// The frames of joints `fk_from..` (and the flange origin) are not yet computed for the
-    /// current node; `n` when they are. Forward kinematics is lazy: a node that the sweeps
-    /// prove blocked needs no frame, so none is computed for it.
-    fk_from: usize,
-    /// Whether `kin.world_from_dh[fk_from]` is still valid (false only after a jump).
-    fk_reuse: bool,
+    /// The current row's checked nodes (those no table blocks), in visiting order: their
+    /// axis-2 coordinates, configurations (`dof` values each) and the half angles' `(sin,
+    /// cos)` of joints `row_first..` (joint-major, see `SuffixFrames::compute`).
+    row_c2: Vec<usize>,
+    row_q: Vec<f64>,
+    row_sin: Vec<f64>,
+    row_cos: Vec<f64>,
+    /// The frames of joints `row_first..` and the flange origin of every checked node of the
+    /// row; `kin` holds the frames before them, which the whole row shares.
+    suffix: SuffixFrames,
+    /// The current node's place in the row.
+    row_node: usize,
+    /// Whether all of the current node's suffix frames are in `kin` (the singularity
+    /// measures read them all; a shape's pose copies only its link's frame).
+    installed: bool,
     /// One unit's flange origins in block order, free nodes only valid (reused per unit).
     scratch_tcp_m: Vec<[f32; 3]>,
 }
@@ -1083,7 +1111,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             next: vec![0.0; n],
             dq: vec![0.0; n],
             coords: [0; 3],
-            half_cache: vec![(f64::NAN.to_bits(), 0.0, 1.0); n],
             balls: shapes.iter().map(bounding_ball).collect(),
             posed: setup.shape_link.iter().map(|&l| l == 0).collect(),
             moved: vec![0.0; setup.sweeps],
@@ -1093,9 +1120,13 @@ impl<'s, 'a> Checker<'s, 'a> {
             last_blocking_shape: 0,
             last_blocking_pair: 0,
             verdict: Verdict::Free,
-            tcp: Vector3::zeros(),
-            fk_from: 0,
-            fk_reuse: false,
+            row_c2: Vec::new(),
+            row_q: Vec::new(),
+            row_sin: Vec::new(),
+            row_cos: Vec::new(),
+            suffix: SuffixFrames::default(),
+            row_node: 0,
+            installed: false,
             scratch_tcp_m: Vec::new(),
             shapes,
         }
@@ -1111,29 +1142,24 @@ impl<'s, 'a> Checker<'s, 'a> {
         // the reused dense scratch first and are compacted below.
         self.scratch_tcp_m.resize(len, [0.0; 3]);
         let mut counts = [0usize; 4];
-        let axes = rule.joints.len();
+        let n = self.q.len();
         let mut step = Step::Jump;
-        let by_table = self.setup.blocked_by_table.as_slice();
         for c1 in 0..dims[1] {
-            for i in 0..dims[2] {
-                let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
-                if !by_table.is_empty() && by_table[c1 * dims[2] + c2] {
-                    // Blocked by itself without a look at the chain: the next checked node's
-                    // step from the last checked one spans the skipped nodes, which `advance`
-                    // bounds by its exact sum (it is beyond the one-step caps).
-                    counts[Verdict::SelfCollision as usize] += 1;
-                    continue;
-                }
+            counts[Verdict::SelfCollision as usize] += self.row(rule, dims, [unit, c1]);
+            for k in 0..self.row_c2.len() {
+                let c2 = self.row_c2[k];
                 self.coords = [unit, c1, c2];
-                self.configuration(rule, axes);
+                self.next.copy_from_slice(&self.row_q[k * n..(k + 1) * n]);
+                self.row_node = k;
+                self.installed = false;
                 let verdict = self.check(step);
                 step = Step::Axis2;
                 counts[verdict as usize] += 1;
-                // Axis 1 fastest within the block (see `gather`). Blocked nodes have no
-                // flange origin (`check` computes none for them).
+                // Axis 1 fastest within the block (see `gather`). Only free nodes keep their
+                // flange origin.
                 let b = c2 * dims[1] + c1;
                 if verdict == Verdict::Free {
-                    let p = self.tcp;
+                    let p = self.suffix.tcp(k);
                     free[b] = true;
                     self.scratch_tcp_m[b] = [p.x as f32, p.y as f32, p.z as f32];
                 }
@@ -1164,14 +1190,108 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
     }
 
-    /// `Rule::configuration_into` of `self.coords` into `self.next`, with the very same
-    /// operations but the rule's summands from the table.
-    fn configuration(&mut self, rule: &Rule, axes: usize) {
+    /// Prepares row `c1` of unit `c0`: the axis-2 coordinates of its nodes that no table
+    /// blocks (in visiting order: up in even rows, down in odd ones), their configurations
+    /// and half angles, the row's shared frames (joints before `row_first`, into `kin`) and
+    /// the suffix frames of every node. Returns how many nodes a table blocks: they are
+    /// blocked by themselves without a look at the chain, and the next checked node's step
+    /// from the last checked one spans them, which `advance` bounds by its exact sum (it is
+    /// beyond the one-step caps).
+    fn row(&mut self, rule: &Rule, dims: [usize; 3], [c0, c1]: [usize; 2]) -> usize {
+        let setup = self.setup;
+        let by_table = setup.blocked_by_table.as_slice();
+        let (n, first) = (self.q.len(), setup.row_first);
+        self.row_c2.clear();
+        for i in 0..dims[2] {
+            let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
+            if by_table.is_empty() || !by_table[c1 * dims[2] + c2] {
+                self.row_c2.push(c2);
+            }
+        }
+        let len = self.row_c2.len();
+        let skipped = dims[2] - len;
+        if len == 0 {
+            return skipped;
+        }
+        let mut row_q = std::mem::take(&mut self.row_q);
+        row_q.resize(len * n, 0.0);
+        for (&c2, q) in self.row_c2.iter().zip(row_q.chunks_exact_mut(n.max(1))) {
+            self.configuration_into([c0, c1, c2], rule, q);
+        }
+        // Half angles, joint-major; the padding lanes repeat a finite value.
+        let stride = len.next_multiple_of(crate::robot::suffix::LANES);
+        let (sin, cos) = (&mut self.row_sin, &mut self.row_cos);
+        sin.clear();
+        sin.resize((n - first) * stride, 0.0);
+        cos.clear();
+        cos.resize((n - first) * stride, 1.0);
+        for i in first..n {
+            let at = (i - first) * stride;
+            match setup.axis_of[i] {
+                Some(a) => {
+                    for (k, &c2) in self.row_c2.iter().enumerate() {
+                        let c = [c0, c1, c2][a];
+                        (sin[at + k], cos[at + k]) = setup.half[a][c];
+                    }
+                }
+                None => {
+                    let offset = setup.robot.joints[i].offset_rad;
+                    let mut last = f64::NAN.to_bits();
+                    let mut half = (0.0, 1.0);
+                    for (k, q) in row_q.chunks_exact(n).enumerate() {
+                        // A rule joint that kept its value keeps its half angle.
+                        if q[i].to_bits() != last {
+                            last = q[i].to_bits();
+                            half = (0.5 * (q[i] + offset)).sin_cos();
+                        }
+                        (sin[at + k], cos[at + k]) = half;
+                    }
+                }
+            }
+        }
+        // The frames before `row_first` are the same at every node of the row (planning
+        // joints of axes 0 and 1 only): computed once, with the operations of
+        // `Robot::forward_kinematics_into`.
+        let robot = setup.robot;
+        let coords = [c0, c1, self.row_c2[0]];
+        let mut world_from_link = self.kin.world_from_link[0];
+        for (i, joint) in robot.joints.iter().enumerate().take(first) {
+            let world_from_joint = world_from_link * joint.parent_from_joint;
+            self.kin.world_from_dh[i] = world_from_joint;
+            let half = match setup.axis_of[i] {
+                Some(a) => setup.half[a][coords[a]],
+                None => (0.5 * (row_q[i] + joint.offset_rad)).sin_cos(),
+            };
+            world_from_link = joint_turned(&world_from_joint, joint, setup.axis_is_z[i], half);
+            self.kin.world_from_link[i + 1] = world_from_link;
+        }
+        let start = if first < n {
+            let world_from_joint = world_from_link * robot.joints[first].parent_from_joint;
+            self.kin.world_from_dh[first] = world_from_joint;
+            world_from_joint
+        } else {
+            world_from_link
+        };
+        self.suffix.compute(
+            robot,
+            setup.simd,
+            first,
+            &start,
+            (&self.row_sin, &self.row_cos),
+            len,
+        );
+        self.row_q = row_q;
+        skipped
+    }
+
+    /// `Rule::configuration_into` of `coords` into `out`, with the very same operations but
+    /// the rule's summands from the table.
+    fn configuration_into(&self, coords: [usize; 3], rule: &Rule, out: &mut [f64]) {
         let setup = self.setup;
         let mut dot = 0.0;
-        for a in 0..axes {
-            let k = self.coords[a];
-            self.next[rule.joints[a]] = rule.values[a][k];
+        for (a, &j) in rule.joints.iter().enumerate() {
+            let k = coords[a];
+            out[j] = rule.values[a][k];
             dot += setup.terms[a][k];
         }
         let s = if rule.direction_sq == 0.0 {
@@ -1180,7 +1300,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             (dot / rule.direction_sq).clamp(0.0, 1.0)
         };
         for &j in &rule.others {
-            self.next[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
+            out[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
         }
     }
 
@@ -1194,8 +1314,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             self.obstacle_until.fill(f64::NEG_INFINITY);
             self.blocked_until.fill(f64::NEG_INFINITY);
             self.q.copy_from_slice(&self.next);
-            self.fk_from = 0;
-            self.fk_reuse = false;
             self.moved_joints_from(0);
         } else {
             let first = (0..n)
@@ -1207,7 +1325,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             }
             self.advance(step, first);
             self.q.copy_from_slice(&self.next);
-            self.fk_from = self.fk_from.min(first);
             self.moved_joints_from(first);
         }
         // The order of checks within one category never changes the verdict, so the shape
@@ -1222,10 +1339,6 @@ impl<'s, 'a> Checker<'s, 'a> {
         } else {
             Verdict::Free
         };
-        if verdict == Verdict::Free {
-            // The flange origin of every free node is stored.
-            self.ensure_kinematics();
-        }
         self.verdict = verdict;
         verdict
     }
@@ -1240,15 +1353,21 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
     }
 
-    /// Computes the frames (and the flange origin) of the current node if they are not yet.
-    /// Frames before `fk_from` belong to joints that have not changed since they were computed,
-    /// so recomputing from `fk_from` gives the frames a full evaluation gives.
+    /// Puts every frame of the current node into `kin` (the row's shared frames are there).
     #[inline]
     fn ensure_kinematics(&mut self) {
-        if self.fk_from < self.q.len() {
-            self.move_from(self.fk_from, self.fk_reuse);
-            self.fk_from = self.q.len();
-            self.fk_reuse = true;
+        if !self.installed {
+            let (k, first, n) = (self.row_node, self.setup.row_first, self.q.len());
+            for l in first + 1..=n {
+                self.kin.world_from_link[l] = self.suffix.link(k, l);
+            }
+            // The DH frames as `forward_kinematics_into` computes them (only the singularity
+            // measures read them).
+            for i in first + 1..n {
+                self.kin.world_from_dh[i] =
+                    self.kin.world_from_link[i] * self.setup.robot.joints[i].parent_from_joint;
+            }
+            self.installed = true;
         }
     }
 
@@ -1286,7 +1405,10 @@ impl<'s, 'a> Checker<'s, 'a> {
     #[inline]
     fn pose(&mut self, k: usize) {
         if !self.posed[k] {
-            self.ensure_kinematics();
+            let l = self.setup.shape_link[k];
+            if l > self.setup.row_first && !self.installed {
+                self.kin.world_from_link[l] = self.suffix.link(self.row_node, l);
+            }
             self.shapes[k] = self.setup.robot.shapes[k].posed(&self.kin.world_from_link);
             self.balls[k] = bounding_ball(&self.shapes[k]);
             self.posed[k] = true;
@@ -1482,48 +1604,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             }
         }
         s.kind.is_some()
-    }
-
-    /// Recomputes the frames of joints `first..` and the flange origin, with the operations
-    /// of `Robot::forward_kinematics_into` in the same order (bit-identical). `reuse`: the frame
-    /// of joint `first` (`world_from_dh[first]`, fixed to the unchanged link before it) is
-    /// still valid. Only `world_from_link` and `world_from_dh[..n]` of `self.kin` are kept
-    /// (all `Robot::singularity` reads); the flange origin goes to `self.tcp`.
-    fn move_from(&mut self, first: usize, reuse: bool) {
-        let setup = self.setup;
-        let robot = setup.robot;
-        let n = robot.dof();
-        let mut world_from_link = self.kin.world_from_link[first];
-        for i in first..n {
-            let joint = &robot.joints[i];
-            let qi = self.q[i];
-            let world_from_joint = if reuse && i == first {
-                self.kin.world_from_dh[i]
-            } else {
-                let frame = world_from_link * joint.parent_from_joint;
-                self.kin.world_from_dh[i] = frame;
-                frame
-            };
-            let (s, c) = match setup.axis_of[i] {
-                Some(a) => setup.half[a][self.coords[a]],
-                None => {
-                    let cached = &mut self.half_cache[i];
-                    if cached.0 != qi.to_bits() {
-                        let (s, c) = (0.5 * (qi + joint.offset_rad)).sin_cos();
-                        *cached = (qi.to_bits(), s, c);
-                    }
-                    (cached.1, cached.2)
-                }
-            };
-            world_from_link = joint_turned(&world_from_joint, joint, setup.axis_is_z[i], (s, c));
-            self.kin.world_from_link[i + 1] = world_from_link;
-        }
-        // The translation part of `world_from_link * link_n_from_flange`, as nalgebra
-        // computes it.
-        let shift = world_from_link
-            .rotation
-            .transform_vector(&robot.link_n_from_flange.translation.vector);
-        self.tcp = world_from_link.translation.vector + shift;
     }
 }
 

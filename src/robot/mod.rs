@@ -13,6 +13,7 @@ pub mod mesh;
 pub mod motion;
 mod sidecar;
 mod singularity;
+pub mod suffix;
 mod urdf;
 
 use std::path::{Path, PathBuf};
