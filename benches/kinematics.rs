@@ -6,7 +6,7 @@
 //! Results (median, ns; 2-core machine under a load average of ~4.4 from parallel builds,
 //! so expect lower numbers on an idle one; rustc 1.95, nalgebra 0.35):
 //!
-//! | version | fk_into | fk (allocating) | six_sin_cos | jacobian | singularity | posed_shapes |
+//! | version | `fk_into` | fk (allocating) | `six_sin_cos` | jacobian | singularity | `posed_shapes` |
 //! |---------|---------|-----------------|-------------|----------|-------------|--------------|
 //! | 0.1.0   | 141     | 177             | 52          | 38       | 62          | 75           |
 //!
