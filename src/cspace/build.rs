@@ -1353,7 +1353,8 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
     }
 
-    /// Puts every frame of the current node into `kin` (the row's shared frames are there).
+    /// Puts every frame of the current node into `kin`, as `forward_kinematics_into` would
+    /// (the row's shared frames are there already).
     #[inline]
     fn ensure_kinematics(&mut self) {
         if !self.installed {
@@ -1363,10 +1364,15 @@ impl<'s, 'a> Checker<'s, 'a> {
             }
             // The DH frames as `forward_kinematics_into` computes them (only the singularity
             // measures read them).
+            let robot = self.setup.robot;
             for i in first + 1..n {
                 self.kin.world_from_dh[i] =
-                    self.kin.world_from_link[i] * self.setup.robot.joints[i].parent_from_joint;
+                    self.kin.world_from_link[i] * robot.joints[i].parent_from_joint;
             }
+            // The Jacobian measure (robots without a spherical wrist) reads the flange frame.
+            let world_from_flange = self.kin.world_from_link[n] * robot.link_n_from_flange;
+            self.kin.world_from_dh[n] = world_from_flange;
+            self.kin.world_from_flange = world_from_flange;
             self.installed = true;
         }
     }
@@ -1633,6 +1639,62 @@ mod tests {
                 visit(&file, &scene, a, &prepared, &setup);
             }
         }
+    }
+
+    /// The row kinematics against full forward kinematics at every checked node of random
+    /// rows of every shipped arm: every link and DH frame, the flange frame and the flange
+    /// origin, bit for bit (what `pose` and the singularity measures read).
+    #[test]
+    fn row_frames_equal_full_forward_kinematics_bit_for_bit() {
+        let seed = 0x20f5_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let bits = |iso: &Isometry3<f64>| {
+            let (c, t) = (&iso.rotation.as_ref().coords, &iso.translation.vector);
+            [c[0], c[1], c[2], c[3], t[0], t[1], t[2]].map(f64::to_bits)
+        };
+        let mut compared = 0usize;
+        for_each_shipped_arm(|file, scene, a, prepared, setup| {
+            let arm = &scene.arms[a];
+            let n = arm.robot.dof();
+            let mut dims = [1usize; 3];
+            for (d, axis) in dims.iter_mut().zip(&prepared.axes) {
+                *d = axis.count;
+            }
+            let mut checker = Checker::new(setup);
+            for _ in 0..8 {
+                let (c0, c1) = (rng.random_range(0..dims[0]), rng.random_range(0..dims[1]));
+                checker.row(&prepared.rule, dims, [c0, c1]);
+                for k in 0..checker.row_c2.len() {
+                    let q = checker.row_q[k * n..(k + 1) * n].to_vec();
+                    let want = arm
+                        .robot
+                        .forward_kinematics(&arm.world_from_base, &q)
+                        .expect("fk");
+                    (checker.row_node, checker.installed) = (k, false);
+                    checker.ensure_kinematics();
+                    let got = &checker.kin;
+                    let at = format!(
+                        "seed {seed:#x}: {} {} row ({c0}, {c1}) node {k}",
+                        file.display(),
+                        arm.name
+                    );
+                    for l in 0..=n {
+                        let (g, w) = (&got.world_from_link[l], &want.world_from_link[l]);
+                        assert_eq!(bits(g), bits(w), "{at}: link {l}");
+                    }
+                    for i in 0..=n {
+                        let (g, w) = (&got.world_from_dh[i], &want.world_from_dh[i]);
+                        assert_eq!(bits(g), bits(w), "{at}: DH frame {i}");
+                    }
+                    let (g, w) = (&got.world_from_flange, &want.world_from_flange);
+                    assert_eq!(bits(g), bits(w), "{at}: flange");
+                    let tcp = checker.suffix.tcp(k).map(f64::to_bits);
+                    assert_eq!(tcp, w.translation.vector.map(f64::to_bits), "{at}: tcp");
+                    compared += 1;
+                }
+            }
+        });
+        assert!(compared > 1000, "{compared} nodes compared");
     }
 
     /// Every pair table of every shipped scene's arms against the exact distance at random

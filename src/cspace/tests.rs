@@ -121,6 +121,36 @@ fn fast_builder_equals_reference_with_singular_nodes() {
     assert!(cspace.stats.blocked_singular > 0);
 }
 
+/// A robot without a spherical wrist (joint 5 offset 80 mm along its x): the builder takes the
+/// Jacobian measure at every node, which reads the flange frame; its verdicts must still be
+/// the reference's, singular ones included.
+#[test]
+fn fast_builder_equals_reference_without_a_spherical_wrist() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.dh.toml");
+    let text = std::fs::read_to_string(&path).expect("robot file");
+    let offset = crate::robot::test_support::replace_nth(&text, "a_mm = 0.0", "a_mm = 80.0", 2);
+    let robot = crate::robot::Robot::from_text(&path, &offset).expect("offset wrist loads");
+    assert!(
+        robot.spherical_wrist().is_none(),
+        "the offset wrist is not spherical"
+    );
+    let mut scene = paper_scene();
+    scene.arms[0].robot = robot;
+    scene.arms[0].planning.singularity_threshold = 0.05;
+    let seed = 0x5106_0002;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
+    let n = cspace.lattice.len() as u32;
+    let nodes: Vec<u32> = (0..30_000).map(|_| rng.random_range(0..n)).collect();
+    let counts = compare(
+        &scene,
+        &cspace,
+        nodes.into_iter(),
+        &format!("1° R1 without a spherical wrist (seed {seed:#x})"),
+    );
+    assert!(counts[2] > 0, "no singular node in the sample: {counts:?}");
+}
+
 /// Compares every node of every arm with the reference; returns the singular count.
 fn check_full_lattice(scene: &Scene) -> usize {
     let mut singular = 0;
