@@ -106,19 +106,25 @@ fn fast_builder_equals_reference_with_singular_nodes() {
     for arm in &mut scene.arms {
         arm.planning.singularity_threshold = 0.8;
     }
-    let seed = 0x5106_0001;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
-    let n = cspace.lattice.len() as u32;
-    let nodes: Vec<u32> = (0..50_000).map(|_| rng.random_range(0..n)).collect();
-    let counts = compare(
-        &scene,
-        &cspace,
-        nodes.into_iter(),
-        &format!("1° R1 (seed {seed:#x})"),
-    );
+    let (cspace, counts) = compare_sample(&scene, 50_000, 0x5106_0001, "1° R1");
     assert!(counts[2] > 0, "no singular node at threshold 0.8");
     assert!(cspace.stats.blocked_singular > 0);
+}
+
+/// Builds arm 0's C-space of `scene` and compares `count` nodes drawn with `seed` with the
+/// reference; returns the C-space and the reference's blocked counts over them.
+fn compare_sample(scene: &Scene, count: usize, seed: u64, what: &str) -> (CSpace, [usize; 3]) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cspace = CSpace::build(scene, 0, &BuildOptions::default()).expect("builds");
+    let n = cspace.lattice.len() as u32;
+    let nodes: Vec<u32> = (0..count).map(|_| rng.random_range(0..n)).collect();
+    let counts = compare(
+        scene,
+        &cspace,
+        nodes.into_iter(),
+        &format!("{what} (seed {seed:#x})"),
+    );
+    (cspace, counts)
 }
 
 /// A robot without a spherical wrist (joint 5 offset 80 mm along its x): the builder takes the
@@ -137,17 +143,8 @@ fn fast_builder_equals_reference_without_a_spherical_wrist() {
     let mut scene = paper_scene();
     scene.arms[0].robot = robot;
     scene.arms[0].planning.singularity_threshold = 0.05;
-    let seed = 0x5106_0002;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
-    let n = cspace.lattice.len() as u32;
-    let nodes: Vec<u32> = (0..30_000).map(|_| rng.random_range(0..n)).collect();
-    let counts = compare(
-        &scene,
-        &cspace,
-        nodes.into_iter(),
-        &format!("1° R1 without a spherical wrist (seed {seed:#x})"),
-    );
+    let what = "1° R1 without a spherical wrist";
+    let (_, counts) = compare_sample(&scene, 30_000, 0x5106_0002, what);
     assert!(counts[2] > 0, "no singular node in the sample: {counts:?}");
 }
 
