@@ -62,6 +62,19 @@
 //! | `cspace_scaling/three_arms` | 153 ms |
 //! | `cspace_scaling/four_arms` | 218 ms |
 //!
+//! Session 12 (kinematics by rows in SIMD lanes, `robot::suffix`; 2026-12-17, load about 2,
+//! one run of `cargo bench --bench cspace -- "cspace_scaling|cspace/"`):
+//!
+//! | bench | median |
+//! |---|---:|
+//! | `cspace/threads_1` | 74.3 ms (65–67 ms pinned, alternating with session 11's 66–71 ms) |
+//! | `cspace/threads_2` | 39.0 ms |
+//! | `cspace_scaling/paper_2.5deg` | 5.97 ms |
+//! | `cspace_scaling/paper_1deg` | 77.3 ms |
+//! | `cspace_scaling/paper_0.5deg` | 527 ms |
+//! | `cspace_scaling/three_arms` | 111 ms |
+//! | `cspace_scaling/four_arms` | 138 ms |
+//!
 //! Run: `cargo bench --bench cspace`.
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.
