@@ -5,11 +5,12 @@
 //! Every lane runs exactly the floating-point operations of
 //! [`Robot::forward_kinematics_into`]: nalgebra's isometry product, quaternion product and
 //! vector rotation written out in nalgebra's order, each operation rounded once (no fused
-//! multiply-add, see [`super::lanes`]). So the link frames, DH frames and flange origin are
-//! bit for bit those of a full evaluation, in the portable and the AVX2 compilation alike
-//! (the tests compare them on random chains with and without `z` axes). The sines and cosines
-//! of the half angles come from the caller (libm's `sin_cos` or the builder's tables of it),
-//! as the scalar chain gets them.
+//! multiply-add, see [`super::lanes`]). So the link frames and the flange origin are bit for
+//! bit those of a full evaluation, in the portable and the AVX2 compilation alike (the tests
+//! compare them on random chains with and without `z` axes). The DH frames are not kept: one
+//! is a link frame times its joint's fixed `parent_from_joint`, which the caller computes with
+//! nalgebra when it needs one. The sines and cosines of the half angles come from the caller
+//! (libm's `sin_cos` or the builder's tables of it), as the scalar chain gets them.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
@@ -162,16 +163,13 @@ impl SuffixFrames {
         self.tcp.resize(groups, [f64x4::ZERO; 3]);
         self.parent_from_joint.clear();
         self.parent_from_joint.extend(
-            robot.joints[first.min(n)..]
+            robot.joints[first..]
                 .iter()
                 .map(|j| LaneIso::splat(&j.parent_from_joint)),
         );
         self.axis_is_z.clear();
-        self.axis_is_z.extend(
-            robot.joints[first.min(n)..]
-                .iter()
-                .map(super::Joint::axis_is_z),
-        );
+        self.axis_is_z
+            .extend(robot.joints[first..].iter().map(super::Joint::axis_is_z));
         match simd {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Simd::Avx2` is only ever made by `Simd::detect` on a CPU with AVX2.
