@@ -1238,7 +1238,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                     let offset = setup.robot.joints[i].offset_rad;
                     let mut last = f64::NAN.to_bits();
                     let mut half = (0.0, 1.0);
-                    for (k, q) in row_q.chunks_exact(n).enumerate() {
+                    for (k, q) in row_q.chunks_exact(n.max(1)).enumerate() {
                         // A rule joint that kept its value keeps its half angle.
                         if q[i].to_bits() != last {
                             last = q[i].to_bits();
