@@ -69,6 +69,12 @@
 //!   checked one across them, a step beyond the one-step caps that `advance` bounds by its
 //!   exact sum `Σ ρ_j·|Δq_j|` (sound for any straight joint-space step). On the paper arms
 //!   this decides all 877 812 self-blocked nodes (2 652 of the 3 926 axis-1/2 coordinates).
+//! - Postures (`posture` module). Where the rule's `s` is clamped, the nodes of one `(c1,
+//!   c2)` differ in axis 0's joint only; when that joint cannot change the self verdict or
+//!   the singularity verdict, the worker's first such node decides it for the others, if it
+//!   decides robustly (every quantity `SWEEP_SLACK` clear of its threshold; else each node is
+//!   checked). On the paper arms 63 % of the checked nodes are clamped; the build took 0.85
+//!   of its time before (cs_time medians 58.5 vs 69 ms, 1 thread, alternating).
 //! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
 //!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
 //!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
@@ -107,6 +113,7 @@ use crate::robot::{Kinematics, Robot, joint_turned};
 use crate::scene::{Arm, Scene};
 use crate::search::Lattice;
 
+use super::posture::{self, Postures};
 use super::{
     ArmBuildError, Axis, BuildOptions, BuildStats, CSpace, CSpaceError, Margins, Rule,
     lattice_coordinate,
@@ -644,6 +651,10 @@ struct Setup<'a> {
     /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
     /// does not depend on axis 0 (module docs, "Pair tables").
     pair_tables: Vec<Option<PairTable>>,
+    /// Whether the self verdict and the singularity verdict depend on the posture only (not
+    /// on axis 0), so that clamped nodes share them (`posture` module docs).
+    posture_self: bool,
+    posture_singular: bool,
 }
 
 impl Setup<'_> {
@@ -724,6 +735,26 @@ impl<'a> Setup<'a> {
             })
             .collect();
         let blocked_by_table = blocked_by_table(axes, &pair_tables, &margins.pairs_m);
+        // Postures: at most three axes (the key is `(c1, c2)`), every self pair sweepable (a
+        // robust class needs exact distances, module docs) and axis 0 not moving the part.
+        let axis0 = rule
+            .joints
+            .first()
+            .copied()
+            .filter(|_| rule.joints.len() <= 3);
+        let span_rad = rule.values.first().map_or(0.0, |v| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
+                    (lo.min(q), hi.max(q))
+                });
+            hi - lo
+        });
+        let posture_self = axis0.is_some_and(|j| {
+            pair_sweepable.iter().all(|&s| s)
+                && super::posture::self_pairs_ignore(robot, &pairs, j, span_rad)
+        });
+        let posture_singular = axis0.is_some_and(|j| super::posture::singularity_ignores(robot, j));
         let row_first = rule
             .joints
             .get(2)
@@ -757,6 +788,8 @@ impl<'a> Setup<'a> {
             wrist: wrist.is_some(),
             pair_tables,
             blocked_by_table,
+            posture_self,
+            posture_singular,
         }
     }
 }
@@ -1078,6 +1111,15 @@ struct Checker<'s, 'a> {
     installed: bool,
     /// One unit's flange origins in block order, free nodes only valid (reused per unit).
     scratch_tcp_m: Vec<[f32; 3]>,
+    /// Per checked node of the row: the side its rule's `s` is clamped to
+    /// (`posture::side`).
+    row_side: Vec<u8>,
+    /// The current node's clamp side and coordinates `c1 · dims[2] + c2`.
+    side: u8,
+    plane_at: usize,
+    /// The classes of the postures this worker has decided (empty when neither part of the
+    /// verdict depends on the posture only).
+    postures: Postures,
 }
 
 /// How the chain got to the current node.
@@ -1128,6 +1170,10 @@ impl<'s, 'a> Checker<'s, 'a> {
             row_node: 0,
             installed: false,
             scratch_tcp_m: Vec::new(),
+            row_side: Vec::new(),
+            side: posture::NO_POSTURE,
+            plane_at: 0,
+            postures: Postures::default(),
             shapes,
         }
     }
@@ -1143,6 +1189,9 @@ impl<'s, 'a> Checker<'s, 'a> {
         self.scratch_tcp_m.resize(len, [0.0; 3]);
         let mut counts = [0usize; 4];
         let n = self.q.len();
+        if self.setup.posture_self || self.setup.posture_singular {
+            self.postures.ensure(len);
+        }
         let mut step = Step::Jump;
         for c1 in 0..dims[1] {
             counts[Verdict::SelfCollision as usize] += self.row(rule, dims, [unit, c1]);
@@ -1151,6 +1200,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.coords = [unit, c1, c2];
                 self.next.copy_from_slice(&self.row_q[k * n..(k + 1) * n]);
                 self.row_node = k;
+                (self.side, self.plane_at) = (self.row_side[k], c1 * dims[2] + c2);
                 self.installed = false;
                 let verdict = self.check(step);
                 step = Step::Axis2;
@@ -1214,10 +1264,13 @@ impl<'s, 'a> Checker<'s, 'a> {
             return skipped;
         }
         let mut row_q = std::mem::take(&mut self.row_q);
+        let mut row_side = std::mem::take(&mut self.row_side);
         row_q.resize(len * n, 0.0);
+        row_side.clear();
         for (&c2, q) in self.row_c2.iter().zip(row_q.chunks_exact_mut(n.max(1))) {
-            self.configuration_into([c0, c1, c2], rule, q);
+            row_side.push(self.configuration_into([c0, c1, c2], rule, q));
         }
+        self.row_side = row_side;
         // Half angles, joint-major; the padding lanes repeat a finite value.
         let stride = len.next_multiple_of(crate::robot::suffix::LANES);
         let (sin, cos) = (&mut self.row_sin, &mut self.row_cos);
@@ -1285,8 +1338,9 @@ impl<'s, 'a> Checker<'s, 'a> {
     }
 
     /// `Rule::configuration_into` of `coords` into `out`, with the very same operations but
-    /// the rule's summands from the table.
-    fn configuration_into(&self, coords: [usize; 3], rule: &Rule, out: &mut [f64]) {
+    /// the rule's summands from the table. Returns the side `s` is clamped to
+    /// (`posture::side`).
+    fn configuration_into(&self, coords: [usize; 3], rule: &Rule, out: &mut [f64]) -> u8 {
         let setup = self.setup;
         let mut dot = 0.0;
         for (a, &j) in rule.joints.iter().enumerate() {
@@ -1302,6 +1356,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         for &j in &rule.others {
             out[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
         }
+        posture::side(s)
     }
 
     /// Moves the chain to `self.next` (recomputing only from the first changed joint) and
@@ -1330,11 +1385,16 @@ impl<'s, 'a> Checker<'s, 'a> {
         // The order of checks within one category never changes the verdict, so the shape
         // and the pair that blocked the previous node are tried first: neighbours are usually
         // blocked by the same one.
-        let verdict = if self.self_blocked() {
+        let key = if self.setup.posture_self || self.setup.posture_singular {
+            self.postures.key(self.side, self.plane_at)
+        } else {
+            None
+        };
+        let verdict = if self.self_blocked_in(key) {
             Verdict::SelfCollision
         } else if self.obstacle_blocked() {
             Verdict::Obstacle
-        } else if self.singular() {
+        } else if self.singular_in(key) {
             Verdict::Singular
         } else {
             Verdict::Free
@@ -1491,6 +1551,48 @@ impl<'s, 'a> Checker<'s, 'a> {
         true
     }
 
+    /// The self verdict of the node (true: some self-collision pair is closer than its
+    /// margin), from the worker's class of its posture when there is one (`posture`).
+    fn self_blocked_in(&mut self, key: Option<usize>) -> bool {
+        let Some(key) = key.filter(|_| self.setup.posture_self) else {
+            return self.self_blocked();
+        };
+        match self.postures.self_class(key) {
+            posture::BLOCKED => true,
+            posture::CLEAR => false,
+            posture::UNKNOWN => {
+                let (blocked, class) = self.self_posture();
+                self.postures.set_self(key, class);
+                blocked
+            }
+            _ => self.self_blocked(),
+        }
+    }
+
+    /// The self verdict of the node and the class of its posture: every pair is looked at
+    /// (unless one blocks robustly), so "clear" means every pair robustly clear.
+    fn self_posture(&mut self) -> (bool, u8) {
+        let mut blocked = false;
+        let mut robust = true;
+        for p in 0..self.setup.pairs.len() {
+            let (pair_blocked, pair_robust) = self.pair_state(p);
+            if pair_blocked {
+                self.last_blocking_pair = p;
+                if pair_robust {
+                    return (true, posture::BLOCKED);
+                }
+                blocked = true;
+            }
+            robust &= pair_robust;
+        }
+        let class = if robust && !blocked {
+            posture::CLEAR
+        } else {
+            posture::UNDECIDED
+        };
+        (blocked, class)
+    }
+
     /// True when some self-collision pair is closer than the margin.
     fn self_blocked(&mut self) -> bool {
         let setup = self.setup;
@@ -1512,83 +1614,115 @@ impl<'s, 'a> Checker<'s, 'a> {
             return false;
         }
         for p in std::iter::once(last).chain((0..np).filter(|&p| p != last)) {
-            let s = setup.pair_sweep(p);
-            let m = self.moved[s];
-            if m <= self.clear_until[s] {
-                continue;
-            }
-            if m < self.blocked_until[s] {
+            if self.pair_state(p).0 {
                 self.last_blocking_pair = p;
                 return true;
             }
-            let margin = setup.pair_margins[p];
-            if let Some(table) = &setup.pair_tables[p] {
-                // Tabulated pairs are sweepable (`Setup::new` builds no other table).
-                let (low, high) = table.bounds(self.coords, &self.q);
-                if high < margin - SWEEP_SLACK {
-                    self.blocked_until[s] = m + (margin - SWEEP_SLACK - high);
-                    self.last_blocking_pair = p;
-                    return true;
-                }
-                if low - margin - SWEEP_SLACK >= 0.0 {
-                    self.clear_until[s] = m + (low - margin - SWEEP_SLACK);
-                    continue;
-                }
-            }
-            let (i, j) = setup.pairs[p];
-            self.pose(i);
-            self.pose(j);
-            let d = distance_or_gap(
-                &self.shapes[i],
-                &self.balls[i],
-                &self.shapes[j],
-                &self.balls[j],
-                margin + CULL_SLACK_M,
-            );
-            let sweep = setup.sweepable[setup.obstacles.len() * self.shapes.len() + p];
-            if d < margin {
-                self.blocked_until[s] = if sweep {
-                    m + (margin - SWEEP_SLACK - d)
-                } else {
-                    f64::NEG_INFINITY
-                };
-                self.last_blocking_pair = p;
-                return true;
-            }
-            self.clear_until[s] = if sweep {
-                m + (d - margin - SWEEP_SLACK)
-            } else {
-                f64::NEG_INFINITY
-            };
         }
         false
     }
 
+    /// Whether self pair `p` is closer than its margin at the node, and whether that holds
+    /// robustly: by more than `SWEEP_SLACK` on the decided side (`posture` module docs).
+    /// Refreshes the pair's expired sweep limits.
+    fn pair_state(&mut self, p: usize) -> (bool, bool) {
+        let setup = self.setup;
+        let s = setup.pair_sweep(p);
+        let m = self.moved[s];
+        // A limit that holds keeps its clearance `SWEEP_SLACK` beyond the margin.
+        if m <= self.clear_until[s] {
+            return (false, true);
+        }
+        if m < self.blocked_until[s] {
+            return (true, true);
+        }
+        let margin = setup.pair_margins[p];
+        if let Some(table) = &setup.pair_tables[p] {
+            // Tabulated pairs are sweepable (`Setup::new` builds no other table).
+            let (low, high) = table.bounds(self.coords, &self.q);
+            if high < margin - SWEEP_SLACK {
+                self.blocked_until[s] = m + (margin - SWEEP_SLACK - high);
+                return (true, true);
+            }
+            if low - margin - SWEEP_SLACK >= 0.0 {
+                self.clear_until[s] = m + (low - margin - SWEEP_SLACK);
+                return (false, true);
+            }
+        }
+        let (i, j) = setup.pairs[p];
+        self.pose(i);
+        self.pose(j);
+        let d = distance_or_gap(
+            &self.shapes[i],
+            &self.balls[i],
+            &self.shapes[j],
+            &self.balls[j],
+            margin + CULL_SLACK_M,
+        );
+        let sweep = setup.sweepable[setup.obstacles.len() * self.shapes.len() + p];
+        if d < margin {
+            self.blocked_until[s] = if sweep {
+                m + (margin - SWEEP_SLACK - d)
+            } else {
+                f64::NEG_INFINITY
+            };
+            return (true, sweep && d < margin - SWEEP_SLACK);
+        }
+        self.clear_until[s] = if sweep {
+            m + (d - margin - SWEEP_SLACK)
+        } else {
+            f64::NEG_INFINITY
+        };
+        (false, sweep && d - margin - SWEEP_SLACK >= 0.0)
+    }
+
+    /// The singularity verdict of the node, from the worker's class of its posture when there
+    /// is one (`posture`).
+    fn singular_in(&mut self, key: Option<usize>) -> bool {
+        let Some(key) = key.filter(|_| self.setup.posture_singular) else {
+            return self.singular().0;
+        };
+        match self.postures.singular_class(key) {
+            posture::BLOCKED => true,
+            posture::CLEAR => false,
+            posture::UNKNOWN => {
+                let (singular, class) = self.singular();
+                self.postures.set_singular(key, class);
+                singular
+            }
+            _ => self.singular().0,
+        }
+    }
+
     /// True when the node is singular: `Robot::singularity` names a kind. Skipped while the
-    /// sweeps prove every measure still at or above the threshold.
-    fn singular(&mut self) -> bool {
+    /// sweeps prove every measure still at or above the threshold. Also returns the class the
+    /// node gives its posture: singular or not by more than `SWEEP_SLACK` on every measure
+    /// (`posture` module docs), else undecided.
+    fn singular(&mut self) -> (bool, u8) {
         let setup = self.setup;
         if !setup.wrist {
             self.ensure_kinematics();
             // No spherical wrist: the Jacobian measure at every node (no sweep bound for it,
             // so it is evaluated at the nodes only).
-            return setup
+            let singular = setup
                 .robot
                 .singularity(&self.kin, setup.threshold)
                 .is_some_and(|s| s.kind.is_some());
+            return (singular, posture::UNDECIDED);
         }
         let [sh, el, wr] = [SHOULDER, ELBOW, WRIST].map(|m| setup.measure_sweep(m));
+        // Each limit keeps its measure `SWEEP_SLACK` above the threshold.
         if self.moved[sh] <= self.clear_until[sh]
             && self.moved[el] <= self.clear_until[el]
             && self.moved[wr] <= self.clear_until[wr]
         {
-            return false;
+            return (false, posture::CLEAR);
         }
         self.ensure_kinematics();
         let robot = setup.robot;
         let threshold = setup.threshold;
         let Some(s) = robot.singularity(&self.kin, threshold) else {
-            return false;
+            return (false, posture::UNDECIDED);
         };
         // Each limit is above `moved` only when the measure clears the threshold by more
         // than the slack. Shoulder and wrist: `rho` bounds the measure's change directly.
@@ -1597,19 +1731,30 @@ impl<'s, 'a> Checker<'s, 'a> {
         self.clear_until[sh] = self.moved[sh] + (s.shoulder - threshold - SWEEP_SLACK);
         self.clear_until[wr] = self.moved[wr] + (s.wrist - threshold - SWEEP_SLACK);
         self.clear_until[el] = f64::NEG_INFINITY;
+        // The elbow measure is cut to 0 where `|u|·|v| <= 1e-24`: robust only far from there.
+        let mut elbow_away_from_cut = false;
         if let Some(c) = robot.wrist_center(&self.kin) {
             let (z2, p2) = robot.joint_axis(&self.kin, 1);
             let (z3, p3) = robot.joint_axis(&self.kin, 2);
             // A relative 1e-9 below the computed norms absorbs their rounding.
             let u = z2.cross(&(c.coords - p2)).norm() * (1.0 - 1e-9);
             let v = z3.cross(&(c.coords - p3)).norm() * (1.0 - 1e-9);
+            elbow_away_from_cut = u > 1e-9 && v > 1e-9;
             let room = s.elbow - threshold - SWEEP_SLACK;
-            if u > 1e-9 && v > 1e-9 && room > 0.0 {
+            if elbow_away_from_cut && room > 0.0 {
                 let allowed = room / (std::f64::consts::FRAC_PI_2 * (1.0 / u + 1.0 / v));
                 self.clear_until[el] = self.moved[el] + allowed.min(0.5 * u.min(v));
             }
         }
-        s.kind.is_some()
+        let smallest = s.shoulder.min(s.elbow).min(s.wrist);
+        let class = if smallest < threshold - SWEEP_SLACK {
+            posture::BLOCKED
+        } else if smallest - threshold - SWEEP_SLACK >= 0.0 && elbow_away_from_cut {
+            posture::CLEAR
+        } else {
+            posture::UNDECIDED
+        };
+        (s.kind.is_some(), class)
     }
 }
 

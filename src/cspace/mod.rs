@@ -26,6 +26,7 @@
 //! counted once, under the first failing check in that order.
 
 mod build;
+mod posture;
 mod preflight;
 #[cfg(test)]
 mod tests;

@@ -145,7 +145,45 @@ fn fast_builder_equals_reference_without_a_spherical_wrist() {
     scene.arms[0].planning.singularity_threshold = 0.05;
     let what = "1° R1 without a spherical wrist";
     let (_, counts) = compare_sample(&scene, 30_000, 0x5106_0002, what);
-    assert!(counts[2] > 0, "no singular node in the sample: {counts:?}");
+    assert!(counts[2] > 0, "no singular node on the lattice: {counts:?}");
+}
+
+/// Postures (`posture` module): where the rule's `s` is clamped, nodes that differ in axis 0
+/// only share their self and singularity verdicts when axis 0 cannot change them. Moving the
+/// base column 700 mm off axis 1 (at -120°, in the middle of the nodes clamped to the goal)
+/// makes its pairs depend on joint 1, and joint 5 on axis 0 (joints 5 and 6 on the lattice)
+/// the wrist measure: the builder must see that and still give the reference's verdicts (a
+/// builder that shared the verdicts anyway fails here; checked by forcing it, for each part).
+#[test]
+fn fast_builder_equals_reference_where_axis_0_moves_the_posture() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_kr.dh.toml");
+    let text = std::fs::read_to_string(&path).expect("robot file");
+    let moved = crate::robot::test_support::replace_nth(
+        &text,
+        "from_mm = [0.0, 0.0, 0.0]\nto_mm = [0.0, 0.0, 500.0]",
+        "from_mm = [-350.0, -606.0, 0.0]\nto_mm = [-350.0, -606.0, 1400.0]",
+        0,
+    );
+    let robot = crate::robot::Robot::from_text(&path, &moved).expect("moved column loads");
+    let mut scene = paper_scene();
+    scene.arms[0].robot = robot;
+    let what = "1° R1, base column off axis 1";
+    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
+    let counts = compare(&scene, &cspace, 0..cspace.lattice.len() as u32, what);
+    assert!(
+        counts[1] > 0,
+        "no self-blocked node on the lattice: {counts:?}"
+    );
+
+    let mut scene = paper_scene();
+    for arm in &mut scene.arms {
+        arm.planning.joints = vec![4, 5];
+        arm.planning.singularity_threshold = 0.3;
+    }
+    let what = "1° R1, joints 5 and 6 on the lattice";
+    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
+    let counts = compare(&scene, &cspace, 0..cspace.lattice.len() as u32, what);
+    assert!(counts[1] > 0 && counts[2] > 0, "lattice counts {counts:?}");
 }
 
 /// Compares every node of every arm with the reference; returns the singular count.
