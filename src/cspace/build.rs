@@ -74,7 +74,8 @@
 //!   the singularity verdict, the worker's first such node decides it for the others, if it
 //!   decides robustly (every quantity `SWEEP_SLACK` clear of its threshold; else each node is
 //!   checked). On the paper arms 63 % of the checked nodes are clamped; the build took 0.85
-//!   of its time before (cs_time medians 58.5 vs 69 ms, 1 thread, alternating).
+//!   of its time before (CPU-time medians of 15 repeated builds, 58.5 vs 69 ms, 1 thread,
+//!   alternating runs).
 //! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
 //!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
 //!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
@@ -428,8 +429,20 @@ fn gather(
     nodes: usize,
     threads: usize,
 ) -> (Vec<bool>, Vec<[f32; 3]>) {
-    let mut free = vec![false; nodes];
-    let mut tcp_m = vec![[0.0f32; 3]; nodes];
+    // The outputs are not initialised before the gather writes them (zeroing them first was
+    // a memset of 17 MB per build of the paper arm, 3 % of its time in repeated builds,
+    // perf), so every node must be written exactly once: the blocks are the units
+    // `0..dims[0]` in order with a flag per `(c1, c2)`, and `gather_plane` writes, for every
+    // block and every `c1`, node `c1·dims[0] + unit` of each plane `c2`.
+    let complete = nodes == dims.iter().product::<usize>()
+        && blocks.len() == dims[0]
+        && blocks
+            .iter()
+            .enumerate()
+            .all(|(k, b)| b.unit == k && b.free.len() == dims[1] * dims[2]);
+    assert!(complete, "the gather needs every unit's block exactly once");
+    let mut free = Box::<[bool]>::new_uninit_slice(nodes);
+    let mut tcp_m = Box::<[[f32; 3]]>::new_uninit_slice(nodes);
     // Nodes per value of axis 2, and values of axis 2 per worker.
     let plane = (dims[0] * dims[1]).max(1);
     let per = dims[2].div_ceil(threads.max(1)).max(1);
@@ -446,7 +459,9 @@ fn gather(
             });
         }
     });
-    (free, tcp_m)
+    // SAFETY: every element was written above (the check at the top and `gather_plane`).
+    let (free, tcp_m) = unsafe { (free.assume_init(), tcp_m.assume_init()) };
+    (free.into_vec(), tcp_m.into_vec())
 }
 
 /// One value `c2` of axis 2 of [`gather`]: `free` and `tcp` are its `dims[0]·dims[1]` nodes.
@@ -454,8 +469,8 @@ fn gather_plane(
     blocks: &[Block],
     dims: [usize; 3],
     c2: usize,
-    free: &mut [bool],
-    tcp: &mut [[f32; 3]],
+    free: &mut [std::mem::MaybeUninit<bool>],
+    tcp: &mut [std::mem::MaybeUninit<[f32; 3]>],
 ) {
     let (d0, d1) = (dims[0], dims[1]);
     let run = c2 * d1;
@@ -472,8 +487,8 @@ fn gather_plane(
             let mut cursor = block.free_before[c2] as usize;
             for (c1, &is_free) in frees.iter().enumerate() {
                 let node = c1 * d0 + first + i;
-                free[node] = is_free;
-                tcp[node] = tcps[if is_free { cursor } else { nan }];
+                free[node].write(is_free);
+                tcp[node].write(tcps[if is_free { cursor } else { nan }]);
                 cursor += usize::from(is_free);
             }
         }
@@ -1271,15 +1286,17 @@ impl<'s, 'a> Checker<'s, 'a> {
             row_side.push(self.configuration_into([c0, c1, c2], rule, q));
         }
         self.row_side = row_side;
-        // Half angles, joint-major; the padding lanes repeat a finite value.
+        // Half angles, joint-major. Every lane is written below (the padding lanes with a
+        // finite value), so the buffers are not cleared: clearing them cost a memset of 84 MB
+        // per build of the paper arm (2.8 % of its time, perf).
         let stride = len.next_multiple_of(crate::robot::suffix::LANES);
         let (sin, cos) = (&mut self.row_sin, &mut self.row_cos);
-        sin.clear();
-        sin.resize((n - first) * stride, 0.0);
-        cos.clear();
-        cos.resize((n - first) * stride, 1.0);
+        sin.resize(sin.len().max((n - first) * stride), 0.0);
+        cos.resize(cos.len().max((n - first) * stride), 1.0);
         for i in first..n {
             let at = (i - first) * stride;
+            sin[at + len..at + stride].fill(0.0);
+            cos[at + len..at + stride].fill(1.0);
             match setup.axis_of[i] {
                 Some(a) => {
                     for (k, &c2) in self.row_c2.iter().enumerate() {
