@@ -96,8 +96,10 @@
 //!   when joined (no channel; the main thread parks between progress reports).
 //! - The blocks are gathered into node order (a transpose per value of axis 2) in tiles of 32
 //!   blocks, block by block, so each block's run is read in order and the tile's part of the
-//!   output stays in L1 while it is written; a blocked node's NaN flange origin comes from
-//!   the block's trailing NaN entry, without a branch.
+//!   output stays in L1 while it is written. A plane's flange origins are first all set to
+//!   NaN in one streaming pass; the free nodes', found by the set bits of each run's mask,
+//!   are then copied over them (about 8 % faster than a branch-free copy of every node's
+//!   entry: 7.3 vs 8.0 ms per gather of the paper arm, 4 builds each).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -474,22 +476,31 @@ fn gather_plane(
 ) {
     let (d0, d1) = (dims[0], dims[1]);
     let run = c2 * d1;
+    // Blocked nodes (about 70 % on the paper arms) get NaN in one streaming pass; only the
+    // free ones are then copied, found by the set bits of their run's mask.
+    for t in tcp.iter_mut() {
+        t.write([f32::NAN; 3]);
+    }
     for (t, tile) in blocks.chunks(GATHER_TILE_BLOCKS).enumerate() {
         let first = t * GATHER_TILE_BLOCKS;
         // Block by block: its run of `c2` is read in order, and the tile's column of the
         // plane (`d1` rows of `tile.len()` nodes) stays in L1 while it is written.
         for (i, block) in tile.iter().enumerate() {
             let frees = &block.free[run..run + d1];
-            let tcps = block.tcp_m.as_slice();
-            // Branch-free (free and blocked nodes alternate unpredictably): a blocked node
-            // reads the block's trailing NaN entry.
-            let nan = tcps.len() - 1;
-            let mut cursor = block.free_before[c2] as usize;
-            for (c1, &is_free) in frees.iter().enumerate() {
-                let node = c1 * d0 + first + i;
-                free[node].write(is_free);
-                tcp[node].write(tcps[if is_free { cursor } else { nan }]);
-                cursor += usize::from(is_free);
+            let mut tcps = block.tcp_m[block.free_before[c2] as usize..].iter();
+            for (chunk, flags) in frees.chunks(64).enumerate() {
+                let mut mask = 0u64;
+                for (c1, &is_free) in flags.iter().enumerate() {
+                    free[(chunk * 64 + c1) * d0 + first + i].write(is_free);
+                    mask |= u64::from(is_free) << c1;
+                }
+                while mask != 0 {
+                    let c1 = chunk * 64 + mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if let Some(p) = tcps.next() {
+                        tcp[c1 * d0 + first + i].write(*p);
+                    }
+                }
             }
         }
     }
@@ -589,8 +600,7 @@ struct Block {
     unit: usize,
     /// Per node, in block order: whether it is free.
     free: Vec<bool>,
-    /// The flange origins of the free nodes only, in block order (blocked nodes have none),
-    /// then one NaN entry (what the gather stores for a blocked node).
+    /// The flange origins of the free nodes only, in block order (blocked nodes have none).
     tcp_m: Vec<[f32; 3]>,
     /// `free_before[c2]`: free nodes of the block before value `c2` of axis 2, i.e. where the
     /// TCPs of that value's run start in `tcp_m` (the gather's cursors start there).
@@ -1233,7 +1243,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                 step = Step::Axis1;
             }
         }
-        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize] + 1);
+        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
         let mut free_before = Vec::with_capacity(dims[2]);
         let runs = free
             .chunks(dims[1].max(1))
@@ -1244,8 +1254,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             let kept = run.iter().zip(tcps).filter(|(f, _)| **f);
             tcp_m.extend(kept.map(|(_, p)| *p));
         }
-        // What the gather writes for blocked nodes.
-        tcp_m.push([f32::NAN; 3]);
         Block {
             unit,
             free,
