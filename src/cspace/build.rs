@@ -615,6 +615,16 @@ fn bounding_ball(ssv: &Ssv) -> Ball {
     ssv.bounding_ball()
 }
 
+/// The centre of [`bounding_ball`] of `ssv`, with its operations.
+#[inline]
+fn ball_center(ssv: &Ssv) -> nalgebra::Point3<f64> {
+    match ssv {
+        Ssv::Point(p) => p.center,
+        Ssv::Line(l) => nalgebra::center(&l.a, &l.b),
+        Ssv::Rect(r) => r.center,
+    }
+}
+
 /// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).
 #[inline]
 fn still_clear(moved: f64, until: f64) -> bool {
@@ -643,6 +653,8 @@ struct Setup<'a> {
     terms: Vec<Vec<f64>>,
     /// Link of each shape.
     shape_link: Vec<usize>,
+    /// Per shape: the radius of its [`bounding_ball`] (in its link frame).
+    ball_radius_m: Vec<f64>,
     /// Per shape and obstacle (`k · obstacles + o`), then per pair: whether the sweeps may be
     /// used (`−(r_a + r_b) < margin − SWEEP_SLACK`, module docs).
     sweepable: Vec<bool>,
@@ -802,6 +814,11 @@ impl<'a> Setup<'a> {
             half,
             terms,
             shape_link,
+            ball_radius_m: robot
+                .shapes
+                .iter()
+                .map(|s| bounding_ball(&s.ssv).radius)
+                .collect(),
             sweepable,
             sweeps,
             rho,
@@ -1501,7 +1518,14 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.kin.world_from_link[l] = self.suffix.link(self.row_node, l);
             }
             self.shapes[k] = self.setup.robot.shapes[k].posed(&self.kin.world_from_link);
-            self.balls[k] = bounding_ball(&self.shapes[k]);
+            // The ball's radius is the shape's own (a rigid motion keeps it; computed in the
+            // link frame once, it differs from the posed shape's by rounding, far below
+            // `CULL_SLACK_M`): only the centre is posed, without the square root per pose
+            // (`bounding_ball` had 2.1 % of the build's perf samples).
+            self.balls[k] = Ball {
+                center: ball_center(&self.shapes[k]),
+                radius: self.setup.ball_radius_m[k],
+            };
             self.posed[k] = true;
         }
     }
