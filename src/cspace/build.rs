@@ -625,6 +625,17 @@ fn ball_center(ssv: &Ssv) -> nalgebra::Point3<f64> {
     }
 }
 
+/// Bit `i` set where `moved[i] <= until[i]` fails (a NaN limit has run out): the sweeps whose
+/// clear limit must be refreshed. At most 64 sweeps.
+#[inline]
+fn expired_mask(moved: &[f64], until: &[f64]) -> u64 {
+    moved
+        .iter()
+        .zip(until)
+        .enumerate()
+        .fold(0, |mask, (i, (m, u))| mask | (u64::from(!(m <= u)) << i))
+}
+
 /// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).
 #[inline]
 fn still_clear(moved: f64, until: f64) -> bool {
@@ -1540,6 +1551,22 @@ impl<'s, 'a> Checker<'s, 'a> {
         if self.moved[last] < self.blocked_until[last] {
             return true;
         }
+        if n <= 64 {
+            // Only the shapes whose clear limit ran out, the last blocking one first.
+            let mut expired = expired_mask(&self.moved[..n], &self.clear_until[..n]);
+            let mut k = last;
+            while expired != 0 {
+                if expired & (1 << k) == 0 {
+                    k = expired.trailing_zeros() as usize;
+                }
+                expired &= !(1 << k);
+                if self.moved[k] < self.blocked_until[k] || !self.shape_clear(k) {
+                    self.last_blocking_shape = k;
+                    return true;
+                }
+            }
+            return false;
+        }
         let all_clear = self.moved[..n]
             .iter()
             .zip(&self.clear_until[..n])
@@ -1654,6 +1681,24 @@ impl<'s, 'a> Checker<'s, 'a> {
         let s = setup.pair_sweep(last);
         if self.moved[s] < self.blocked_until[s] {
             return true;
+        }
+        if np <= 64 {
+            // Only the pairs whose clear limit ran out, the last blocking one first (the
+            // loop below called `pair_state` for every pair, 1.4 M calls per build of the
+            // paper arm, most of them returning at once).
+            let mut expired = expired_mask(&self.moved[from..to], &self.clear_until[from..to]);
+            let mut p = last;
+            while expired != 0 {
+                if expired & (1 << p) == 0 {
+                    p = expired.trailing_zeros() as usize;
+                }
+                expired &= !(1 << p);
+                if self.pair_state(p).0 {
+                    self.last_blocking_pair = p;
+                    return true;
+                }
+            }
+            return false;
         }
         let all_clear = self.moved[from..to]
             .iter()
