@@ -633,7 +633,7 @@ fn expired_mask(moved: &[f64], until: &[f64]) -> u64 {
         .iter()
         .zip(until)
         .enumerate()
-        .fold(0, |mask, (i, (m, u))| mask | (u64::from(!(m <= u)) << i))
+        .fold(0, |mask, (i, (m, u))| mask | ((1 - u64::from(m <= u)) << i))
 }
 
 /// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).
