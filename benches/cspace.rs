@@ -75,6 +75,14 @@
 //! | `cspace_scaling/three_arms` | 111 ms |
 //! | `cspace_scaling/four_arms` | 138 ms |
 //!
+//! Session 13 (postures, gather without zeroing; 2026-12-17, outside load 1.2–1.4,
+//! `cspace/threads_1` pinned to CPU 1 alternating with the build `7bf9cfe`):
+//!
+//! | bench | issue's | new |
+//! |---|---:|---:|
+//! | `cspace/threads_1` | 182–228 ms (5 rounds) | 51–66 ms (median of rounds 56.1 ms) |
+//! | `cspace/threads_2` (unpinned) | 116.4 / 117.9 ms | 36.7 / 38.7 ms |
+//!
 //! Run: `cargo bench --bench cspace`.
 
 // Tests and benches may panic on a broken fixture: that is a failed run with a message.

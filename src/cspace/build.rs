@@ -1323,8 +1323,8 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
         self.row_side = row_side;
         // Half angles, joint-major. Every lane is written below (the padding lanes with a
-        // finite value), so the buffers are not cleared: clearing them cost a memset of 84 MB
-        // per build of the paper arm (2.8 % of its time, perf).
+        // finite value), so the buffers are not cleared (clearing them wrote 84 MB per build
+        // of the paper arm).
         let stride = len.next_multiple_of(crate::robot::suffix::LANES);
         let (sin, cos) = (&mut self.row_sin, &mut self.row_cos);
         sin.resize(sin.len().max((n - first) * stride), 0.0);
