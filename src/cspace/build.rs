@@ -1271,17 +1271,27 @@ impl<'s, 'a> Checker<'s, 'a> {
                 step = Step::Axis1;
             }
         }
-        let mut tcp_m = Vec::with_capacity(counts[Verdict::Free as usize]);
+        // Compacted without a branch per node (free and blocked nodes alternate
+        // unpredictably): every entry is written at the cursor, which only free ones advance;
+        // the one spare slot takes a trailing blocked node's write.
+        let kept = counts[Verdict::Free as usize];
+        let mut tcp_m = vec![[0.0f32; 3]; kept + 1];
         let mut free_before = Vec::with_capacity(dims[2]);
+        let mut cursor = 0usize;
         let runs = free
             .chunks(dims[1].max(1))
             .zip(self.scratch_tcp_m.chunks(dims[1].max(1)));
         for (run, tcps) in runs {
             // At most `len <= u32::MAX` nodes per arm (`Lattice::new` checked it).
-            free_before.push(tcp_m.len() as u32);
-            let kept = run.iter().zip(tcps).filter(|(f, _)| **f);
-            tcp_m.extend(kept.map(|(_, p)| *p));
+            free_before.push(cursor as u32);
+            for (&is_free, p) in run.iter().zip(tcps) {
+                if let Some(slot) = tcp_m.get_mut(cursor) {
+                    *slot = *p;
+                }
+                cursor += usize::from(is_free);
+            }
         }
+        tcp_m.truncate(kept);
         Block {
             unit,
             free,
