@@ -75,7 +75,10 @@
 //!   decides robustly (every quantity `SWEEP_SLACK` clear of its threshold; else each node is
 //!   checked). On the paper arms 63 % of the checked nodes are clamped; the build took 0.85
 //!   of its time before (CPU-time medians of 15 repeated builds, 58.5 vs 69 ms, 1 thread,
-//!   alternating runs).
+//!   alternating runs). An interior node (`s` strictly inside) reuses the self class last
+//!   decided at its `(c1, c2)` while its `s` is within that decision's radius (the rooms over
+//!   the rates of `robot::motion::turn_reach`): on the paper arm 132 507 of 154 165 interior
+//!   self checks, criterion 48.2–48.6 against 50.0–50.7 ms.
 //! - Singularity sweeps (spherical wrist, the three measures of `Robot::singularity`; a node
 //!   is singular iff one is below the threshold). Wrist `|z4·(z5×z6)|`: joints 1–3 turn all
 //!   three axes together and joint 4 turns z5, z6 about z4, which leaves the triple product
@@ -703,6 +706,10 @@ struct Setup<'a> {
     /// on axis 0), so that clamped nodes share them (`posture` module docs).
     posture_self: bool,
     posture_singular: bool,
+    /// Per self pair: how much its clearance can change per unit of the rule's `s` with the
+    /// planning joints fixed, `Σ_r rate_r·|goal_r − start_r|` over the rule joints between
+    /// its links (`rate_r`: the far shape's `turn_reach`, at most its sweep rate).
+    pair_rule_rate: Vec<f64>,
 }
 
 impl Setup<'_> {
@@ -803,6 +810,25 @@ impl<'a> Setup<'a> {
                 && super::posture::self_pairs_ignore(robot, &pairs, j, span_rad)
         });
         let posture_singular = axis0.is_some_and(|j| super::posture::singularity_ignores(robot, j));
+        let pair_rule_rate = pairs
+            .iter()
+            .enumerate()
+            .map(|(p, &(i, k))| {
+                let rates = &rho[(robot.shapes.len() + p) * n..][..n];
+                let far = if robot.shapes[i].link <= robot.shapes[k].link {
+                    k
+                } else {
+                    i
+                };
+                rule.others
+                    .iter()
+                    .map(|&r| {
+                        let rate = rates[r].min(crate::robot::motion::turn_reach(robot, far, r));
+                        rate * (rule.goal_rad[r] - rule.start_rad[r]).abs()
+                    })
+                    .sum()
+            })
+            .collect();
         let row_first = rule
             .joints
             .get(2)
@@ -843,6 +869,7 @@ impl<'a> Setup<'a> {
             blocked_by_table,
             posture_self,
             posture_singular,
+            pair_rule_rate,
         }
     }
 }
@@ -1164,10 +1191,11 @@ struct Checker<'s, 'a> {
     installed: bool,
     /// One unit's flange origins in block order, free nodes only valid (reused per unit).
     scratch_tcp_m: Vec<[f32; 3]>,
-    /// Per checked node of the row: the side its rule's `s` is clamped to
-    /// (`posture::side`).
-    row_side: Vec<u8>,
-    /// The current node's clamp side and coordinates `c1 · dims[2] + c2`.
+    /// Per checked node of the row: the rule's `s`.
+    row_s: Vec<f64>,
+    /// The current node's `s`, the side it is clamped to (`posture::side`) and its
+    /// coordinates `c1 · dims[2] + c2`.
+    s: f64,
     side: u8,
     plane_at: usize,
     /// The classes of the postures this worker has decided (empty when neither part of the
@@ -1223,7 +1251,8 @@ impl<'s, 'a> Checker<'s, 'a> {
             row_node: 0,
             installed: false,
             scratch_tcp_m: Vec::new(),
-            row_side: Vec::new(),
+            row_s: Vec::new(),
+            s: 0.0,
             side: posture::NO_POSTURE,
             plane_at: 0,
             postures: Postures::default(),
@@ -1253,7 +1282,8 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.coords = [unit, c1, c2];
                 self.next.copy_from_slice(&self.row_q[k * n..(k + 1) * n]);
                 self.row_node = k;
-                (self.side, self.plane_at) = (self.row_side[k], c1 * dims[2] + c2);
+                self.s = self.row_s[k];
+                (self.side, self.plane_at) = (posture::side(self.s), c1 * dims[2] + c2);
                 self.installed = false;
                 let verdict = self.check(step);
                 step = Step::Axis2;
@@ -1325,13 +1355,13 @@ impl<'s, 'a> Checker<'s, 'a> {
             return skipped;
         }
         let mut row_q = std::mem::take(&mut self.row_q);
-        let mut row_side = std::mem::take(&mut self.row_side);
+        let mut row_s = std::mem::take(&mut self.row_s);
         row_q.resize(len * n, 0.0);
-        row_side.clear();
+        row_s.clear();
         for (&c2, q) in self.row_c2.iter().zip(row_q.chunks_exact_mut(n.max(1))) {
-            row_side.push(self.configuration_into([c0, c1, c2], rule, q));
+            row_s.push(self.configuration_into([c0, c1, c2], rule, q));
         }
-        self.row_side = row_side;
+        self.row_s = row_s;
         // Half angles, joint-major. Every lane is written below (the padding lanes with a
         // finite value), so the buffers are not cleared (clearing them wrote 84 MB per build
         // of the paper arm).
@@ -1401,9 +1431,8 @@ impl<'s, 'a> Checker<'s, 'a> {
     }
 
     /// `Rule::configuration_into` of `coords` into `out`, with the very same operations but
-    /// the rule's summands from the table. Returns the side `s` is clamped to
-    /// (`posture::side`).
-    fn configuration_into(&self, coords: [usize; 3], rule: &Rule, out: &mut [f64]) -> u8 {
+    /// the rule's summands from the table. Returns the rule's `s`.
+    fn configuration_into(&self, coords: [usize; 3], rule: &Rule, out: &mut [f64]) -> f64 {
         let setup = self.setup;
         let mut dot = 0.0;
         for (a, &j) in rule.joints.iter().enumerate() {
@@ -1419,7 +1448,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         for &j in &rule.others {
             out[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
         }
-        posture::side(s)
+        s
     }
 
     /// Moves the chain to `self.next` (recomputing only from the first changed joint) and
@@ -1640,14 +1669,24 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// The self verdict of the node (true: some self-collision pair is closer than its
     /// margin), from the worker's class of its posture when there is one (`posture`).
     fn self_blocked_in(&mut self, key: Option<usize>) -> bool {
-        let Some(key) = key.filter(|_| self.setup.posture_self) else {
+        if !self.setup.posture_self {
             return self.self_blocked();
+        }
+        let Some(key) = key else {
+            // An interior node: the class decided at a nearby `s` holds within its radius.
+            let at = self.plane_at;
+            if let Some(blocked) = self.postures.interior(at, self.s) {
+                return blocked;
+            }
+            let (blocked, class, radius) = self.self_posture();
+            self.postures.set_interior(at, self.s, class, radius);
+            return blocked;
         };
         match self.postures.self_class(key) {
             posture::BLOCKED => true,
             posture::CLEAR => false,
             posture::UNKNOWN => {
-                let (blocked, class) = self.self_posture();
+                let (blocked, class, _) = self.self_posture();
                 self.postures.set_self(key, class);
                 blocked
             }
@@ -1655,28 +1694,38 @@ impl<'s, 'a> Checker<'s, 'a> {
         }
     }
 
-    /// The self verdict of the node and the class of its posture: every pair is looked at
-    /// (unless one blocks robustly), so "clear" means every pair robustly clear.
-    fn self_posture(&mut self) -> (bool, u8) {
+    /// The self verdict of the node, the class of its posture and how far the rule's `s`
+    /// may move with the class kept (`posture::Postures`, interior nodes): every pair is
+    /// looked at (unless one blocks robustly), so "clear" means every pair robustly clear.
+    fn self_posture(&mut self) -> (bool, u8, f64) {
+        let setup = self.setup;
         let mut blocked = false;
         let mut robust = true;
-        for p in 0..self.setup.pairs.len() {
-            let (pair_blocked, pair_robust) = self.pair_state(p);
+        let mut radius = f64::INFINITY;
+        for p in 0..setup.pairs.len() {
+            let (pair_blocked, room) = self.pair_state(p);
+            // The clearance moves by at most `rate·|Δs|` when only `s` changes.
+            let rate = setup.pair_rule_rate[p];
+            let reach = if rate > 0.0 {
+                room / rate
+            } else {
+                f64::INFINITY
+            };
             if pair_blocked {
                 self.last_blocking_pair = p;
-                if pair_robust {
-                    return (true, posture::BLOCKED);
+                if room > 0.0 {
+                    return (true, posture::BLOCKED, reach);
                 }
                 blocked = true;
             }
-            robust &= pair_robust;
+            robust &= room >= 0.0;
+            radius = radius.min(reach);
         }
-        let class = if robust && !blocked {
-            posture::CLEAR
+        if robust && !blocked {
+            (false, posture::CLEAR, radius)
         } else {
-            posture::UNDECIDED
-        };
-        (blocked, class)
+            (blocked, posture::UNDECIDED, 0.0)
+        }
     }
 
     /// True when some self-collision pair is closer than the margin.
@@ -1726,19 +1775,21 @@ impl<'s, 'a> Checker<'s, 'a> {
         false
     }
 
-    /// Whether self pair `p` is closer than its margin at the node, and whether that holds
-    /// robustly: by more than `SWEEP_SLACK` on the decided side (`posture` module docs).
-    /// Refreshes the pair's expired sweep limits.
-    fn pair_state(&mut self, p: usize) -> (bool, bool) {
+    /// Whether self pair `p` is closer than its margin at the node, and the room: how much
+    /// further than `SWEEP_SLACK` its clearance is known to be from the margin on the decided
+    /// side (`posture` module docs); robust when the room is positive (blocked) or at least
+    /// 0 (clear). Refreshes the pair's expired sweep limits.
+    fn pair_state(&mut self, p: usize) -> (bool, f64) {
         let setup = self.setup;
         let s = setup.pair_sweep(p);
         let m = self.moved[s];
-        // A limit that holds keeps its clearance `SWEEP_SLACK` beyond the margin.
+        // A limit that holds keeps its clearance `SWEEP_SLACK` beyond the margin, by its
+        // distance from `moved` more.
         if m <= self.clear_until[s] {
-            return (false, true);
+            return (false, self.clear_until[s] - m);
         }
         if m < self.blocked_until[s] {
-            return (true, true);
+            return (true, self.blocked_until[s] - m);
         }
         let margin = setup.pair_margins[p];
         if let Some(table) = &setup.pair_tables[p] {
@@ -1746,11 +1797,11 @@ impl<'s, 'a> Checker<'s, 'a> {
             let (low, high) = table.bounds(self.coords, &self.q);
             if high < margin - SWEEP_SLACK {
                 self.blocked_until[s] = m + (margin - SWEEP_SLACK - high);
-                return (true, true);
+                return (true, margin - SWEEP_SLACK - high);
             }
             if low - margin - SWEEP_SLACK >= 0.0 {
                 self.clear_until[s] = m + (low - margin - SWEEP_SLACK);
-                return (false, true);
+                return (false, low - margin - SWEEP_SLACK);
             }
         }
         let (i, j) = setup.pairs[p];
@@ -1770,14 +1821,24 @@ impl<'s, 'a> Checker<'s, 'a> {
             } else {
                 f64::NEG_INFINITY
             };
-            return (true, sweep && d < margin - SWEEP_SLACK);
+            let room = if sweep {
+                margin - SWEEP_SLACK - d
+            } else {
+                f64::NEG_INFINITY
+            };
+            return (true, room);
         }
         self.clear_until[s] = if sweep {
             m + (d - margin - SWEEP_SLACK)
         } else {
             f64::NEG_INFINITY
         };
-        (false, sweep && d - margin - SWEEP_SLACK >= 0.0)
+        let room = if sweep {
+            d - margin - SWEEP_SLACK
+        } else {
+            f64::NEG_INFINITY
+        };
+        (false, room)
     }
 
     /// The singularity verdict of the node, from the worker's class of its posture when there
@@ -1850,8 +1911,12 @@ impl<'s, 'a> Checker<'s, 'a> {
                 self.clear_until[el] = self.moved[el] + allowed.min(0.5 * u.min(v));
             }
         }
-        let smallest = s.shoulder.min(s.elbow).min(s.wrist);
-        let class = if smallest < threshold - SWEEP_SLACK {
+        // `f64::min` would pass over a NaN measure: such a node decides nothing for others.
+        let measures = [s.shoulder, s.elbow, s.wrist];
+        let smallest = measures.iter().fold(f64::INFINITY, |a, &m| a.min(m));
+        let class = if measures.iter().any(|m| m.is_nan()) {
+            posture::UNDECIDED
+        } else if smallest < threshold - SWEEP_SLACK {
             posture::BLOCKED
         } else if smallest - threshold - SWEEP_SLACK >= 0.0 && elbow_away_from_cut {
             posture::CLEAR

@@ -20,7 +20,7 @@
 //! `SWEEP_SLACK`, "clear" only when every clearance exceeds its margin by that much, and the
 //! same for the singularity measures against the threshold; otherwise it is "undecided" and
 //! every node of it is checked as before. Computed at another turn of axis 0, the same
-//! distance differs only by rounding (about 1e-14 m at workcell scale) plus, for a near
+//! distance differs only by rounding (f64 at metre scale: far below 1e-9 m) plus, for a near
 //! shape whose core is within [`ON_AXIS_REACH_M`] of the axis, that reach times the turn: both
 //! far below the slack, so a robust class is the exact verdict at every node of the posture.
 //! The cached class never depends on which node decided it, so the C-space is the same for
@@ -97,12 +97,21 @@ pub(super) fn singularity_ignores(robot: &Robot, axis0: usize) -> bool {
 }
 
 /// One worker's classes of the postures of one arm: per clamp side and `(c1, c2)`, the self
-/// class in bits 0–1 and the singularity class in bits 2–3. Two bytes per `(c1, c2)`, less
-/// than the worker's per-unit scratch (13 bytes per `(c1, c2)`), which the memory estimate
-/// covers.
+/// class in bits 0–1 and the singularity class in bits 2–3: two bytes per `(c1, c2)` and
+/// worker, beside the 13 that the worker's per-unit scratch already takes.
+///
+/// Interior nodes (`s` strictly between 0 and 1) share no posture exactly, but with the
+/// planning joints fixed a clearance moves by at most `rate·|Δs|` (the pair's far shape turning
+/// about each rule joint by `|goal − start|·|Δs|`): a self class decided at `s_ref` with every
+/// pair's room (how far beyond its margin plus `SWEEP_SLACK` the clearance is known to be, or
+/// below it for the blocking pair) holds while `|s − s_ref| <= min room / rate` (clear) or
+/// `< room / rate` (blocked). One entry per `(c1, c2)`, the latest decision: 16 more bytes.
 #[derive(Debug, Default)]
 pub(super) struct Postures {
     classes: Vec<u8>,
+    /// Per `(c1, c2)`: `[s_ref, radius]`, radius `> 0` clear within it, `< 0` blocked within
+    /// its magnitude, `0` none.
+    interior: Vec<[f64; 2]>,
     plane: usize,
 }
 
@@ -113,7 +122,33 @@ impl Postures {
         if self.plane != plane || self.classes.len() != 2 * plane {
             self.plane = plane;
             self.classes = vec![0; 2 * plane];
+            self.interior = vec![[0.0, 0.0]; plane];
         }
+    }
+
+    /// The self verdict (true: blocked) of an interior node at `at` with rule value `s`,
+    /// when the latest decision there covers it.
+    #[inline]
+    pub(super) fn interior(&self, at: usize, s: f64) -> Option<bool> {
+        let [s_ref, radius] = self.interior[at];
+        let ds = (s - s_ref).abs();
+        if radius > 0.0 && ds <= radius {
+            Some(false)
+        } else if radius < 0.0 && ds < -radius {
+            Some(true)
+        } else {
+            None
+        }
+    }
+
+    /// Records the self decision at `at` and `s`: `class` with `radius` (robust classes only).
+    pub(super) fn set_interior(&mut self, at: usize, s: f64, class: u8, radius: f64) {
+        let radius = match class {
+            CLEAR if radius > 0.0 => radius,
+            BLOCKED if radius > 0.0 => -radius,
+            _ => 0.0,
+        };
+        self.interior[at] = [s, radius];
     }
 
     /// The key of coordinates `at = c1·dims[2] + c2` on clamp side `side`, if clamped.

@@ -59,6 +59,33 @@ pub fn core_reach_from_axis(ssv: &Ssv, axis: &Unit<Vector3<f64>>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// How far one radian of joint `j` can move the core of `robot.shapes[k]` (a shape on a link
+/// after the joint), whatever the other joints are: its largest distance from the joint's
+/// axis. Tighter than [`MotionBound`]'s rate, which adds the norms of every link offset from
+/// the axis on: the first offset counts here only by its distance from the axis (a wrist
+/// whose next joint lies along the axis turns about it in place; the paper arm's rates for
+/// joint 4 drop from 0.54 to 0 m/rad for the wrist ball and from 0.74 to 0.2 for the tool), and
+/// the joint's own link by its core's distance from the axis. 0 when the joint does not move
+/// the shape.
+pub fn turn_reach(robot: &Robot, k: usize, j: usize) -> f64 {
+    let shape = &robot.shapes[k];
+    if shape.link < j + 1 {
+        return 0.0;
+    }
+    let axis = &robot.joints[j].axis;
+    if shape.link == j + 1 {
+        return core_reach_from_axis(&shape.ssv, axis);
+    }
+    // In link j+1's frame the axis passes through the origin; joint j+1's origin is fixed
+    // there, every later offset and the core can point anywhere.
+    let first = robot.joints[j + 1].parent_from_joint.translation.vector;
+    let off_axis = (first - axis.as_ref() * first.dot(axis)).norm();
+    let rest: f64 = (j + 2..shape.link)
+        .map(|i| robot.joints[i].parent_from_joint.translation.vector.norm())
+        .sum();
+    off_axis + rest + core_reach(&shape.ssv)
+}
+
 impl MotionBound {
     /// The motion bound of `robot`.
     pub fn new(robot: &Robot) -> MotionBound {
@@ -190,6 +217,67 @@ mod tests {
                 "seed {seed} case {case}: moved {worst} > bound {delta}"
             );
         }
+    }
+
+    /// `turn_reach` against brute force: at random configurations of the paper arm, every core
+    /// vertex's distance from each joint's axis (world frame) stays within the reach, which
+    /// is never above `MotionBound`'s rate; for the wrist ball and joint 4 it is 0.
+    #[test]
+    fn turn_reach_bounds_the_distance_from_each_axis() {
+        let robot = Robot::from_file(&crate::robot::test_support::kuka_toml()).expect("robot");
+        let bound = MotionBound::new(&robot);
+        let n = robot.dof();
+        let seed = 0x7e4c_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut worst_ratio: f64 = 0.0;
+        for case in 0..2000 {
+            let q: Vec<f64> = robot
+                .joints
+                .iter()
+                .map(|j| rng.random_range(j.lower_rad..=j.upper_rad))
+                .collect();
+            let kin = robot
+                .forward_kinematics(&Isometry3::identity(), &q)
+                .expect("fk");
+            for (k, shape) in robot.shapes.iter().enumerate() {
+                let posed = shape.posed(&kin.world_from_link);
+                for j in 0..n {
+                    let reach = turn_reach(&robot, k, j);
+                    let mut unit = vec![0.0; n];
+                    unit[j] = 1.0;
+                    assert!(
+                        reach <= bound.shape_displacement(k, &vec![0.0; n], &unit) + 1e-12,
+                        "shape {k} joint {j}: reach {reach} above the generic rate"
+                    );
+                    if shape.link < j + 1 {
+                        continue;
+                    }
+                    // Joint j's axis in the world: the z of link j+1's frame turned by q_j.
+                    let frame = kin.world_from_link[j + 1];
+                    let dir = frame.rotation * robot.joints[j].axis.into_inner();
+                    let origin = frame.translation.vector;
+                    for p in core_vertices(&posed) {
+                        let v = p.coords - origin;
+                        let d = (v - dir * v.dot(&dir)).norm();
+                        assert!(
+                            d <= reach + 1e-9,
+                            "seed {seed:#x} case {case}: shape {k} joint {j}: {d} > {reach}"
+                        );
+                        if reach > 0.0 {
+                            worst_ratio = worst_ratio.max(d / reach);
+                        }
+                    }
+                }
+            }
+        }
+        // Not vacuous: some vertex comes close to its bound.
+        assert!(worst_ratio > 0.9, "largest distance/reach {worst_ratio}");
+        let wrist = robot
+            .shapes
+            .iter()
+            .position(|s| s.name == "link5_wrist")
+            .expect("wrist");
+        assert_eq!(turn_reach(&robot, wrist, 3), 0.0);
     }
 
     /// `core_reach_from_axis` against brute force: dense points of random cores turned about
