@@ -80,9 +80,11 @@
 //!
 //! | bench | issue's | new |
 //! |---|---:|---:|
-//! | `cspace/threads_1`, quiet machine | 169.3 / 170.4 / 169.9 ms | 51.0 / 52.5 / 50.8 ms (0.30) |
+//! | `cspace/threads_1`, final build (interior postures) | 171.1 / 173.5 / 174.4 ms | 49.0 / 54.8 / 48.9 ms (0.28–0.32) |
+//! | `cspace/threads_1`, quiet machine, before them | 169.3 / 170.4 / 169.9 ms | 51.0 / 52.5 / 50.8 ms (0.30) |
 //! | `cspace/threads_1`, load 1.2–1.4 | 182–228 ms (5 rounds) | 51–66 ms (median of rounds 56.1 ms) |
-//! | `cspace/threads_2` (unpinned) | 116.4 / 117.9 ms | 36.7 / 38.7 ms |
+//! | `cspace/threads_2` (unpinned), final build | 103.4 / 104.0 ms | 34.4 / 28.9 ms |
+//! | `cspace/threads_2` (unpinned), before the interior postures | 116.4 / 117.9 ms | 36.7 / 38.7 ms |
 //!
 //! Run: `cargo bench --bench cspace`.
 
