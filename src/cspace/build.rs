@@ -1815,29 +1815,22 @@ impl<'s, 'a> Checker<'s, 'a> {
             margin + CULL_SLACK_M,
         );
         let sweep = setup.sweepable[setup.obstacles.len() * self.shapes.len() + p];
+        // A pair that is not sweepable keeps no limit (`m + −∞`) and decides no posture.
         if d < margin {
-            self.blocked_until[s] = if sweep {
-                m + (margin - SWEEP_SLACK - d)
-            } else {
-                f64::NEG_INFINITY
-            };
             let room = if sweep {
                 margin - SWEEP_SLACK - d
             } else {
                 f64::NEG_INFINITY
             };
+            self.blocked_until[s] = m + room;
             return (true, room);
         }
-        self.clear_until[s] = if sweep {
-            m + (d - margin - SWEEP_SLACK)
-        } else {
-            f64::NEG_INFINITY
-        };
         let room = if sweep {
             d - margin - SWEEP_SLACK
         } else {
             f64::NEG_INFINITY
         };
+        self.clear_until[s] = m + room;
         (false, room)
     }
 
