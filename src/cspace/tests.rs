@@ -186,6 +186,26 @@ fn fast_builder_equals_reference_where_axis_0_moves_the_posture() {
     assert!(counts[1] > 0 && counts[2] > 0, "lattice counts {counts:?}");
 }
 
+/// Interior postures (`posture::Postures`): a self class decided at one `s` is kept for
+/// nearby `s` at the same `(c1, c2)`, within the decision's room over the pairs' rates. With
+/// joint 5's start moved to -30° the rule folds the tool back over the arm as `s` runs, so
+/// the self verdict changes with `s` at fixed planning joints; every node of the lattice must
+/// still get the reference's verdict (a builder that kept the classes for any `s`, rates 0,
+/// fails here; on the shipped scenes it passes).
+#[test]
+fn fast_builder_equals_reference_where_the_rule_joints_move_the_self_verdict() {
+    let mut scene = paper_scene();
+    scene.arms[0].start_rad[4] = (-30.0f64).to_radians();
+    let what = "1° R1, joint 5 from -30° to -150° by the rule";
+    let cspace = CSpace::build(&scene, 0, &BuildOptions::default()).expect("builds");
+    let counts = compare(&scene, &cspace, 0..cspace.lattice.len() as u32, what);
+    assert!(
+        counts[1] > cspace.stats.nodes / 2 && cspace.stats.free > 0,
+        "{what}: counts {counts:?}, free {}",
+        cspace.stats.free
+    );
+}
+
 /// Compares every node of every arm with the reference; returns the singular count.
 fn check_full_lattice(scene: &Scene) -> usize {
     let mut singular = 0;
