@@ -618,16 +618,6 @@ fn bounding_ball(ssv: &Ssv) -> Ball {
     ssv.bounding_ball()
 }
 
-/// The centre of [`bounding_ball`] of `ssv`, with its operations.
-#[inline]
-fn ball_center(ssv: &Ssv) -> nalgebra::Point3<f64> {
-    match ssv {
-        Ssv::Point(p) => p.center,
-        Ssv::Line(l) => nalgebra::center(&l.a, &l.b),
-        Ssv::Rect(r) => r.center,
-    }
-}
-
 /// Bit `i` set where `moved[i] <= until[i]` fails (a NaN limit has run out): the sweeps whose
 /// clear limit must be refreshed. At most 64 sweeps.
 #[inline]
@@ -1573,7 +1563,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             // `CULL_SLACK_M`): only the centre is posed, without the square root per pose
             // (`bounding_ball` had 2.1 % of the build's perf samples).
             self.balls[k] = Ball {
-                center: ball_center(&self.shapes[k]),
+                center: self.shapes[k].core_center(),
                 radius: self.setup.ball_radius_m[k],
             };
             self.posed[k] = true;

@@ -72,19 +72,25 @@ impl Ssv {
 
     /// The ball around the core's centre that encloses the whole volume.
     pub fn bounding_ball(&self) -> BoundingBall {
+        let radius = match self {
+            Ssv::Point(p) => p.radius,
+            Ssv::Line(l) => 0.5 * (l.b - l.a).norm() + l.radius,
+            Ssv::Rect(r) => r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
+        };
+        BoundingBall {
+            center: self.core_center(),
+            radius,
+        }
+    }
+
+    /// The centre of [`Ssv::bounding_ball`]: the core's centre. A rigid motion moves it with
+    /// the core and keeps the ball's radius, so a posed copy may reuse the radius.
+    #[inline]
+    pub fn core_center(&self) -> Point3<f64> {
         match self {
-            Ssv::Point(p) => BoundingBall {
-                center: p.center,
-                radius: p.radius,
-            },
-            Ssv::Line(l) => BoundingBall {
-                center: nalgebra::center(&l.a, &l.b),
-                radius: 0.5 * (l.b - l.a).norm() + l.radius,
-            },
-            Ssv::Rect(r) => BoundingBall {
-                center: r.center,
-                radius: r.half_extents[0].hypot(r.half_extents[1]) + r.radius,
-            },
+            Ssv::Point(p) => p.center,
+            Ssv::Line(l) => nalgebra::center(&l.a, &l.b),
+            Ssv::Rect(r) => r.center,
         }
     }
 
