@@ -635,6 +635,37 @@ fn still_clear(moved: f64, until: f64) -> bool {
     moved <= until
 }
 
+/// Adds the motion bounds of the step `[from, to]` (joints from `first` on) to the sweeps
+/// `moved`: the precomputed ones when every joint stays within its cap, else the exact sums
+/// (`dq` takes `|Δq|` per joint).
+fn advance(
+    setup: &Setup<'_>,
+    moved: &mut [f64],
+    dq: &mut [f64],
+    [from, to]: [&[f64]; 2],
+    step: Step,
+    first: usize,
+) {
+    let n = dq.len();
+    let t = if step == Step::Axis1 { 0 } else { 1 };
+    let mut within = true;
+    for ((d, (a, b)), cap) in dq.iter_mut().zip(to.iter().zip(from)).zip(&setup.caps[t]) {
+        *d = (a - b).abs();
+        within &= *d <= *cap;
+    }
+    if within {
+        let delta = &setup.delta[t][first * setup.sweeps..(first + 1) * setup.sweeps];
+        for (m, d) in moved.iter_mut().zip(delta) {
+            *m += d;
+        }
+    } else {
+        for (m, rho) in moved.iter_mut().zip(setup.rho.chunks_exact(n)) {
+            let sum: f64 = (first..n).map(|j| rho[j] * dq[j]).sum();
+            *m += sum;
+        }
+    }
+}
+
 /// Everything the workers share: the arm, its obstacles, the half-angle tables and the motion
 /// bounds of the sweeps.
 struct Setup<'a> {
@@ -1142,9 +1173,10 @@ fn sweepable(
 struct Checker<'s, 'a> {
     setup: &'s Setup<'a>,
     kin: Kinematics,
+    /// The configuration of the last checked node of the previous row (the current node's
+    /// is `row_q`'s entry `row_node`, the one before it the entry before, within a row).
     q: Vec<f64>,
-    next: Vec<f64>,
-    /// `|next − q|` per joint for the current step.
+    /// `|Δq|` per joint for the current step.
     dq: Vec<f64>,
     coords: [usize; 3],
     shapes: Vec<Ssv>,
@@ -1221,7 +1253,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             setup,
             kin,
             q: vec![0.0; n],
-            next: vec![0.0; n],
             dq: vec![0.0; n],
             coords: [0; 3],
             balls: shapes.iter().map(bounding_ball).collect(),
@@ -1270,7 +1301,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             for k in 0..self.row_c2.len() {
                 let c2 = self.row_c2[k];
                 self.coords = [unit, c1, c2];
-                self.next.copy_from_slice(&self.row_q[k * n..(k + 1) * n]);
                 self.row_node = k;
                 self.s = self.row_s[k];
                 (self.side, self.plane_at) = (posture::side(self.s), c1 * dims[2] + c2);
@@ -1289,6 +1319,15 @@ impl<'s, 'a> Checker<'s, 'a> {
             }
             if step != Step::Jump {
                 step = Step::Axis1;
+            }
+            // The next row's first node steps from this row's last.
+            if let Some(last) = self
+                .row_q
+                .len()
+                .checked_sub(n)
+                .filter(|_| !self.row_c2.is_empty())
+            {
+                self.q.copy_from_slice(&self.row_q[last..last + n]);
             }
         }
         // Compacted without a branch per node (free and blocked nodes alternate
@@ -1441,8 +1480,14 @@ impl<'s, 'a> Checker<'s, 'a> {
         s
     }
 
-    /// Moves the chain to `self.next` (recomputing only from the first changed joint) and
-    /// returns the node's verdict.
+    /// The current node's configuration.
+    fn current_q(&self) -> &[f64] {
+        let n = self.q.len();
+        &self.row_q[self.row_node * n..][..n]
+    }
+
+    /// Moves the chain to the current node (`row_node` of the row; recomputing only from the
+    /// first changed joint) and returns the node's verdict.
     fn check(&mut self, step: Step) -> Verdict {
         let n = self.q.len();
         if step == Step::Jump {
@@ -1450,18 +1495,30 @@ impl<'s, 'a> Checker<'s, 'a> {
             self.clear_until.fill(f64::NEG_INFINITY);
             self.obstacle_until.fill(f64::NEG_INFINITY);
             self.blocked_until.fill(f64::NEG_INFINITY);
-            self.q.copy_from_slice(&self.next);
             self.moved_joints_from(0);
         } else {
+            let k = self.row_node;
+            let (prev, next) = if k == 0 {
+                (&self.q[..], &self.row_q[..n])
+            } else {
+                let (before, at) = self.row_q[(k - 1) * n..(k + 1) * n].split_at(n);
+                (before, at)
+            };
             let first = (0..n)
-                .find(|&i| self.q[i].to_bits() != self.next[i].to_bits())
+                .find(|&i| prev[i].to_bits() != next[i].to_bits())
                 .unwrap_or(n);
             if first == n {
                 // The same configuration as the previous node.
                 return self.verdict;
             }
-            self.advance(step, first);
-            self.q.copy_from_slice(&self.next);
+            advance(
+                self.setup,
+                &mut self.moved,
+                &mut self.dq,
+                [prev, next],
+                step,
+                first,
+            );
             self.moved_joints_from(first);
         }
         // The order of checks within one category never changes the verdict, so the shape
@@ -1516,36 +1573,6 @@ impl<'s, 'a> Checker<'s, 'a> {
             self.kin.world_from_dh[n] = world_from_flange;
             self.kin.world_from_flange = world_from_flange;
             self.installed = true;
-        }
-    }
-
-    /// Adds the motion bounds of the step from `self.q` to `self.next` (joints from `first` on)
-    /// to the sweeps: the precomputed ones when every joint stays within its cap, else the
-    /// exact sums.
-    fn advance(&mut self, step: Step, first: usize) {
-        let setup = self.setup;
-        let n = self.q.len();
-        let t = if step == Step::Axis1 { 0 } else { 1 };
-        let mut within = true;
-        for ((d, (a, b)), cap) in self
-            .dq
-            .iter_mut()
-            .zip(self.next.iter().zip(&self.q))
-            .zip(&setup.caps[t])
-        {
-            *d = (a - b).abs();
-            within &= *d <= *cap;
-        }
-        if within {
-            let delta = &setup.delta[t][first * setup.sweeps..(first + 1) * setup.sweeps];
-            for (m, d) in self.moved.iter_mut().zip(delta) {
-                *m += d;
-            }
-        } else {
-            for (m, rho) in self.moved.iter_mut().zip(setup.rho.chunks_exact(n)) {
-                let sum: f64 = (first..n).map(|j| rho[j] * self.dq[j]).sum();
-                *m += sum;
-            }
         }
     }
 
@@ -1784,7 +1811,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         let margin = setup.pair_margins[p];
         if let Some(table) = &setup.pair_tables[p] {
             // Tabulated pairs are sweepable (`Setup::new` builds no other table).
-            let (low, high) = table.bounds(self.coords, &self.q);
+            let (low, high) = table.bounds(self.coords, self.current_q());
             if high < margin - SWEEP_SLACK {
                 self.blocked_until[s] = m + (margin - SWEEP_SLACK - high);
                 return (true, margin - SWEEP_SLACK - high);
