@@ -1386,10 +1386,8 @@ impl<'s, 'a> Checker<'s, 'a> {
         let mut row_q = std::mem::take(&mut self.row_q);
         let mut row_s = std::mem::take(&mut self.row_s);
         row_q.resize(len * n, 0.0);
-        row_s.clear();
-        for (&c2, q) in self.row_c2.iter().zip(row_q.chunks_exact_mut(n.max(1))) {
-            row_s.push(self.configuration_into([c0, c1, c2], rule, q));
-        }
+        row_s.resize(len, 0.0);
+        self.row_configurations(rule, [c0, c1], &mut row_q, &mut row_s);
         self.row_s = row_s;
         // Half angles, joint-major. Every lane is written below (the padding lanes with a
         // finite value), so the buffers are not cleared (clearing them wrote 84 MB per build
@@ -1457,6 +1455,47 @@ impl<'s, 'a> Checker<'s, 'a> {
         );
         self.row_q = row_q;
         skipped
+    }
+
+    /// `Rule::configuration_into` of the row's checked nodes (`row_c2`) into `row_q` (`dof`
+    /// values each) and their rule's `s` into `row_s`, with the very same operations but the
+    /// rule's summands from the table. With three planning joints the sum of the first two
+    /// summands, `(0 + t0) + t1` as the rule adds them, is the row's, and the nodes' `s` go
+    /// in one tight loop before their joint values (per node, interleaved, this had 7.5 % of
+    /// the build's perf samples).
+    fn row_configurations(
+        &self,
+        rule: &Rule,
+        [c0, c1]: [usize; 2],
+        row_q: &mut [f64],
+        row_s: &mut [f64],
+    ) {
+        let (setup, n) = (self.setup, rule.dof.max(1));
+        let [j0, j1, j2] = match rule.joints[..] {
+            [j0, j1, j2] if rule.direction_sq != 0.0 => [j0, j1, j2],
+            _ => {
+                let nodes = self.row_c2.iter().zip(row_q.chunks_exact_mut(n));
+                for ((&c2, q), s) in nodes.zip(row_s.iter_mut()) {
+                    *s = self.configuration_into([c0, c1, c2], rule, q);
+                }
+                return;
+            }
+        };
+        let prefix = (0.0 + setup.terms[0][c0]) + setup.terms[1][c1];
+        let (terms, direction_sq) = (&setup.terms[2][..], rule.direction_sq);
+        for (s, &c2) in row_s.iter_mut().zip(&self.row_c2) {
+            *s = ((prefix + terms[c2]) / direction_sq).clamp(0.0, 1.0);
+        }
+        let (q0, q1, values) = (rule.values[0][c0], rule.values[1][c1], &rule.values[2][..]);
+        let nodes = self.row_c2.iter().zip(row_q.chunks_exact_mut(n));
+        for ((&c2, q), &s) in nodes.zip(row_s.iter()) {
+            q[j0] = q0;
+            q[j1] = q1;
+            q[j2] = values[c2];
+            for &j in &rule.others {
+                q[j] = (1.0 - s) * rule.start_rad[j] + s * rule.goal_rad[j];
+            }
+        }
     }
 
     /// `Rule::configuration_into` of `coords` into `out`, with the very same operations but
