@@ -722,6 +722,8 @@ struct Setup<'a> {
     /// them blocked by that self pair, whatever axis 0 and the rule joints are (module docs);
     /// empty when no coordinates are.
     blocked_by_table: Vec<bool>,
+    /// Per axis-1 coordinate `c1`: the checked nodes of its rows (`RowNodes`).
+    rows: Vec<RowNodes>,
     /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
     /// does not depend on axis 0 (module docs, "Pair tables").
     pair_tables: Vec<Option<PairTable>>,
@@ -813,6 +815,7 @@ impl<'a> Setup<'a> {
             })
             .collect();
         let blocked_by_table = blocked_by_table(axes, &pair_tables, &margins.pairs_m);
+        let rows = RowNodes::all(axes, &blocked_by_table, half.get(2).map(Vec::as_slice));
         // Postures: at most three axes (the key is `(c1, c2)`), every self pair sweepable (a
         // robust class needs exact distances, module docs) and axis 0 not moving the part.
         let axis0 = rule
@@ -890,10 +893,47 @@ impl<'a> Setup<'a> {
             wrist: wrist.is_some(),
             pair_tables,
             blocked_by_table,
+            rows,
             posture_self,
             posture_singular,
             pair_rule_rate,
         }
+    }
+}
+
+/// The checked nodes of the rows with axis-1 coordinate `c1`, the same in every unit: the
+/// axis-2 coordinates that no table blocks (`Setup::blocked_by_table`) in visiting order (up
+/// for even `c1`, down for odd ones), and the half angles' sines and cosines of axis 2's
+/// joint there, in the layout of `SuffixFrames::compute` (the row copies them; looking them
+/// up and filtering the blocked coordinates per row had 3 % of the build's instructions).
+struct RowNodes {
+    c2: Vec<usize>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+}
+
+impl RowNodes {
+    fn all(
+        axes: &[Axis],
+        blocked_by_table: &[bool],
+        half2: Option<&[(f64, f64)]>,
+    ) -> Vec<RowNodes> {
+        let count = |a: usize| axes.get(a).map_or(1, |axis| axis.count);
+        let (d1, d2) = (count(1), count(2));
+        (0..d1)
+            .map(|c1| {
+                let c2: Vec<usize> = (0..d2)
+                    .map(|i| if c1 % 2 == 0 { i } else { d2 - 1 - i })
+                    .filter(|&c2| blocked_by_table.is_empty() || !blocked_by_table[c1 * d2 + c2])
+                    .collect();
+                let half = |c: usize| half2.map_or((0.0, 1.0), |h| h[c]);
+                RowNodes {
+                    sin: c2.iter().map(|&c| half(c).0).collect(),
+                    cos: c2.iter().map(|&c| half(c).1).collect(),
+                    c2,
+                }
+            })
+            .collect()
     }
 }
 
@@ -1201,7 +1241,7 @@ struct Checker<'s, 'a> {
     /// The current row's checked nodes (those no table blocks), in visiting order: their
     /// axis-2 coordinates, configurations (`dof` values each) and the half angles' `(sin,
     /// cos)` of joints `row_first..` (joint-major, see `SuffixFrames::compute`).
-    row_c2: Vec<usize>,
+    row_c2: &'s [usize],
     row_q: Vec<f64>,
     row_sin: Vec<f64>,
     row_cos: Vec<f64>,
@@ -1266,7 +1306,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             last_blocking_shape: 0,
             last_blocking_pair: 0,
             verdict: Verdict::Free,
-            row_c2: Vec::new(),
+            row_c2: &[],
             row_q: Vec::new(),
             row_sin: Vec::new(),
             row_cos: Vec::new(),
@@ -1371,15 +1411,9 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// beyond the one-step caps).
     fn row(&mut self, rule: &Rule, dims: [usize; 3], [c0, c1]: [usize; 2]) -> usize {
         let setup = self.setup;
-        let by_table = setup.blocked_by_table.as_slice();
         let (n, first) = (self.q.len(), setup.row_first);
-        self.row_c2.clear();
-        for i in 0..dims[2] {
-            let c2 = if c1 % 2 == 0 { i } else { dims[2] - 1 - i };
-            if by_table.is_empty() || !by_table[c1 * dims[2] + c2] {
-                self.row_c2.push(c2);
-            }
-        }
+        let nodes = &setup.rows[c1];
+        self.row_c2 = &nodes.c2;
         let len = self.row_c2.len();
         let skipped = dims[2] - len;
         if len == 0 {
@@ -1403,11 +1437,14 @@ impl<'s, 'a> Checker<'s, 'a> {
             sin[at + len..at + stride].fill(0.0);
             cos[at + len..at + stride].fill(1.0);
             match setup.axis_of[i] {
+                Some(2) => {
+                    sin[at..at + len].copy_from_slice(&nodes.sin);
+                    cos[at..at + len].copy_from_slice(&nodes.cos);
+                }
                 Some(a) => {
-                    for (k, &c2) in self.row_c2.iter().enumerate() {
-                        let c = [c0, c1, c2][a];
-                        (sin[at + k], cos[at + k]) = setup.half[a][c];
-                    }
+                    let (s, c) = setup.half[a][[c0, c1][a.min(1)]];
+                    sin[at..at + len].fill(s);
+                    cos[at..at + len].fill(c);
                 }
                 None => {
                     let offset = setup.robot.joints[i].offset_rad;
@@ -1485,7 +1522,7 @@ impl<'s, 'a> Checker<'s, 'a> {
         };
         let prefix = (0.0 + setup.terms[0][c0]) + setup.terms[1][c1];
         let (terms, direction_sq) = (&setup.terms[2][..], rule.direction_sq);
-        for (s, &c2) in row_s.iter_mut().zip(&self.row_c2) {
+        for (s, &c2) in row_s.iter_mut().zip(self.row_c2) {
             *s = ((prefix + terms[c2]) / direction_sq).clamp(0.0, 1.0);
         }
         let (q0, q1, values) = (rule.values[0][c0], rule.values[1][c1], &rule.values[2][..]);
