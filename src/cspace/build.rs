@@ -64,10 +64,11 @@
 //! - Blocked by a table. Self pairs are checked first (verdict order self → obstacle →
 //!   singular), so where some table's entry plus its largest bound over all nodes is below
 //!   `margin − SWEEP_SLACK`, every node with those axis-1/2 coordinates is blocked by itself,
-//!   whatever axis 0 and the rule joints are (`Setup::blocked_by_table`). Such nodes are
-//!   counted without a look at the chain; the next node that is checked steps from the last
-//!   checked one across them, a step beyond the one-step caps that `advance` bounds by its
-//!   exact sum `Σ ρ_j·|Δq_j|` (sound for any straight joint-space step). On the paper arms
+//!   whatever axis 0 and the rule joints are (`blocked_by_table`; `Setup::rows` lists the
+//!   others). Such nodes are counted without a look at the chain; the next node that is
+//!   checked steps from the last checked one across them, a step beyond the one-step caps
+//!   that `advance` bounds by its exact sum `Σ ρ_j·|Δq_j|` (sound for any straight
+//!   joint-space step). On the paper arms
 //!   this decides all 877 812 self-blocked nodes (2 652 of the 3 926 axis-1/2 coordinates).
 //! - Postures (`posture` module). Where the rule's `s` is clamped, the nodes of one `(c1,
 //!   c2)` differ in axis 0's joint only; when that joint cannot change the self verdict or
@@ -718,11 +719,9 @@ struct Setup<'a> {
     simd: Simd,
     /// The robot has a spherical wrist (`Robot::singularity` has measures; three sweeps).
     wrist: bool,
-    /// Per coordinates `(c1, c2)` (`c1 · dims[2] + c2`): a pair table proves every node with
-    /// them blocked by that self pair, whatever axis 0 and the rule joints are (module docs);
-    /// empty when no coordinates are.
-    blocked_by_table: Vec<bool>,
-    /// Per axis-1 coordinate `c1`: the checked nodes of its rows (`RowNodes`).
+    /// Per axis-1 coordinate `c1`: the checked nodes of its rows (`RowNodes`), the
+    /// coordinates `(c1, c2)` where no pair table proves every node blocked by that self pair,
+    /// whatever axis 0 and the rule joints are (module docs, `blocked_by_table`).
     rows: Vec<RowNodes>,
     /// Per self pair: its clearance tabulated over the lattice axes it depends on, when it
     /// does not depend on axis 0 (module docs, "Pair tables").
@@ -892,7 +891,6 @@ impl<'a> Setup<'a> {
             simd: Simd::detect(),
             wrist: wrist.is_some(),
             pair_tables,
-            blocked_by_table,
             rows,
             posture_self,
             posture_singular,
@@ -902,7 +900,7 @@ impl<'a> Setup<'a> {
 }
 
 /// The checked nodes of the rows with axis-1 coordinate `c1`, the same in every unit: the
-/// axis-2 coordinates that no table blocks (`Setup::blocked_by_table`) in visiting order (up
+/// axis-2 coordinates that no table blocks (`blocked_by_table`) in visiting order (up
 /// for even `c1`, down for odd ones), and the half angles' sines and cosines of axis 2's
 /// joint there, in the layout of `SuffixFrames::compute` (the row copies them; looking them
 /// up and filtering the blocked coordinates per row had 3 % of the build's instructions).
@@ -2165,8 +2163,9 @@ mod tests {
             let arm = &scene.arms[a];
             let (rule, axes) = (&prepared.rule, &prepared.axes);
             let d2 = axes.get(2).map_or(1, |x| x.count);
-            let marked: Vec<usize> = (0..setup.blocked_by_table.len())
-                .filter(|&k| setup.blocked_by_table[k])
+            // The coordinates the rows skip.
+            let marked: Vec<usize> = (0..setup.rows.len() * d2)
+                .filter(|&k| !setup.rows[k / d2].c2.contains(&(k % d2)))
                 .collect();
             if file.ends_with("paper_workcell.toml") {
                 assert!(!marked.is_empty(), "{}: nothing skipped", arm.name);
