@@ -632,6 +632,16 @@ fn expired_mask(moved: &[f64], until: &[f64]) -> u64 {
         .fold(0, |mask, (i, (m, u))| mask | ((1 - u64::from(m <= u)) << i))
 }
 
+/// The shapes whose link satisfies `pick`, as bits: shape `k` is bit `k % 64` of word
+/// `k / 64`.
+fn shape_bits(shape_link: &[usize], pick: impl Fn(usize) -> bool) -> Vec<u64> {
+    let mut bits = vec![0u64; shape_link.len().div_ceil(64)];
+    for (k, &link) in shape_link.iter().enumerate() {
+        bits[k / 64] |= u64::from(pick(link)) << (k % 64);
+    }
+    bits
+}
+
 /// A sweep's "clear" limit holds (false for a NaN limit: then the distance is computed).
 #[inline]
 fn still_clear(moved: f64, until: f64) -> bool {
@@ -691,6 +701,10 @@ struct Setup<'a> {
     terms: Vec<Vec<f64>>,
     /// Link of each shape.
     shape_link: Vec<usize>,
+    /// Per joint `j`, the shapes it moves (on links after it) as bits (`shape_bits`, one
+    /// run of words per joint; a loop over the shapes per node had 1.5 % of the build's
+    /// instructions).
+    moved_from: Vec<u64>,
     /// Per shape: the radius of its [`bounding_ball`] (in its link frame).
     ball_radius_m: Vec<f64>,
     /// Per shape and obstacle (`k · obstacles + o`), then per pair: whether the sweeps may be
@@ -778,6 +792,10 @@ impl<'a> Setup<'a> {
             terms.push(rule.values[a].iter().map(|&q| (q - start) * d).collect());
         }
         let shape_link: Vec<usize> = robot.shapes.iter().map(|s| s.link).collect();
+        // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.
+        let moved_from = (0..n)
+            .flat_map(|first| shape_bits(&shape_link, |l| l > first))
+            .collect();
         let pairs = robot.self_collision_pairs();
 
         let rho = sweep_rates(robot, &pairs);
@@ -876,6 +894,7 @@ impl<'a> Setup<'a> {
             half,
             terms,
             shape_link,
+            moved_from,
             ball_radius_m: robot
                 .shapes
                 .iter()
@@ -1221,8 +1240,9 @@ struct Checker<'s, 'a> {
     coords: [usize; 3],
     shapes: Vec<Ssv>,
     balls: Vec<Ball>,
-    /// Whether `shapes[k]` and `balls[k]` are posed at the current node.
-    posed: Vec<bool>,
+    /// Whether `shapes[k]` and `balls[k]` are posed at the current node: bit `k % 64` of word
+    /// `k / 64`.
+    posed: Vec<u64>,
     moved: Vec<f64>,
     /// Per sweep: a shape clears every obstacle, a pair clears itself, a measure clears the
     /// threshold, while `moved[s] <= clear_until[s]`.
@@ -1296,7 +1316,7 @@ impl<'s, 'a> Checker<'s, 'a> {
             dq: vec![0.0; n],
             coords: [0; 3],
             balls: shapes.iter().map(bounding_ball).collect(),
-            posed: setup.shape_link.iter().map(|&l| l == 0).collect(),
+            posed: shape_bits(&setup.shape_link, |l| l == 0),
             moved: vec![0.0; setup.sweeps],
             clear_until: vec![f64::NEG_INFINITY; setup.sweeps],
             obstacle_until: vec![f64::NEG_INFINITY; ns * setup.obstacles.len()],
@@ -1620,11 +1640,10 @@ impl<'s, 'a> Checker<'s, 'a> {
 
     /// Marks the shapes on links that joints `first..` move as not posed.
     fn moved_joints_from(&mut self, first: usize) {
-        // Link `l` moves when any joint `< l` changed, i.e. when `l > first`.
-        for (posed, &link) in self.posed.iter_mut().zip(&self.setup.shape_link) {
-            if link > first {
-                *posed = false;
-            }
+        let words = self.posed.len();
+        let moved = &self.setup.moved_from[first * words..(first + 1) * words];
+        for (posed, moved) in self.posed.iter_mut().zip(moved) {
+            *posed &= !moved;
         }
     }
 
@@ -1655,7 +1674,8 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// Poses shape `k` at the current node if it is not yet.
     #[inline]
     fn pose(&mut self, k: usize) {
-        if !self.posed[k] {
+        let bit = 1u64 << (k % 64);
+        if self.posed[k / 64] & bit == 0 {
             let l = self.setup.shape_link[k];
             if l > self.setup.row_first && !self.installed {
                 self.kin.world_from_link[l] = self.suffix.link(self.row_node, l);
@@ -1669,7 +1689,7 @@ impl<'s, 'a> Checker<'s, 'a> {
                 center: self.shapes[k].core_center(),
                 radius: self.setup.ball_radius_m[k],
             };
-            self.posed[k] = true;
+            self.posed[k / 64] |= bit;
         }
     }
 
