@@ -1345,6 +1345,25 @@ impl<'s, 'a> Checker<'s, 'a> {
     /// even rows of axis 1, down in odd ones), so every node after the first is one lattice
     /// step from the one before.
     fn unit(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
+        match self.setup.simd {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Simd::Avx2` is only ever made by `Simd::detect` on a CPU with AVX2.
+            Simd::Avx2 => unsafe { self.unit_avx2(rule, dims, unit) },
+            _ => self.unit_in(rule, dims, unit),
+        }
+    }
+
+    /// [`Checker::unit`] compiled for AVX2 (the default build targets SSE2 only): the same
+    /// operations (Rust never fuses a multiply and an add), wider and VEX-encoded. CPU-time
+    /// minima 38.7 against 39.9–40.0 ms per build of the paper arm (1 thread, alternating).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn unit_avx2(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
+        self.unit_in(rule, dims, unit)
+    }
+
+    #[inline(always)]
+    fn unit_in(&mut self, rule: &Rule, dims: [usize; 3], unit: usize) -> Block {
         let len = dims[1] * dims[2];
         let mut free = vec![false; len];
         // The nodes are visited in serpentine order but stored in block order: the TCPs go to
