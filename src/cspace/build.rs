@@ -438,7 +438,7 @@ fn gather(
     // The outputs are not initialised before the gather writes them (zeroing them first was
     // a memset of 17 MB per build of the paper arm, 3 % of its time in repeated builds,
     // perf), so every node must be written exactly once: the blocks are the units
-    // `0..dims[0]` in order with a flag per `(c1, c2)`, and `gather_plane` writes, for every
+    // `0..dims[0]` in order with a flag per `(c1, c2)`, and `gather_planes` writes, for every
     // block and every `c1`, node `c1·dims[0] + unit` of each plane `c2`.
     let complete = nodes == dims.iter().product::<usize>()
         && blocks.len() == dims[0]
@@ -458,20 +458,28 @@ fn gather(
             .zip(tcp_m.chunks_mut(per * plane));
         for (k, (free, tcp)) in parts.enumerate() {
             scope.spawn(move || {
-                let planes = free.chunks_mut(plane).zip(tcp.chunks_mut(plane));
-                for (i, (free, tcp)) in planes.enumerate() {
-                    gather_plane(blocks, dims, k * per + i, free, tcp);
+                let group = GATHER_GROUP_PLANES * plane;
+                let groups = free.chunks_mut(group).zip(tcp.chunks_mut(group));
+                for (i, (free, tcp)) in groups.enumerate() {
+                    let c2 = k * per + i * GATHER_GROUP_PLANES;
+                    gather_planes(blocks, dims, c2, free, tcp);
                 }
             });
         }
     });
-    // SAFETY: every element was written above (the check at the top and `gather_plane`).
+    // SAFETY: every element was written above (the check at the top and `gather_planes`).
     let (free, tcp_m) = unsafe { (free.assume_init(), tcp_m.assume_init()) };
     (free.into_vec(), tcp_m.into_vec())
 }
 
-/// One value `c2` of axis 2 of [`gather`]: `free` and `tcp` are its `dims[0]·dims[1]` nodes.
-fn gather_plane(
+/// Values of axis 2 the gather transposes together: each block's runs for them are read
+/// at once, front to back (four planes: the gather's minimum over 15 builds of the paper arm
+/// 6.1–6.9 ms in three rounds, against 6.8–7.5 ms plane by plane and 7.9–8.2 ms by sixteen).
+const GATHER_GROUP_PLANES: usize = 4;
+
+/// The values `c2..` of axis 2 of [`gather`], as many as `free` and `tcp` hold
+/// (`dims[0]·dims[1]` nodes each).
+fn gather_planes(
     blocks: &[Block],
     dims: [usize; 3],
     c2: usize,
@@ -479,7 +487,8 @@ fn gather_plane(
     tcp: &mut [std::mem::MaybeUninit<[f32; 3]>],
 ) {
     let (d0, d1) = (dims[0], dims[1]);
-    let run = c2 * d1;
+    let plane = (d0 * d1).max(1);
+    let planes = free.len() / plane;
     // Blocked nodes (about 70 % on the paper arms) get NaN in one pass; only the free ones
     // are then copied, found by the set bits of their run's mask. The NaN is all one bits
     // (a quiet NaN), so the pass is a `memset`: its string stores write whole cache lines
@@ -489,22 +498,26 @@ fn gather_plane(
     unsafe { std::ptr::write_bytes(tcp.as_mut_ptr(), 0xff, tcp.len()) };
     for (t, tile) in blocks.chunks(GATHER_TILE_BLOCKS).enumerate() {
         let first = t * GATHER_TILE_BLOCKS;
-        // Block by block: its run of `c2` is read in order, and the tile's column of the
-        // plane (`d1` rows of `tile.len()` nodes) stays in L1 while it is written.
+        // Block by block: its runs of the group's planes are read in order, and the tile's
+        // columns of the planes (`d1` rows of `tile.len()` nodes each) stay in cache while
+        // they are written.
         for (i, block) in tile.iter().enumerate() {
-            let frees = &block.free[run..run + d1];
+            let runs = &block.free[c2 * d1..(c2 + planes) * d1];
             let mut tcps = block.tcp_m[block.free_before[c2] as usize..].iter();
-            for (chunk, flags) in frees.chunks(64).enumerate() {
-                let mut mask = 0u64;
-                for (c1, &is_free) in flags.iter().enumerate() {
-                    free[(chunk * 64 + c1) * d0 + first + i].write(is_free);
-                    mask |= u64::from(is_free) << c1;
-                }
-                while mask != 0 {
-                    let c1 = chunk * 64 + mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if let Some(p) = tcps.next() {
-                        tcp[c1 * d0 + first + i].write(*p);
+            for (p, frees) in runs.chunks(d1.max(1)).enumerate() {
+                let at = p * plane + first + i;
+                for (chunk, flags) in frees.chunks(64).enumerate() {
+                    let mut mask = 0u64;
+                    for (c1, &is_free) in flags.iter().enumerate() {
+                        free[at + (chunk * 64 + c1) * d0].write(is_free);
+                        mask |= u64::from(is_free) << c1;
+                    }
+                    while mask != 0 {
+                        let c1 = chunk * 64 + mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if let Some(p) = tcps.next() {
+                            tcp[at + c1 * d0].write(*p);
+                        }
                     }
                 }
             }
