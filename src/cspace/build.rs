@@ -68,8 +68,8 @@
 //!   others). Such nodes are counted without a look at the chain; the next node that is
 //!   checked steps from the last checked one across them, a step beyond the one-step caps
 //!   that `advance` bounds by its exact sum `Σ ρ_j·|Δq_j|` (sound for any straight
-//!   joint-space step). On the paper arms
-//!   this decides all 877 812 self-blocked nodes (2 652 of the 3 926 axis-1/2 coordinates).
+//!   joint-space step). On the paper arms this decides all 877 812 self-blocked nodes (2 652
+//!   of the 3 926 axis-1/2 coordinates).
 //! - Postures (`posture` module). Where the rule's `s` is clamped, the nodes of one `(c1,
 //!   c2)` differ in axis 0's joint only; when that joint cannot change the self verdict or
 //!   the singularity verdict, the worker's first such node decides it for the others, if it
