@@ -694,6 +694,7 @@ fn advance(
 
 /// Everything the workers share: the arm, its obstacles, the half-angle tables and the motion
 /// bounds of the sweeps.
+#[derive(Clone)]
 struct Setup<'a> {
     robot: &'a Robot,
     world_from_base: Isometry3<f64>,
@@ -936,6 +937,7 @@ impl<'a> Setup<'a> {
 /// for even `c1`, down for odd ones), and the half angles' sines and cosines of axis 2's
 /// joint there, in the layout of `SuffixFrames::compute` (the row copies them; looking them
 /// up and filtering the blocked coordinates per row had 3 % of the build's instructions).
+#[derive(Clone)]
 struct RowNodes {
     c2: Vec<usize>,
     sin: Vec<f64>,
@@ -984,6 +986,7 @@ const PAIR_TABLE_MAX_BOUND_M: f64 = 5e-3;
 /// and the others anywhere; at a node the true clearance is within
 /// `Σ rate_r·|q_r − reference_r|` of it (`rate_r` the far shape's motion bound for joint `r`,
 /// relative to the near link).
+#[derive(Clone)]
 struct PairTable {
     /// Table stride of the coordinate of lattice axis 1 and 2 (0: not a key axis).
     stride: [usize; 2],
@@ -2091,6 +2094,47 @@ mod tests {
                 visit(&file, &scene, a, &prepared, &setup);
             }
         }
+    }
+
+    /// Both compilations of a unit's checks (`Checker::unit`: the AVX2 copy where the CPU has
+    /// it, the portable one) give the same blocks, bit for bit, on random units of every
+    /// shipped arm (the C-space reference tests run the copy `Simd::detect` picks).
+    #[test]
+    fn unit_copies_for_each_simd_give_the_same_blocks() {
+        let seed = 0x51_3d_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for_each_shipped_arm(|file, _scene, _a, prepared, setup| {
+            let mut dims = [1usize; 3];
+            for (d, axis) in dims.iter_mut().zip(&prepared.axes) {
+                *d = axis.count;
+            }
+            let units: Vec<usize> = (0..3).map(|_| rng.random_range(0..dims[0])).collect();
+            let blocks: Vec<Vec<(Vec<bool>, Vec<[u32; 3]>, [usize; 4])>> = Simd::available()
+                .into_iter()
+                .map(|simd| {
+                    let setup = Setup {
+                        simd,
+                        ..setup.clone()
+                    };
+                    let mut checker = Checker::new(&setup);
+                    units
+                        .iter()
+                        .map(|&u| {
+                            let b = checker.unit(&prepared.rule, dims, u);
+                            let tcp = b.tcp_m.iter().map(|p| p.map(f32::to_bits)).collect();
+                            (b.free, tcp, b.counts)
+                        })
+                        .collect()
+                })
+                .collect();
+            for other in &blocks[1..] {
+                assert!(
+                    *other == blocks[0],
+                    "seed {seed:#x}: {} units {units:?}",
+                    file.display()
+                );
+            }
+        });
     }
 
     /// The row kinematics against full forward kinematics at every checked node of random
