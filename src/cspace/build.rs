@@ -2109,7 +2109,9 @@ mod tests {
                 *d = axis.count;
             }
             let units: Vec<usize> = (0..3).map(|_| rng.random_range(0..dims[0])).collect();
-            let blocks: Vec<Vec<(Vec<bool>, Vec<[u32; 3]>, [usize; 4])>> = Simd::available()
+            // Per copy, per unit: the free flags, the flange origins' bits and the counts.
+            type Bits = (Vec<bool>, Vec<[u32; 3]>, [usize; 4]);
+            let blocks: Vec<Vec<Bits>> = Simd::available()
                 .into_iter()
                 .map(|simd| {
                     let setup = Setup {
