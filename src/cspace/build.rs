@@ -935,8 +935,9 @@ impl<'a> Setup<'a> {
 /// The checked nodes of the rows with axis-1 coordinate `c1`, the same in every unit: the
 /// axis-2 coordinates that no table blocks (`blocked_by_table`) in visiting order (up
 /// for even `c1`, down for odd ones), and the half angles' sines and cosines of axis 2's
-/// joint there, in the layout of `SuffixFrames::compute` (the row copies them; looking them
-/// up and filtering the blocked coordinates per row had 3 % of the build's instructions).
+/// joint there, in the layout of `SuffixFrames::compute` (the row copies them; filtering the
+/// blocked coordinates and looking the half angles up per row had about 2.3 % of the build's
+/// instructions, callgrind).
 #[derive(Clone)]
 struct RowNodes {
     c2: Vec<usize>,
@@ -1416,13 +1417,10 @@ impl<'s, 'a> Checker<'s, 'a> {
                 step = Step::Axis1;
             }
             // The next row's first node steps from this row's last.
-            if let Some(last) = self
-                .row_q
-                .len()
-                .checked_sub(n)
-                .filter(|_| !self.row_c2.is_empty())
-            {
-                self.q.copy_from_slice(&self.row_q[last..last + n]);
+            // (`row_q` holds this row's nodes only when it has some: `row` returns early.)
+            if !self.row_c2.is_empty() {
+                let last = self.row_q.len() - n;
+                self.q.copy_from_slice(&self.row_q[last..]);
             }
         }
         // Compacted without a branch per node (free and blocked nodes alternate
